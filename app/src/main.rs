@@ -1,6 +1,7 @@
 //! `waverad`: the command line (and, later, the desktop inspector) over the waverad library.
 
 mod cli;
+mod gui;
 
 use clap::Parser;
 

@@ -9,7 +9,10 @@ mod luminaire;
 mod polar;
 mod quantity;
 mod report;
+mod render;
 mod report_dir;
+mod report_stiff;
+mod report_time;
 mod sampling;
 mod spectrum;
 
@@ -49,14 +52,20 @@ enum Command {
     Export(export::ExportArgs),
     /// Polar candela curves of an IES file (C0–C180 and C90–C270), as SVG or PNG.
     Plot(luminaire::PlotArgs),
-    /// The demo on bundled data (what `waverad` with no command runs).
+    /// The spectral report on bundled data.
     Demo(demo::Args),
+    /// Render a scene: spectral path tracing or photon mapping.
+    Render(render::RenderArgs),
+    /// Write only what a scene uses, cut to what it can reach.
+    Pack(render::PackArgs),
+    /// Open the desktop inspector (what `waverad` with no command runs).
+    Gui(crate::gui::Args),
 }
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => demo::run(demo::Args::default()),
+        None => crate::gui::run(crate::gui::Args::default()),
         Some(Command::Bases(a)) => bases::run(a),
         Some(Command::Dwt(a)) => dwt::run(a),
         Some(Command::Spectrum(c)) => spectrum::run(c),
@@ -68,6 +77,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Info(a)) => quantity::info(a),
         Some(Command::Plot(a)) => luminaire::plot(a),
         Some(Command::Export(a)) => export::run(a),
+        Some(Command::Render(a)) => render::render(a),
+        Some(Command::Pack(a)) => render::pack(a),
+        Some(Command::Gui(a)) => crate::gui::run(a),
     }
 }
 

@@ -28,6 +28,10 @@ pub enum Command {
     Edf(super::luminaire::EdfReportArgs),
     /// Sampling: variance and time of uniform, cosine and wavelet sampling.
     Sampling(super::sampling::SamplingArgs),
+    /// Error against run time for each quantity and setting, with the Pareto front.
+    Time(super::report_time::Args),
+    /// Stiff and extreme cases: NaN/Inf, negatives, errors and times.
+    Stiff(super::report_stiff::Args),
 }
 
 /// Options of `waverad report spectra`.
@@ -209,5 +213,7 @@ pub fn run(c: Command) -> anyhow::Result<()> {
         Command::Phase(a) => super::report_dir::phase(a),
         Command::Edf(a) => super::luminaire::report(a),
         Command::Sampling(a) => super::sampling::run(a),
+        Command::Time(a) => super::report_time::run(a),
+        Command::Stiff(a) => super::report_stiff::run(a),
     }
 }

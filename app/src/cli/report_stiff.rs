@@ -1,0 +1,13 @@
+//! `waverad report stiff`. Scaffold: filled in by issue 8.
+
+/// Options of `waverad report stiff`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Output directory.
+    #[arg(long)]
+    pub out: std::path::PathBuf,
+}
+
+pub fn run(_a: Args) -> anyhow::Result<()> {
+    anyhow::bail!("report stiff is not built yet")
+}
