@@ -486,12 +486,13 @@ def check(scene_path):
     print(f"check: explicit D65 table (100 at 560 nm) -> Y {explicit[1]:.4f}; Mitsuba's d65 -> "
           f"Y {builtin[1]:.4f} (ratio {explicit[1] / builtin[1]:.3f})")
 
-    # 4. Orientation: the red wall (x = 0) should be on the image's left.
-    d, _ = build(scene_path, width=32, height=32, spp=16, max_depth=2)
-    img = np.array(mi.render(mi.load_dict(d)))
-    left, right = img[12:20, :3].mean((0, 1)), img[12:20, -3:].mean((0, 1))
-    print(f"check: X/Y at the image's left edge {left[0] / left[1]:.3f}, right edge "
-          f"{right[0] / right[1]:.3f} (red wall at x = 0 should be left: larger X/Y)")
+    # 4. Orientation (Cornell box): the red wall (x = 0) should be on the image's left.
+    if {"red", "green"} <= set(s.get("materials", {})):
+        d, _ = build(scene_path, width=32, height=32, spp=16, max_depth=2)
+        img = np.array(mi.render(mi.load_dict(d)))
+        left, right = img[12:20, :3].mean((0, 1)), img[12:20, -3:].mean((0, 1))
+        print(f"check: X/Y at the image's left edge {left[0] / left[1]:.3f}, right edge "
+              f"{right[0] / right[1]:.3f} (the red wall should be left: larger X/Y)")
     del dr
 
 
