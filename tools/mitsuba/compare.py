@@ -3,7 +3,7 @@
 
     cargo build --release -p waverad-app
     python3 tools/mitsuba/compare.py [--scene assets/scenes/cornell_box.json] [--spp 16]
-        [--size 256] [--reference tests/data/mitsuba/cornell_256.exr] [--mitsuba-only]
+        [--size 256] [--repeat 3] [--reference tests/data/mitsuba/cornell_256.exr] [--mitsuba-only]
 
 In one run, on one machine: Mitsuba renders the scene (translated by tools/mitsuba/scene.py)
 at the given spp and size; the time counted is `mi.render` alone, after the scene is loaded and
@@ -42,8 +42,9 @@ def de_line(label, a, b):
     return f"{label}: mean {de.mean():.4f}, max {de.max():.3f}", de
 
 
-def run_mitsuba(scene_path, spp, width, height, seed):
-    """Render with Mitsuba; returns (image, render seconds, threads, load seconds)."""
+def run_mitsuba(scene_path, spp, width, height, seed, repeat):
+    """Render with Mitsuba `repeat` times (seeds seed, seed + 1, ...); returns (first image,
+    median render seconds, all render seconds, threads, load seconds, version)."""
     import drjit as dr
     import mitsuba as mi
 
@@ -55,10 +56,13 @@ def run_mitsuba(scene_path, spp, width, height, seed):
     sc = mi.load_dict(d)
     load_s = time.perf_counter() - t0
     mi.render(sc, spp=1, seed=seed + 1000)  # warm-up, not timed
-    t0 = time.perf_counter()
-    img = mi.render(sc, spp=spp, seed=seed)
-    secs = time.perf_counter() - t0
-    return np.array(img, dtype=np.float64), secs, dr.thread_count(), load_s, mi.__version__
+    img, secs = None, []
+    for k in range(repeat):
+        t0 = time.perf_counter()
+        out = mi.render(sc, spp=spp, seed=seed + k)
+        secs.append(time.perf_counter() - t0)
+        img = np.array(out, dtype=np.float64) if img is None else img
+    return img, float(np.median(secs)), secs, dr.thread_count(), load_s, mi.__version__
 
 
 def run_waverad(binary, scene_path, spp, width, height, scene_size, tmp):
@@ -103,6 +107,8 @@ def main():
     ap.add_argument("--binary", default=str(wscene.REPO / "target" / "release" / "waverad"))
     ap.add_argument("--reference", default=None, help="a converged XYZ .exr to compare both to")
     ap.add_argument("--mitsuba-only", action="store_true", help="skip waverad")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="render each side this many times and use the median time")
     ap.add_argument("--save", default=None, help="folder to keep both images in")
     a = ap.parse_args()
 
@@ -113,12 +119,13 @@ def main():
 
     print(f"Mitsuba scalar_spectral: {scene_path.name} {width}x{height}, {a.spp} spp", flush=True)
     try:
-        m_img, m_s, threads, load_s, version = run_mitsuba(scene_path, a.spp, width, height,
-                                                           a.seed)
+        m_img, m_s, m_all, threads, load_s, version = run_mitsuba(
+            scene_path, a.spp, width, height, a.seed, max(a.repeat, 1))
     except wscene.SceneError as e:
         sys.exit(f"error: {e}")
     m_pps = width * height * a.spp / m_s
-    print(f"Mitsuba {version}: {threads} threads, scene load {load_s:.3f} s, render {m_s:.3f} s, "
+    print(f"Mitsuba {version}: {threads} threads, scene load {load_s:.3f} s, render {m_s:.3f} s"
+          + (f" (median of {[round(x, 3) for x in m_all]})" if len(m_all) > 1 else "") + ", "
           f"{m_pps:.4g} paths/s; mean XYZ {m_img.reshape(-1, 3).mean(0).round(5).tolist()}")
     ref = images.read_exr(a.reference) if a.reference else None
     if ref is not None:
@@ -130,8 +137,11 @@ def main():
         return
 
     with tempfile.TemporaryDirectory() as tmp:
-        w_img, st, wall = run_waverad(pathlib.Path(a.binary), scene_path, a.spp, width, height,
-                                      scene_size, pathlib.Path(tmp))
+        runs = [run_waverad(pathlib.Path(a.binary), scene_path, a.spp, width, height,
+                            scene_size, pathlib.Path(tmp)) for _ in range(max(a.repeat, 1))]
+        w_img, _, wall = runs[0]
+        w_all = [float(r[1]["seconds"]) for r in runs]
+        st = dict(runs[0][1], seconds=float(np.median(w_all)))
         if a.save:
             out = pathlib.Path(a.save)
             images.write_exr(out / "mitsuba.exr", m_img)
@@ -144,7 +154,9 @@ def main():
     extra = ""
     if "paths_per_second" in st and abs(float(st["paths_per_second"]) / w_pps - 1) > 0.01:
         extra = f" (its stats say {float(st['paths_per_second']):.4g})"
-    print(f"waverad: render {float(st['seconds']):.3f} s (wall {wall:.2f} s with loading), "
+    print(f"waverad: render {float(st['seconds']):.3f} s"
+          + (f" (median of {[round(x, 3) for x in w_all]})" if len(w_all) > 1 else "")
+          + f" (wall {wall:.2f} s with loading), "
           f"{w_pps:.4g} paths/s{extra}"
           + (f", {st['threads']} threads" if "threads" in st else "")
           + f"; mean XYZ {w_img.reshape(-1, 3).mean(0).round(5).tolist()}")
