@@ -1,0 +1,269 @@
+//! The photon map against brute force: kiddo's k nearest against an O(N) scan, the dense (0 %)
+//! estimate against a naive gather of the full f64 spectra, the sparse estimate against the
+//! Parseval bound of what compression dropped, and the kept count against the library's own
+//! thresholding.
+
+use glam::DVec3;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use waverad::render::photon::{
+    GatherQuery, GatherScratch, PhotonBatch, PhotonError, PhotonMap, SpectralCompression,
+};
+use waverad::wavelet::{Target, compress};
+
+const N: usize = 81;
+
+/// A smooth positive spectrum: a Gaussian bump on a sloped pedestal.
+fn spectrum(rng: &mut Pcg64) -> Vec<f64> {
+    let peak = rng.random_range(0.0..N as f64);
+    let width = rng.random_range(4.0..40.0);
+    let (a, b, c) = (
+        rng.random_range(0.0..3.0),
+        rng.random_range(0.2..1.0),
+        rng.random_range(-0.2..0.2),
+    );
+    (0..N)
+        .map(|i| {
+            let x = (i as f64 - peak) / width;
+            a * (-0.5 * x * x).exp() + b + c * i as f64 / N as f64
+        })
+        .collect()
+}
+
+/// Photons on two perpendicular unit squares (floor y = 0 lit from above, wall z = 0 lit from
+/// +z), so that the normal test matters near their shared edge.
+fn batch(seed: u64, count: usize) -> PhotonBatch {
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let mut b = PhotonBatch::new(N);
+    for i in 0..count {
+        let (u, v): (f64, f64) = (rng.random(), rng.random());
+        let (p, n) = if i % 2 == 0 {
+            (DVec3::new(u, 0.0, v), DVec3::Y)
+        } else {
+            (DVec3::new(u, v, 0.0), DVec3::Z)
+        };
+        let t = DVec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        // A direction in the lit hemisphere.
+        let wi = (n * 1.05 + t.reject_from(n)).normalize();
+        b.push(p, wi, &spectrum(&mut rng)).unwrap();
+    }
+    b
+}
+
+/// Squared distance as kiddo's SquaredEuclidean computes it: f32, dimension by dimension.
+fn dist_sq(a: glam::Vec3, b: glam::Vec3) -> f32 {
+    let d = a - b;
+    d.x * d.x + d.y * d.y + d.z * d.z
+}
+
+/// Indices of the k nearest photons by a full scan (ties by index).
+fn brute_k_nearest(b: &PhotonBatch, q: DVec3, k: usize) -> Vec<(usize, f32)> {
+    let q = q.as_vec3();
+    let mut all: Vec<(usize, f32)> = (0..b.len())
+        .map(|i| (i, dist_sq(b.position(i), q)))
+        .collect();
+    all.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
+    all.truncate(k);
+    all
+}
+
+fn queries(seed: u64, count: usize) -> Vec<GatherQuery> {
+    let mut rng = Pcg64::seed_from_u64(seed);
+    (0..count)
+        .map(|i| {
+            let (u, v): (f64, f64) = (rng.random(), rng.random());
+            let (position, normal) = if i % 2 == 0 {
+                (DVec3::new(u, 0.0, v), DVec3::Y)
+            } else {
+                (DVec3::new(u, v * 0.1, 0.0), DVec3::Z)
+            };
+            GatherQuery {
+                position,
+                normal: Some(normal),
+                k: [1, 7, 50, 500][i % 4],
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn kiddo_k_nearest_equals_brute_force() {
+    let mut b = batch(1, 20_000);
+    b.sort_spatially();
+    let map = PhotonMap::build(&b, &SpectralCompression::at_ratio(0.0)).unwrap();
+    for q in queries(2, 200) {
+        let mut got = map.k_nearest(q.position, q.k);
+        got.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
+        let want = brute_k_nearest(&b, q.position, q.k);
+        assert_eq!(got.len(), want.len());
+        for (g, w) in got.iter().zip(&want) {
+            // Same distances in the same order; the same photons except for exact ties.
+            assert!((g.1 - w.1).abs() <= 1e-6 * w.1.max(1e-12), "{g:?} vs {w:?}");
+            if g.0 != w.0 {
+                assert_eq!(g.1, w.1, "different photons at different distances");
+            }
+        }
+    }
+}
+
+#[test]
+fn dense_estimate_equals_a_naive_gather() {
+    let b = batch(3, 20_000);
+    let map = PhotonMap::build(&b, &SpectralCompression::at_ratio(0.0)).unwrap();
+    assert_eq!(map.kept_per_photon(), N);
+    let mut scratch = GatherScratch::new();
+    let mut est = vec![0.0; N];
+    for q in queries(4, 200) {
+        let stats = map.gather_with_scratch(&q, &mut scratch, &mut est).unwrap();
+        // Naive: the k nearest by scan, those in front of the normal, f64 spectra summed,
+        // divided by the disk area of the k-th distance.
+        let near = brute_k_nearest(&b, q.position, q.k);
+        let r2 = near.iter().fold(0.0f32, |m, x| m.max(x.1)) as f64;
+        let n = q.normal.unwrap();
+        let mut want = vec![0.0; N];
+        let mut used = 0;
+        for &(i, _) in &near {
+            if b.wi(i).as_dvec3().dot(n) > 0.0 {
+                used += 1;
+                for (w, p) in want.iter_mut().zip(b.power(i)) {
+                    *w += p / (std::f64::consts::PI * r2);
+                }
+            }
+        }
+        assert_eq!(stats.used, used);
+        assert!((stats.radius_sq - r2).abs() <= 1e-6 * r2);
+        for (e, w) in est.iter().zip(&want) {
+            // f32 storage of positions and samples.
+            assert!((e - w).abs() <= 1e-5 * w.abs().max(1e-9), "{e} vs {w}");
+        }
+    }
+    assert_eq!(scratch.timing.queries, 200);
+}
+
+#[test]
+fn compression_keeps_exactly_the_requested_fraction() {
+    let b = batch(5, 3000);
+    for ratio in [0.0, 50.0, 90.0, 95.0, 99.0] {
+        let c = SpectralCompression::at_ratio(ratio);
+        let map = PhotonMap::build(&b, &c).unwrap();
+        let kept = ((N as f64) * (1.0 - ratio / 100.0)).round().max(1.0) as usize;
+        assert_eq!(map.kept_per_photon(), kept, "{ratio}%");
+        assert!((map.kept_fraction() - kept as f64 / N as f64).abs() < 1e-15);
+        let Some(plan) = map.plan() else {
+            assert_eq!(ratio, 0.0);
+            assert_eq!(map.memory().spectra_bytes, b.len() * N * 4);
+            continue;
+        };
+        // The same coefficients as the library's own thresholding of the same spectrum.
+        for i in (0..b.len()).step_by(97) {
+            let reference = compress(plan, b.power(i), Target::Keep(kept));
+            let want: Vec<(usize, f32)> = reference
+                .kept
+                .iter()
+                .map(|&(j, v)| (j as usize, v as f32))
+                .collect();
+            assert_eq!(map.coefficients(i), want, "{ratio}% photon {i}");
+        }
+        // One index byte and one f32 per kept coefficient.
+        assert_eq!(map.memory().spectra_bytes, b.len() * kept * 5);
+    }
+}
+
+#[test]
+fn sparse_estimate_error_is_within_the_dropped_energy() {
+    // Triangle inequality and Parseval (orthonormal on the padded signal, then truncation):
+    // ‖E_sparse − E_full‖₂ ≤ Σ_p ‖dropped_p‖₂ / (π r²), before the clamp at zero (which only
+    // moves the estimate towards the non-negative full one).
+    let b = batch(6, 20_000);
+    let dense = PhotonMap::build(&b, &SpectralCompression::at_ratio(0.0)).unwrap();
+    let mut scratch = GatherScratch::new();
+    let (mut e_dense, mut e_sparse) = (vec![0.0; N], vec![0.0; N]);
+    for ratio in [90.0, 95.0] {
+        let sparse = PhotonMap::build(&b, &SpectralCompression::at_ratio(ratio)).unwrap();
+        let plan = sparse.plan().unwrap().clone();
+        let mut worst_share = 0.0f64;
+        for q in queries(7, 60) {
+            let sd = dense
+                .gather_with_scratch(&q, &mut scratch, &mut e_dense)
+                .unwrap();
+            let ss = sparse
+                .gather_with_scratch(&q, &mut scratch, &mut e_sparse)
+                .unwrap();
+            assert_eq!(sd, ss);
+            let n = q.normal.unwrap();
+            let mut dropped = 0.0;
+            for (i, _) in sparse.k_nearest(q.position, q.k) {
+                if sparse.wi(i).as_dvec3().dot(n) <= 0.0 {
+                    continue;
+                }
+                let full = plan.analyze(b.power(i));
+                let kept = sparse.coefficients(i);
+                let mut d2 = full.iter().map(|c| c * c).sum::<f64>();
+                for (j, _) in kept {
+                    d2 -= full[j] * full[j];
+                }
+                dropped += d2.max(0.0).sqrt();
+            }
+            let bound = dropped / (std::f64::consts::PI * sd.radius_sq);
+            let err = e_dense
+                .iter()
+                .zip(&e_sparse)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt();
+            let norm = e_dense.iter().map(|a| a * a).sum::<f64>().sqrt();
+            assert!(
+                err <= bound * (1.0 + 1e-6) + 1e-6 * norm,
+                "{ratio}%: {err} > {bound}"
+            );
+            worst_share = worst_share.max(err / norm);
+        }
+        println!("{ratio}%: worst relative L2 error of an estimate {worst_share:.2e}");
+    }
+}
+
+#[test]
+fn bad_input_is_refused_with_a_clear_error() {
+    let b = batch(8, 10);
+    for r in [-1.0, 100.0, f64::NAN] {
+        let err = PhotonMap::build(&b, &SpectralCompression::at_ratio(r)).unwrap_err();
+        assert!(matches!(err, PhotonError::BadRatio(_)), "{err}");
+    }
+    let c = SpectralCompression {
+        basis: "nope".into(),
+        ..SpectralCompression::default()
+    };
+    assert!(
+        PhotonMap::build(&b, &c)
+            .unwrap_err()
+            .to_string()
+            .contains("nope")
+    );
+    let mut b = PhotonBatch::new(N);
+    let err = b.push(DVec3::ZERO, DVec3::Z, &[1.0; 3]).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "photon spectrum has 3 samples, the map's grid has 81"
+    );
+    let mut bad = vec![1.0; N];
+    bad[4] = f64::INFINITY;
+    let err = b.push(DVec3::ZERO, DVec3::Z, &bad).unwrap_err();
+    assert_eq!(err.to_string(), "photon 0: non-finite power");
+    // An empty map estimates nothing.
+    let map = PhotonMap::build(&b, &SpectralCompression::default()).unwrap();
+    let q = GatherQuery {
+        position: DVec3::ZERO,
+        normal: None,
+        k: 5,
+    };
+    let mut out = vec![1.0; N];
+    assert!(
+        map.gather_with_scratch(&q, &mut GatherScratch::new(), &mut out)
+            .is_none()
+    );
+    assert!(out.iter().all(|&v| v == 0.0));
+}
