@@ -11,4 +11,5 @@ pub mod phase;
 pub mod quantity;
 pub mod sampling;
 pub mod spectrum;
+pub mod tradeoff;
 pub mod wavelet;
