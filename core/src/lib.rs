@@ -11,5 +11,6 @@ pub mod phase;
 pub mod quantity;
 pub mod sampling;
 pub mod spectrum;
+pub mod stiff;
 pub mod tradeoff;
 pub mod wavelet;

@@ -195,7 +195,8 @@ pub struct SpectrumCompression {
     pub eval_us: f64,
     /// The kept coefficients (index in wavedec order, value).
     pub coefficients: Vec<(u32, f64)>,
-    /// The reconstruction on the input grid.
+    /// The reconstruction on the input grid, physically valid ([`valid_reconstruction`]:
+    /// clamped at zero for a non-negative input); the errors are this reconstruction's.
     #[serde(skip)]
     pub reconstruction: Vec<f64>,
 }
@@ -214,6 +215,34 @@ pub enum BasisSpec {
         /// Fixed level.
         level: Option<usize>,
     },
+}
+
+/// The physically valid reconstruction of `c`, compressed from samples `x` (DESIGN §3.4): when
+/// every input sample is non-negative (a radiometric spectrum) the reconstruction is clamped
+/// at zero, which never increases a pointwise error; signed inputs are returned as
+/// reconstructed.
+///
+/// ```
+/// use waverad::quantity::spectrum::valid_reconstruction;
+/// use waverad::wavelet::{Mode, Planner, Target, compress};
+/// let mut x = vec![0.0; 16];
+/// x[5] = 1.0;
+/// let plan = Planner::global().plan("db4", Mode::Zero, 16, 2).unwrap();
+/// let c = compress(&plan, &x, Target::Keep(3));
+/// assert!(c.reconstruct().iter().any(|v| *v < 0.0));
+/// assert!(valid_reconstruction(&c, &x).iter().all(|v| *v >= 0.0));
+/// ```
+///
+/// # Panics
+/// If `x.len() != c.plan.len()`.
+#[must_use]
+pub fn valid_reconstruction(c: &Compressed1d, x: &[f64]) -> Vec<f64> {
+    assert_eq!(x.len(), c.plan.len(), "input length");
+    let mut r = c.reconstruct();
+    if x.iter().all(|v| *v >= 0.0) {
+        r.iter_mut().for_each(|v| *v = v.max(0.0));
+    }
+    r
 }
 
 /// Mean reconstruction time of `c` in microseconds, over at least `min_reps` runs and 20 ms.
@@ -289,7 +318,8 @@ pub fn compress_spectrum(
         }
     };
     let analysis_secs = t0.elapsed().as_secs_f64();
-    let recon = best.compressed.reconstruct();
+    let recon = valid_reconstruction(&best.compressed, x);
+    let errors = RelativeErrors::between(x, &recon, None);
     let recon_spectrum = Spectrum::new(s.grid, recon.clone());
     let xyz_error_percent = kind
         .xyz(&recon_spectrum)
@@ -301,8 +331,8 @@ pub fn compress_spectrum(
         n_samples: x.len(),
         kept: best.compressed.kept_count(),
         ratio: best.compressed.ratio(),
-        e_l1_percent: best.errors.e_l1_percent,
-        e_l2_percent: best.errors.e_l2_percent,
+        e_l1_percent: errors.e_l1_percent,
+        e_l2_percent: errors.e_l2_percent,
         xyz_error_percent,
         candidates: best.candidates,
         analysis_secs,
@@ -315,6 +345,41 @@ pub fn compress_spectrum(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn line_spectrum_reconstruction_is_never_negative() {
+        // A single-sample spike rings with db4 in zero-padding mode: the raw synthesis goes
+        // negative, the reported reconstruction does not, and its errors are its own (and no
+        // larger than the raw ones: clamping towards a non-negative input only helps).
+        let mut v = vec![0.0; 80];
+        v[40] = 1.0;
+        let s = Spectrum::new(WavelengthGrid::VISIBLE_80, v);
+        let spec = BasisSpec::Named {
+            name: "db4".into(),
+            mode: Some(Mode::Zero),
+            level: Some(3),
+        };
+        let r = compress_spectrum(
+            &Planner::new(),
+            &s,
+            SpectrumKind::Emitter,
+            &spec,
+            Target::Keep(6),
+        )
+        .unwrap();
+        let plan = Planner::global().plan("db4", Mode::Zero, 80, 3).unwrap();
+        let raw = crate::wavelet::compress(&plan, &s.values, Target::Keep(6)).reconstruct();
+        assert!(raw.iter().any(|x| *x < -1e-6));
+        assert!(r.reconstruction.iter().all(|x| *x >= 0.0));
+        let e = RelativeErrors::between(&s.values, &r.reconstruction, None);
+        assert_eq!(e.e_l2_percent, r.e_l2_percent);
+        let e_raw = RelativeErrors::between(&s.values, &raw, None);
+        assert!(e.e_l2_percent < e_raw.e_l2_percent);
+        // A signed input is left as reconstructed.
+        let signed: Vec<f64> = s.values.iter().map(|x| x - 0.5).collect();
+        let c = crate::wavelet::compress(&plan, &signed, Target::Keep(6));
+        assert_eq!(valid_reconstruction(&c, &signed), c.reconstruct());
+    }
 
     #[test]
     fn d65_compresses_with_consistent_figures() {

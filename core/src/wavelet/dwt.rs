@@ -549,7 +549,9 @@ impl Plan {
     /// The L2 norm of every synthesis atom (the signal rebuilt from one unit coefficient), in
     /// wavedec order. Dropping coefficient i changes the signal by exactly `c_i` times atom i,
     /// so `|c_i| · atom_norms()[i]` is the L2 error of dropping it alone. All ones for an
-    /// orthogonal basis in periodization mode; computed once per plan (O(coeffs · n · F)).
+    /// orthogonal basis in periodization mode; computed once per plan (O(coeffs · n · F) time,
+    /// O(coeffs + n) memory: the atoms are synthesised one at a time, not kept, unless
+    /// [`Plan::atoms`] already holds them).
     pub fn atom_norms(&self) -> &[f64] {
         self.atom_norms.get_or_init(|| {
             let m = self.coeff_len();
@@ -562,14 +564,21 @@ impl Plan {
                 return vec![1.0; m];
             }
             let n = self.len();
-            let atoms = self.atoms();
+            let norm = |a: &[f64]| a.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if let Some(atoms) = self.atoms.get() {
+                return (0..m).map(|i| norm(&atoms[i * n..(i + 1) * n])).collect();
+            }
+            // One atom at a time: a plan of n samples would otherwise hold coeffs · n values
+            // (128 MB at n = 4001) for as long as the planner caches it.
+            let mut unit = vec![0.0; m];
+            let mut out = vec![0.0; n];
+            let mut scratch = vec![0.0; self.scratch_len()];
             (0..m)
                 .map(|i| {
-                    atoms[i * n..(i + 1) * n]
-                        .iter()
-                        .map(|v| v * v)
-                        .sum::<f64>()
-                        .sqrt()
+                    unit[i] = 1.0;
+                    self.synthesize_with_scratch(&unit, &mut out, &mut scratch);
+                    unit[i] = 0.0;
+                    norm(&out)
                 })
                 .collect()
         })
@@ -798,6 +807,33 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    #[test]
+    fn atom_norms_do_not_keep_the_dense_atoms() {
+        // A long signal's norms without the coeffs × n atom matrix; the same norms (to
+        // rounding) as from the atoms when those exist.
+        let b = basis("bior4.4").unwrap();
+        let long = Plan::new(b.clone(), Mode::Symmetric, 4001, 6).unwrap();
+        assert_eq!(long.atom_norms().len(), long.coeff_len());
+        assert!(long.atoms.get().is_none());
+        let fresh = Plan::new(b.clone(), Mode::Zero, 97, 4).unwrap();
+        let streamed = fresh.atom_norms().to_vec();
+        let dense = Plan::new(b, Mode::Zero, 97, 4).unwrap();
+        let n = dense.len();
+        let from_atoms: Vec<f64> = (0..dense.coeff_len())
+            .map(|i| {
+                dense.atoms()[i * n..(i + 1) * n]
+                    .iter()
+                    .map(|v| v * v)
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .collect();
+        assert_eq!(dense.atom_norms(), &from_atoms[..]);
+        for (a, b) in streamed.iter().zip(&from_atoms) {
+            assert!((a - b).abs() <= 1e-15 * b.max(1.0), "{a} vs {b}");
         }
     }
 
