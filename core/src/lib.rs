@@ -9,6 +9,7 @@ pub mod brdf;
 pub mod io;
 pub mod phase;
 pub mod quantity;
+pub mod render;
 pub mod sampling;
 pub mod spectrum;
 pub mod stiff;

@@ -7,30 +7,14 @@ use anyhow::Context;
 use glam::DVec3;
 use waverad::io::Limits;
 use waverad::io::ies::Ies;
-use waverad::quantity::directional::{Tabulated, Transformed, transform};
-use waverad::quantity::edf::{SpdChoice, edf_from_candela, luminous_flux_lm, radiant_power_w};
-use waverad::quantity::pipeline::{
-    CompressionTarget, best_spectral_plan, compress_to, named_spectral_plan,
-};
+use waverad::quantity::pipeline::{CompressionTarget, compress_to};
 use waverad::spectrum::WavelengthGrid;
-use waverad::wavelet::Mode;
-use waverad::wavelet::dwt::Plan;
 
 use super::polar::{Curve, png, svg};
 
-/// A luminaire's EDF ready for compression.
-pub struct BuiltEdf {
-    pub name: String,
-    pub spd: SpdChoice,
-    pub table: Tabulated<Vec<f64>>,
-    pub transformed: Transformed<Vec<f64>>,
-    pub plan: std::sync::Arc<Plan>,
-    pub flux_lm: f64,
-    pub radiant_power_w: f64,
-}
+pub use waverad::quantity::edf::BuiltEdf;
 
-/// Reads an IES file and builds its spectral EDF at `level` (k = 4 sub-samples per triangle
-/// side) with the SPD `spd`; `basis_level` 0 means the automatic spectral basis.
+/// Reads an IES file and builds its spectral EDF (see [`waverad::quantity::edf::build_from_ies`]).
 pub fn load_edf(
     path: &Path,
     spd: &str,
@@ -38,31 +22,8 @@ pub fn load_edf(
     grid: WavelengthGrid,
     basis_level: usize,
 ) -> anyhow::Result<BuiltEdf> {
-    let (ies, _lint) = waverad::io::ies::read(path, &Limits::default())?;
-    let choice = SpdChoice::parse(spd);
-    let s = choice
-        .spectrum(grid)
-        .map_err(|e| anyhow::anyhow!("--spd {spd}: {e}"))?;
-    let table = edf_from_candela(|d| ies.candela(d), &s, level, 4)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    let plan = if basis_level == 0 {
-        best_spectral_plan(&table)?
-    } else {
-        named_spectral_plan("haar", Mode::Periodization, grid.len, Some(basis_level))?
-    };
-    let transformed = transform(&table);
-    Ok(BuiltEdf {
-        name: path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-        flux_lm: luminous_flux_lm(&table, grid),
-        radiant_power_w: radiant_power_w(&table, grid),
-        spd: choice,
-        table,
-        transformed,
-        plan,
-    })
+    waverad::quantity::edf::build_from_ies(path, spd, level, grid, basis_level)
+        .map_err(|e| anyhow::anyhow!(e))
 }
 
 /// Options of `waverad plot`.

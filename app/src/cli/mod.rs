@@ -10,6 +10,7 @@ mod polar;
 mod quantity;
 mod report;
 mod render;
+mod render_photon;
 mod report_dir;
 mod report_stiff;
 mod report_time;

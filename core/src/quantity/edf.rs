@@ -160,6 +160,71 @@ pub fn luminous_flux_lm(t: &Tabulated<Vec<f64>>, grid: WavelengthGrid) -> f64 {
         * grid.step_nm
 }
 
+/// A luminaire's EDF, tabulated and transformed, ready for compression.
+pub struct BuiltEdf {
+    /// The file name.
+    pub name: String,
+    /// The SPD assumed.
+    pub spd: SpdChoice,
+    /// The table.
+    pub table: Tabulated<Vec<f64>>,
+    /// Its transform.
+    pub transformed: super::directional::Transformed<Vec<f64>>,
+    /// The spectral plan.
+    pub plan: std::sync::Arc<crate::wavelet::dwt::Plan>,
+    /// Luminous flux on the grid, lm.
+    pub flux_lm: f64,
+    /// Radiant power on the grid, W.
+    pub radiant_power_w: f64,
+}
+
+/// Reads an IES file and builds its spectral EDF at `level` (k = 4 sub-samples per triangle
+/// side) with the SPD `spd`; `basis_level` 0 picks the spectral basis automatically, otherwise
+/// Haar (periodization) at that level.
+///
+/// # Errors
+/// Unreadable or malformed files, bad SPDs, naming the file.
+pub fn build_from_ies(
+    path: &std::path::Path,
+    spd: &str,
+    level: usize,
+    grid: WavelengthGrid,
+    basis_level: usize,
+) -> Result<BuiltEdf, String> {
+    let (ies, _lint) =
+        crate::io::ies::read(path, &crate::io::Limits::default()).map_err(|e| e.to_string())?;
+    let choice = SpdChoice::parse(spd);
+    let s = choice
+        .spectrum(grid)
+        .map_err(|e| format!("spd {spd}: {e}"))?;
+    let table = edf_from_candela(|d| ies.candela(d), &s, level, 4)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let plan = if basis_level == 0 {
+        super::pipeline::best_spectral_plan(&table).map_err(|e| e.to_string())?
+    } else {
+        super::pipeline::named_spectral_plan(
+            "haar",
+            crate::wavelet::Mode::Periodization,
+            grid.len,
+            Some(basis_level),
+        )
+        .map_err(|e| e.to_string())?
+    };
+    let transformed = super::directional::transform(&table);
+    Ok(BuiltEdf {
+        name: path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        flux_lm: luminous_flux_lm(&table, grid),
+        radiant_power_w: radiant_power_w(&table, grid),
+        spd: choice,
+        table,
+        transformed,
+        plan,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

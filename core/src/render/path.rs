@@ -1,0 +1,493 @@
+//! The spectral path tracer and the progressive renderer.
+//!
+//! Unidirectional path tracing with next-event estimation and multiple importance sampling
+//! (power heuristic, Veach 1997) between light sampling and BSDF sampling; luminaires are point
+//! lights (delta: NEE only). Homogeneous media inside shapes are sampled by free-flight
+//! distance (grey coefficients, so the weight is the single-scattering albedo σs/σt) with phase
+//! sampling at each scattering event. Russian roulette starts at depth 5 (Mitsuba's default)
+//! with survival probability min(0.95, max_λ β(λ)·A(λ)), where A is the material's precomputed
+//! spectral directional albedo for the outgoing direction (the expected throughput after the
+//! next bounce). Deterministic for a seed: every (pixel, sample) has its own random stream.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use glam::DVec3;
+use rand::{RngExt, SeedableRng};
+use rayon::prelude::*;
+
+use super::film::Film;
+use super::geometry::Ray;
+use super::material::{BsdfSampling, Frame, MaterialScratch};
+use super::scene::RenderScene;
+use super::spectral::{SpectralMode, SpectralSampler, Wavelengths};
+
+/// Path depth at which Russian roulette starts.
+pub const RR_DEPTH: u32 = 5;
+
+/// Options of a render.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RenderOptions {
+    /// How paths carry wavelengths.
+    pub spectral: SpectralMode,
+    /// How glossy BRDFs are sampled.
+    pub bsdf_sampling: BsdfSampling,
+    /// Seed.
+    pub seed: u64,
+    /// Maximum depth (None: the scene's).
+    pub max_depth: Option<u32>,
+    /// Also accumulate spectral radiance per pixel (for the spectral EXR).
+    pub keep_spectral: bool,
+    /// Next-event estimation and MIS (off: BSDF sampling only; for tests).
+    pub nee: bool,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            spectral: SpectralMode::Hero,
+            bsdf_sampling: BsdfSampling::Wavelet,
+            seed: 0,
+            max_depth: None,
+            keep_spectral: false,
+            nee: true,
+        }
+    }
+}
+
+/// What one pass did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PassInfo {
+    /// Samples per pixel in this pass.
+    pub spp: u32,
+    /// Samples per pixel so far.
+    pub total_spp: u32,
+    /// Seconds of this pass.
+    pub seconds: f64,
+    /// Camera paths traced in this pass.
+    pub paths: u64,
+    /// Whether the pass was cancelled (and not added to the film).
+    pub cancelled: bool,
+}
+
+/// A progressive renderer: each [`Renderer::pass`] adds samples to the film.
+pub struct Renderer {
+    scene: Arc<RenderScene>,
+    options: RenderOptions,
+    sampler: SpectralSampler,
+    film: Film,
+    passes: u32,
+}
+
+/// Per-thread scratch of one path.
+struct PathScratch {
+    w: Wavelengths,
+    beta: Vec<f64>,
+    l: Vec<f64>,
+    f: Vec<f64>,
+    le: Vec<f64>,
+    weight: Vec<f64>,
+    albedo: Vec<f64>,
+    mat: MaterialScratch,
+    edf: Vec<Option<crate::quantity::directional::EvalScratch>>,
+    full: Vec<f64>,
+    /// Spectral radiance banked before a dispersive termination (grid bins).
+    bank: Vec<f64>,
+}
+
+fn power_heuristic(a: f64, b: f64) -> f64 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 == 0.0 { 0.0 } else { a2 / (a2 + b2) }
+}
+
+/// A random stream for one (pixel, sample) of a render seed.
+fn stream(seed: u64, pixel: u64, sample: u64) -> rand_pcg::Pcg64Mcg {
+    // SplitMix64-style mixing of the three indices into one seed.
+    let mut z = seed
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(pixel.wrapping_mul(0xBF58_476D_1CE4_E5B9))
+        .wrapping_add(sample.wrapping_mul(0x94D0_49BB_1331_11EB));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    rand_pcg::Pcg64Mcg::seed_from_u64(z ^ (z >> 31))
+}
+
+impl Renderer {
+    /// A renderer with an empty film.
+    #[must_use]
+    pub fn new(scene: Arc<RenderScene>, options: RenderOptions) -> Renderer {
+        let sampler = SpectralSampler::new(scene.grid, options.spectral);
+        let film = Film::new(
+            scene.camera.width,
+            scene.camera.height,
+            scene.grid,
+            options.keep_spectral,
+        );
+        Renderer {
+            scene,
+            options,
+            sampler,
+            film,
+            passes: 0,
+        }
+    }
+
+    /// The film.
+    #[must_use]
+    pub fn film(&self) -> &Film {
+        &self.film
+    }
+
+    /// The scene.
+    #[must_use]
+    pub fn scene(&self) -> &Arc<RenderScene> {
+        &self.scene
+    }
+
+    /// The options.
+    #[must_use]
+    pub fn options(&self) -> &RenderOptions {
+        &self.options
+    }
+
+    fn scratch(&self) -> PathScratch {
+        let m = self.sampler.count();
+        PathScratch {
+            w: self.sampler.empty(),
+            beta: vec![0.0; m],
+            l: vec![0.0; m],
+            f: vec![0.0; m],
+            le: vec![0.0; m],
+            weight: vec![0.0; m],
+            albedo: vec![0.0; m],
+            mat: MaterialScratch::default(),
+            edf: vec![None; self.scene.lights.len()],
+            full: Vec::new(),
+            bank: if self.options.keep_spectral {
+                vec![0.0; self.scene.grid.len]
+            } else {
+                Vec::new()
+            },
+        }
+    }
+
+    /// Adds `spp` samples per pixel on all cores. A set `cancel` flag stops the pass early and
+    /// leaves the film as it was.
+    pub fn pass(&mut self, spp: u32, cancel: &AtomicBool) -> PassInfo {
+        let t0 = Instant::now();
+        let (w, h) = (
+            self.scene.camera.width as usize,
+            self.scene.camera.height as usize,
+        );
+        let n = self.scene.grid.len;
+        let keep = self.options.keep_spectral;
+        let first_sample = u64::from(self.film.spp);
+        let rows: Vec<(Vec<[f64; 3]>, Vec<f64>)> = (0..h)
+            .into_par_iter()
+            .map_init(
+                || self.scratch(),
+                |s, y| {
+                    let mut xyz = vec![[0.0; 3]; w];
+                    let mut spec = if keep { vec![0.0; w * n] } else { Vec::new() };
+                    if cancel.load(Ordering::Relaxed) {
+                        return (xyz, spec);
+                    }
+                    for x in 0..w {
+                        let pixel = (y * w + x) as u64;
+                        for k in 0..u64::from(spp) {
+                            let mut rng = stream(self.options.seed, pixel, first_sample + k);
+                            let c = self.sample_pixel(x, y, &mut rng, s);
+                            let p = &mut xyz[x];
+                            p[0] += c[0];
+                            p[1] += c[1];
+                            p[2] += c[2];
+                            if keep {
+                                let out = &mut spec[x * n..(x + 1) * n];
+                                self.splat_spectral(s, out);
+                                for (o, b) in out.iter_mut().zip(s.bank.iter_mut()) {
+                                    *o += *b;
+                                    *b = 0.0;
+                                }
+                            }
+                        }
+                    }
+                    (xyz, spec)
+                },
+            )
+            .collect();
+        let cancelled = cancel.load(Ordering::Relaxed);
+        if !cancelled {
+            let xyz: Vec<[f64; 3]> = rows.iter().flat_map(|r| r.0.iter().copied()).collect();
+            let spec: Option<Vec<f64>> =
+                keep.then(|| rows.iter().flat_map(|r| r.1.iter().copied()).collect());
+            self.film.add_pass(&xyz, spec.as_deref(), spp);
+            self.passes += 1;
+        }
+        PassInfo {
+            spp,
+            total_spp: self.film.spp,
+            seconds: t0.elapsed().as_secs_f64(),
+            paths: if cancelled {
+                0
+            } else {
+                (w * h) as u64 * u64::from(spp)
+            },
+            cancelled,
+        }
+    }
+
+    /// Adds the last sample's spectral radiance to per-grid bins (hat-kernel splat in hero
+    /// mode, so that a bin estimates the radiance at its wavelength).
+    fn splat_spectral(&self, s: &PathScratch, out: &mut [f64]) {
+        let g = self.scene.grid;
+        match self.options.spectral {
+            SpectralMode::Full => {
+                for (o, v) in out.iter_mut().zip(&s.l) {
+                    *o += v;
+                }
+            }
+            SpectralMode::Hero => {
+                let range = g.end_nm() - g.start_nm;
+                let m = if s.w.single {
+                    1.0
+                } else {
+                    s.w.lambda.len() as f64
+                };
+                let k = range / (m * g.step_nm);
+                for j in 0..s.w.lambda.len() {
+                    if s.w.single && j > 0 {
+                        break;
+                    }
+                    let (i, t) = (s.w.index[j], s.w.frac[j]);
+                    // Edge bins cover half a step.
+                    let edge = |b: usize| if b == 0 || b + 1 == g.len { 2.0 } else { 1.0 };
+                    out[i] += s.l[j] * (1.0 - t) * k * edge(i);
+                    if i + 1 < g.len {
+                        out[i + 1] += s.l[j] * t * k * edge(i + 1);
+                    }
+                }
+            }
+        }
+    }
+
+    /// One camera path through pixel (x, y): its XYZ; its spectral radiance is left in
+    /// `s.l`.
+    fn sample_pixel(
+        &self,
+        x: usize,
+        y: usize,
+        rng: &mut rand_pcg::Pcg64Mcg,
+        s: &mut PathScratch,
+    ) -> [f64; 3] {
+        let scene = &*self.scene;
+        self.sampler.sample(rng.random(), &mut s.w);
+        let m = s.w.lambda.len();
+        s.beta[..m].fill(1.0);
+        s.l[..m].fill(0.0);
+        let mut ray = scene.camera.ray(
+            x as f64 + rng.random::<f64>(),
+            y as f64 + rng.random::<f64>(),
+        );
+        let max_depth = self.options.max_depth.unwrap_or(scene.max_depth);
+        let mut medium: Option<usize> = None;
+        // The previous vertex: its BSDF density and position, or None when no light sample
+        // was taken there (camera, specular, medium): emission found then counts fully.
+        let mut prev: Option<(f64, DVec3)> = None;
+        let mut depth = 1u32;
+        let mut banked = [0.0; 3];
+        while depth <= max_depth {
+            let hit = scene.intersect(&ray, f64::INFINITY);
+            if let Some(mi) = medium {
+                let med = &scene.media[mi];
+                let sigma_t = med.sigma_a + med.sigma_s;
+                if sigma_t > 0.0 {
+                    let t_s = -(1.0 - rng.random::<f64>()).ln() / sigma_t;
+                    if t_s < hit.map_or(f64::INFINITY, |h| h.t) {
+                        // A scattering event (the free-flight pdf cancels the transmittance).
+                        let albedo = med.sigma_s / sigma_t;
+                        for b in &mut s.beta[..m] {
+                            *b *= albedo;
+                        }
+                        if depth == max_depth {
+                            break;
+                        }
+                        let Some(ps) = med.phase.sample([rng.random(), rng.random()]) else {
+                            break;
+                        };
+                        let p = ray.at(t_s);
+                        ray = Ray {
+                            o: p,
+                            d: ps.direction(ray.d).normalize(),
+                        };
+                        prev = None;
+                        depth += 1;
+                        continue;
+                    }
+                }
+            }
+            let Some(hit) = hit else { break };
+            let wo_world = -ray.d;
+            // Emission.
+            if let Some(li) = scene.shape_light[hit.shape]
+                && scene.area_radiance(li, hit.n, wo_world, &s.w, &mut s.le)
+            {
+                let mis = match prev {
+                    None => 1.0,
+                    Some((pdf_bsdf, p)) if self.options.nee => {
+                        power_heuristic(pdf_bsdf, scene.light_pdf(li, p, hit.p, hit.n))
+                    }
+                    Some(_) => 1.0,
+                };
+                for j in 0..m {
+                    s.l[j] += s.beta[j] * s.le[j] * mis;
+                }
+            }
+            if depth == max_depth {
+                break;
+            }
+            let mat = &scene.materials[scene.shape_material[hit.shape]];
+            let n = if mat.transmits() || hit.n.dot(wo_world) >= 0.0 {
+                hit.n
+            } else {
+                -hit.n
+            };
+            let frame = Frame::new(n);
+            let wo = frame.to_local(wo_world);
+            // Russian roulette on the expected throughput after this bounce.
+            if depth >= RR_DEPTH {
+                mat.albedo(wo, &s.w, &mut s.albedo);
+                let q = (0..m)
+                    .map(|j| s.beta[j] * s.albedo[j])
+                    .fold(0.0, f64::max)
+                    .min(0.95);
+                if rng.random::<f64>() >= q {
+                    break;
+                }
+                for b in &mut s.beta[..m] {
+                    *b /= q;
+                }
+            }
+            if mat.is_specular() {
+                if mat.dispersive() && !s.w.single {
+                    // Bank what the path has gathered on every wavelength, then go on with
+                    // one: the hero (slot 0), or in full mode a uniformly chosen grid
+                    // wavelength moved to slot 0; it carries m times its weight, which is
+                    // unbiased because its wavelength is uniformly distributed.
+                    let b = SpectralSampler::to_xyz(&s.l[..m], &s.w);
+                    for c in 0..3 {
+                        banked[c] += b[c];
+                    }
+                    if self.options.keep_spectral {
+                        let mut bank = std::mem::take(&mut s.bank);
+                        self.splat_spectral(s, &mut bank);
+                        s.bank = bank;
+                    }
+                    s.l[..m].fill(0.0);
+                    if self.options.spectral == SpectralMode::Full {
+                        let k = (rng.random::<f64>() * m as f64) as usize % m;
+                        s.w.lambda.swap(0, k);
+                        s.w.index.swap(0, k);
+                        s.w.frac.swap(0, k);
+                        s.w.xyz_weight.swap(0, k);
+                        s.beta.swap(0, k);
+                    }
+                    SpectralSampler::terminate_secondary(&mut s.w);
+                    for b in &mut s.beta[1..m] {
+                        *b = 0.0;
+                    }
+                }
+                let Some(bs) = mat.sample(
+                    wo,
+                    [rng.random(), rng.random(), rng.random()],
+                    self.options.bsdf_sampling,
+                    &s.w,
+                    &mut s.weight,
+                ) else {
+                    break;
+                };
+                for j in 0..m {
+                    s.beta[j] *= s.weight[j];
+                }
+                let d = frame.to_world(bs.wi);
+                if d.dot(hit.n) < 0.0 && bs.wi.z < 0.0 {
+                    medium = scene.shape_interior[hit.shape];
+                } else if bs.wi.z < 0.0 {
+                    medium = None;
+                }
+                ray = offset_ray(hit.p, hit.n, d);
+                prev = None;
+                depth += 1;
+                continue;
+            }
+            // Next-event estimation.
+            if self.options.nee {
+                let u = [rng.random(), rng.random(), rng.random(), rng.random()];
+                if let Some(ls) =
+                    scene.sample_light(hit.p, u, &s.w, &mut s.le, &mut s.edf, &mut s.full)
+                {
+                    let wi = frame.to_local(ls.wi);
+                    if wi.z > 0.0 && s.le[..m].iter().any(|v| *v > 0.0) {
+                        mat.eval(wo, wi, &s.w, &mut s.f, &mut s.mat);
+                        if s.f[..m].iter().any(|v| *v > 0.0)
+                            && !scene.occluded(offset_point(hit.p, hit.n, ls.wi), ls.p)
+                        {
+                            let mis = if ls.delta {
+                                1.0
+                            } else {
+                                power_heuristic(ls.pdf, mat.pdf(wo, wi, self.options.bsdf_sampling))
+                            };
+                            let k = wi.z * mis / ls.pdf;
+                            for j in 0..m {
+                                s.l[j] += s.beta[j] * s.f[j] * s.le[j] * k;
+                            }
+                        }
+                    }
+                }
+            }
+            // BSDF sampling.
+            let Some(bs) = mat.sample(
+                wo,
+                [rng.random(), rng.random(), rng.random()],
+                self.options.bsdf_sampling,
+                &s.w,
+                &mut s.weight,
+            ) else {
+                break;
+            };
+            mat.eval(wo, bs.wi, &s.w, &mut s.f, &mut s.mat);
+            let k = bs.wi.z / bs.pdf;
+            let mut alive = false;
+            for j in 0..m {
+                s.beta[j] *= s.f[j] * k;
+                alive |= s.beta[j] > 0.0;
+            }
+            if !alive {
+                break;
+            }
+            let d = frame.to_world(bs.wi);
+            ray = offset_ray(hit.p, hit.n, d);
+            prev = Some((bs.pdf, hit.p));
+            depth += 1;
+        }
+        let c = SpectralSampler::to_xyz(&s.l[..m], &s.w);
+        [c[0] + banked[0], c[1] + banked[1], c[2] + banked[2]]
+    }
+}
+
+/// A point nudged off a surface to the side of `d`.
+fn offset_point(p: DVec3, n: DVec3, d: DVec3) -> DVec3 {
+    let eps = 1e-6 * (1.0 + p.abs().max_element());
+    if d.dot(n) >= 0.0 {
+        p + n * eps
+    } else {
+        p - n * eps
+    }
+}
+
+fn offset_ray(p: DVec3, n: DVec3, d: DVec3) -> Ray {
+    Ray {
+        o: offset_point(p, n, d),
+        d,
+    }
+}

@@ -1,0 +1,711 @@
+//! The scene as the renderer uses it: geometry in a BVH, materials, lights (area emitters and
+//! luminaires with a compressed EDF), homogeneous media and the camera, built from a scene
+//! file ([`crate::io::scene`]).
+//!
+//! Loading is lazy: only materials that a shape uses, media that a shape encloses and the
+//! lights are built; assets are decoded when first referenced and shared when referenced twice.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+
+use glam::{DMat3, DVec3};
+
+use super::geometry::{Bvh, Hit, Primitive, Ray, box_triangles, quad_triangles};
+use super::material::MaterialModel;
+use crate::io::Limits;
+use crate::io::scene::{self, Light, LoadedScene, Material, Shape, SpectrumRef};
+use crate::phase::PhaseFunction;
+use crate::quantity::directional::Compressed;
+use crate::sampling::{SamplingTree, edf_tree};
+use crate::spectrum::WavelengthGrid;
+
+/// Why a scene cannot be rendered.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// The scene file.
+    #[error(transparent)]
+    Scene(#[from] scene::SceneError),
+    /// A referenced item could not be built.
+    #[error("{path}: {field}: {message}")]
+    Field {
+        /// The scene file.
+        path: String,
+        /// The field (e.g. `materials.copper`, `lights[0]`).
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// A pinhole camera.
+#[derive(Clone, Copy, Debug)]
+pub struct CameraModel {
+    /// Eye.
+    pub eye: DVec3,
+    /// Right, up and forward unit vectors.
+    pub right: DVec3,
+    /// Up.
+    pub up: DVec3,
+    /// Forward.
+    pub forward: DVec3,
+    /// tan(fov_y / 2).
+    pub tan_half: f64,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+}
+
+impl CameraModel {
+    /// A camera from eye, target, up, vertical field of view and image size.
+    #[must_use]
+    pub fn new(
+        eye: DVec3,
+        target: DVec3,
+        up: DVec3,
+        fov_y_deg: f64,
+        width: u32,
+        height: u32,
+    ) -> CameraModel {
+        let forward = (target - eye).normalize();
+        let right = forward.cross(up).normalize();
+        let up = right.cross(forward);
+        CameraModel {
+            eye,
+            right,
+            up,
+            forward,
+            tan_half: (0.5 * fov_y_deg.to_radians()).tan(),
+            width,
+            height,
+        }
+    }
+
+    /// The primary ray through film position (x, y) in pixels (0, 0 = top-left corner).
+    #[must_use]
+    pub fn ray(&self, x: f64, y: f64) -> Ray {
+        let aspect = f64::from(self.width) / f64::from(self.height);
+        let sx = (2.0 * x / f64::from(self.width) - 1.0) * self.tan_half * aspect;
+        let sy = (1.0 - 2.0 * y / f64::from(self.height)) * self.tan_half;
+        Ray {
+            o: self.eye,
+            d: (self.forward + self.right * sx + self.up * sy).normalize(),
+        }
+    }
+}
+
+/// A light.
+#[derive(Debug)]
+pub enum LightModel {
+    /// A one-sided diffuse emitter on a shape's triangles (emitting on the side of their
+    /// normal).
+    Area {
+        /// The shape.
+        shape: usize,
+        /// Primitive indices (into the BVH's primitives) and their cumulative areas.
+        prims: Vec<usize>,
+        /// Cumulative area.
+        cdf: Vec<f64>,
+        /// Total area, m².
+        area: f64,
+        /// Radiance on the grid, W·m⁻²·sr⁻¹·nm⁻¹.
+        radiance: Vec<f64>,
+    },
+    /// A point luminaire with a compressed spectral EDF.
+    Luminaire {
+        /// Position.
+        position: DVec3,
+        /// Luminaire frame → world.
+        to_world: DMat3,
+        /// The EDF (radiant intensity on its grid, W·sr⁻¹·nm⁻¹), times the scene's scale.
+        edf: Arc<Compressed<Vec<f64>>>,
+        /// Its grid.
+        grid: WavelengthGrid,
+        /// Emission sampling tree (for photons).
+        tree: SamplingTree,
+        /// Intensity scale.
+        scale: f64,
+    },
+}
+
+/// A homogeneous medium.
+#[derive(Debug)]
+pub struct MediumModel {
+    /// Absorption coefficient, m⁻¹.
+    pub sigma_a: f64,
+    /// Scattering coefficient, m⁻¹.
+    pub sigma_s: f64,
+    /// Phase function.
+    pub phase: PhaseFunction,
+}
+
+/// A renderable scene.
+#[derive(Debug)]
+pub struct RenderScene {
+    /// Geometry.
+    pub bvh: Bvh,
+    /// Materials used by shapes.
+    pub materials: Vec<Arc<MaterialModel>>,
+    /// Names of those materials.
+    pub material_names: Vec<String>,
+    /// Material index per shape.
+    pub shape_material: Vec<usize>,
+    /// Light index per shape (area emitters).
+    pub shape_light: Vec<Option<usize>>,
+    /// Interior medium per shape.
+    pub shape_interior: Vec<Option<usize>>,
+    /// Lights.
+    pub lights: Vec<LightModel>,
+    /// Light selection probabilities (by power).
+    pub light_pmf: Vec<f64>,
+    /// Media.
+    pub media: Vec<MediumModel>,
+    /// The camera.
+    pub camera: CameraModel,
+    /// The render grid.
+    pub grid: WavelengthGrid,
+    /// Samples per pixel the scene asks for.
+    pub spp: u32,
+    /// Maximum path depth (Mitsuba's meaning: 1 = emitters seen directly).
+    pub max_depth: u32,
+    /// Seconds spent building (loading assets, tabulating EDFs).
+    pub build_seconds: f64,
+}
+
+/// Spectral values at a light sample.
+#[derive(Clone, Debug)]
+pub struct LightSample {
+    /// The point on the light (or its position).
+    pub p: DVec3,
+    /// Unit direction from the shading point to the light.
+    pub wi: DVec3,
+    /// Distance.
+    pub dist: f64,
+    /// Density per solid angle at the shading point including the light choice (∞ marks a
+    /// point light: no MIS).
+    pub pdf: f64,
+    /// Whether the light is a point (delta) light.
+    pub delta: bool,
+}
+
+/// The EDF of an IES file, compressed for rendering: level 4, e(L2) ≤ 1 %.
+///
+/// # Errors
+/// Unreadable files or SPDs.
+pub fn edf_from_ies(
+    path: &Path,
+    spd: &str,
+    grid: WavelengthGrid,
+) -> Result<Compressed<Vec<f64>>, String> {
+    let b = crate::quantity::edf::build_from_ies(path, spd, 4, grid, 0)?;
+    let settings = crate::quantity::directional::Settings {
+        eps: vec![1.0],
+        adaptive: false,
+        mode: crate::wavelet::nested::ThresholdMode::Generic,
+    };
+    Ok(crate::quantity::pipeline::compress_to(
+        &b.table,
+        &b.transformed,
+        &settings,
+        Some(b.plan),
+        crate::quantity::pipeline::CompressionTarget::ErrorL2Percent(1.0),
+    ))
+}
+
+/// The luminaire frame → world rotation: the photometric nadir (−z) points down the world's
+/// −y, C0 along +x and C90 along −z; then `rotation_deg` about x, y and z, in that order.
+#[must_use]
+pub fn luminaire_frame(rotation_deg: [f64; 3]) -> DMat3 {
+    let base = DMat3::from_cols(DVec3::X, DVec3::NEG_Z, DVec3::Y);
+    let r = DMat3::from_rotation_z(rotation_deg[2].to_radians())
+        * DMat3::from_rotation_y(rotation_deg[1].to_radians())
+        * DMat3::from_rotation_x(rotation_deg[0].to_radians());
+    r * base
+}
+
+fn luminance_of(values: &[f64], grid: WavelengthGrid) -> f64 {
+    crate::sampling::luminance(values, Some(grid))
+        .first()
+        .copied()
+        .unwrap_or(0.0)
+}
+
+/// What a scene is built from, besides the file: materials supplied in memory by name (the
+/// GUI's preview uses this to render a BRDF it is editing).
+#[derive(Default)]
+pub struct Overrides {
+    /// Materials by name, replacing the scene's.
+    pub materials: BTreeMap<String, Arc<MaterialModel>>,
+    /// Luminaire EDFs by light index, replacing the scene's IES or asset.
+    pub edfs: BTreeMap<usize, (Arc<Compressed<Vec<f64>>>, WavelengthGrid)>,
+}
+
+impl RenderScene {
+    /// Reads and builds a scene file.
+    ///
+    /// # Errors
+    /// See [`RenderError`].
+    pub fn load(path: &Path) -> Result<RenderScene, RenderError> {
+        let loaded = scene::read(path, &Limits::default())?;
+        RenderScene::build(&loaded, &Overrides::default())
+    }
+
+    /// Builds a loaded scene.
+    ///
+    /// # Errors
+    /// See [`RenderError`].
+    pub fn build(loaded: &LoadedScene, over: &Overrides) -> Result<RenderScene, RenderError> {
+        let t0 = std::time::Instant::now();
+        let s = &loaded.scene;
+        let file = loaded.path.display().to_string();
+        let err = |field: String, message: String| RenderError::Field {
+            path: file.clone(),
+            field,
+            message,
+        };
+        let grid = WavelengthGrid::parse(&s.render.grid)
+            .map_err(|e| err("render.grid".into(), e.to_string()))?;
+        let limits = Limits::default();
+        let spectrum = |field: &str, r: &SpectrumRef| -> Result<Vec<f64>, RenderError> {
+            match r {
+                SpectrumRef::Constant(c) => Ok(vec![*c; grid.len]),
+                SpectrumRef::Spec(spec) => {
+                    let resolved = if spec.starts_with("cc:") || spec.starts_with("cie:") {
+                        spec.clone()
+                    } else {
+                        loaded.resolve(spec).display().to_string()
+                    };
+                    crate::quantity::spectrum::load_spectrum(&resolved, grid, &limits)
+                        .map(|(_, sp)| sp.values)
+                        .map_err(|e| err(field.into(), e.to_string()))
+                }
+            }
+        };
+        // Materials, only those used, in first-use order.
+        let mut materials: Vec<Arc<MaterialModel>> = Vec::new();
+        let mut material_names: Vec<String> = Vec::new();
+        let mut assets: BTreeMap<String, (Arc<Compressed<Vec<f64>>>, WavelengthGrid)> =
+            BTreeMap::new();
+        let mut shape_material = Vec::new();
+        let mut prims: Vec<Primitive> = Vec::new();
+        let mut shape_interior = Vec::new();
+        for (si, shape) in s.shapes.iter().enumerate() {
+            let (name, interior) = match shape {
+                Shape::Sphere {
+                    material, interior, ..
+                } => (material, *interior),
+                Shape::Quad { material, .. }
+                | Shape::Box { material, .. }
+                | Shape::Obj { material, .. } => (material, None),
+            };
+            let idx = match material_names.iter().position(|n| n == name) {
+                Some(i) => i,
+                None => {
+                    let field = format!("materials.{name}");
+                    let m = if let Some(m) = over.materials.get(name) {
+                        m.clone()
+                    } else {
+                        let def = s
+                            .materials
+                            .get(name)
+                            .ok_or_else(|| err(field.clone(), "no such material".into()))?;
+                        Arc::new(match def {
+                            Material::Lambertian { reflectance } => {
+                                MaterialModel::lambertian(spectrum(&field, reflectance)?)
+                            }
+                            Material::Dielectric { ior } => MaterialModel::Dielectric {
+                                ior: spectrum(&field, ior)?,
+                            },
+                            Material::Analytic { spec } => MaterialModel::analytic(
+                                crate::brdf::AnalyticBrdf::parse(spec, grid)
+                                    .map_err(|e| err(field.clone(), e.to_string()))?,
+                            ),
+                            Material::Asset { path } => {
+                                let p = loaded.resolve(path);
+                                let key = p.display().to_string();
+                                let (c, g) = match assets.get(&key) {
+                                    Some(c) => c.clone(),
+                                    None => {
+                                        let (h, a) = crate::io::asset::read(
+                                            &p,
+                                            crate::io::asset::DEFAULT_MAX_ASSET_BYTES,
+                                        )
+                                        .map_err(|e| err(field.clone(), e.to_string()))?;
+                                        let crate::io::asset::Asset::Spectral(c) = a else {
+                                            return Err(err(
+                                                field,
+                                                format!("{key}: not a spectral BRDF asset"),
+                                            ));
+                                        };
+                                        if c.meshes.len() != 2 {
+                                            return Err(err(
+                                                field,
+                                                format!(
+                                                    "{key}: a BRDF has two directional spaces, this asset has {}",
+                                                    c.meshes.len()
+                                                ),
+                                            ));
+                                        }
+                                        let c = (Arc::new(c), h.grid.unwrap_or(grid));
+                                        assets.insert(key, c.clone());
+                                        c
+                                    }
+                                };
+                                MaterialModel::compressed(c, g)
+                            }
+                        })
+                    };
+                    materials.push(m);
+                    material_names.push(name.clone());
+                    materials.len() - 1
+                }
+            };
+            shape_material.push(idx);
+            shape_interior.push(interior);
+            let tri = |v: [DVec3; 3]| Primitive::Triangle { v, shape: si };
+            match shape {
+                Shape::Sphere { center, radius, .. } => prims.push(Primitive::Sphere {
+                    center: DVec3::from(*center),
+                    radius: *radius,
+                    shape: si,
+                }),
+                Shape::Quad {
+                    corner,
+                    edge_u,
+                    edge_v,
+                    ..
+                } => prims.extend(
+                    quad_triangles(
+                        DVec3::from(*corner),
+                        DVec3::from(*edge_u),
+                        DVec3::from(*edge_v),
+                    )
+                    .map(tri),
+                ),
+                Shape::Box { min, max, .. } => prims.extend(
+                    box_triangles(DVec3::from(*min), DVec3::from(*max))
+                        .into_iter()
+                        .map(tri),
+                ),
+                Shape::Obj {
+                    path,
+                    scale,
+                    translate,
+                    ..
+                } => {
+                    let tris = scene::load_obj(&loaded.resolve(path), *scale, *translate)?;
+                    prims.extend(
+                        tris.into_iter()
+                            .map(|t| tri([t[0].into(), t[1].into(), t[2].into()])),
+                    );
+                }
+            }
+        }
+        let bvh = Bvh::build(prims);
+        // Media enclosed by shapes.
+        let mut media = Vec::new();
+        let mut media_index: BTreeMap<usize, usize> = BTreeMap::new();
+        for interior in shape_interior.iter_mut() {
+            if let Some(i) = *interior {
+                let next = media.len();
+                let k = *media_index.entry(i).or_insert(next);
+                if k == next {
+                    let m = &s.media[i];
+                    let phase = if m.phase.ends_with(".wvr") {
+                        return Err(err(
+                            format!("media[{i}].phase"),
+                            "compressed phase-function assets are not rendered yet; use an analytic or Mie specification".into(),
+                        ));
+                    } else {
+                        PhaseFunction::parse(&m.phase)
+                            .map_err(|e| err(format!("media[{i}].phase"), e.to_string()))?
+                    };
+                    media.push(MediumModel {
+                        sigma_a: m.sigma_a,
+                        sigma_s: m.sigma_s,
+                        phase,
+                    });
+                }
+                *interior = Some(k);
+            }
+        }
+        // Lights.
+        let mut lights = Vec::new();
+        let mut shape_light = vec![None; s.shapes.len()];
+        let mut power = Vec::new();
+        for (li, l) in s.lights.iter().enumerate() {
+            let field = format!("lights[{li}]");
+            match l {
+                Light::Area { shape, spd, scale } => {
+                    let sp = crate::quantity::edf::SpdChoice::parse(spd)
+                        .spectrum(grid)
+                        .map_err(|e| err(field.clone(), e))?;
+                    let radiance: Vec<f64> = sp.values.iter().map(|v| v * scale).collect();
+                    let mut ps = Vec::new();
+                    let mut cdf = Vec::new();
+                    let mut area = 0.0;
+                    for (pi, p) in bvh.primitives().iter().enumerate() {
+                        if p.shape() == *shape {
+                            area += p.area();
+                            ps.push(pi);
+                            cdf.push(area);
+                        }
+                    }
+                    if area <= 0.0 {
+                        return Err(err(field, "the emitting shape has no area".into()));
+                    }
+                    power.push(std::f64::consts::PI * area * luminance_of(&radiance, grid));
+                    shape_light[*shape] = Some(lights.len());
+                    lights.push(LightModel::Area {
+                        shape: *shape,
+                        prims: ps,
+                        cdf,
+                        area,
+                        radiance,
+                    });
+                }
+                Light::Luminaire {
+                    ies,
+                    asset,
+                    spd,
+                    position,
+                    rotation_deg,
+                    scale,
+                } => {
+                    let (edf, g) = if let Some(e) = over.edfs.get(&li) {
+                        e.clone()
+                    } else if let Some(a) = asset {
+                        let p = loaded.resolve(a);
+                        let (h, a) =
+                            crate::io::asset::read(&p, crate::io::asset::DEFAULT_MAX_ASSET_BYTES)
+                                .map_err(|e| err(field.clone(), e.to_string()))?;
+                        let crate::io::asset::Asset::Spectral(c) = a else {
+                            return Err(err(field, "not a spectral EDF asset".into()));
+                        };
+                        (Arc::new(c), h.grid.unwrap_or(grid))
+                    } else if let Some(f) = ies {
+                        let p = loaded.resolve(f);
+                        let c = edf_from_ies(&p, spd, grid).map_err(|e| err(field.clone(), e))?;
+                        (Arc::new(c), grid)
+                    } else {
+                        return Err(err(field, "a luminaire needs `ies` or `asset`".into()));
+                    };
+                    if edf.meshes.len() != 1 {
+                        return Err(err(field, "an EDF has one directional space".into()));
+                    }
+                    let tree = edf_tree(&edf, g, edf.meshes[0].level, 0.05);
+                    power.push(tree.total() * scale);
+                    lights.push(LightModel::Luminaire {
+                        position: DVec3::from(*position),
+                        to_world: luminaire_frame(*rotation_deg),
+                        edf,
+                        grid: g,
+                        tree,
+                        scale: *scale,
+                    });
+                }
+            }
+        }
+        let total: f64 = power.iter().sum();
+        let light_pmf = if total > 0.0 {
+            power.iter().map(|p| p / total).collect()
+        } else {
+            vec![1.0 / power.len().max(1) as f64; power.len()]
+        };
+        let c = &s.camera;
+        let camera = CameraModel::new(
+            c.position.into(),
+            c.look_at.into(),
+            c.up.into(),
+            c.fov_deg,
+            s.render.width,
+            s.render.height,
+        );
+        Ok(RenderScene {
+            bvh,
+            materials,
+            material_names,
+            shape_material,
+            shape_light,
+            shape_interior,
+            lights,
+            light_pmf,
+            media,
+            camera,
+            grid,
+            spp: s.render.spp,
+            max_depth: s.render.max_depth,
+            build_seconds: t0.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// The closest hit along a ray (t > ε).
+    #[must_use]
+    pub fn intersect(&self, ray: &Ray, t_max: f64) -> Option<Hit> {
+        self.bvh.intersect(ray, 1e-7, t_max)
+    }
+
+    /// Whether the segment from `p` to `q` is blocked.
+    #[must_use]
+    pub fn occluded(&self, p: DVec3, q: DVec3) -> bool {
+        let d = q - p;
+        let dist = d.length();
+        if dist <= 0.0 {
+            return false;
+        }
+        self.bvh
+            .occluded(&Ray { o: p, d: d / dist }, 1e-7, dist * (1.0 - 1e-6))
+    }
+
+    /// Picks a light by power: index and probability.
+    #[must_use]
+    pub fn pick_light(&self, u: f64) -> Option<(usize, f64)> {
+        let mut acc = 0.0;
+        for (i, p) in self.light_pmf.iter().enumerate() {
+            acc += p;
+            if u < acc || i + 1 == self.light_pmf.len() {
+                return (*p > 0.0).then_some((i, *p));
+            }
+        }
+        None
+    }
+
+    /// A point on area light `li` (uniform by area) seen from `p`; None for luminaires.
+    fn sample_area(&self, li: usize, u: [f64; 3]) -> Option<(DVec3, DVec3, f64)> {
+        let LightModel::Area {
+            prims, cdf, area, ..
+        } = &self.lights[li]
+        else {
+            return None;
+        };
+        let target = u[0] * area;
+        let k = cdf.partition_point(|c| *c < target).min(prims.len() - 1);
+        let Primitive::Triangle { v, .. } = self.bvh.primitives()[prims[k]] else {
+            // Spherical emitters: uniform on the sphere.
+            let Primitive::Sphere { center, radius, .. } = self.bvh.primitives()[prims[k]] else {
+                return None;
+            };
+            let d =
+                crate::sampling::sample_uniform(crate::wavelet::octa::Domain::Sphere, [u[1], u[2]]);
+            return Some((center + d * radius, d, 1.0 / area));
+        };
+        let su = u[1].sqrt();
+        let (b0, b1) = (1.0 - su, u[2] * su);
+        let p = v[0] * b0 + v[1] * b1 + v[2] * (1.0 - b0 - b1);
+        let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
+        Some((p, n, 1.0 / area))
+    }
+
+    /// Samples a light for next-event estimation from `p`; `le` receives the emitted radiance
+    /// (area) or intensity / distance² (luminaire) at the sampled wavelengths, unoccluded.
+    pub fn sample_light(
+        &self,
+        p: DVec3,
+        u: [f64; 4],
+        w: &super::spectral::Wavelengths,
+        le: &mut [f64],
+        scratch: &mut [Option<crate::quantity::directional::EvalScratch>],
+        full: &mut Vec<f64>,
+    ) -> Option<LightSample> {
+        let (li, pl) = self.pick_light(u[0])?;
+        match &self.lights[li] {
+            LightModel::Area { radiance, .. } => {
+                let (q, n, pa) = self.sample_area(li, [u[1], u[2], u[3]])?;
+                let d = q - p;
+                let dist = d.length();
+                if dist <= 1e-9 {
+                    return None;
+                }
+                let wi = d / dist;
+                let cos_l = -n.dot(wi);
+                if cos_l <= 0.0 {
+                    return None; // the back of a one-sided emitter
+                }
+                super::spectral::SpectralSampler::lookup(radiance, w, le);
+                Some(LightSample {
+                    p: q,
+                    wi,
+                    dist,
+                    pdf: pl * pa * dist * dist / cos_l,
+                    delta: false,
+                })
+            }
+            LightModel::Luminaire {
+                position,
+                to_world,
+                edf,
+                grid,
+                scale,
+                ..
+            } => {
+                let d = *position - p;
+                let dist = d.length();
+                if dist <= 1e-9 {
+                    return None;
+                }
+                let wi = d / dist;
+                // Emission direction (luminaire → point) in the luminaire frame.
+                let local = to_world.transpose() * (-wi);
+                full.resize(grid.len, 0.0);
+                let sc = scratch[li].get_or_insert_with(|| edf.scratch());
+                edf.eval_with_scratch(&[local], full, sc);
+                let g = *grid;
+                let k = scale / (dist * dist);
+                for j in 0..w.lambda.len() {
+                    let x = ((w.lambda[j] - g.start_nm) / g.step_nm).clamp(0.0, (g.len - 1) as f64);
+                    let i = (x.floor() as usize).min(g.len.saturating_sub(2));
+                    let t = x - i as f64;
+                    le[j] = k * if g.len == 1 {
+                        full[0]
+                    } else {
+                        full[i] * (1.0 - t) + full[i + 1] * t
+                    };
+                }
+                Some(LightSample {
+                    p: *position,
+                    wi,
+                    dist,
+                    pdf: pl,
+                    delta: true,
+                })
+            }
+        }
+    }
+
+    /// Density (per solid angle at `p`, including the light choice) with which
+    /// [`RenderScene::sample_light`] would have chosen the point `q` with normal `n` on area
+    /// light `li`.
+    #[must_use]
+    pub fn light_pdf(&self, li: usize, p: DVec3, q: DVec3, n: DVec3) -> f64 {
+        let LightModel::Area { area, .. } = &self.lights[li] else {
+            return 0.0;
+        };
+        let d = q - p;
+        let dist2 = d.length_squared();
+        let cos_l = -n.dot(d / dist2.sqrt());
+        if cos_l <= 0.0 {
+            return 0.0;
+        }
+        self.light_pmf[li] / area * dist2 / cos_l
+    }
+
+    /// Emitted radiance of area light `li` at the sampled wavelengths, seen along `wo`
+    /// (pointing away from the light) at a point with geometric normal `n`.
+    pub fn area_radiance(
+        &self,
+        li: usize,
+        n: DVec3,
+        wo: DVec3,
+        w: &super::spectral::Wavelengths,
+        out: &mut [f64],
+    ) -> bool {
+        match &self.lights[li] {
+            LightModel::Area { radiance, .. } if n.dot(wo) > 0.0 => {
+                super::spectral::SpectralSampler::lookup(radiance, w, out);
+                true
+            }
+            _ => false,
+        }
+    }
+}
