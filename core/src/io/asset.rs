@@ -27,11 +27,11 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use crate::quantity::directional::{Compressed, CompressedRoot, QuantityKind, Settings, Stats};
+use crate::quantity::directional::{Compressed, QuantityKind, Settings, Stats};
 use crate::spectrum::WavelengthGrid;
 use crate::wavelet::Planner;
 use crate::wavelet::dwt::{Mode, Plan};
-use crate::wavelet::nested::{Compressible, SparseSpectrum, SparseSphere};
+use crate::wavelet::nested::{Compressible, FlatTree, SparseSpectrum, SparseSphere};
 use crate::wavelet::octa::Domain;
 use crate::wavelet::sphere::SphereMesh;
 
@@ -310,6 +310,130 @@ impl<K: Encode> Encode for SparseSphere<K> {
     }
 }
 
+/// Appends set `set` of space `depth` of a flat tree and everything inside it, in the payload
+/// layout of the module doc (the same bytes as [`Encode`] of the nested form).
+fn encode_flat(t: &FlatTree, spectral: bool, depth: usize, set: u32, out: &mut Vec<u8>) {
+    let space = t.space(depth);
+    out.extend_from_slice(&(space.kept_in(set) as u32).to_le_bytes());
+    for (i, n) in space.iter(set) {
+        out.extend_from_slice(&i.to_le_bytes());
+        if depth + 1 < t.depth() {
+            encode_flat(t, spectral, depth + 1, n, out);
+        } else {
+            let (index, value) = t.leaf(n);
+            if spectral {
+                out.extend_from_slice(&(index.len() as u16).to_le_bytes());
+                for (i, v) in index.iter().zip(value) {
+                    out.extend_from_slice(&i.to_le_bytes());
+                    out.extend_from_slice(&(*v as f32).to_le_bytes());
+                }
+            } else {
+                out.extend_from_slice(&(value[0] as f32).to_le_bytes());
+            }
+        }
+    }
+}
+
+/// Decodes a directional payload straight into a flat tree: `lens` are the coefficient counts
+/// of the directional spaces (outer first), `spectral_len` that of the 1D transform (None for
+/// monochrome). Validates every count and index as the nested [`Encode::decode`] does, with
+/// the same messages.
+fn decode_flat(
+    r: &mut Cursor<'_>,
+    lens: &[usize],
+    spectral_len: Option<usize>,
+) -> Result<FlatTree, String> {
+    let mut t = FlatTree::with_spaces(lens);
+    // Every leaf value takes at least 4 payload bytes: an upper bound, within the file size.
+    t.reserve_leaf_values(r.remaining() / if spectral_len.is_some() { 6 } else { 4 });
+    decode_flat_node(r, &mut t, lens, 0, spectral_len)?;
+    Ok(t)
+}
+
+fn decode_flat_node(
+    r: &mut Cursor<'_>,
+    t: &mut FlatTree,
+    lens: &[usize],
+    depth: usize,
+    spectral_len: Option<usize>,
+) -> Result<(), String> {
+    let len = lens[depth];
+    let n = r.u32()? as usize;
+    // Every item needs at least 4 index bytes and 2 bytes of inner node.
+    if n > len || n.saturating_mul(6) > r.remaining() {
+        return Err(format!(
+            "directional node declares {n} coefficients (at most {len}, and the payload holds {} more bytes)",
+            r.remaining()
+        ));
+    }
+    let set = t.open_set(depth);
+    let mut last: Option<u32> = None;
+    for _ in 0..n {
+        let i = r.u32()?;
+        if i as usize >= len || last.is_some_and(|l| i <= l) {
+            return Err(format!(
+                "directional coefficient index {i} out of order or range (count {len})"
+            ));
+        }
+        last = Some(i);
+        t.mark(depth, set, i);
+        if depth + 1 < lens.len() {
+            decode_flat_node(r, t, lens, depth + 1, spectral_len)?;
+        } else {
+            match spectral_len {
+                Some(len) => decode_flat_spectrum(r, t, len)?,
+                None => {
+                    let v = r.f32()?;
+                    t.push_leaf([(0, f64::from(v))]);
+                }
+            }
+        }
+    }
+    t.close_set(depth, set);
+    Ok(())
+}
+
+/// One sparse spectrum into a flat tree's leaves: the records are checked in one branch-free
+/// pass and copied in a second; only a bad record sends it to the exact error message of
+/// [`SparseSpectrum::decode`].
+fn decode_flat_spectrum(r: &mut Cursor<'_>, t: &mut FlatTree, len: usize) -> Result<(), String> {
+    let start = r.pos;
+    let n = r.u16()? as usize;
+    if n > len || n * 6 > r.remaining() {
+        return Err(format!(
+            "spectrum declares {n} coefficients (at most {len}, and the payload holds {} more bytes)",
+            r.remaining()
+        ));
+    }
+    let block = r.take(6 * n)?;
+    let record = |rec: &[u8]| {
+        (
+            u16::from_le_bytes([rec[0], rec[1]]),
+            f32::from_le_bytes([rec[2], rec[3], rec[4], rec[5]]),
+        )
+    };
+    let mut ok = true;
+    let mut next_min = 0usize;
+    for rec in block.chunks_exact(6) {
+        let (i, v) = record(rec);
+        ok &= (i as usize >= next_min) & ((i as usize) < len) & v.is_finite();
+        next_min = i as usize + 1;
+    }
+    if !ok {
+        // The nested decoder names the first bad record.
+        let mut again = Cursor {
+            bytes: r.bytes,
+            pos: start,
+        };
+        return SparseSpectrum::decode(&mut again, &[len]).map(|_| ());
+    }
+    t.push_leaf(block.chunks_exact(6).map(|rec| {
+        let (i, v) = record(rec);
+        (i, f64::from(v))
+    }));
+    Ok(())
+}
+
 fn kind_name(k: QuantityKind) -> &'static str {
     match k {
         QuantityKind::Edf => "edf",
@@ -376,11 +500,8 @@ where
         stats: Some(c.stats.clone()),
         metadata,
     };
-    let mut payload = Vec::new();
-    match &c.root {
-        CompressedRoot::One(r) => r.encode(&mut payload),
-        CompressedRoot::Two(r) => r.encode(&mut payload),
-    }
+    let mut payload = Vec::with_capacity(c.stats.bytes + 64);
+    encode_flat(&c.root, c.plan.is_some(), 0, 0, &mut payload);
     assemble(&header, &payload)
 }
 
@@ -579,61 +700,33 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
         mode: crate::wavelet::nested::ThresholdMode::Generic,
     });
     let stats = header.stats.clone().unwrap_or_default();
-    let mut lens: Vec<usize> = meshes.iter().map(|m| m.len()).collect();
-    let finish = |cur: &Cursor<'_>| {
-        if cur.remaining() != 0 {
-            return Err(bad(format!("payload has {} unread bytes", cur.remaining())));
-        }
-        Ok(())
-    };
+    let lens: Vec<usize> = meshes.iter().map(|m| m.len()).collect();
+    let root = decode_flat(&mut cur, &lens, plan.as_ref().map(|p| p.coeff_len()))
+        .map_err(|m| bad(format!("payload: {m}")))?;
+    if cur.remaining() != 0 {
+        return Err(bad(format!("payload has {} unread bytes", cur.remaining())));
+    }
     Ok(match plan {
-        Some(plan) => {
-            lens.push(plan.coeff_len());
-            let root = if want_spaces == 1 {
-                CompressedRoot::One(
-                    SparseSphere::<SparseSpectrum>::decode(&mut cur, &lens)
-                        .map_err(|m| bad(format!("payload: {m}")))?,
-                )
-            } else {
-                CompressedRoot::Two(
-                    SparseSphere::<SparseSphere<SparseSpectrum>>::decode(&mut cur, &lens)
-                        .map_err(|m| bad(format!("payload: {m}")))?,
-                )
-            };
-            finish(&cur)?;
-            Asset::Spectral(Compressed {
-                kind,
-                meshes,
-                plan: Some(plan),
-                root,
-                scale: header.scale,
-                settings,
-                stats,
-            })
-        }
-        None => {
-            let root = if want_spaces == 1 {
-                CompressedRoot::One(
-                    SparseSphere::<f64>::decode(&mut cur, &lens)
-                        .map_err(|m| bad(format!("payload: {m}")))?,
-                )
-            } else {
-                CompressedRoot::Two(
-                    SparseSphere::<SparseSphere<f64>>::decode(&mut cur, &lens)
-                        .map_err(|m| bad(format!("payload: {m}")))?,
-                )
-            };
-            finish(&cur)?;
-            Asset::Mono(Compressed {
-                kind,
-                meshes,
-                plan: None,
-                root,
-                scale: header.scale,
-                settings,
-                stats,
-            })
-        }
+        Some(plan) => Asset::Spectral(Compressed {
+            kind,
+            meshes,
+            plan: Some(plan),
+            root,
+            scale: header.scale,
+            settings,
+            stats,
+            value: std::marker::PhantomData,
+        }),
+        None => Asset::Mono(Compressed {
+            kind,
+            meshes,
+            plan: None,
+            root,
+            scale: header.scale,
+            settings,
+            stats,
+            value: std::marker::PhantomData,
+        }),
     })
 }
 

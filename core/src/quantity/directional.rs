@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use crate::wavelet::compress::ErrorSums;
 use crate::wavelet::dwt::Plan;
 use crate::wavelet::nested::{
-    Compressible, ScaleHistogram, SparseSphere, ThresholdMode, compress_quantity,
+    Compressible, FlatTree, ScaleHistogram, SparseSphere, ThresholdMode, compress_quantity,
     critical_histogram,
 };
 use crate::wavelet::octa::SphericalTriangle;
@@ -163,23 +163,17 @@ pub struct Compressed<S: Compressible> {
     pub meshes: Vec<Arc<SphereMesh>>,
     /// The spectral transform (None for monochrome).
     pub plan: Option<Arc<Plan>>,
-    /// Kept coefficients (outer sparse sphere).
-    pub root: CompressedRoot<S>,
+    /// Kept coefficients, flattened for evaluation (one [`crate::wavelet::nested::RankSets`]
+    /// per directional space, outer first, then the innermost values).
+    pub root: FlatTree,
     /// Global scale that keeps a BRDF's albedo within the input's (1 otherwise).
     pub scale: f64,
     /// The settings used.
     pub settings: Settings,
     /// Statistics.
     pub stats: Stats,
-}
-
-/// The root sparse structure for one or two directional spaces.
-#[derive(Clone, Debug)]
-pub enum CompressedRoot<S: Compressible> {
-    /// One directional space.
-    One(SparseSphere<S::Sparse>),
-    /// Two directional spaces.
-    Two(SparseSphere<SparseSphere<S::Sparse>>),
+    /// The innermost value type (spectrum or scalar).
+    pub(crate) value: std::marker::PhantomData<S>,
 }
 
 /// Scratch for evaluations (reused across calls; no allocation on the hot path).
@@ -222,26 +216,14 @@ impl<S: Compressible> Compressed<S> {
         let Some(n0) = self.meshes[0].path_weights(dirs[0], p0) else {
             return false;
         };
-        match &self.root {
-            CompressedRoot::One(root) => {
-                <SphereCoeffs<S> as Compressible>::accumulate(
-                    root,
-                    self.scale,
-                    &[&p0[..n0]],
-                    &mut s.acc,
-                );
-            }
-            CompressedRoot::Two(root) => {
-                let Some(n1) = self.meshes[1].path_weights(dirs[1], p1) else {
-                    return false;
-                };
-                <SphereCoeffs<SphereCoeffs<S>> as Compressible>::accumulate(
-                    root,
-                    self.scale,
-                    &[&p0[..n0], &p1[..n1]],
-                    &mut s.acc,
-                );
-            }
+        if self.root.depth() == 1 {
+            self.root.accumulate(self.scale, &[&p0[..n0]], &mut s.acc);
+        } else {
+            let Some(n1) = self.meshes[1].path_weights(dirs[1], p1) else {
+                return false;
+            };
+            self.root
+                .accumulate(self.scale, &[&p0[..n0], &p1[..n1]], &mut s.acc);
         }
         true
     }
@@ -306,34 +288,30 @@ impl<S: Compressible> Compressed<S> {
         let m = self.value_len();
         let clen = self.plan.as_ref().map_or(1, |p| p.coeff_len());
         // Dense coefficient functions (in the spectral coefficient space) of the last sphere.
-        let (mesh, dense): (&SphereMesh, Vec<Vec<f64>>) = match &self.root {
-            CompressedRoot::One(root) => {
-                let mut d = vec![vec![0.0; clen]; self.meshes[0].len()];
-                for (i, k) in &root.items {
-                    let mut acc = vec![0.0; clen];
-                    S::accumulate(k, scale, &[], &mut acc);
-                    d[*i as usize] = acc;
-                }
-                (&self.meshes[0], d)
+        let root = &self.root;
+        let (mesh, dense): (&SphereMesh, Vec<Vec<f64>>) = if root.depth() == 1 {
+            let mut d = vec![vec![0.0; clen]; self.meshes[0].len()];
+            for (i, n) in root.space(0).iter(0) {
+                root.add_leaf(n, scale, &mut d[i as usize]);
             }
-            CompressedRoot::Two(root) => {
-                let mut p = [PathWeight {
-                    index: 0,
-                    weight: 0.0,
-                }; 64];
-                let n = outer
-                    .and_then(|w| self.meshes[0].path_weights(w, &mut p))
-                    .unwrap_or(0);
-                let mut d = vec![vec![0.0; clen]; self.meshes[1].len()];
-                for pw in &p[..n] {
-                    if let Some(inner) = root.get(pw.index) {
-                        for (i, k) in &inner.items {
-                            S::accumulate(k, scale * pw.weight, &[], &mut d[*i as usize]);
-                        }
+            (&self.meshes[0], d)
+        } else {
+            let mut p = [PathWeight {
+                index: 0,
+                weight: 0.0,
+            }; 64];
+            let n = outer
+                .and_then(|w| self.meshes[0].path_weights(w, &mut p))
+                .unwrap_or(0);
+            let mut d = vec![vec![0.0; clen]; self.meshes[1].len()];
+            for pw in &p[..n] {
+                if let Some(o) = root.space(0).find(0, pw.index) {
+                    for (i, leaf) in root.space(1).iter(o) {
+                        root.add_leaf(leaf, scale * pw.weight, &mut d[i as usize]);
                     }
                 }
-                (&self.meshes[1], d)
             }
+            (&self.meshes[1], d)
         };
         let leaves = mesh.synthesize(&dense);
         let mut out = vec![0.0; leaves.len() * m];
@@ -375,37 +353,37 @@ pub fn compress_table<S: Compressible + Samples>(
     plan: Option<Arc<Plan>>,
 ) -> Compressed<S> {
     let t0 = Instant::now();
-    let root = match transformed {
-        Transformed::One(q) => CompressedRoot::One(
-            compress_quantity(
+    let (root, kept, bytes) = match transformed {
+        Transformed::One(q) => {
+            let r = compress_quantity(
                 q,
                 &settings.eps,
                 settings.adaptive,
                 settings.mode,
                 plan.clone(),
             )
-            .unwrap_or_else(|| SparseSphere::from_items(q.coeffs.len(), Vec::new())),
-        ),
-        Transformed::Two(q) => CompressedRoot::Two(
-            compress_quantity(
+            .unwrap_or_else(|| SparseSphere::from_items(q.coeffs.len(), Vec::new()));
+            (
+                FlatTree::new::<SphereCoeffs<S>>(&r),
+                <SphereCoeffs<S> as Compressible>::kept_scalars(&r),
+                <SphereCoeffs<S> as Compressible>::stored_bytes(&r),
+            )
+        }
+        Transformed::Two(q) => {
+            let r = compress_quantity(
                 q,
                 &settings.eps,
                 settings.adaptive,
                 settings.mode,
                 plan.clone(),
             )
-            .unwrap_or_else(|| SparseSphere::from_items(q.coeffs.len(), Vec::new())),
-        ),
-    };
-    let (kept, bytes) = match &root {
-        CompressedRoot::One(r) => (
-            <SphereCoeffs<S> as Compressible>::kept_scalars(r),
-            <SphereCoeffs<S> as Compressible>::stored_bytes(r),
-        ),
-        CompressedRoot::Two(r) => (
-            <SphereCoeffs<SphereCoeffs<S>> as Compressible>::kept_scalars(r),
-            <SphereCoeffs<SphereCoeffs<S>> as Compressible>::stored_bytes(r),
-        ),
+            .unwrap_or_else(|| SparseSphere::from_items(q.coeffs.len(), Vec::new()));
+            (
+                FlatTree::new::<SphereCoeffs<SphereCoeffs<S>>>(&r),
+                <SphereCoeffs<SphereCoeffs<S>> as Compressible>::kept_scalars(&r),
+                <SphereCoeffs<SphereCoeffs<S>> as Compressible>::stored_bytes(&r),
+            )
+        }
     };
     let values = table.leaves.first().map_or(1, |v| v.samples().len());
     let initial = table.leaves.len() * values;
@@ -423,6 +401,7 @@ pub fn compress_table<S: Compressible + Samples>(
             ratio: initial as f64 / kept.max(1) as f64,
             ..Stats::default()
         },
+        value: std::marker::PhantomData,
     };
     c.stats.rate_percent = 100.0 * (1.0 - 1.0 / c.stats.ratio);
     let recon = reconstruct_all(&c);
@@ -801,5 +780,149 @@ mod error_map_tests {
             "{global} vs {}",
             lossy.stats.e_l2_percent
         );
+    }
+}
+
+#[cfg(test)]
+mod flat_tests {
+    use super::*;
+    use crate::wavelet::octa::Domain;
+    use crate::wavelet::{Mode, Planner};
+    use rand::{RngExt, SeedableRng};
+
+    fn random_dir(rng: &mut rand_pcg::Pcg64) -> DVec3 {
+        DVec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        )
+    }
+
+    /// A table of seeded random values (a smooth part plus noise, so that thresholds keep a
+    /// mixture of dense and sparse nodes).
+    fn random_table<S: Compressible>(
+        kind: QuantityKind,
+        meshes: Vec<Arc<SphereMesh>>,
+        rng: &mut rand_pcg::Pcg64,
+        value: impl Fn(&mut rand_pcg::Pcg64, f64) -> S,
+    ) -> Tabulated<S> {
+        let n: usize = meshes.iter().map(|m| m.len()).product();
+        let leaves = (0..n)
+            .map(|i| {
+                let smooth = 1.0 + (i as f64 * 0.37).sin();
+                value(rng, smooth)
+            })
+            .collect();
+        Tabulated {
+            kind,
+            meshes,
+            leaves,
+        }
+    }
+
+    /// The nested form's evaluation (the reference): path weights, the generic
+    /// [`Compressible::accumulate`], one synthesis, the clamp.
+    fn eval_nested<Q: Compressible>(
+        sparse: &Q::Sparse,
+        c: &Compressed<impl Compressible>,
+        dirs: &[DVec3; 2],
+        acc: &mut [f64],
+    ) -> Option<Vec<f64>> {
+        let mut p = [[PathWeight {
+            index: 0,
+            weight: 0.0,
+        }; 64]; 2];
+        let mut paths: Vec<&[PathWeight]> = Vec::new();
+        for ((m, d), p) in c.meshes.iter().zip(dirs).zip(&mut p) {
+            let n = m.path_weights(*d, p)?;
+            paths.push(&p[..n]);
+        }
+        acc.fill(0.0);
+        Q::accumulate(sparse, c.scale, &paths, acc);
+        let mut out = match &c.plan {
+            Some(plan) => plan.synthesize(acc),
+            None => vec![acc[0]],
+        };
+        out.iter_mut().for_each(|v| *v = v.max(0.0));
+        Some(out)
+    }
+
+    /// The flat form sums exactly what the nested form sums: bitwise equal accumulators and
+    /// evaluations at seeded random directions (inside and outside the domain), for one and
+    /// two spaces, spectral and monochrome, lossless and lossy.
+    fn check<S: Compressible + Samples>(t: &Tabulated<S>, plan: Option<Arc<Plan>>, seed: u64) {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let q = transform(t);
+        for eps in [0.0, 0.05, 0.3] {
+            let settings = Settings {
+                eps: vec![eps; t.meshes.len() + usize::from(plan.is_some())],
+                adaptive: true,
+                mode: ThresholdMode::Generic,
+            };
+            let c = compress_table(t, &q, &settings, plan.clone());
+            let mut sc = c.scratch();
+            let mut got = vec![f64::NAN; c.value_len()];
+            let mut acc = vec![f64::NAN; sc.acc.len()];
+            let (a, m) = (settings.adaptive, settings.mode);
+            let one = match &q {
+                Transformed::One(q) => compress_quantity(q, &settings.eps, a, m, plan.clone()),
+                Transformed::Two(_) => None,
+            };
+            let two = match &q {
+                Transformed::Two(q) => compress_quantity(q, &settings.eps, a, m, plan.clone()),
+                Transformed::One(_) => None,
+            };
+            for _ in 0..500 {
+                let dirs = [random_dir(&mut rng), random_dir(&mut rng)];
+                let inside = c.accumulate(&dirs, &mut sc);
+                let want = match (&one, &two) {
+                    (Some(r), _) => eval_nested::<SphereCoeffs<S>>(r, &c, &dirs, &mut acc),
+                    (_, Some(r)) => {
+                        eval_nested::<SphereCoeffs<SphereCoeffs<S>>>(r, &c, &dirs, &mut acc)
+                    }
+                    _ => panic!("a kept coefficient at these thresholds"),
+                };
+                assert_eq!(inside, want.is_some());
+                let Some(want) = want else { continue };
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&sc.acc), bits(&acc), "eps {eps}");
+                c.eval_with_scratch(&dirs, &mut got, &mut sc);
+                assert_eq!(bits(&got), bits(&want), "eps {eps}");
+            }
+        }
+    }
+
+    #[test]
+    fn flat_form_matches_nested_form_bitwise() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(21);
+        let plan = Planner::global()
+            .plan("db2", Mode::Periodization, 12, 2)
+            .unwrap();
+        let spectral = |r: &mut rand_pcg::Pcg64, s: f64| -> Vec<f64> {
+            (0..12)
+                .map(|k| s * (1.0 + 0.1 * k as f64) + r.random_range(-0.3..0.3))
+                .collect()
+        };
+        let mono = |r: &mut rand_pcg::Pcg64, s: f64| s + r.random_range(-0.3..0.3);
+        let sphere = SphereMesh::shared(Domain::Sphere, 3);
+        let hemi = SphereMesh::shared(Domain::Hemisphere, 2);
+        let edf = random_table(QuantityKind::Edf, vec![sphere.clone()], &mut rng, spectral);
+        check(&edf, Some(plan.clone()), 1);
+        let brdf = random_table(
+            QuantityKind::Brdf,
+            vec![hemi.clone(), hemi.clone()],
+            &mut rng,
+            spectral,
+        );
+        check(&brdf, Some(plan), 2);
+        let edf_mono = random_table(QuantityKind::Edf, vec![sphere.clone()], &mut rng, mono);
+        check(&edf_mono, None, 3);
+        let phase_mono = random_table(
+            QuantityKind::Phase,
+            vec![SphereMesh::shared(Domain::Sphere, 1), hemi],
+            &mut rng,
+            mono,
+        );
+        check(&phase_mono, None, 4);
     }
 }

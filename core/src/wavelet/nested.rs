@@ -123,6 +123,11 @@ pub trait Compressible: CoeffSpace {
     /// (one slice per nested directional space, outer first) to `acc` (the dense spectral
     /// coefficient vector, or one scalar for monochrome).
     fn accumulate(s: &Self::Sparse, w: f64, paths: &[&[PathWeight]], acc: &mut [f64]);
+
+    /// Appends the compressed form to a flat evaluation tree: a directional node adds the set
+    /// of its kept coefficients to space `depth` of `flat` and recurses into them in index
+    /// order; an innermost value adds one leaf. See [`FlatTree::new`].
+    fn flatten(s: &Self::Sparse, depth: usize, flat: &mut FlatTree);
 }
 
 impl Compressible for f64 {
@@ -150,6 +155,9 @@ impl Compressible for f64 {
     #[inline]
     fn accumulate(s: &f64, w: f64, _paths: &[&[PathWeight]], acc: &mut [f64]) {
         acc[0] += w * s;
+    }
+    fn flatten(s: &f64, _depth: usize, flat: &mut FlatTree) {
+        flat.push_leaf([(0, *s)]);
     }
 }
 
@@ -203,6 +211,9 @@ impl Compressible for Vec<f64> {
         for &(i, v) in &s.kept {
             acc[i as usize] += w * v;
         }
+    }
+    fn flatten(s: &SparseSpectrum, _depth: usize, flat: &mut FlatTree) {
+        flat.push_leaf(s.kept.iter().copied());
     }
 }
 
@@ -277,6 +288,399 @@ impl<C: Compressible> Compressible for SphereCoeffs<C> {
         for pw in *here {
             if let Some(k) = s.get(pw.index) {
                 C::accumulate(k, w * pw.weight, rest, acc);
+            }
+        }
+    }
+    fn flatten(s: &Self::Sparse, depth: usize, flat: &mut FlatTree) {
+        flat.push_set(depth, s.slot.len(), s.items.iter().map(|(i, _)| *i));
+        for (_, k) in &s.items {
+            C::flatten(k, depth + 1, flat);
+        }
+    }
+}
+
+/// One 64-coefficient word of a [`RankSets`] set: which coefficients are kept, and the global
+/// number of the first kept one in the word.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct RankWord {
+    bits: u64,
+    first: u32,
+}
+
+/// The kept coefficients of every node of one directional space in a [`FlatTree`], as bit sets
+/// with O(1) rank: one set per node of the enclosing space (set s belongs to the enclosing
+/// space's kept coefficient number s), and the kept coefficients of all sets numbered
+/// consecutively, set after set, in index order. A lookup reads one 16-byte word.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct RankSets {
+    /// Coefficient count of the space.
+    len: usize,
+    /// 64-bit words per set, ⌈len / 64⌉.
+    words_per_set: usize,
+    /// Set s occupies `words[s·W .. (s + 1)·W]`.
+    words: Vec<RankWord>,
+    /// Kept coefficients over all sets so far.
+    count: u32,
+}
+
+impl RankSets {
+    fn new(len: usize) -> RankSets {
+        RankSets {
+            len,
+            words_per_set: len.div_ceil(64),
+            words: Vec::new(),
+            count: 0,
+        }
+    }
+
+    /// Appends a set with the given strictly increasing indices (below `len`).
+    fn push(&mut self, indices: impl Iterator<Item = u32>) {
+        let set = self.open();
+        for i in indices {
+            self.mark(set, i);
+        }
+        self.close(set);
+    }
+
+    /// Appends an empty set; returns its number.
+    fn open(&mut self) -> u32 {
+        let set = self.sets() as u32;
+        self.words
+            .resize(self.words.len() + self.words_per_set, RankWord::default());
+        set
+    }
+
+    /// Marks coefficient `index` (below `len`) kept in the open set `set`.
+    #[inline]
+    fn mark(&mut self, set: u32, index: u32) {
+        debug_assert!(
+            (index as usize) < self.len,
+            "index below the coefficient count"
+        );
+        self.words[set as usize * self.words_per_set + index as usize / 64].bits |=
+            1u64 << (index % 64);
+    }
+
+    /// Numbers the kept coefficients of the last set, after those of every earlier set.
+    fn close(&mut self, set: u32) {
+        let base = set as usize * self.words_per_set;
+        for w in &mut self.words[base..base + self.words_per_set] {
+            w.first = self.count;
+            self.count += w.bits.count_ones();
+        }
+    }
+
+    /// Coefficient count of the space.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True for a space without coefficients.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Number of kept coefficients of set `set`.
+    #[must_use]
+    pub fn kept_in(&self, set: u32) -> usize {
+        self.set_words(set)
+            .iter()
+            .map(|w| w.bits.count_ones() as usize)
+            .sum()
+    }
+
+    /// The kept coefficients of set `set`, in index order: (coefficient index, global number).
+    pub fn iter(&self, set: u32) -> impl Iterator<Item = (u32, u32)> + '_ {
+        self.set_words(set).iter().enumerate().flat_map(|(w, rw)| {
+            let mut bits = rw.bits;
+            let mut n = rw.first;
+            std::iter::from_fn(move || {
+                (bits != 0).then(|| {
+                    let b = bits.trailing_zeros();
+                    bits &= bits - 1;
+                    n += 1;
+                    ((w * 64) as u32 + b, n - 1)
+                })
+            })
+        })
+    }
+
+    fn set_words(&self, set: u32) -> &[RankWord] {
+        let base = set as usize * self.words_per_set;
+        &self.words[base..base + self.words_per_set]
+    }
+
+    /// Number of sets.
+    #[must_use]
+    pub fn sets(&self) -> usize {
+        self.words
+            .len()
+            .checked_div(self.words_per_set)
+            .unwrap_or(0)
+    }
+
+    /// Total kept coefficients over all sets.
+    #[must_use]
+    pub fn kept(&self) -> usize {
+        self.count as usize
+    }
+
+    /// The global number of coefficient `index` in set `set` if it is kept.
+    ///
+    /// # Panics
+    /// If `set` is not below [`RankSets::sets`] or `index` not below the coefficient count.
+    #[inline]
+    #[must_use]
+    pub fn find(&self, set: u32, index: u32) -> Option<u32> {
+        debug_assert!((index as usize) < self.len);
+        let w = self.words[set as usize * self.words_per_set + index as usize / 64];
+        let bit = 1u64 << (index % 64);
+        (w.bits & bit != 0).then(|| w.first + (w.bits & (bit - 1)).count_ones())
+    }
+}
+
+/// A compressed quantity flattened for evaluation: per directional space, outer first, the
+/// kept sets of its nodes as [`RankSets`]; then every innermost value (a sparse spectrum, or
+/// one scalar with index 0) as a run of (index, value) pairs in three flat arrays, in the
+/// numbering of the last space. [`FlatTree::accumulate`] adds exactly the same products in
+/// the same order as [`Compressible::accumulate`] on the nested form, so the two agree
+/// bitwise, but it chases no pointers and reads a few contiguous arrays instead of one small
+/// allocation per node and a 4-byte slot per coefficient of every node.
+#[derive(Clone, Default, PartialEq)]
+pub struct FlatTree {
+    spaces: Vec<RankSets>,
+    /// Leaf n's pairs are `index[starts[n]..starts[n + 1]]`, `value[..]` likewise.
+    starts: Vec<u32>,
+    index: Vec<u16>,
+    value: Vec<f64>,
+}
+
+impl std::fmt::Debug for FlatTree {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FlatTree")
+            .field(
+                "kept_per_space",
+                &self.spaces.iter().map(RankSets::kept).collect::<Vec<_>>(),
+            )
+            .field("leaf_values", &self.value.len())
+            .finish()
+    }
+}
+
+impl FlatTree {
+    /// Flattens the compressed form `s` of a quantity of type `Q` (at least one directional
+    /// space).
+    ///
+    /// ```
+    /// use std::sync::Arc;
+    /// use waverad::wavelet::nested::{Compressible, FlatTree, compress_quantity, ThresholdMode};
+    /// use waverad::wavelet::octa::Domain;
+    /// use waverad::wavelet::space::SphereCoeffs;
+    /// use waverad::wavelet::sphere::{PathWeight, SphereMesh};
+    /// let mesh = SphereMesh::shared(Domain::Sphere, 2);
+    /// let f: Vec<f64> = (0..mesh.len()).map(|i| (i % 7) as f64).collect();
+    /// let q = SphereCoeffs { coeffs: mesh.analyze(&f), mesh: mesh.clone() };
+    /// let s = compress_quantity(&q, &[0.0], false, ThresholdMode::Generic, None).unwrap();
+    /// let flat = FlatTree::new::<SphereCoeffs<f64>>(&s);
+    /// let mut w = [PathWeight { index: 0, weight: 0.0 }; 16];
+    /// let n = mesh.path_weights(mesh.leaf_triangles()[5].centroid(), &mut w).unwrap();
+    /// let (mut a, mut b) = ([0.0], [0.0]);
+    /// flat.accumulate(1.0, &[&w[..n]], &mut a);
+    /// SphereCoeffs::<f64>::accumulate(&s, 1.0, &[&w[..n]], &mut b);
+    /// assert_eq!(a, b);
+    /// assert!((a[0] - f[5]).abs() < 1e-12);
+    /// ```
+    #[must_use]
+    pub fn new<Q: Compressible>(s: &Q::Sparse) -> FlatTree {
+        let mut flat = FlatTree {
+            starts: vec![0],
+            ..FlatTree::default()
+        };
+        Q::flatten(s, 0, &mut flat);
+        flat
+    }
+
+    /// Number of directional spaces.
+    #[must_use]
+    pub fn depth(&self) -> usize {
+        self.spaces.len()
+    }
+
+    fn push_set(&mut self, depth: usize, len: usize, indices: impl Iterator<Item = u32>) {
+        if self.spaces.len() == depth {
+            self.spaces.push(RankSets::new(len));
+        }
+        self.spaces[depth].push(indices);
+    }
+
+    /// An empty tree over directional spaces of `lens` coefficients (outer first), to be
+    /// filled depth first (what a decoder does): [`FlatTree::open_set`], then per kept
+    /// coefficient in increasing index order [`FlatTree::mark`] followed by its inner node
+    /// (a set one space further in, or a leaf), then [`FlatTree::close_set`].
+    #[must_use]
+    pub fn with_spaces(lens: &[usize]) -> FlatTree {
+        FlatTree {
+            spaces: lens.iter().map(|&l| RankSets::new(l)).collect(),
+            starts: vec![0],
+            index: Vec::new(),
+            value: Vec::new(),
+        }
+    }
+
+    /// Reserves room for `values` more leaf pairs.
+    pub fn reserve_leaf_values(&mut self, values: usize) {
+        self.index.reserve(values);
+        self.value.reserve(values);
+    }
+
+    /// Opens the next set of space `depth`; returns its number.
+    ///
+    /// # Panics
+    /// If the tree has no space `depth`.
+    pub fn open_set(&mut self, depth: usize) -> u32 {
+        self.spaces[depth].open()
+    }
+
+    /// Marks coefficient `index` kept in the open set `set` of space `depth`. Indices must be
+    /// marked in increasing order, each before its inner node is added.
+    ///
+    /// # Panics
+    /// If `index` is not below the space's coefficient count.
+    #[inline]
+    pub fn mark(&mut self, depth: usize, set: u32, index: u32) {
+        assert!(
+            (index as usize) < self.spaces[depth].len,
+            "coefficient index {index} out of range"
+        );
+        self.spaces[depth].mark(set, index);
+    }
+
+    /// Closes set `set` of space `depth` (the last one opened there).
+    pub fn close_set(&mut self, depth: usize, set: u32) {
+        self.spaces[depth].close(set);
+    }
+
+    /// Appends one innermost value: (spectral coefficient index, value) pairs in increasing
+    /// index order, or one pair (0, value) for a monochrome quantity.
+    pub fn push_leaf(&mut self, pairs: impl IntoIterator<Item = (u16, f64)>) {
+        for (i, v) in pairs {
+            self.index.push(i);
+            self.value.push(v);
+        }
+        self.starts.push(self.value.len() as u32);
+    }
+
+    /// Appends one innermost value given as two parallel slices (see
+    /// [`FlatTree::push_leaf`]).
+    ///
+    /// # Panics
+    /// If the slices differ in length.
+    pub fn push_leaf_slices(&mut self, index: &[u16], value: &[f64]) {
+        assert_eq!(index.len(), value.len(), "one value per index");
+        self.index.extend_from_slice(index);
+        self.value.extend_from_slice(value);
+        self.starts.push(self.value.len() as u32);
+    }
+
+    /// The directional space `depth` (outer first).
+    ///
+    /// # Panics
+    /// If there is no such space.
+    #[must_use]
+    pub fn space(&self, depth: usize) -> &RankSets {
+        &self.spaces[depth]
+    }
+
+    /// Number of leaves (kept coefficients of the innermost directional space).
+    #[must_use]
+    pub fn leaves(&self) -> usize {
+        self.starts.len() - 1
+    }
+
+    /// Leaf `n`: its (index, value) pairs as two parallel slices.
+    ///
+    /// # Panics
+    /// If `n` is not below [`FlatTree::leaves`].
+    #[must_use]
+    pub fn leaf(&self, n: u32) -> (&[u16], &[f64]) {
+        let (a, b) = (
+            self.starts[n as usize] as usize,
+            self.starts[n as usize + 1] as usize,
+        );
+        (&self.index[a..b], &self.value[a..b])
+    }
+
+    /// Number of innermost scalars stored.
+    #[must_use]
+    pub fn kept_scalars(&self) -> usize {
+        self.value.len()
+    }
+
+    /// Adds `w` times leaf `n` to the dense coefficient vector `acc` (as
+    /// [`Compressible::accumulate`] adds an innermost value).
+    ///
+    /// # Panics
+    /// If `n` is not below [`FlatTree::leaves`] or `acc` is too short.
+    #[inline]
+    pub fn add_leaf(&self, n: u32, w: f64, acc: &mut [f64]) {
+        let (index, value) = self.leaf(n);
+        for (&i, &v) in index.iter().zip(value) {
+            acc[i as usize] += w * v;
+        }
+    }
+
+    /// Adds `w` times the value at the directions whose path weights are `paths` (one slice
+    /// per directional space, outer first) to `acc`, as [`Compressible::accumulate`] does on
+    /// the nested form (the same sums in the same order). Allocates nothing.
+    ///
+    /// # Panics
+    /// If `paths` has fewer slices than the tree has spaces, a path index is out of range, or
+    /// `acc` is shorter than the innermost coefficient count.
+    #[inline]
+    pub fn accumulate(&self, w: f64, paths: &[&[PathWeight]], acc: &mut [f64]) {
+        match (self.spaces.as_slice(), paths) {
+            ([outer], [p0, ..]) => {
+                for pw in *p0 {
+                    if let Some(n) = outer.find(0, pw.index) {
+                        self.add_leaf(n, w * pw.weight, acc);
+                    }
+                }
+            }
+            ([outer, inner], [p0, p1, ..]) => {
+                for pw in *p0 {
+                    if let Some(o) = outer.find(0, pw.index) {
+                        let wo = w * pw.weight;
+                        for qw in *p1 {
+                            if let Some(n) = inner.find(o, qw.index) {
+                                self.add_leaf(n, wo * qw.weight, acc);
+                            }
+                        }
+                    }
+                }
+            }
+            _ => self.accumulate_from(0, 0, w, paths, acc),
+        }
+    }
+
+    /// The general recursion of [`FlatTree::accumulate`] from node `set` of space `depth`.
+    fn accumulate_from(
+        &self,
+        depth: usize,
+        set: u32,
+        w: f64,
+        paths: &[&[PathWeight]],
+        acc: &mut [f64],
+    ) {
+        let last = depth + 1 == self.spaces.len();
+        for pw in paths[depth] {
+            if let Some(n) = self.spaces[depth].find(set, pw.index) {
+                if last {
+                    self.add_leaf(n, w * pw.weight, acc);
+                } else {
+                    self.accumulate_from(depth + 1, n, w * pw.weight, paths, acc);
+                }
             }
         }
     }

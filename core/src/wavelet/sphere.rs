@@ -37,6 +37,13 @@ pub struct SphereMesh {
     pub projected: Vec<f64>,
     /// The normalised constant u of every parent, per level 0..L.
     u: Vec<Vec<[f64; 4]>>,
+    /// The reflection matrix of every parent, per level 0..L: `hcols[l][p][c][j] = H[j][c]`
+    /// (column c, the weights of child c in the parent's scaling coefficient j = 0 and its
+    /// wavelets j = 1..3), precomputed for [`SphereMesh::path_weights`].
+    hcols: Vec<Vec<[[f64; 4]; 4]>>,
+    /// `1/√a` of every finest-level triangle (a its solid angle): the weight of a leaf value
+    /// in its scaling coefficient.
+    leaf_inv_sqrt_area: Vec<f64>,
     /// The three inner-edge plane normals of every parent, per level 0..L (the tests of
     /// [`super::octa::child_containing`], precomputed for O(L) lookups with 3 dot products a
     /// level).
@@ -122,12 +129,23 @@ impl SphereMesh {
             tris = next;
         }
         let projected = tris.par_iter().map(|t| t.projected_solid_angle()).collect();
+        let hcols = u
+            .iter()
+            .map(|us| {
+                us.iter()
+                    .map(|u| [0, 1, 2, 3].map(|c| [0, 1, 2, 3].map(|j| h(u, j, c))))
+                    .collect()
+            })
+            .collect();
+        let leaf_inv_sqrt_area = areas[level].iter().map(|a| 1.0 / a.sqrt()).collect();
         SphereMesh {
             domain,
             level,
             areas,
             projected,
             u,
+            hcols,
+            leaf_inv_sqrt_area,
             planes,
         }
     }
@@ -290,18 +308,16 @@ impl SphereMesh {
 
     /// Which child of triangle `index` at level `l` contains `d`: the three inner-edge tests
     /// of [`super::octa::child_containing`] on the precomputed planes (ties to the middle).
+    /// Branch-free: the three tests are evaluated and combined arithmetically (the child of
+    /// a random direction is unpredictable, so branches on it mispredict often).
     #[inline]
     fn child_of(&self, l: usize, index: usize, d: DVec3) -> usize {
         let [n0, n1, n2] = &self.planes[l][index];
-        if n0.dot(d) > 0.0 {
-            0
-        } else if n1.dot(d) > 0.0 {
-            1
-        } else if n2.dot(d) > 0.0 {
-            2
-        } else {
-            3
-        }
+        let not0 = 1 - usize::from(n0.dot(d) > 0.0);
+        let not1 = 1 - usize::from(n1.dot(d) > 0.0);
+        let not2 = 1 - usize::from(n2.dot(d) > 0.0);
+        // 0 if the first test passes, else 1 if the second, else 2 if the third, else 3.
+        not0 * (1 + not1 * (1 + not2))
     }
 
     /// The finest-level triangle containing `d` (`None` outside the domain).
@@ -332,19 +348,19 @@ impl SphereMesh {
             index = index * 4 + c;
         }
         // Ascend: g is the weight of the current scaling coefficient.
-        let mut g = 1.0 / self.leaf_areas()[index].sqrt();
+        let mut g = self.leaf_inv_sqrt_area[index];
         let mut n = 0;
         for l in (0..self.level).rev() {
-            let u = &self.u[l][parents[l]];
-            let c = digits[l] as usize;
+            let col = &self.hcols[l][parents[l]][digits[l] as usize];
+            let first = self.wavelet_index(l, parents[l], 0) as u32;
             for j in 0..3 {
                 out[n] = PathWeight {
-                    index: self.wavelet_index(l, parents[l], j) as u32,
-                    weight: g * h(u, j + 1, c),
+                    index: first + j as u32,
+                    weight: g * col[j + 1],
                 };
                 n += 1;
             }
-            g *= h(u, 0, c);
+            g *= col[0];
         }
         out[n] = PathWeight {
             index: b,
