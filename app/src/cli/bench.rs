@@ -13,6 +13,8 @@ pub enum Command {
     Dwt(DwtArgs),
     /// Read (from the page cache) and fully validate and decode an asset; prints MB/s.
     Read(ReadArgs),
+    /// Every speed figure against its peer or target, as a ratio (the targets of the earlier issues, PyWavelets, Mitsuba).
+    All(all::AllArgs),
 }
 
 /// Options of `waverad bench read`.
@@ -85,42 +87,63 @@ struct Figure {
     spectra_per_sec: f64,
 }
 
-fn dwt(a: DwtArgs) -> anyhow::Result<()> {
-    let planner = Planner::new();
+/// Seeded uniform [0, 1) data: `count` spectra of `samples` values.
+fn bench_data(count: usize, samples: usize) -> Vec<f64> {
     let mut state: u64 = 12345;
-    let data: Vec<f64> = (0..a.count * a.samples)
+    (0..count * samples)
         .map(|_| {
             state = state
                 .wrapping_mul(6_364_136_223_846_793_005)
                 .wrapping_add(1);
             (state >> 11) as f64 / (1u64 << 53) as f64
         })
-        .collect();
+        .collect()
+}
+
+/// Single-thread dec+rec of every spectrum of `data` with one basis, best of `repeat`.
+fn dwt_figure(
+    planner: &Planner,
+    name: &str,
+    mode: Mode,
+    level: usize,
+    samples: usize,
+    data: &[f64],
+    repeat: usize,
+) -> anyhow::Result<Figure> {
+    let plan = planner.plan(name, mode, samples, level)?;
+    let mut coeffs = vec![0.0; plan.coeff_len()];
+    let mut out = vec![0.0; samples];
+    let mut scratch = vec![0.0; plan.scratch_len()];
+    let mut best = f64::INFINITY;
+    for _ in 0..repeat.max(1) {
+        let t = Instant::now();
+        for x in data.chunks_exact(samples) {
+            plan.analyze_with_scratch(x, &mut coeffs, &mut scratch);
+            plan.synthesize_with_scratch(&coeffs, &mut out, &mut scratch);
+            std::hint::black_box(&out);
+        }
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    let count = data.len() / samples;
+    Ok(Figure {
+        basis: name.to_string(),
+        mode,
+        level,
+        samples,
+        count,
+        best_secs: best,
+        spectra_per_sec: count as f64 / best,
+    })
+}
+
+fn dwt(a: DwtArgs) -> anyhow::Result<()> {
+    let planner = Planner::new();
+    let data = bench_data(a.count, a.samples);
     let mut figures = Vec::new();
     for name in &a.bases {
-        let plan = planner.plan(name, a.mode, a.samples, a.level)?;
-        let mut coeffs = vec![0.0; plan.coeff_len()];
-        let mut out = vec![0.0; a.samples];
-        let mut scratch = vec![0.0; plan.scratch_len()];
-        let mut best = f64::INFINITY;
-        for _ in 0..a.repeat.max(1) {
-            let t = Instant::now();
-            for x in data.chunks_exact(a.samples) {
-                plan.analyze_with_scratch(x, &mut coeffs, &mut scratch);
-                plan.synthesize_with_scratch(&coeffs, &mut out, &mut scratch);
-                std::hint::black_box(&out);
-            }
-            best = best.min(t.elapsed().as_secs_f64());
-        }
-        figures.push(Figure {
-            basis: name.clone(),
-            mode: a.mode,
-            level: a.level,
-            samples: a.samples,
-            count: a.count,
-            best_secs: best,
-            spectra_per_sec: a.count as f64 / best,
-        });
+        figures.push(dwt_figure(
+            &planner, name, a.mode, a.level, a.samples, &data, a.repeat,
+        )?);
     }
     if a.json {
         return super::print_json(&figures);
@@ -138,5 +161,654 @@ pub fn run(c: Command) -> anyhow::Result<()> {
     match c {
         Command::Dwt(a) => dwt(a),
         Command::Read(a) => read(a),
+        Command::All(a) => all::run(a),
+    }
+}
+
+/// `waverad bench all`: every speed figure against its peer (measured in the same run where
+/// installed) or against the target of the earlier issues, as a ratio.
+mod all {
+    use std::path::PathBuf;
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+
+    use anyhow::Context;
+    use glam::DVec3;
+    use waverad::quantity::pipeline::{
+        CompressionTarget, compress_to, default_settings, time_eval_us,
+    };
+    use waverad::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum, load_spectrum};
+    use waverad::sampling::{brdf_tree, edf_tree};
+    use waverad::spectrum::WavelengthGrid;
+    use waverad::wavelet::compress::Target;
+    use waverad::wavelet::{Mode, Planner};
+
+    /// Options of `waverad bench all`.
+    #[derive(clap::Args, Debug)]
+    pub struct AllArgs {
+        /// The BRDF of the evaluation, transform, sampling and decode figures.
+        #[arg(long, default_value = "ggx:gold:alpha=0.2")]
+        brdf: String,
+        /// Its subdivision level (each hemisphere; the targets are stated at 4).
+        #[arg(long, default_value_t = 4)]
+        level: usize,
+        /// The luminaire of the EDF figure (default: the shipped demo luminaire).
+        #[arg(long)]
+        ies: Option<PathBuf>,
+        /// Compression ratio of the evaluated quantities (20:1 = 95 % compressed).
+        #[arg(long, default_value_t = 20.0)]
+        ratio: f64,
+        /// Evaluations per timing (DESIGN §3.5: at least 10⁶).
+        #[arg(long, default_value_t = 1_000_000)]
+        timing_evals: usize,
+        /// Spectra in the DWT batch.
+        #[arg(long, default_value_t = 100_000)]
+        dwt_count: usize,
+        /// Samples drawn for the sampling rates.
+        #[arg(long, default_value_t = 4_000_000)]
+        samples: usize,
+        /// A scene for the render figures.
+        #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/scenes/cornell_box.json"))]
+        scene: PathBuf,
+        /// Samples per pixel and image size of the Mitsuba comparison.
+        #[arg(long, default_value_t = 16)]
+        render_spp: usize,
+        /// Image size (width = height) of the Mitsuba comparison.
+        #[arg(long, default_value_t = 128)]
+        render_size: usize,
+        /// Python interpreter for the peers.
+        #[arg(long, default_value = "python3")]
+        python: String,
+        /// Seconds allowed to each external command.
+        #[arg(long, default_value_t = 600)]
+        timeout: u64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    }
+
+    /// Which way a figure is better.
+    #[derive(serde::Serialize, Clone, Copy, Debug, PartialEq, Eq)]
+    #[serde(rename_all = "snake_case")]
+    enum Better {
+        Higher,
+        Lower,
+    }
+
+    /// One figure against its peer or target.
+    #[derive(serde::Serialize, Debug)]
+    struct Line {
+        figure: String,
+        value: Option<f64>,
+        unit: String,
+        /// What it is compared with.
+        against: String,
+        /// The ratio that is compared with `target_ratio`: value / peer (or value / target
+        /// for higher-is-better figures, target / value for lower-is-better ones).
+        ratio: Option<f64>,
+        /// The ratio needed.
+        target_ratio: Option<f64>,
+        better: Better,
+        meets: Option<bool>,
+        note: String,
+    }
+
+    impl Line {
+        fn measured(
+            figure: impl Into<String>,
+            value: f64,
+            unit: &str,
+            against: String,
+            ratio: Option<f64>,
+            target_ratio: Option<f64>,
+            better: Better,
+        ) -> Line {
+            let meets = ratio.zip(target_ratio).map(|(r, t)| r >= t);
+            Line {
+                figure: figure.into(),
+                value: Some(value),
+                unit: unit.into(),
+                against,
+                ratio,
+                target_ratio,
+                better,
+                meets,
+                note: String::new(),
+            }
+        }
+
+        /// A figure against a fixed target (`value ≥ target` or `value ≤ target`).
+        fn target(
+            figure: impl Into<String>,
+            value: f64,
+            unit: &str,
+            target: f64,
+            better: Better,
+        ) -> Line {
+            let (ratio, sign) = match better {
+                Better::Higher => (value / target, "≥"),
+                Better::Lower => (target / value, "≤"),
+            };
+            Line::measured(
+                figure,
+                value,
+                unit,
+                format!("target {sign} {target} {unit}"),
+                Some(ratio),
+                Some(1.0),
+                better,
+            )
+        }
+
+        fn not_measured(figure: impl Into<String>, why: String) -> Line {
+            Line {
+                figure: figure.into(),
+                value: None,
+                unit: String::new(),
+                against: String::new(),
+                ratio: None,
+                target_ratio: None,
+                better: Better::Higher,
+                meets: None,
+                note: format!("not measured: {why}"),
+            }
+        }
+
+        fn print(&self) {
+            match self.value {
+                None => println!("{:<46} {}", self.figure, self.note),
+                Some(v) => println!(
+                    "{:<46} {:>11} {:<10} vs {:<34} ratio {:>7} (needs ≥ {}){}{}",
+                    self.figure,
+                    format!("{v:.4}"),
+                    self.unit,
+                    self.against,
+                    self.ratio.map_or("–".into(), |r| format!("{r:.2}")),
+                    self.target_ratio.map_or("–".into(), |t| format!("{t}")),
+                    match self.meets {
+                        Some(true) => "  meets",
+                        Some(false) => "  MISSES",
+                        None => "",
+                    },
+                    if self.note.is_empty() {
+                        String::new()
+                    } else {
+                        format!("  [{}]", self.note)
+                    }
+                ),
+            }
+        }
+    }
+
+    fn tools_dir() -> PathBuf {
+        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../tools"))
+    }
+
+    /// Runs a command with a time limit; stdout and stderr go through temporary files (no
+    /// pipe can fill up). `Err` with the reason when it cannot start, times out or fails.
+    fn run_limited(cmd: &mut Command, secs: u64, tag: &str) -> Result<(String, String), String> {
+        let dir = std::env::temp_dir();
+        let pid = std::process::id();
+        let (po, pe) = (
+            dir.join(format!("waverad-bench-{pid}-{tag}.out")),
+            dir.join(format!("waverad-bench-{pid}-{tag}.err")),
+        );
+        let files = || -> std::io::Result<(std::fs::File, std::fs::File)> {
+            Ok((std::fs::File::create(&po)?, std::fs::File::create(&pe)?))
+        };
+        let (fo, fe) = files().map_err(|e| e.to_string())?;
+        let mut child = cmd
+            .stdout(Stdio::from(fo))
+            .stderr(Stdio::from(fe))
+            .spawn()
+            .map_err(|e| format!("cannot start: {e}"))?;
+        let t0 = Instant::now();
+        let status = loop {
+            match child.try_wait() {
+                Ok(Some(s)) => break s,
+                Ok(None) if t0.elapsed() > Duration::from_secs(secs) => {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    return Err(format!("timed out after {secs} s"));
+                }
+                Ok(None) => std::thread::sleep(Duration::from_millis(50)),
+                Err(e) => return Err(e.to_string()),
+            }
+        };
+        let out = std::fs::read_to_string(&po).unwrap_or_default();
+        let err = std::fs::read_to_string(&pe).unwrap_or_default();
+        let _ = (std::fs::remove_file(&po), std::fs::remove_file(&pe));
+        if status.success() {
+            Ok((out, err))
+        } else {
+            let last = err
+                .lines()
+                .rev()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("")
+                .trim()
+                .to_string();
+            Err(format!("exited with {status}: {last}"))
+        }
+    }
+
+    fn dwt_lines(a: &AllArgs, out: &mut Vec<Line>) -> anyhow::Result<()> {
+        let planner = Planner::new();
+        let (samples, level) = (80, 3);
+        let data = super::bench_data(a.dwt_count, samples);
+        // waverad's basis, and PyWavelets' (CDF 9/7 against its nearest, bior4.4, as
+        // tools/bench_vs_pywt.py does).
+        let bases = [
+            ("haar", "haar"),
+            ("db4", "db4"),
+            ("bior4.4", "bior4.4"),
+            ("cdf9/7", "bior4.4"),
+        ];
+        let peer = run_limited(
+            Command::new(&a.python)
+                .arg(tools_dir().join("peers/pywt_dwt_rate.py"))
+                .args(["--bases", "haar,db4,bior4.4", "--count"])
+                .arg(a.dwt_count.to_string()),
+            a.timeout,
+            "pywt",
+        )
+        .and_then(|(o, _)| {
+            serde_json::from_str::<serde_json::Value>(&o).map_err(|e| e.to_string())
+        });
+        for (ours, theirs) in bases {
+            let f = super::dwt_figure(
+                &planner,
+                ours,
+                Mode::Periodization,
+                level,
+                samples,
+                &data,
+                3,
+            )?;
+            let name = format!("1D DWT dec+rec {ours} (80 samples, L3)");
+            match &peer {
+                Ok(v) => {
+                    let rate = v["rates"][theirs].as_f64().unwrap_or(f64::NAN);
+                    out.push(Line::measured(
+                        name,
+                        f.spectra_per_sec,
+                        "spectra/s",
+                        format!("PyWavelets {theirs} batched {rate:.3e}/s"),
+                        Some(f.spectra_per_sec / rate),
+                        Some(5.0),
+                        Better::Higher,
+                    ));
+                }
+                Err(why) => {
+                    let mut l = Line::not_measured(name, format!("PyWavelets: {why}"));
+                    l.note = format!("{:.3e} spectra/s; PyWavelets {}", f.spectra_per_sec, l.note);
+                    out.push(l);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn spd_line(a: &AllArgs, out: &mut Vec<Line>) -> anyhow::Result<()> {
+        let planner = Planner::new();
+        let (_, s) = load_spectrum("cie:D65", WavelengthGrid::VISIBLE_80, &Default::default())?;
+        let basis = BasisSpec::Named {
+            name: "db4".into(),
+            mode: Some(Mode::Periodization),
+            level: Some(3),
+        };
+        let c = compress_spectrum(
+            &planner,
+            &s,
+            SpectrumKind::Emitter,
+            &basis,
+            Target::Keep(16),
+        )?;
+        let name = "SPD reconstruction (D65, db4 L3, 16 of 80 kept)";
+        // PyWavelets: waverec of the same spectrum, same basis, level and kept count.
+        let dir = std::env::temp_dir();
+        let input = dir.join(format!("waverad-bench-{}-spd.json", std::process::id()));
+        let output = dir.join(format!("waverad-bench-{}-spd-out.json", std::process::id()));
+        waverad::io::write_atomic(
+            &input,
+            serde_json::json!({"grid": "380:775:5", "spectra": [{"input": "cie:D65", "name": "D65", "values": s.values}]})
+                .to_string()
+                .as_bytes(),
+        )?;
+        let peer = run_limited(
+            Command::new(&a.python)
+                .arg(tools_dir().join("peers/pywt_spectra.py"))
+                .arg("--input")
+                .arg(&input)
+                .args(["--ratios", "5", "--bases", "db4", "--levels", "3", "--out"])
+                .arg(&output),
+            a.timeout,
+            "spd",
+        )
+        .and_then(|_| std::fs::read_to_string(&output).map_err(|e| e.to_string()))
+        .and_then(|t| {
+            serde_json::from_str::<Vec<waverad::tradeoff::TradeoffPoint>>(&t)
+                .map_err(|e| e.to_string())
+        });
+        let _ = (std::fs::remove_file(&input), std::fs::remove_file(&output));
+        match peer {
+            Ok(p) if !p.is_empty() => out.push(Line::measured(
+                name,
+                c.eval_us,
+                "µs",
+                format!("PyWavelets waverec {:.3} µs", p[0].eval_us),
+                Some(p[0].eval_us / c.eval_us),
+                None,
+                Better::Lower,
+            )),
+            Ok(_) => out.push(Line::not_measured(name, "PyWavelets gave no point".into())),
+            Err(why) => {
+                let mut l = Line::not_measured(name, format!("PyWavelets: {why}"));
+                l.note = format!("{:.3} µs; PyWavelets {}", c.eval_us, l.note);
+                out.push(l);
+            }
+        }
+        if let Some(l) = out.last_mut() {
+            l.note = if l.note.is_empty() {
+                "no target stated for spectra; ratio = PyWavelets time / ours".into()
+            } else {
+                l.note.clone()
+            };
+        }
+        Ok(())
+    }
+
+    fn quantity_lines(a: &AllArgs, out: &mut Vec<Line>) -> anyhow::Result<()> {
+        let grid = WavelengthGrid::VISIBLE_80;
+        let rate = 100.0 * (1.0 - 1.0 / a.ratio);
+        eprintln!("tabulating {} at level {} × {} …", a.brdf, a.level, a.level);
+        let b = super::super::quantity::build_brdf(
+            &a.brdf,
+            grid,
+            a.level,
+            a.level,
+            "auto",
+            Mode::Periodization,
+        )?;
+        out.push(Line::target(
+            format!("spherical transform, BRDF level {}×{}", a.level, a.level),
+            b.transform_secs,
+            "s",
+            1.0,
+            Better::Lower,
+        ));
+        let c = compress_to(
+            &b.table,
+            &b.transformed,
+            &default_settings(3),
+            Some(b.plan.clone()),
+            CompressionTarget::Ratio(a.ratio),
+        );
+        let us = time_eval_us(&c, a.timing_evals);
+        let mut l = Line::target(
+            format!("BRDF eval, {rate:.0} % compressed, L{} 80 λ", a.level),
+            us,
+            "µs",
+            0.25,
+            Better::Lower,
+        );
+        l.note = format!("{}, ratio {:.1}:1", a.brdf, c.stats.ratio);
+        out.push(l);
+        // Sampling: the BRDF's tree for θi = 45°, down to the finest level.
+        let wi = DVec3::new(45f64.to_radians().sin(), 0.0, 45f64.to_radians().cos());
+        let tree = brdf_tree(&c, grid, wi, a.level, 0.05);
+        out.push(Line::target(
+            format!("wavelet sampling, BRDF tree L{}", a.level),
+            draw_rate(a.samples, |u| tree.sample(u).map(|s| s.dir)),
+            "samples/s",
+            10e6,
+            Better::Higher,
+        ));
+        // Decode of the compressed BRDF asset (from memory: checksum + validate + decode).
+        let bytes = waverad::io::asset::encode_directional(
+            &c,
+            Some(grid),
+            super::super::asset_metadata(&a.brdf),
+        );
+        let mut best = f64::INFINITY;
+        for _ in 0..5 {
+            let t = Instant::now();
+            let asset = waverad::io::asset::decode(&bytes, "bench")?;
+            std::hint::black_box(&asset);
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        let mut l = Line::target(
+            "asset decode (checksum + validate + decode)",
+            bytes.len() as f64 / 1e9 / best,
+            "GB/s",
+            1.0,
+            Better::Higher,
+        );
+        l.note = format!("{:.1} MB BRDF asset, in memory", bytes.len() as f64 / 1e6);
+        out.push(l);
+        drop(b);
+        // EDF.
+        let ies = a.ies.clone().unwrap_or_else(|| {
+            PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../assets/luminaires/waverad_downlight.ies"
+            ))
+        });
+        let e = super::super::luminaire::load_edf(&ies, "D65", a.level, grid, 0)?;
+        let c = compress_to(
+            &e.table,
+            &e.transformed,
+            &default_settings(2),
+            Some(e.plan.clone()),
+            CompressionTarget::Ratio(a.ratio),
+        );
+        let mut l = Line::target(
+            format!("EDF eval, {rate:.0} % compressed, L{} 80 λ", a.level),
+            time_eval_us(&c, a.timing_evals),
+            "µs",
+            0.15,
+            Better::Lower,
+        );
+        l.note = format!("{}, ratio {:.1}:1", e.name, c.stats.ratio);
+        out.push(l);
+        let tree = edf_tree(&c, grid, a.level, 0.05);
+        out.push(Line::target(
+            format!("photon emission sampling, EDF tree L{}", a.level),
+            draw_rate(a.samples, |u| tree.sample(u).map(|s| s.dir)),
+            "samples/s",
+            10e6,
+            Better::Higher,
+        ));
+        Ok(())
+    }
+
+    /// Samples per second of `draw` over `n` seeded random triples (one thread, the random
+    /// numbers included).
+    fn draw_rate(n: usize, draw: impl Fn([f64; 3]) -> Option<DVec3>) -> f64 {
+        // SplitMix64 (Steele, Lea & Flood 2014), seeded.
+        let mut state: u64 = 7;
+        let mut next = || {
+            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let t = Instant::now();
+        let mut acc = 0.0;
+        for _ in 0..n {
+            let u = [next(), next(), next()];
+            if let Some(d) = draw(u) {
+                acc += d.z;
+            }
+        }
+        std::hint::black_box(acc);
+        n as f64 / t.elapsed().as_secs_f64()
+    }
+
+    fn render_help() -> String {
+        std::env::current_exe()
+            .ok()
+            .and_then(|exe| Command::new(exe).args(["render", "--help"]).output().ok())
+            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+            .unwrap_or_default()
+    }
+
+    fn render_lines(a: &AllArgs, out: &mut Vec<Line>) {
+        let name = "render throughput vs Mitsuba 3 (paths/s)";
+        let compare = tools_dir().join("mitsuba/compare.py");
+        if !compare.exists() {
+            out.push(Line::not_measured(
+                name,
+                format!("{} is absent", compare.display()),
+            ));
+        } else {
+            let exe = std::env::current_exe().unwrap_or_default();
+            let r = run_limited(
+                Command::new(&a.python)
+                    .arg(&compare)
+                    .arg("--scene")
+                    .arg(&a.scene)
+                    .args(["--spp", &a.render_spp.to_string()])
+                    .args(["--size", &a.render_size.to_string()])
+                    .arg("--binary")
+                    .arg(&exe),
+                a.timeout,
+                "mitsuba",
+            );
+            match r {
+                Ok((text, _)) => {
+                    let ratio = text.lines().find_map(|l| {
+                        l.strip_prefix("ratio waverad / Mitsuba paths/s:")
+                            .and_then(|v| v.trim().parse::<f64>().ok())
+                    });
+                    let pps = |who: &str| {
+                        text.lines()
+                            .find(|l| l.starts_with(who))
+                            .and_then(|l| l.split(" paths/s").next())
+                            .and_then(|l| l.rsplit(' ').next())
+                            .and_then(|v| v.parse::<f64>().ok())
+                    };
+                    match ratio {
+                        Some(r) => out.push(Line::measured(
+                            name,
+                            pps("waverad:").unwrap_or(f64::NAN),
+                            "paths/s",
+                            format!(
+                                "Mitsuba {:.4e} paths/s",
+                                pps("Mitsuba ").unwrap_or(f64::NAN)
+                            ),
+                            Some(r),
+                            Some(1.0),
+                            Better::Higher,
+                        )),
+                        None => out.push(Line::not_measured(
+                            name,
+                            "compare.py printed no ratio line".into(),
+                        )),
+                    }
+                }
+                Err(why) => out.push(Line::not_measured(name, format!("compare.py {why}"))),
+            }
+        }
+        let name = "photon gathering, 90 % compressed vs uncompressed";
+        let help = render_help();
+        if !(help.contains("--photon-ratio") && help.contains("--stats-json")) {
+            out.push(Line::not_measured(
+                name,
+                "`waverad render` has no --integrator photon --photon-ratio --stats-json yet"
+                    .into(),
+            ));
+            return;
+        }
+        let stats =
+            std::env::temp_dir().join(format!("waverad-bench-{}-photon.json", std::process::id()));
+        let scene = a.scene.with_file_name("ies_room.json");
+        let scene = if scene.exists() {
+            scene
+        } else {
+            a.scene.clone()
+        };
+        let exe = std::env::current_exe().unwrap_or_default();
+        let r = run_limited(
+            Command::new(exe)
+                .arg("render")
+                .arg(&scene)
+                .args([
+                    "--integrator",
+                    "photon",
+                    "--photon-ratio",
+                    "0,90",
+                    "--spp",
+                    "1",
+                ])
+                .arg("--stats-json")
+                .arg(&stats),
+            a.timeout,
+            "photon",
+        )
+        .and_then(|_| std::fs::read_to_string(&stats).map_err(|e| e.to_string()))
+        .and_then(|t| {
+            serde_json::from_str::<waverad::tradeoff::RenderStats>(&t).map_err(|e| e.to_string())
+        });
+        let _ = std::fs::remove_file(&stats);
+        match r {
+            Ok(s) => {
+                let at = |p: f64| {
+                    s.photon
+                        .iter()
+                        .find(|r| (r.ratio_percent - p).abs() < 1e-9)
+                        .map(|r| r.gather_seconds)
+                };
+                match (at(0.0), at(90.0)) {
+                    (Some(t0), Some(t90)) => {
+                        let mut l = Line::measured(
+                            name,
+                            t90,
+                            "s",
+                            format!("uncompressed {t0:.4} s"),
+                            Some(t0 / t90),
+                            Some(6.0),
+                            Better::Lower,
+                        );
+                        l.note = format!("{}", scene.display());
+                        out.push(l);
+                    }
+                    _ => out.push(Line::not_measured(
+                        name,
+                        "the stats have no photon rows at 0 % and 90 %".into(),
+                    )),
+                }
+            }
+            Err(why) => out.push(Line::not_measured(name, format!("waverad render: {why}"))),
+        }
+    }
+
+    pub fn run(a: AllArgs) -> anyhow::Result<()> {
+        let mut lines = Vec::new();
+        eprintln!("1D transform …");
+        dwt_lines(&a, &mut lines)?;
+        spd_line(&a, &mut lines)?;
+        quantity_lines(&a, &mut lines).context("the BRDF and EDF figures")?;
+        eprintln!("renders …");
+        render_lines(&a, &mut lines);
+        if a.json {
+            return super::super::print_json(&lines);
+        }
+        println!(
+            "waverad bench all: one thread unless stated; ratio ≥ needed means the target is met"
+        );
+        for l in &lines {
+            l.print();
+        }
+        let missed: Vec<&str> = lines
+            .iter()
+            .filter(|l| l.meets == Some(false))
+            .map(|l| l.figure.as_str())
+            .collect();
+        if !missed.is_empty() {
+            println!("missed: {}", missed.join("; "));
+        }
+        Ok(())
     }
 }
