@@ -1,12 +1,14 @@
 //! Criterion benches of directional quantities (DESIGN §3.5 timings): one spectrum (80 λ)
 //! reconstructed at a random direction pair from a 95 %-compressed level-4 spectral BRDF, at
 //! a random direction from a 95 %-compressed level-4 EDF, and the analysis (generic transform)
-//! of a level-4 × level-4 × 80 λ BRDF on all cores.
+//! of a level-4 × level-4 × 80 λ BRDF on all cores. Also the phases of an evaluation (the
+//! path walks of both directions; one 1D synthesis) and the decoding of the BRDF's asset.
 
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::DVec3;
+use waverad::io::asset;
 use waverad::quantity::directional::{QuantityKind, transform};
 use waverad::quantity::pipeline::{
     CompressionTarget, build_analytic_brdf, compress_to, default_settings,
@@ -15,6 +17,7 @@ use waverad::quantity::sources::directional_from_fn;
 use waverad::spectrum::WavelengthGrid;
 use waverad::wavelet::Mode;
 use waverad::wavelet::octa::Domain;
+use waverad::wavelet::sphere::PathWeight;
 use waverad::wavelet::{Planner, dwt};
 
 fn dirs(n: usize, hemi: bool) -> Vec<DVec3> {
@@ -68,6 +71,46 @@ fn brdf(c: &mut Criterion) {
             })
         },
     );
+    let mut p0 = [PathWeight {
+        index: 0,
+        weight: 0.0,
+    }; 64];
+    let mut p1 = p0;
+    c.bench_function("BRDF phase: path weights of both directions", |bch| {
+        bch.iter(|| {
+            i = (i + 1) & 4095;
+            let n0 = comp.meshes[0].path_weights(wi[i], &mut p0);
+            let n1 = comp.meshes[1].path_weights(wo[(i * 7) & 4095], &mut p1);
+            black_box((n0, n1, &p0, &p1));
+        })
+    });
+    let plan = b.plan.clone();
+    let mut acc: Vec<f64> = (0..plan.coeff_len())
+        .map(|k| 1.0 / (1 + k) as f64)
+        .collect();
+    let mut scratch = vec![0.0; plan.scratch_len()];
+    c.bench_function(
+        "BRDF phase: one synthesis (haar periodization L6, 80 λ)",
+        |bch| {
+            bch.iter(|| {
+                acc[0] += 1e-9;
+                plan.synthesize_with_scratch(black_box(&acc), &mut out, &mut scratch);
+                black_box(&out);
+            })
+        },
+    );
+    let bytes = asset::encode_directional(&comp, Some(grid), asset::Metadata::default());
+    let mut g = c.benchmark_group("asset");
+    g.sample_size(20);
+    g.throughput(Throughput::Bytes(bytes.len() as u64));
+    g.bench_function(
+        format!(
+            "decode the BRDF's asset ({:.1} MB, checksum + validate + decode)",
+            bytes.len() as f64 / 1e6
+        ),
+        |bch| bch.iter(|| black_box(asset::decode(black_box(&bytes), "bench.wvr").unwrap())),
+    );
+    g.finish();
     let mut g = c.benchmark_group("analysis");
     g.sample_size(10);
     g.bench_function("generic transform of a L4xL4x80 BRDF (all cores)", |bch| {

@@ -193,51 +193,30 @@ pub fn idwt_step(
     let (lo, hi) = (&b.rec_lo, &b.rec_hi);
     match mode {
         Mode::Periodization => {
-            // Transpose of the analysis: ext[2o + j] += rec[j]·c[o] (j = 0..F), then ext is
-            // folded modulo the period. Polyphase with zero-padded bands: ext_even[p] =
-            // Σ_q rec[2q]·c[p − q], ext_odd[p] = Σ_q rec[2q + 1]·c[p − q], p = 0..k + h − 1.
+            // Transpose of the analysis: coefficient o with tap j lands on sample
+            // (2o + j − (F − 1 − F/2)) mod m of the period m = 2k (the last of an odd-length
+            // signal's period is its pad sample, dropped). Scattered coefficient by
+            // coefficient into a period-long buffer, with the filter length a constant for
+            // the common lengths.
             let m = 2 * k;
-            let plen = k + 2 * (h - 1);
-            let outs = k + h - 1;
-            let (pa, rest) = scratch.split_at_mut(plen);
-            let (pd, rest) = rest.split_at_mut(plen);
-            let (ev, od) = rest.split_at_mut(outs);
-            let od = &mut od[..outs];
-            pa.fill(0.0);
-            pd.fill(0.0);
-            pa[h - 1..h - 1 + k].copy_from_slice(approx);
-            pd[h - 1..h - 1 + k].copy_from_slice(detail);
-            ev.fill(0.0);
-            od.fill(0.0);
-            for q in 0..h {
-                let (l0, l1, h0, h1) = (lo[2 * q], lo[2 * q + 1], hi[2 * q], hi[2 * q + 1]);
-                if l0 == 0.0 && l1 == 0.0 && h0 == 0.0 && h1 == 0.0 {
-                    continue;
-                }
-                // c[p − q] = padded[p − q + h − 1]
-                let a = &pa[h - 1 - q..h - 1 - q + outs];
-                let d = &pd[h - 1 - q..h - 1 - q + outs];
-                for p in 0..outs {
-                    ev[p] += l0 * a[p] + h0 * d[p];
-                    od[p] += l1 * a[p] + h1 * d[p];
-                }
+            let period: &mut [f64] = if m == out.len() {
+                out
+            } else {
+                &mut scratch[..m]
+            };
+            period.fill(0.0);
+            match f {
+                2 => periodic_scatter::<2>(lo, hi, approx, detail, period),
+                4 => periodic_scatter::<4>(lo, hi, approx, detail, period),
+                6 => periodic_scatter::<6>(lo, hi, approx, detail, period),
+                8 => periodic_scatter::<8>(lo, hi, approx, detail, period),
+                10 => periodic_scatter::<10>(lo, hi, approx, detail, period),
+                12 => periodic_scatter::<12>(lo, hi, approx, detail, period),
+                _ => periodic_scatter_any(lo, hi, approx, detail, period),
             }
-            // ext[t] lands on sample (t − (F − 1 − F/2)) mod m; j runs reversed relative to
-            // the analysis, so position t = 2o + j carries rec[j] with t ↔ F − 1 − (F−1−j).
-            out.fill(0.0);
-            let n = out.len();
-            let off = f - 1 - f / 2;
-            let mut i = (m * f - off) % m;
-            for p in 0..outs {
-                for v in [ev[p], od[p]] {
-                    if i < n {
-                        out[i] += v;
-                    }
-                    i += 1;
-                    if i == m {
-                        i = 0;
-                    }
-                }
+            if m != out.len() {
+                let n = out.len();
+                out.copy_from_slice(&scratch[..n]);
             }
         }
         Mode::Symmetric | Mode::Zero => {
@@ -270,6 +249,72 @@ pub fn idwt_step(
             for p in 0..no {
                 out[2 * p + 1] = od[p];
             }
+        }
+    }
+}
+
+/// The periodization synthesis scatter of [`idwt_step`] for filters of length `F`: adds
+/// `rec_lo[j]·a[o] + rec_hi[j]·d[o]` to `period[(2o + j − (F − 1 − F/2)) mod m]`.
+#[inline]
+fn periodic_scatter<const F: usize>(
+    lo: &[f64],
+    hi: &[f64],
+    approx: &[f64],
+    detail: &[f64],
+    period: &mut [f64],
+) {
+    let lo: &[f64; F] = lo.try_into().expect("filter length");
+    let hi: &[f64; F] = hi.try_into().expect("filter length");
+    let m = period.len();
+    let off = F - 1 - F / 2;
+    let mut base = (m * F - off) % m;
+    for (&a, &d) in approx.iter().zip(detail) {
+        if base + F <= m {
+            let dst: &mut [f64; F] = (&mut period[base..base + F]).try_into().expect("F samples");
+            for j in 0..F {
+                dst[j] += lo[j] * a + hi[j] * d;
+            }
+        } else {
+            let mut i = base;
+            for j in 0..F {
+                period[i] += lo[j] * a + hi[j] * d;
+                i += 1;
+                if i == m {
+                    i = 0;
+                }
+            }
+        }
+        base += 2;
+        if base >= m {
+            base -= m;
+        }
+    }
+}
+
+/// [`periodic_scatter`] for any filter length.
+fn periodic_scatter_any(
+    lo: &[f64],
+    hi: &[f64],
+    approx: &[f64],
+    detail: &[f64],
+    period: &mut [f64],
+) {
+    let f = lo.len();
+    let m = period.len();
+    let off = f - 1 - f / 2;
+    let mut base = (m * f - off) % m;
+    for (&a, &d) in approx.iter().zip(detail) {
+        let mut i = base;
+        for j in 0..f {
+            period[i] += lo[j] * a + hi[j] * d;
+            i += 1;
+            if i == m {
+                i = 0;
+            }
+        }
+        base += 2;
+        if base >= m {
+            base -= m;
         }
     }
 }
@@ -709,6 +754,97 @@ mod tests {
             }
         }
         (a, d)
+    }
+
+    /// The periodization synthesis step as first written (zero-padded polyphase bands, then
+    /// a fold modulo the period): the reference for the scatter kernels.
+    fn idwt_periodization_reference(
+        b: &Basis,
+        approx: &[f64],
+        detail: &[f64],
+        out: &mut [f64],
+        scratch: &mut [f64],
+    ) {
+        let f = b.filter_len();
+        let k = approx.len();
+        let h = f / 2;
+        let (lo, hi) = (&b.rec_lo, &b.rec_hi);
+        // Transpose of the analysis: ext[2o + j] += rec[j]·c[o] (j = 0..F), then ext is
+        // folded modulo the period. Polyphase with zero-padded bands: ext_even[p] =
+        // Σ_q rec[2q]·c[p − q], ext_odd[p] = Σ_q rec[2q + 1]·c[p − q], p = 0..k + h − 1.
+        let m = 2 * k;
+        let plen = k + 2 * (h - 1);
+        let outs = k + h - 1;
+        let (pa, rest) = scratch.split_at_mut(plen);
+        let (pd, rest) = rest.split_at_mut(plen);
+        let (ev, od) = rest.split_at_mut(outs);
+        let od = &mut od[..outs];
+        pa.fill(0.0);
+        pd.fill(0.0);
+        pa[h - 1..h - 1 + k].copy_from_slice(approx);
+        pd[h - 1..h - 1 + k].copy_from_slice(detail);
+        ev.fill(0.0);
+        od.fill(0.0);
+        for q in 0..h {
+            let (l0, l1, h0, h1) = (lo[2 * q], lo[2 * q + 1], hi[2 * q], hi[2 * q + 1]);
+            if l0 == 0.0 && l1 == 0.0 && h0 == 0.0 && h1 == 0.0 {
+                continue;
+            }
+            // c[p − q] = padded[p − q + h − 1]
+            let a = &pa[h - 1 - q..h - 1 - q + outs];
+            let d = &pd[h - 1 - q..h - 1 - q + outs];
+            for p in 0..outs {
+                ev[p] += l0 * a[p] + h0 * d[p];
+                od[p] += l1 * a[p] + h1 * d[p];
+            }
+        }
+        // ext[t] lands on sample (t − (F − 1 − F/2)) mod m; j runs reversed relative to
+        // the analysis, so position t = 2o + j carries rec[j] with t ↔ F − 1 − (F−1−j).
+        out.fill(0.0);
+        let n = out.len();
+        let off = f - 1 - f / 2;
+        let mut i = (m * f - off) % m;
+        for p in 0..outs {
+            for v in [ev[p], od[p]] {
+                if i < n {
+                    out[i] += v;
+                }
+                i += 1;
+                if i == m {
+                    i = 0;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn periodization_synthesis_matches_the_reference() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(17);
+        for b in all_bases() {
+            for n in [1usize, 2, 3, 4, 5, 7, 10, 16, 33, 80, 95] {
+                let k = Mode::Periodization.band_len(n, b.filter_len());
+                let a: Vec<f64> = (0..k).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let d: Vec<f64> = (0..k).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let len = step_scratch_len(n, b.filter_len());
+                let (mut got, mut want) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+                idwt_step(
+                    b,
+                    Mode::Periodization,
+                    &a,
+                    &d,
+                    &mut got,
+                    &mut vec![f64::NAN; len],
+                );
+                idwt_periodization_reference(b, &a, &d, &mut want, &mut vec![f64::NAN; len]);
+                for (x, y) in got.iter().zip(&want) {
+                    assert!(
+                        (x - y).abs() <= 1e-12 * y.abs().max(1.0),
+                        "{} n={n}: {x} vs {y}",
+                        b.name
+                    );
+                }
+            }
+        }
     }
 
     #[test]
