@@ -56,7 +56,7 @@ fn line_spectra() {
     if shared().is_none() {
         eprintln!("SKIPPED: the measured LPS lamp (../shared/data is absent)");
     }
-    assert_family(&f, 16);
+    assert_family(&f, 19);
     // Known answers: a single-sample spike is exactly representable by Haar with one
     // coefficient per level plus the approximation (8 at level 7 for 80 samples).
     let spike = f

@@ -384,6 +384,39 @@ fn keep_row(
     )
 }
 
+/// A 5 nm line spectrum resampled to 1 nm by Sprague interpolation (as every spectrum is
+/// loaded onto a grid): non-negative, and exact at the original nodes.
+fn resample_row(case: &str, s: &Spectrum) -> StiffRow {
+    let mut acc = RowAcc::new();
+    let tab = crate::spectrum::Tabulated {
+        wavelengths_nm: s.grid.wavelengths(),
+        values: s.values.clone(),
+    };
+    let step = s.grid.step_nm.round().max(1.0) as usize;
+    let fine = WavelengthGrid::from_range(s.grid.start_nm, s.grid.end_nm(), 1.0).expect("grid");
+    let r = tab.resample(
+        fine,
+        crate::spectrum::Interpolation::Sprague,
+        crate::spectrum::Extrapolation::Constant,
+    );
+    acc.outputs(&r.values);
+    let nodes: Vec<f64> = (0..s.grid.len).map(|k| r.values[k * step]).collect();
+    acc.signal(&s.values, &nodes, None);
+    acc.finish(
+        "lines",
+        case,
+        format!(
+            "{} nm → 1 nm, Sprague (CIE 167), {} samples",
+            s.grid.step_nm, fine.len
+        ),
+        "values at the original nodes: L∞/peak (max), e(L2) (mean)",
+        1e-12,
+        "the interpolant passes through the nodes; its swings below zero beside the line are \
+         clamped (non-negative input)"
+            .into(),
+    )
+}
+
 /// A Gaussian line of full width at half maximum `fwhm_nm` at `centre_nm` on `grid`.
 fn line(grid: WavelengthGrid, centre_nm: f64, fwhm_nm: f64, height: f64) -> Vec<f64> {
     let sigma = fwhm_nm / (8.0 * 2f64.ln()).sqrt();
@@ -427,6 +460,7 @@ pub fn line_spectra(shared: Option<&Path>) -> Family {
                 Ok((_, lps)) => {
                     f.rows
                         .push(perfect_row("lines", "LPS (measured)", &lps.values));
+                    f.rows.push(resample_row("LPS (measured)", &lps));
                     f.rows.push(keep_row(
                         "lines",
                         "LPS (measured)",
@@ -471,6 +505,7 @@ pub fn line_spectra(shared: Option<&Path>) -> Family {
         v[at] = 1.0;
         let s = Spectrum::new(WavelengthGrid::VISIBLE_80, v);
         f.rows.push(perfect_row("lines", name, &s.values));
+        f.rows.push(resample_row(name, &s));
         f.rows
             .push(keep_row("lines", name, &s, "haar", Mode::Periodization, 8));
         f.rows

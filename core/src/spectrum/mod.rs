@@ -215,6 +215,10 @@ impl Tabulated {
     /// Resamples onto `grid`. [`Interpolation::Sprague`] needs uniformly spaced input with at
     /// least 6 samples and falls back to linear otherwise (as colour-science falls back to
     /// another interpolator); outside the data, `extrap` decides.
+    ///
+    /// A non-negative input gives a non-negative spectrum (DESIGN §3.4): Sprague's quintic
+    /// swings below zero beside a narrow emission line (a lamp line next to zeros), and those
+    /// values are clamped at 0; elsewhere the values are colour-science's.
     #[must_use]
     pub fn resample(
         &self,
@@ -222,8 +226,12 @@ impl Tabulated {
         interp: Interpolation,
         extrap: Extrapolation,
     ) -> Spectrum {
+        let non_negative = self.values.iter().all(|v| *v >= 0.0);
         let values = (0..grid.len)
-            .map(|i| interp::evaluate(self, grid.wavelength(i), interp, extrap))
+            .map(|i| {
+                let v = interp::evaluate(self, grid.wavelength(i), interp, extrap);
+                if non_negative { v.max(0.0) } else { v }
+            })
             .collect();
         Spectrum::new(grid, values)
     }
@@ -244,6 +252,51 @@ mod tests {
         assert!(WavelengthGrid::parse("780:380:5").is_err());
         assert!(WavelengthGrid::parse("nan:380:5").is_err());
         assert!(WavelengthGrid::parse("0:1e9:1").is_err());
+    }
+
+    #[test]
+    fn resampled_line_spectra_stay_non_negative() {
+        // A single emission line on a 5 nm grid (as the measured low-pressure sodium lamp is
+        // tabulated) interpolated to 1 nm: Sprague's raw values ring below zero around the
+        // line; the resampled spectrum is their positive part and keeps the nodes.
+        let w: Vec<f64> = (0..21).map(|i| 560.0 + 5.0 * i as f64).collect();
+        let mut v = vec![0.0; w.len()];
+        v[6] = 1.0; // 590 nm
+        let tab = Tabulated {
+            wavelengths_nm: w,
+            values: v.clone(),
+        };
+        let fine = WavelengthGrid::from_range(560.0, 660.0, 1.0).unwrap();
+        let s = tab.resample(fine, Interpolation::Sprague, Extrapolation::Constant);
+        let raw: Vec<f64> = (0..fine.len)
+            .map(|i| {
+                interp::evaluate(
+                    &tab,
+                    fine.wavelength(i),
+                    Interpolation::Sprague,
+                    Extrapolation::Constant,
+                )
+            })
+            .collect();
+        assert!(raw.iter().any(|x| *x < -1e-3));
+        for (got, r) in s.values.iter().zip(&raw) {
+            assert_eq!(*got, r.max(0.0));
+        }
+        for (k, want) in v.iter().enumerate() {
+            assert_eq!(s.values[5 * k], *want);
+        }
+        // Signed data is interpolated as it is.
+        let signed = Tabulated {
+            wavelengths_nm: tab.wavelengths_nm.clone(),
+            values: v.iter().map(|x| x - 0.5).collect(),
+        };
+        let t = signed.resample(fine, Interpolation::Sprague, Extrapolation::Constant);
+        assert!(
+            t.values
+                .iter()
+                .zip(&raw)
+                .all(|(a, b)| (a - (b - 0.5)).abs() < 1e-12)
+        );
     }
 
     #[test]
