@@ -204,9 +204,20 @@ pub fn idwt_step(
             } else {
                 &mut scratch[..m]
             };
+            if f == 2 {
+                // Two taps and no shift: every sample receives exactly one coefficient pair.
+                for ((pair, &a), &d) in period.chunks_exact_mut(2).zip(approx).zip(detail) {
+                    pair[0] = lo[0] * a + hi[0] * d;
+                    pair[1] = lo[1] * a + hi[1] * d;
+                }
+                if m != out.len() {
+                    let n = out.len();
+                    out.copy_from_slice(&scratch[..n]);
+                }
+                return;
+            }
             period.fill(0.0);
             match f {
-                2 => periodic_scatter::<2>(lo, hi, approx, detail, period),
                 4 => periodic_scatter::<4>(lo, hi, approx, detail, period),
                 6 => periodic_scatter::<6>(lo, hi, approx, detail, period),
                 8 => periodic_scatter::<8>(lo, hi, approx, detail, period),
