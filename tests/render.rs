@@ -187,3 +187,115 @@ fn cornell_box_matches_mitsuba() {
     assert!((ratio - 1.0).abs() < 0.01, "mean luminance ratio {ratio}");
     assert!(d.mean_2000 <= 1.0, "mean ΔE2000 {}", d.mean_2000);
 }
+
+/// Wavelet and cosine sampling of a glossy compressed BRDF converge to the same image, and
+/// the wavelet hierarchy has the lower per-pixel variance at equal spp (estimated from two
+/// independent seeds: Var ≈ ½ E[(a − b)²]).
+#[test]
+fn wavelet_and_cosine_sampling_agree_and_wavelet_has_less_variance() {
+    let grid = WavelengthGrid::parse("380:780:10").unwrap();
+    let built = waverad::quantity::pipeline::build_analytic_brdf(
+        "ggx:copper:alpha=0.12",
+        grid,
+        4,
+        4,
+        "haar",
+        waverad::wavelet::Mode::Periodization,
+    )
+    .unwrap();
+    let c = Arc::new(waverad::quantity::pipeline::compress_to(
+        &built.table,
+        &built.transformed,
+        &waverad::quantity::pipeline::default_settings(3),
+        Some(built.plan.clone()),
+        waverad::quantity::pipeline::CompressionTarget::Ratio(20.0),
+    ));
+    let make = || {
+        waverad::render::preview::material_sphere(
+            MaterialModel::compressed(c.clone(), grid),
+            grid,
+            24,
+            18,
+        )
+        .unwrap()
+    };
+    let run = |sampling, seed, spp| {
+        render(
+            make(),
+            RenderOptions {
+                bsdf_sampling: sampling,
+                seed,
+                ..RenderOptions::default()
+            },
+            spp,
+        )
+    };
+    let var = |a: &[[f64; 3]], b: &[[f64; 3]]| {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| 0.5 * (p[1] - q[1]).powi(2))
+            .sum::<f64>()
+            / a.len() as f64
+    };
+    let (w1, w2) = (
+        run(BsdfSampling::Wavelet, 1, 64),
+        run(BsdfSampling::Wavelet, 2, 64),
+    );
+    let (c1, c2) = (
+        run(BsdfSampling::Cosine, 3, 64),
+        run(BsdfSampling::Cosine, 4, 64),
+    );
+    let (vw, vc) = (var(&w1, &w2), var(&c1, &c2));
+    println!(
+        "glossy sphere, 64 spp: per-pixel variance of Y wavelet {vw:.3e}, cosine {vc:.3e}, reduction {:.2}×",
+        vc / vw
+    );
+    assert!(vw < vc, "wavelet variance {vw} not below cosine {vc}");
+    // Converged images agree (both unbiased estimators of the same integral).
+    let wl = run(BsdfSampling::Wavelet, 5, 512);
+    let cl = run(BsdfSampling::Cosine, 6, 512);
+    let (yw, yc) = (mean_y(&wl), mean_y(&cl));
+    println!("glossy sphere, 512 spp: mean Y wavelet {yw:.5}, cosine {yc:.5}");
+    assert!((yw / yc - 1.0).abs() < 0.02, "mean Y {yw} vs {yc}");
+}
+
+/// `waverad pack` of the IES room renders within mean ΔE2000 0.5 of the original.
+#[test]
+fn packed_scene_renders_like_the_original() {
+    let dir = std::env::temp_dir().join(format!("waverad-pack-{}", std::process::id()));
+    let src = root().join("assets/scenes/ies_room.json");
+    let report = waverad::render::pack::pack(&src, &dir).unwrap();
+    println!("{}", report.text());
+    assert!(
+        report
+            .left_out
+            .iter()
+            .any(|l| l.contains("EDF directions leave the scene"))
+    );
+    let load = |p: &Path| {
+        let mut l = waverad::io::scene::read(p, &Default::default()).unwrap();
+        l.scene.render.width = 48;
+        l.scene.render.height = 36;
+        RenderScene::build(&l, &Overrides::default()).unwrap()
+    };
+    let opts = RenderOptions {
+        seed: 11,
+        ..RenderOptions::default()
+    };
+    let a = render(load(&src), opts.clone(), 256);
+    let b = render(load(&report.scene), opts, 256);
+    // Exposure as the scene shows it (13.5 stops): ΔE on the displayed scale.
+    let k = 13.5f64.exp2();
+    let s = |img: Vec<[f64; 3]>| {
+        img.into_iter()
+            .map(|p| p.map(|v| v * k))
+            .collect::<Vec<_>>()
+    };
+    let d = image_delta_e(&s(b), &s(a));
+    println!(
+        "packed vs original: mean ΔE2000 {:.3}, max {:.3}",
+        d.mean_2000, d.max_2000
+    );
+    assert!(d.mean_2000 <= 0.5, "mean ΔE2000 {}", d.mean_2000);
+    std::fs::remove_dir_all(&dir).ok();
+}

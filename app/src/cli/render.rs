@@ -88,9 +88,9 @@ pub struct RenderArgs {
     /// A reference XYZ OpenEXR: each pass prints its ΔE2000 against it.
     #[arg(long)]
     pub reference: Option<PathBuf>,
-    /// Exposure in stops for the PNG.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    pub exposure: f64,
+    /// Exposure in stops for the PNG (default: the scene's `render.exposure_ev`).
+    #[arg(long, allow_hyphen_values = true)]
+    pub exposure: Option<f64>,
     /// Tone-mapping operator: clamp, reinhard or aces.
     #[arg(long, default_value = "aces", value_parser = parse_tone)]
     pub tone: ToneOperator,
@@ -263,7 +263,7 @@ pub fn render(a: RenderArgs) -> anyhow::Result<()> {
     let paths = f64::from(w) * f64::from(h) * f64::from(film.spp);
     let xyz = film.mean_xyz();
     let tone = ToneMap {
-        exposure_ev: a.exposure,
+        exposure_ev: a.exposure.unwrap_or(scene.exposure_ev),
         operator: a.tone,
     };
     if let Some(p) = &a.out {

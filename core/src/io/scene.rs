@@ -226,6 +226,11 @@ pub struct RenderSettings {
     pub grid: String,
     /// Maximum path depth.
     pub max_depth: u32,
+    /// Exposure of the tone-mapped image, in stops (photometric scenes lit by luminaires need
+    /// about +13: radiance in W·m⁻²·sr⁻¹·nm⁻¹ is small).
+    pub exposure_ev: f64,
+    /// Subdivision level of the EDFs tabulated from IES files.
+    pub edf_level: usize,
 }
 
 impl Default for RenderSettings {
@@ -236,6 +241,8 @@ impl Default for RenderSettings {
             spp: 64,
             grid: "380:780:5".into(),
             max_depth: 8,
+            exposure_ev: 0.0,
+            edf_level: 5,
         }
     }
 }

@@ -264,6 +264,7 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
         }
     }
     // Lights.
+    let edf_level = scene.render.edf_level.min(7);
     for (li, l) in scene.lights.iter_mut().enumerate() {
         match l {
             Light::Area { spd, .. } if !is_builtin_spectrum(spd) => {
@@ -279,7 +280,7 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
             } => {
                 let p = loaded.resolve(ies);
                 report.bytes_before += file_len(&p);
-                let b = crate::quantity::edf::build_from_ies(&p, spd, 4, grid, 0)
+                let b = crate::quantity::edf::build_from_ies(&p, spd, edf_level, grid, 0)
                     .map_err(PackError::Item)?;
                 let mut table = b.table;
                 // Directions that leave the scene: 4×4 stratified rays per leaf triangle.
@@ -318,7 +319,7 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
                 ));
                 let tr = transform(&table);
                 let settings = Settings {
-                    eps: vec![1.0],
+                    eps: vec![1.0; 2],
                     adaptive: false,
                     mode: ThresholdMode::Generic,
                 };

@@ -29,6 +29,8 @@ fn settings(grid: WavelengthGrid, width: u32, height: u32) -> RenderSettings {
         spp: 16,
         grid: format!("{}:{}:{}", grid.start_nm, grid.end_nm(), grid.step_nm),
         max_depth: 6,
+        exposure_ev: 0.0,
+        edf_level: 5,
     }
 }
 
@@ -76,9 +78,9 @@ pub fn material_sphere(
             },
             // A 1.5 m square light 4 m up, emitting downwards.
             quad(
-                [-0.75, 4.0, 1.25],
+                [-0.75, 4.0, -0.75],
                 [1.5, 0.0, 0.0],
-                [0.0, 0.0, -1.5],
+                [0.0, 0.0, 1.5],
                 "emitter",
             ),
         ],

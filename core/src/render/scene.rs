@@ -169,6 +169,8 @@ pub struct RenderScene {
     pub spp: u32,
     /// Maximum path depth (Mitsuba's meaning: 1 = emitters seen directly).
     pub max_depth: u32,
+    /// The scene's exposure for display, in stops.
+    pub exposure_ev: f64,
     /// Seconds spent building (loading assets, tabulating EDFs).
     pub build_seconds: f64,
 }
@@ -189,18 +191,19 @@ pub struct LightSample {
     pub delta: bool,
 }
 
-/// The EDF of an IES file, compressed for rendering: level 4, e(L2) ≤ 1 %.
+/// The EDF of an IES file, compressed for rendering at `level`, e(L2) ≤ 1 %.
 ///
 /// # Errors
 /// Unreadable files or SPDs.
 pub fn edf_from_ies(
     path: &Path,
     spd: &str,
+    level: usize,
     grid: WavelengthGrid,
 ) -> Result<Compressed<Vec<f64>>, String> {
-    let b = crate::quantity::edf::build_from_ies(path, spd, 4, grid, 0)?;
+    let b = crate::quantity::edf::build_from_ies(path, spd, level, grid, 0)?;
     let settings = crate::quantity::directional::Settings {
-        eps: vec![1.0],
+        eps: vec![1.0; 2],
         adaptive: false,
         mode: crate::wavelet::nested::ThresholdMode::Generic,
     };
@@ -486,7 +489,8 @@ impl RenderScene {
                         (Arc::new(c), h.grid.unwrap_or(grid))
                     } else if let Some(f) = ies {
                         let p = loaded.resolve(f);
-                        let c = edf_from_ies(&p, spd, grid).map_err(|e| err(field.clone(), e))?;
+                        let c = edf_from_ies(&p, spd, s.render.edf_level.min(7), grid)
+                            .map_err(|e| err(field.clone(), e))?;
                         (Arc::new(c), grid)
                     } else {
                         return Err(err(field, "a luminaire needs `ies` or `asset`".into()));
@@ -536,6 +540,7 @@ impl RenderScene {
             grid,
             spp: s.render.spp,
             max_depth: s.render.max_depth,
+            exposure_ev: s.render.exposure_ev,
             build_seconds: t0.elapsed().as_secs_f64(),
         })
     }
