@@ -1,15 +1,116 @@
-//! The waverad inspector and editor (egui/eframe desktop app). Scaffold: filled in by issue 7.
+//! The waverad inspector and editor (egui/eframe desktop app): loads spectra, BRDFs, IES
+//! luminaires, phase functions and waverad assets, tunes the per-space thresholds live, and
+//! shows the reconstructed lobes, spectra, error heatmaps and a progressive preview.
+//!
+//! Layout: [`model`] (loading, compression and view data, GUI-free), [`jobs`] (background
+//! jobs), [`preview`] (the interim renderer), [`teaching`], [`export`], [`app`] (the eframe
+//! app: panels send [`app::Command`]s, applied in one place), [`sphere`] (the 3D widget).
 
+pub mod app;
+pub mod export;
+pub mod jobs;
+pub mod model;
+pub mod preview;
 pub mod sphere;
+pub mod teaching;
+#[cfg(test)]
+mod tests;
+
+use std::path::PathBuf;
 
 /// Options of `waverad gui`.
 #[derive(clap::Args, Debug, Default)]
 pub struct Args {
-    /// Files to open (spectra, BRDFs, IES files, phase functions, waverad assets).
-    pub files: Vec<std::path::PathBuf>,
+    /// Files to open (spectra, BRDFs, IES files, phase functions, waverad assets); also
+    /// specifications: `brdf:SPEC`, `phase:SPEC`, `cc:PATCH`, `cie:NAME`.
+    pub files: Vec<PathBuf>,
+    /// Measure the latency of a threshold change (level-4 EDF and BRDF) and exit, without
+    /// opening a window.
+    #[arg(long)]
+    pub measure_latency: bool,
 }
 
-/// Opens the window.
-pub fn run(_a: Args) -> anyhow::Result<()> {
-    anyhow::bail!("the desktop inspector is not built yet")
+/// Opens the window (or runs the latency measurement).
+///
+/// # Errors
+/// When no window can be created (no display, no GPU adapter and no fallback).
+pub fn run(a: Args) -> anyhow::Result<()> {
+    if a.measure_latency {
+        return measure_latency();
+    }
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_inner_size([1280.0, 800.0])
+            .with_min_inner_size([800.0, 500.0])
+            .with_title("waverad inspector")
+            .with_drag_and_drop(true),
+        ..Default::default()
+    };
+    let files = a.files;
+    eframe::run_native(
+        "waverad inspector",
+        options,
+        Box::new(move |cc| Ok(Box::new(app::Inspector::new(cc, &files)))),
+    )
+    .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
+}
+
+/// Times what a threshold change costs (compression, statistics, lobe, error map, polar
+/// curves and the spectrum at the picked direction: one background job) for the bundled
+/// luminaire's EDF at level 4 and an analytic BRDF at levels 4 × 4, over several thresholds.
+fn measure_latency() -> anyhow::Result<()> {
+    use model::{Kind, Params, TargetMode, ViewDirs, compute, load};
+    let cases = [
+        (
+            "EDF level 4 (assets/luminaires/waverad_downlight.ies, D65, 80 wavelengths)",
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../assets/luminaires/waverad_downlight.ies"
+            ),
+            Kind::Edf,
+        ),
+        (
+            "BRDF levels 4×4 (plastic:color=cc:red:ks=0.2:n=100, 80 wavelengths)",
+            "brdf:plastic:color=cc:red:ks=0.2:n=100",
+            Kind::Brdf,
+        ),
+    ];
+    for (label, input, kind) in cases {
+        let mut p = Params::default_for(kind);
+        p.level = 4;
+        let t0 = std::time::Instant::now();
+        let b = load(input, &p)?;
+        println!("{label}");
+        println!(
+            "  build (tabulate, transform, basis search): {:.2} s",
+            t0.elapsed().as_secs_f64()
+        );
+        let first = compute(&b, &p, ViewDirs::default(), None)?;
+        p.target = TargetMode::Thresholds;
+        let base = first.params.eps.clone();
+        let mut times = Vec::new();
+        for (i, f) in [0.5, 0.7, 1.0, 1.4, 2.0, 3.0].iter().enumerate() {
+            p.eps = base.iter().map(|e| e * f).collect();
+            let t = std::time::Instant::now();
+            let o = compute(&b, &p, ViewDirs::default(), None)?;
+            let secs = t.elapsed().as_secs_f64();
+            times.push(secs);
+            println!(
+                "  change {}: eps ×{f}: {:.1} ms (compression {:.1} ms, reconstruction timing {} evals), ratio {:.1}:1, e(L2) {:.3} %",
+                i + 1,
+                secs * 1e3,
+                o.stats.analysis_secs * 1e3,
+                model::LIVE_TIMING_EVALS,
+                o.stats.ratio,
+                o.stats.e_l2_percent
+            );
+        }
+        times.sort_by(f64::total_cmp);
+        println!(
+            "  threshold change -> lobe + statistics: median {:.1} ms, max {:.1} ms",
+            times[times.len() / 2] * 1e3,
+            times[times.len() - 1] * 1e3
+        );
+    }
+    Ok(())
 }

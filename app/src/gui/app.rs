@@ -1,0 +1,1671 @@
+//! The eframe application: the asset list, the compression panel, the views, the menus, and
+//! the one place ([`Inspector::apply`]) where commands change the state.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, channel};
+
+use egui::{Color32, RichText};
+use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+use glam::DVec3;
+
+use super::export::{self, What};
+use super::jobs::Slot;
+use super::model::{
+    Built, DEFAULT_INPUTS, History, Kind, Lobe, Outcome, Params, Source, TargetMode, ViewDirs,
+    compute, load,
+};
+use super::preview::{self, Frame};
+use super::sphere::{ColourMap, Colouring, Compare, Shape, SphereData, SphereOptions, SphereView};
+use super::teaching::{Decomposition, basis_functions, explanation};
+
+/// The storage key of the persisted settings.
+const STORAGE_KEY: &str = "waverad-inspector";
+
+/// The views of the central area.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Tab {
+    /// The 3D sphere view and the polar plot.
+    Sphere,
+    /// Spectra, coefficients and the error curve.
+    Spectrum,
+    /// Error heatmaps.
+    Error,
+    /// The progressive preview.
+    Preview,
+    /// Teaching mode.
+    Teaching,
+}
+
+impl Tab {
+    const ALL: [(Tab, &'static str, &'static str); 5] = [
+        (
+            Tab::Sphere,
+            "Sphere",
+            "The reconstructed lobe on the octahedral sphere and a polar plot of one plane",
+        ),
+        (
+            Tab::Spectrum,
+            "Spectrum",
+            "Original and reconstructed spectrum at the picked direction, the wavelet coefficients per level and the error curve",
+        ),
+        (
+            Tab::Error,
+            "Error",
+            "Per-triangle relative error on the sphere and the per-pixel ΔE2000 of the preview",
+        ),
+        (
+            Tab::Preview,
+            "Preview",
+            "A progressive spectral render with the compressed quantity beside the uncompressed one",
+        ),
+        (
+            Tab::Teaching,
+            "Teaching",
+            "Step through the levels of a wavelet decomposition and remove coefficients by hand",
+        ),
+    ];
+}
+
+/// Settings kept between runs (eframe storage).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct Persisted {
+    /// Recently opened inputs, newest first.
+    pub recent: Vec<String>,
+    /// The view shown.
+    pub tab: Tab,
+    /// Teaching mode's basis.
+    pub teaching_basis: String,
+    /// Colour map of the ΔE heatmap.
+    pub heatmap: ColourMap,
+    /// Passes of the preview.
+    pub preview_passes: u32,
+    /// The sphere view's display options.
+    pub sphere: SphereOptions,
+}
+
+impl Default for Persisted {
+    fn default() -> Self {
+        Persisted {
+            recent: Vec::new(),
+            tab: Tab::Sphere,
+            teaching_basis: "db4".into(),
+            heatmap: ColourMap::Magma,
+            preview_passes: 64,
+            sphere: SphereOptions::default(),
+        }
+    }
+}
+
+/// A command from a panel, applied once per frame by [`Inspector::apply`].
+#[derive(Clone, Debug)]
+pub enum Command {
+    /// Open a file or specification.
+    Open(String),
+    /// Select a quantity.
+    Select(usize),
+    /// Close a quantity.
+    Close(usize),
+    /// New parameters for the selected quantity (`record`: add an undo step).
+    SetParams {
+        /// The new parameters.
+        params: Params,
+        /// Whether this is an undo step.
+        record: bool,
+    },
+    /// Undo a parameter change.
+    Undo,
+    /// Redo it.
+    Redo,
+    /// New incoming direction.
+    SetIncoming(DVec3),
+    /// New picked direction.
+    Pick(DVec3),
+    /// Export to a path.
+    Export(What, PathBuf),
+    /// Show a file dialog for an export.
+    ExportDialog(What),
+    /// Show the open dialog.
+    OpenDialog,
+    /// Switch the view.
+    Tab(Tab),
+}
+
+/// One loaded (or loading) quantity.
+pub struct Item {
+    /// The input it came from.
+    pub input: String,
+    /// The built quantity, once loaded.
+    pub built: Option<Arc<Built>>,
+    /// Its parameters.
+    pub params: Params,
+    /// Undo/redo of the parameters.
+    pub history: History,
+    /// The last outcome.
+    pub outcome: Option<Arc<Outcome>>,
+    /// The view directions.
+    pub view: ViewDirs,
+    /// An error (load or compression) to show.
+    pub error: Option<String>,
+    load: Slot<Built>,
+    job: Slot<Outcome>,
+    /// Parameters before the current slider drag (the undo step recorded when it ends).
+    drag_origin: Option<Params>,
+    /// Whether the sphere widget needs new data.
+    sphere_dirty: bool,
+}
+
+impl Item {
+    /// The kind, once known.
+    #[must_use]
+    pub fn kind(&self) -> Option<Kind> {
+        self.built.as_ref().map(|b| b.kind)
+    }
+
+    /// Whether a job of this item runs.
+    #[must_use]
+    pub fn busy(&self) -> bool {
+        self.load.busy() || self.job.busy()
+    }
+}
+
+/// Teaching mode's state.
+struct Teaching {
+    step: usize,
+    removed: Vec<bool>,
+    key: Option<(String, String)>,
+    decomposition: Option<Decomposition>,
+    functions: Option<(String, Vec<f64>, Vec<f64>, Vec<f64>)>,
+    message: Option<String>,
+}
+
+/// The application.
+pub struct Inspector {
+    /// Persisted settings.
+    pub settings: Persisted,
+    /// The quantities.
+    pub items: Vec<Item>,
+    /// The selected one.
+    pub selected: usize,
+    /// Messages for the status line (error = true).
+    pub messages: Vec<(String, bool)>,
+    /// Hide measured times (for reproducible snapshot images).
+    pub snapshot_mode: bool,
+    commands: Vec<Command>,
+    ctx: egui::Context,
+    sphere: SphereView,
+    error_sphere: SphereView,
+    preview: Slot<()>,
+    preview_rx: Option<Receiver<Frame>>,
+    /// The last preview frame.
+    pub preview_frame: Option<Frame>,
+    preview_key: Option<(usize, usize)>,
+    textures: Vec<egui::TextureHandle>,
+    dialogs: (Sender<Command>, Receiver<Command>),
+    teaching: Teaching,
+}
+
+/// Resolves a bundled input relative to the working directory, else to the source tree.
+fn resolve(input: &str) -> String {
+    if input.contains(':') || Path::new(input).exists() {
+        return input.to_string();
+    }
+    let alt = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(input);
+    if alt.exists() {
+        alt.to_string_lossy().into_owned()
+    } else {
+        input.to_string()
+    }
+}
+
+impl Inspector {
+    /// Builds the app; opens `files`, or the bundled defaults when there are none.
+    #[must_use]
+    pub fn new(cc: &eframe::CreationContext<'_>, files: &[PathBuf]) -> Inspector {
+        let settings: Persisted = cc
+            .storage
+            .and_then(|s| eframe::get_value(s, STORAGE_KEY))
+            .unwrap_or_default();
+        let rs = cc.wgpu_render_state.as_ref();
+        let mut app = Inspector {
+            settings,
+            items: Vec::new(),
+            selected: 0,
+            messages: Vec::new(),
+            snapshot_mode: false,
+            commands: Vec::new(),
+            ctx: cc.egui_ctx.clone(),
+            sphere: SphereView::new(rs),
+            error_sphere: SphereView::new(rs),
+            preview: Slot::new("preview", Some(cc.egui_ctx.clone())),
+            preview_rx: None,
+            preview_frame: None,
+            preview_key: None,
+            textures: Vec::new(),
+            dialogs: channel(),
+            teaching: Teaching {
+                step: usize::MAX,
+                removed: Vec::new(),
+                key: None,
+                decomposition: None,
+                functions: None,
+                message: None,
+            },
+        };
+        *app.sphere.options_mut() = app.settings.sphere.clone();
+        let e = app.error_sphere.options_mut();
+        e.shape = Shape::Sphere;
+        e.colouring = Colouring::RelativeError;
+        e.compare = Compare::Compressed;
+        e.map = ColourMap::Magma;
+        e.polar = false;
+        if files.is_empty() {
+            for d in DEFAULT_INPUTS {
+                app.commands.push(Command::Open(resolve(d)));
+            }
+        } else {
+            for f in files {
+                app.commands
+                    .push(Command::Open(f.to_string_lossy().into_owned()));
+            }
+        }
+        app.commands.push(Command::Select(0));
+        app.apply_commands();
+        app
+    }
+
+    /// Queues a command (what a panel does; tests use it for the file dialogs' results).
+    #[cfg(test)]
+    pub fn send(&mut self, c: Command) {
+        self.commands.push(c);
+    }
+
+    /// Whether any background job runs.
+    #[must_use]
+    pub fn busy(&self) -> bool {
+        self.items.iter().any(Item::busy)
+    }
+
+    /// Whether the preview is still rendering.
+    #[cfg(test)]
+    #[must_use]
+    pub fn preview_busy(&self) -> bool {
+        self.preview.busy()
+    }
+
+    fn item(&self) -> Option<&Item> {
+        self.items.get(self.selected)
+    }
+
+    fn open(&mut self, input: String) {
+        if let Some(i) = self.items.iter().position(|it| it.input == input) {
+            self.selected = i;
+            return;
+        }
+        let kind = guess_kind(&input);
+        let params = Params::default_for(kind);
+        let mut item = Item {
+            input: input.clone(),
+            built: None,
+            params: params.clone(),
+            history: History::default(),
+            outcome: None,
+            view: ViewDirs::default(),
+            error: None,
+            load: Slot::new("load", Some(self.ctx.clone())),
+            job: Slot::new("compress", Some(self.ctx.clone())),
+            drag_origin: None,
+            sphere_dirty: true,
+        };
+        start_load(&mut item);
+        self.items.push(item);
+        self.selected = self.items.len() - 1;
+        self.settings.recent.retain(|r| r != &input);
+        self.settings.recent.insert(0, input);
+        self.settings.recent.truncate(10);
+    }
+
+    fn apply_commands(&mut self) {
+        let cmds = std::mem::take(&mut self.commands);
+        for c in cmds {
+            self.apply(c);
+        }
+    }
+
+    /// Applies one command.
+    pub fn apply(&mut self, c: Command) {
+        match c {
+            Command::Open(input) => {
+                self.open(input);
+                self.preview_key = None;
+            }
+            Command::Select(i) => {
+                if i < self.items.len() {
+                    self.selected = i;
+                    if let Some(it) = self.items.get_mut(i) {
+                        it.sphere_dirty = true;
+                    }
+                    self.preview_key = None;
+                }
+            }
+            Command::Close(i) => {
+                if i < self.items.len() {
+                    self.items.remove(i);
+                    self.selected = self.selected.min(self.items.len().saturating_sub(1));
+                    self.preview_key = None;
+                    if let Some(it) = self.items.get_mut(self.selected) {
+                        it.sphere_dirty = true;
+                    }
+                }
+            }
+            Command::SetParams { params, record } => {
+                let Some(it) = self.items.get_mut(self.selected) else {
+                    return;
+                };
+                if params == it.params {
+                    return;
+                }
+                if record {
+                    it.history.record(it.params.clone());
+                }
+                let rebuild = it.params.needs_rebuild(&params);
+                it.params = params;
+                if rebuild {
+                    start_load(it);
+                } else {
+                    start_compute(it);
+                }
+            }
+            Command::Undo | Command::Redo => {
+                let Some(it) = self.items.get_mut(self.selected) else {
+                    return;
+                };
+                let cur = it.params.clone();
+                let p = if matches!(c, Command::Undo) {
+                    it.history.undo(cur)
+                } else {
+                    it.history.redo(cur)
+                };
+                if let Some(p) = p {
+                    let rebuild = it.params.needs_rebuild(&p);
+                    it.params = p;
+                    if rebuild {
+                        start_load(it);
+                    } else {
+                        start_compute(it);
+                    }
+                }
+            }
+            Command::SetIncoming(d) => {
+                if let Some(it) = self.items.get_mut(self.selected) {
+                    let d = DVec3::new(d.x, d.y, d.z.max(1e-3)).normalize();
+                    it.view.incoming = d;
+                    it.view.picked = None;
+                    start_compute(it);
+                }
+            }
+            Command::Pick(d) => {
+                if let Some(it) = self.items.get_mut(self.selected) {
+                    it.view.picked = Some(d);
+                    start_compute(it);
+                }
+            }
+            Command::Export(what, path) => {
+                let r = match self.item() {
+                    Some(Item {
+                        built: Some(b),
+                        outcome: Some(o),
+                        ..
+                    }) => export::export(what, &path, b, o, self.preview_frame.as_ref()),
+                    _ => Err(anyhow::anyhow!("nothing to export yet")),
+                };
+                match r {
+                    Ok(()) => self
+                        .messages
+                        .push((format!("written {}", path.display()), false)),
+                    Err(e) => self.messages.push((format!("{e:#}"), true)),
+                }
+            }
+            Command::ExportDialog(what) => {
+                let (name, exts) = what.filter();
+                let stem = self
+                    .item()
+                    .and_then(|i| i.built.as_ref())
+                    .map(|b| sanitize(&b.name))
+                    .unwrap_or_else(|| "waverad".into());
+                let tx = self.dialogs.0.clone();
+                let ctx = self.ctx.clone();
+                let exts: Vec<String> = exts.iter().map(|e| (*e).to_string()).collect();
+                spawn_dialog(move || {
+                    let f = rfd::FileDialog::new()
+                        .add_filter(name, &exts)
+                        .set_file_name(format!("{stem}.{}", exts[0]))
+                        .save_file();
+                    if let Some(p) = f {
+                        let _ = tx.send(Command::Export(what, p));
+                        ctx.request_repaint();
+                    }
+                });
+            }
+            Command::OpenDialog => {
+                let tx = self.dialogs.0.clone();
+                let ctx = self.ctx.clone();
+                spawn_dialog(move || {
+                    let files = rfd::FileDialog::new()
+                        .add_filter(
+                            "waverad inputs",
+                            &["ies", "wvr", "csv", "spd", "bsdf", "binary"],
+                        )
+                        .pick_files();
+                    for p in files.unwrap_or_default() {
+                        let _ = tx.send(Command::Open(p.to_string_lossy().into_owned()));
+                    }
+                    ctx.request_repaint();
+                });
+            }
+            Command::Tab(t) => self.settings.tab = t,
+        }
+    }
+
+    /// Collects finished jobs.
+    fn poll_jobs(&mut self) {
+        for (idx, it) in self.items.iter_mut().enumerate() {
+            if let Some(r) = it.load.poll() {
+                match r {
+                    Ok(b) => {
+                        it.built = Some(Arc::new(b));
+                        it.outcome = None;
+                        it.error = None;
+                        start_compute(it);
+                    }
+                    Err(e) => {
+                        it.error = Some(format!("{e:#}"));
+                        self.messages.push((format!("{}: {e:#}", it.input), true));
+                    }
+                }
+            }
+            if let Some(r) = it.job.poll() {
+                match r {
+                    Ok(o) => {
+                        // Show the thresholds the target search found; no undo step.
+                        if it.params.target != TargetMode::Thresholds && o.params_in == it.params {
+                            it.params.eps = o.params.eps.clone();
+                        }
+                        it.outcome = Some(Arc::new(o));
+                        it.error = None;
+                        it.sphere_dirty = true;
+                        if idx == self.selected {
+                            self.preview_key = None;
+                        }
+                    }
+                    Err(e) => {
+                        it.error = Some(format!("{e:#}"));
+                        self.messages.push((format!("{e:#}"), true));
+                    }
+                }
+            }
+        }
+        // The preview's frames.
+        if let Some(rx) = &self.preview_rx {
+            if let Some(f) = rx.try_iter().last() {
+                self.preview_frame = Some(f);
+                self.textures.clear();
+            }
+        }
+        if let Some(Err(e)) = self.preview.poll() {
+            self.messages.push((format!("preview: {e:#}"), true));
+        }
+        while let Ok(c) = self.dialogs.1.try_recv() {
+            self.commands.push(c);
+        }
+        if self.messages.len() > 50 {
+            self.messages.drain(..self.messages.len() - 50);
+        }
+    }
+
+    /// Restarts the preview when the selected outcome changed and the preview is shown.
+    fn maybe_start_preview(&mut self) {
+        if self.settings.tab != Tab::Preview && self.settings.tab != Tab::Error {
+            return;
+        }
+        let Some(it) = self.items.get(self.selected) else {
+            return;
+        };
+        let (Some(b), Some(o)) = (&it.built, &it.outcome) else {
+            return;
+        };
+        let key = (self.selected, Arc::as_ptr(o) as usize);
+        if self.preview_key == Some(key) {
+            return;
+        }
+        self.preview_key = Some(key);
+        self.preview_frame = None;
+        self.textures.clear();
+        if !matches!(b.kind, Kind::Brdf | Kind::Edf | Kind::Spectrum) {
+            self.preview.cancel();
+            return;
+        }
+        let (tx, rx) = channel();
+        self.preview_rx = Some(rx);
+        let (b, p) = (b.clone(), o.packed.clone());
+        let passes = self.settings.preview_passes.max(1);
+        self.preview
+            .request(move |ctx| preview::render(b, p, passes, ctx, &tx));
+    }
+
+    fn update_sphere(&mut self) {
+        let Some(it) = self.items.get_mut(self.selected) else {
+            return;
+        };
+        if !it.sphere_dirty {
+            return;
+        }
+        it.sphere_dirty = false;
+        let Some(o) = &it.outcome else {
+            return;
+        };
+        let (label, unit) = o.lobe_label.clone();
+        let data = |l: &Lobe| SphereData {
+            domain: l.domain,
+            level: l.level,
+            values: l.values.clone(),
+            label: label.clone(),
+            unit: unit.clone(),
+        };
+        let err = o.error.as_ref().map(|l| SphereData {
+            domain: l.domain,
+            level: l.level,
+            values: l.values.clone(),
+            label: "relative error per triangle".into(),
+            unit: String::new(),
+        });
+        match (&o.lobe_original, &o.lobe_compressed) {
+            (Some(a), b) => self.sphere.set_data(data(a), b.as_ref().map(data)),
+            (None, Some(b)) => self.sphere.set_data(data(b), None),
+            _ => {}
+        }
+        self.sphere.set_error(err.clone());
+        match (&o.lobe_original, &o.lobe_compressed) {
+            (Some(a), b) => self.error_sphere.set_data(data(a), b.as_ref().map(data)),
+            (None, Some(b)) => self.error_sphere.set_data(data(b), None),
+            _ => {}
+        }
+        self.error_sphere.set_error(err);
+        let inc = it
+            .kind()
+            .filter(|k| k.has_incoming())
+            .map(|_| it.view.incoming);
+        self.sphere.set_incoming(inc);
+    }
+
+    // ---- panels -------------------------------------------------------------------------
+
+    fn menu(&mut self, ui: &mut egui::Ui) {
+        egui::MenuBar::new().ui(ui, |ui| {
+            ui.menu_button("File", |ui| {
+                if ui
+                    .button("Open…")
+                    .on_hover_text("Open spectra (.csv, .spd), luminaires (.ies), measured BRDFs (.bsdf, .binary) or waverad assets (.wvr)")
+                    .clicked()
+                {
+                    self.commands.push(Command::OpenDialog);
+                    ui.close();
+                }
+                ui.menu_button("Open recent", |ui| {
+                    if self.settings.recent.is_empty() {
+                        ui.label("(none)");
+                    }
+                    for r in self.settings.recent.clone() {
+                        if ui.button(short(&r)).on_hover_text(&r).clicked() {
+                            self.commands.push(Command::Open(r));
+                            ui.close();
+                        }
+                    }
+                });
+                ui.separator();
+                if ui
+                    .button("Save asset…")
+                    .on_hover_text("Save the compressed quantity in waverad's binary format (.wvr)")
+                    .clicked()
+                {
+                    self.commands.push(Command::ExportDialog(What::Asset));
+                    ui.close();
+                }
+                ui.menu_button("Export", |ui| {
+                    for (w, label, tip) in [
+                        (What::Plot, "Plot (PNG, SVG)…", "The spectral plot as an SVG or PNG image"),
+                        (What::Stats, "Statistics (JSON, CSV)…", "The live statistics as JSON or CSV"),
+                        (What::Preview, "Preview (PNG)…", "The current preview render"),
+                    ] {
+                        if ui.button(label).on_hover_text(tip).clicked() {
+                            self.commands.push(Command::ExportDialog(w));
+                            ui.close();
+                        }
+                    }
+                });
+                ui.separator();
+                if ui.button("Quit").on_hover_text("Close the window").clicked() {
+                    ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+                }
+            });
+            ui.menu_button("Edit", |ui| {
+                let (u, r) = self
+                    .item()
+                    .map_or((false, false), |i| (i.history.can_undo(), i.history.can_redo()));
+                if ui
+                    .add_enabled(u, egui::Button::new("Undo"))
+                    .on_hover_text("Undo the last threshold change (Ctrl+Z)")
+                    .clicked()
+                {
+                    self.commands.push(Command::Undo);
+                    ui.close();
+                }
+                if ui
+                    .add_enabled(r, egui::Button::new("Redo"))
+                    .on_hover_text("Redo (Ctrl+Shift+Z)")
+                    .clicked()
+                {
+                    self.commands.push(Command::Redo);
+                    ui.close();
+                }
+            });
+            ui.menu_button("View", |ui| {
+                for (t, name, tip) in Tab::ALL {
+                    if ui
+                        .selectable_label(self.settings.tab == t, name)
+                        .on_hover_text(tip)
+                        .clicked()
+                    {
+                        self.commands.push(Command::Tab(t));
+                        ui.close();
+                    }
+                }
+            });
+        });
+    }
+
+    fn asset_list(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Quantities");
+        ui.add_space(4.0);
+        let mut cmds = Vec::new();
+        egui::ScrollArea::vertical().show(ui, |ui| {
+            for (i, it) in self.items.iter().enumerate() {
+                let name = it
+                    .built
+                    .as_ref()
+                    .map_or_else(|| short(&it.input), |b| b.name.clone());
+                let kind = it.kind().map_or("…", Kind::label);
+                let state = if let Some(e) = &it.error {
+                    RichText::new(format!("error: {}", first_line(e))).color(Color32::LIGHT_RED)
+                } else if it.busy() && it.built.is_none() {
+                    RichText::new("loading…").weak()
+                } else if let Some(o) = &it.outcome {
+                    RichText::new(format!(
+                        "{:.1}:1, e(L2) {:.2} %",
+                        o.stats.ratio, o.stats.e_l2_percent
+                    ))
+                    .weak()
+                } else {
+                    RichText::new("compressing…").weak()
+                };
+                let size = it.built.as_ref().map_or(String::new(), |b| {
+                    let l = b.levels();
+                    let lv = if l.is_empty() {
+                        String::new()
+                    } else {
+                        format!(
+                            " L{}",
+                            l.iter()
+                                .map(|x| x.to_string())
+                                .collect::<Vec<_>>()
+                                .join("×L")
+                        )
+                    };
+                    format!(
+                        "{} coefficients{lv}, built in {:.1} s",
+                        b.size(),
+                        b.build_secs
+                    )
+                });
+                ui.horizontal(|ui| {
+                    let r = ui
+                        .selectable_label(i == self.selected, format!("{name}  [{kind}]"))
+                        .on_hover_text(format!("{}\n{size}", it.input));
+                    if r.clicked() {
+                        cmds.push(Command::Select(i));
+                    }
+                });
+                ui.label(RichText::new(size).small().weak());
+                ui.label(state.small());
+                ui.separator();
+            }
+        });
+        if ui
+            .button("Open…")
+            .on_hover_text("Open more files (or drop them onto the window)")
+            .clicked()
+        {
+            cmds.push(Command::OpenDialog);
+        }
+        if !self.items.is_empty()
+            && ui
+                .button("Close selected")
+                .on_hover_text("Remove the selected quantity from the list")
+                .clicked()
+        {
+            cmds.push(Command::Close(self.selected));
+        }
+        self.commands.extend(cmds);
+    }
+
+    fn compression_panel(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Compression");
+        let Some(it) = self.items.get_mut(self.selected) else {
+            ui.label("Nothing loaded.");
+            return;
+        };
+        let Some(kind) = it.kind() else {
+            if let Some(e) = &it.error {
+                ui.colored_label(Color32::LIGHT_RED, e);
+            } else {
+                ui.spinner();
+            }
+            return;
+        };
+        let is_asset = matches!(
+            it.built.as_deref().map(|b| &b.source),
+            Some(Source::Asset(_))
+        );
+        let mut p = it.params.clone();
+        let mut dragging = false;
+        let mut changed = false;
+        ui.add_enabled_ui(!is_asset, |ui| {
+            ui.label("Target");
+            ui.horizontal(|ui| {
+                for (m, name, tip) in [
+                    (TargetMode::Thresholds, "thresholds", "Use the thresholds below as set"),
+                    (TargetMode::Ratio, "ratio", "Search the thresholds that meet a compression ratio (initial / kept)"),
+                    (TargetMode::Error, "error", "Search the largest thresholds with e(L2) within a target"),
+                ] {
+                    changed |= ui.radio_value(&mut p.target, m, name).on_hover_text(tip).changed();
+                }
+            });
+            match p.target {
+                TargetMode::Ratio => {
+                    let r = ui
+                        .add(
+                            egui::Slider::new(&mut p.ratio, 1.0..=2000.0)
+                                .logarithmic(true)
+                                .text("ratio"),
+                        )
+                        .on_hover_text("Target compression ratio: initial coefficients / kept coefficients");
+                    dragging |= r.dragged();
+                    changed |= r.changed();
+                }
+                TargetMode::Error => {
+                    let r = ui
+                        .add(
+                            egui::Slider::new(&mut p.error_percent, 0.01..=50.0)
+                                .logarithmic(true)
+                                .text("e(L2) %"),
+                        )
+                        .on_hover_text("Target relative L2 error in percent (solid-angle weighted)");
+                    dragging |= r.dragged();
+                    changed |= r.changed();
+                }
+                TargetMode::Thresholds => {}
+            }
+            ui.separator();
+            ui.label("Thresholds (relative, per space)");
+            for (k, space) in kind.spaces().iter().enumerate() {
+                if k >= p.eps.len() {
+                    break;
+                }
+                let mut v = p.eps[k].max(1e-8);
+                let r = ui
+                    .add(
+                        egui::Slider::new(&mut v, 1e-8..=1.0)
+                            .logarithmic(true)
+                            .custom_formatter(|x, _| format!("{x:.2e}"))
+                            .text(*space),
+                    )
+                    .on_hover_text(format!(
+                        "Threshold of the {space} space, relative to the range of the function it applies to; moving it switches to the 'thresholds' target"
+                    ));
+                if r.changed() {
+                    p.eps[k] = v;
+                    p.target = TargetMode::Thresholds;
+                    changed = true;
+                }
+                dragging |= r.dragged();
+            }
+            if kind != Kind::Spectrum {
+                changed |= ui
+                    .checkbox(&mut p.adaptive, "adaptive")
+                    .on_hover_text("Adaptive local thresholds ε·d, d the range of each coefficient function: uniform relative accuracy across the domain")
+                    .changed();
+                ui.horizontal(|ui| {
+                    changed |= ui
+                        .radio_value(&mut p.global, false, "generic")
+                        .on_hover_text("Generic (nested) thresholding: outer space first, then inside every kept coefficient")
+                        .changed();
+                    changed |= ui
+                        .radio_value(&mut p.global, true, "global")
+                        .on_hover_text("One global threshold on the innermost coefficients, for comparison")
+                        .changed();
+                });
+            }
+            if kind != Kind::Phase {
+                egui::ComboBox::from_label("1D basis")
+                    .selected_text(p.basis.clone())
+                    .show_ui(ui, |ui| {
+                        changed |= ui
+                            .selectable_value(&mut p.basis, "auto".to_string(), "auto")
+                            .on_hover_text("Try every basis and keep the one with the lowest error")
+                            .changed();
+                        for b in waverad::wavelet::all_bases() {
+                            changed |= ui
+                                .selectable_value(&mut p.basis, b.name.clone(), &b.name)
+                                .changed();
+                        }
+                    })
+                    .response
+                    .on_hover_text("The wavelet basis of the wavelength space ('auto' searches the best)");
+            }
+            let (lo, hi, tip) = if kind == Kind::Spectrum {
+                (0, 6, "Decomposition level of the 1D transform (0 = the basis's deepest; with 'auto' the search chooses)")
+            } else if kind == Kind::Edf {
+                (1, 5, "Subdivision level of the sphere (8·4^L triangles); changing it rebuilds the quantity")
+            } else {
+                (1, 4, "Subdivision level of both directional spaces; changing it rebuilds the quantity (level 4 BRDFs take a while)")
+            };
+            let r = ui
+                .add(egui::Slider::new(&mut p.level, lo..=hi).text("level"))
+                .on_hover_text(tip);
+            // The level rebuilds: only on release.
+            if r.drag_stopped() || (r.changed() && !r.dragged()) {
+                changed = true;
+            } else if r.dragged() {
+                p.level = it.params.level;
+            }
+        });
+        if is_asset {
+            ui.label(RichText::new("A loaded asset: its compression is fixed.").weak());
+        }
+        if changed && p != it.params {
+            if dragging && it.drag_origin.is_none() {
+                it.drag_origin = Some(it.params.clone());
+            }
+            let record = !dragging && it.drag_origin.is_none();
+            self.commands.push(Command::SetParams { params: p, record });
+        }
+        if !dragging && !ui.input(|i| i.pointer.any_down()) {
+            if let Some(origin) = it.drag_origin.take() {
+                it.history.record(origin);
+            }
+        }
+        ui.horizontal(|ui| {
+            if ui
+                .add_enabled(it.history.can_undo(), egui::Button::new("Undo"))
+                .on_hover_text("Undo the last change of the parameters")
+                .clicked()
+            {
+                self.commands.push(Command::Undo);
+            }
+            if ui
+                .add_enabled(it.history.can_redo(), egui::Button::new("Redo"))
+                .on_hover_text("Redo the change undone last")
+                .clicked()
+            {
+                self.commands.push(Command::Redo);
+            }
+            if it.busy() {
+                ui.spinner()
+                    .on_hover_text("A compression runs in the background");
+            }
+        });
+        ui.separator();
+        ui.label("Statistics");
+        match &it.outcome {
+            Some(o) => stats_grid(ui, o, self.snapshot_mode),
+            None => {
+                ui.spinner();
+            }
+        }
+        if let Some(e) = &it.error {
+            ui.colored_label(Color32::LIGHT_RED, e);
+        }
+    }
+
+    fn central(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            for (t, name, tip) in Tab::ALL {
+                if ui
+                    .selectable_label(self.settings.tab == t, name)
+                    .on_hover_text(tip)
+                    .clicked()
+                {
+                    self.commands.push(Command::Tab(t));
+                }
+            }
+        });
+        ui.separator();
+        let outcome = self.item().and_then(|i| i.outcome.clone());
+        let Some(o) = outcome else {
+            ui.centered_and_justified(|ui| {
+                match self.item().and_then(|i| i.error.clone()) {
+                    Some(e) => ui.colored_label(Color32::LIGHT_RED, e),
+                    None => ui.spinner(),
+                };
+            });
+            return;
+        };
+        let kind = self.item().and_then(Item::kind).unwrap_or(Kind::Spectrum);
+        match self.settings.tab {
+            Tab::Sphere => self.sphere_tab(ui, &o, kind),
+            Tab::Spectrum => spectrum_tab(ui, &o),
+            Tab::Error => self.error_tab(ui, &o),
+            Tab::Preview => self.preview_tab(ui),
+            Tab::Teaching => self.teaching_tab(ui, &o),
+        }
+    }
+
+    fn sphere_tab(&mut self, ui: &mut egui::Ui, o: &Outcome, kind: Kind) {
+        if o.lobe_compressed.is_none() {
+            ui.label("A spectrum has no directions: see the Spectrum and Teaching views.");
+            return;
+        }
+        if kind.has_incoming() {
+            let inc = self.item().map_or(DVec3::Z, |i| i.view.incoming);
+            let (mut theta, mut phi) = (
+                inc.z.clamp(-1.0, 1.0).acos().to_degrees(),
+                inc.y.atan2(inc.x).to_degrees(),
+            );
+            ui.horizontal(|ui| {
+                ui.label("incoming direction");
+                let a = ui
+                    .add(egui::Slider::new(&mut theta, 0.0..=89.0).text("θi (deg)"))
+                    .on_hover_text("Polar angle of the incoming direction (or drag the yellow handle on the sphere)");
+                let b = ui
+                    .add(egui::Slider::new(&mut phi, -180.0..=180.0).text("φi (deg)"))
+                    .on_hover_text("Azimuth of the incoming direction");
+                if a.changed() || b.changed() {
+                    let (t, f) = (theta.to_radians(), phi.to_radians());
+                    self.commands.push(Command::SetIncoming(DVec3::new(
+                        t.sin() * f.cos(),
+                        t.sin() * f.sin(),
+                        t.cos(),
+                    )));
+                }
+            });
+        }
+        let r = self.sphere.ui(ui);
+        if let Some(d) = r.incoming_changed {
+            self.commands.push(Command::SetIncoming(d));
+        }
+        if let Some(d) = r.picked {
+            self.commands.push(Command::Pick(d));
+        }
+    }
+
+    fn error_tab(&mut self, ui: &mut egui::Ui, o: &Outcome) {
+        let avail = ui.available_size();
+        ui.label(RichText::new("Per-triangle relative error").strong());
+        match &o.error {
+            Some(e) => {
+                let max = e.values.iter().fold(0.0f32, |m, v| m.max(*v));
+                let mean = e.values.iter().sum::<f32>() / e.values.len().max(1) as f32;
+                ui.label(format!(
+                    "|f~ - f| / |f| over the values of each triangle: mean {:.3} %, max {:.3} %",
+                    100.0 * mean,
+                    100.0 * max
+                ))
+                .on_hover_text("Computed by the core's error_map; for a BRDF at the current incoming direction");
+                ui.allocate_ui(egui::vec2(avail.x, avail.y * 0.55), |ui| {
+                    let _ = self.error_sphere.ui(ui);
+                });
+            }
+            None => {
+                ui.label("No per-triangle error for this quantity (no directions, or no original table).");
+            }
+        }
+        ui.separator();
+        ui.label(RichText::new("ΔE2000 of the preview against its uncompressed render").strong());
+        let Some(f) = self.preview_frame.clone() else {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label("The preview is rendering…");
+            });
+            return;
+        };
+        let (Some(de), Some((mean, max))) = (&f.delta_e, f.delta_e_stats) else {
+            ui.label("This preview has no uncompressed reference.");
+            return;
+        };
+        let side = (ui.available_height() - 8.0).clamp(120.0, 320.0);
+        ui.horizontal_top(|ui| {
+            let scale = max.max(1.0);
+            let rgba: Vec<u8> = de
+                .iter()
+                .flat_map(|v| {
+                    let c = self.settings.heatmap.rgb(f64::from(*v) / scale);
+                    [c[0], c[1], c[2], 255]
+                })
+                .collect();
+            self.image(ui, "delta-e", &rgba, f.size, side);
+            ui.vertical(|ui| {
+                ui.label(format!(
+                    "after {} passes: mean {mean:.3}, max {max:.3}\n(ΔE ≈ 1 is the visibility threshold)",
+                    f.passes
+                ));
+                egui::ComboBox::from_label("colour map")
+                    .selected_text(self.settings.heatmap.name())
+                    .show_ui(ui, |ui| {
+                        for c in [ColourMap::Magma, ColourMap::Viridis] {
+                            ui.selectable_value(&mut self.settings.heatmap, c, c.name());
+                        }
+                    })
+                    .response
+                    .on_hover_text("Perceptual colour map of the ΔE heatmap (matplotlib's, through colorous)");
+                colour_bar(ui, self.settings.heatmap, 0.0, scale, "ΔE2000");
+            });
+        });
+    }
+
+    fn image(&mut self, ui: &mut egui::Ui, name: &str, rgba: &[u8], size: [usize; 2], side: f32) {
+        let img = egui::ColorImage::from_rgba_unmultiplied(size, rgba);
+        let tex = ui
+            .ctx()
+            .load_texture(name, img, egui::TextureOptions::NEAREST);
+        ui.image((
+            tex.id(),
+            egui::vec2(side, side * size[1] as f32 / size[0] as f32),
+        ));
+        self.textures.push(tex);
+    }
+
+    fn preview_tab(&mut self, ui: &mut egui::Ui) {
+        let kind = self.item().and_then(Item::kind);
+        if kind == Some(Kind::Phase) {
+            ui.label("No preview for a phase function yet (the interim preview shows BRDFs, luminaires and spectra).");
+            return;
+        }
+        let Some(f) = self.preview_frame.clone() else {
+            ui.spinner();
+            ui.label("starting the preview…");
+            return;
+        };
+        ui.label(format!(
+            "{}: {} passes, {} samples per pixel, {}{}",
+            f.caption,
+            f.passes,
+            f.samples,
+            if self.snapshot_mode { "—".to_string() } else { format!("{:.2} s", f.secs) },
+            if self.preview.busy() { " (rendering…)" } else { "" }
+        ))
+        .on_hover_text("Interim preview: spectral direct lighting (the full renderer is not in the core yet); it restarts when the thresholds change");
+        if let Some((p, _)) = self.preview.progress() {
+            ui.add(egui::ProgressBar::new(p).desired_width(300.0))
+                .on_hover_text("Passes done of the passes asked for");
+        }
+        let side = (ui.available_width() / 2.0 - 16.0).clamp(120.0, 420.0);
+        ui.horizontal(|ui| {
+            ui.vertical(|ui| {
+                ui.label("compressed");
+                self.image(ui, "preview", &f.rgba, f.size, side);
+            });
+            if let Some(r) = &f.reference {
+                ui.vertical(|ui| {
+                    ui.label("uncompressed");
+                    self.image(ui, "reference", r, f.size, side);
+                });
+            }
+        });
+        if let Some((mean, max)) = f.delta_e_stats {
+            ui.label(format!(
+                "ΔE2000 mean {mean:.3}, max {max:.3} (see the Error view for the map)"
+            ));
+        }
+        let mut passes = self.settings.preview_passes;
+        if ui
+            .add(
+                egui::Slider::new(&mut passes, 1..=512)
+                    .logarithmic(true)
+                    .text("passes"),
+            )
+            .on_hover_text("Passes to accumulate (one sample per pixel each)")
+            .changed()
+        {
+            self.settings.preview_passes = passes;
+            self.preview_key = None;
+        }
+    }
+
+    fn teaching_tab(&mut self, ui: &mut egui::Ui, o: &Outcome) {
+        let Some(signal) = o
+            .spectrum_original
+            .as_ref()
+            .or(o.spectrum_compressed.as_ref())
+            .cloned()
+        else {
+            ui.label("Teaching mode works on a spectrum: select a spectral quantity (a spectrum, an EDF or a BRDF).");
+            return;
+        };
+        let t = &mut self.teaching;
+        ui.horizontal(|ui| {
+            egui::ComboBox::from_label("basis")
+                .selected_text(self.settings.teaching_basis.clone())
+                .show_ui(ui, |ui| {
+                    for b in waverad::wavelet::all_bases() {
+                        ui.selectable_value(
+                            &mut self.settings.teaching_basis,
+                            b.name.clone(),
+                            &b.name,
+                        );
+                    }
+                })
+                .response
+                .on_hover_text(
+                    "The 1D wavelet basis to decompose the spectrum with (periodization)",
+                );
+            ui.label(format!(
+                "signal: {} at the picked direction ({} samples)",
+                o.stats.name,
+                signal.y.len()
+            ));
+        });
+        let key = (
+            format!("{}{:?}", o.stats.name, signal.y.first()),
+            self.settings.teaching_basis.clone(),
+        );
+        if t.key.as_ref() != Some(&key) {
+            t.key = Some(key);
+            match Decomposition::new(&signal.y, &self.settings.teaching_basis) {
+                Ok(d) => {
+                    t.removed = vec![false; d.coeffs.len()];
+                    t.step = d.levels();
+                    t.decomposition = Some(d);
+                    t.message = None;
+                }
+                Err(e) => {
+                    t.decomposition = None;
+                    t.message = Some(format!("{e:#}"));
+                }
+            }
+            t.functions = basis_functions(&self.settings.teaching_basis)
+                .ok()
+                .map(|(x, a, b)| (self.settings.teaching_basis.clone(), x, a, b));
+        }
+        if let Some(m) = &t.message {
+            ui.colored_label(Color32::LIGHT_RED, m);
+        }
+        let Some(d) = &t.decomposition else {
+            return;
+        };
+        let levels = d.levels();
+        t.step = t.step.min(levels);
+        ui.horizontal(|ui| {
+            if ui
+                .add_enabled(t.step < levels, egui::Button::new("< coarser"))
+                .on_hover_text("Back one step: remove the finest detail band added")
+                .clicked()
+            {
+                t.step += 1;
+            }
+            if ui
+                .add_enabled(t.step > 0, egui::Button::new("finer >"))
+                .on_hover_text("Next step: add the detail coefficients of the next finer level")
+                .clicked()
+            {
+                t.step -= 1;
+            }
+            if ui
+                .button("restore coefficients")
+                .on_hover_text("Put back every coefficient removed by hand")
+                .clicked()
+            {
+                t.removed.iter_mut().for_each(|r| *r = false);
+            }
+            let e = d.errors(&t.removed);
+            let n_removed = t.removed.iter().filter(|r| **r).count();
+            ui.label(format!(
+                "{n_removed} removed by hand: e(L2) {:.3} %, e(L1) {:.3} %",
+                e.e_l2_percent, e.e_l1_percent
+            ));
+        });
+        ui.label(explanation(t.step, levels));
+        let x = &signal.x;
+        let approx = d.approximation(t.step, &t.removed);
+        let detail = (t.step < levels).then(|| d.detail(t.step + 1, &t.removed));
+        let h = (ui.available_height() / 2.0 - 30.0).max(120.0);
+        let pts =
+            |y: &[f64]| -> PlotPoints<'static> { x.iter().zip(y).map(|(a, b)| [*a, *b]).collect() };
+        Plot::new("teach-approx")
+            .height(h)
+            .legend(Legend::default())
+            .x_axis_label("wavelength (nm)")
+            .show(ui, |p| {
+                p.line(Line::new("signal", pts(&d.signal)).color(Color32::GRAY));
+                p.line(
+                    Line::new(
+                        format!("approximation (step {})", levels + 1 - t.step),
+                        pts(&approx),
+                    )
+                    .width(2.0),
+                );
+                if let Some(det) = &detail {
+                    p.line(
+                        Line::new("detail added", pts(det)).color(Color32::from_rgb(255, 140, 0)),
+                    );
+                }
+            });
+        ui.columns(2, |cols| {
+            let ui = &mut cols[0];
+            ui.label("Coefficients (click a stem to remove or restore it)")
+                .on_hover_text("Magnitudes |c| by position in wavedec order; grey = removed by hand, hollow = not yet added at this step");
+            let removed = t.removed.clone();
+            let step = t.step;
+            let r = Plot::new("teach-coeffs")
+                .height(h - 20.0)
+                .allow_drag(false)
+                .allow_zoom(false)
+                .show(ui, |p| {
+                    let mut on = Vec::new();
+                    let mut off = Vec::new();
+                    let mut later = Vec::new();
+                    for (i, c) in d.coeffs.iter().enumerate() {
+                        let l = d.level_of(i);
+                        let pt = [i as f64, c.abs()];
+                        if removed[i] {
+                            off.push(pt);
+                        } else if l != 0 && l <= step {
+                            later.push(pt);
+                        } else {
+                            on.push(pt);
+                        }
+                    }
+                    p.points(Points::new("in use", on).stems(0.0).radius(3.0).filled(true));
+                    p.points(Points::new("not added yet", later).stems(0.0).radius(3.0).filled(false));
+                    p.points(Points::new("removed", off).stems(0.0).radius(3.0).color(Color32::DARK_GRAY));
+                    p.pointer_coordinate()
+                });
+            if r.response.clicked()
+                && let Some(pc) = r.inner
+            {
+                let i = pc.x.round().clamp(0.0, (t.removed.len() - 1) as f64) as usize;
+                t.removed[i] = !t.removed[i];
+            }
+            let ui = &mut cols[1];
+            if let Some((name, fx, phi, psi)) = &t.functions {
+                ui.label(format!("Scaling function φ and wavelet ψ of {name}"));
+                let pts2 = |y: &[f64]| -> PlotPoints<'static> {
+                    fx.iter().zip(y).map(|(a, b)| [*a, *b]).collect()
+                };
+                Plot::new("teach-functions")
+                    .height(h - 20.0)
+                    .legend(Legend::default())
+                    .show(ui, |p| {
+                        p.line(Line::new("φ (scaling)", pts2(phi)));
+                        p.line(Line::new("ψ (wavelet)", pts2(psi)));
+                    });
+            }
+        });
+    }
+
+    fn status(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            let jobs: Vec<String> = self
+                .items
+                .iter()
+                .filter(|i| i.busy())
+                .map(|i| {
+                    let what = if i.load.busy() {
+                        "loading"
+                    } else {
+                        "compressing"
+                    };
+                    let secs = i.load.progress().or(i.job.progress()).map_or(0.0, |p| p.1);
+                    format!("{what} {} ({secs:.1} s)", short(&i.input))
+                })
+                .collect();
+            if !jobs.is_empty() {
+                ui.spinner();
+                ui.label(jobs.join(", "));
+                ui.separator();
+            }
+            if let Some((m, err)) = self.messages.last() {
+                let t = RichText::new(first_line(m));
+                ui.label(if *err { t.color(Color32::LIGHT_RED) } else { t })
+                    .on_hover_text(m.as_str());
+                if ui
+                    .small_button("x")
+                    .on_hover_text("Dismiss the message")
+                    .clicked()
+                {
+                    self.messages.pop();
+                }
+            } else {
+                ui.label(RichText::new("Drop files onto the window to open them.").weak());
+            }
+        });
+    }
+}
+
+fn stats_grid(ui: &mut egui::Ui, o: &Outcome, hide_times: bool) {
+    let s = &o.stats;
+    let time = |v: String| if hide_times { "—".to_string() } else { v };
+    egui::Grid::new("stats").num_columns(2).striped(true).show(ui, |ui| {
+        let mut row = |k: &str, v: String, tip: &str| {
+            ui.label(k).on_hover_text(tip);
+            ui.label(v).on_hover_text(tip);
+            ui.end_row();
+        };
+        row("kept", format!("{} of {}", s.kept, s.initial), "Kept innermost coefficients of the initial count");
+        row("ratio", format!("{:.2}:1", s.ratio), "Compression ratio initial / kept");
+        row("bytes", format!("{}", s.bytes), "Bytes of the stored sparse form");
+        row("e(L1)", format!("{:.4} %", s.e_l1_percent), "Relative L1 error, solid-angle weighted");
+        row("e(L2)", format!("{:.4} %", s.e_l2_percent), "Relative L2 error, solid-angle weighted");
+        row(
+            "XYZ error",
+            s.xyz_error_percent.map_or("—".into(), |v| format!("{v:.4} %")),
+            "Relative CIE XYZ error of the spectrum (at the picked direction for directional quantities)",
+        );
+        row("analysis", time(format!("{:.1} ms", s.analysis_secs * 1e3)), "Time of the compression: thresholding, target search, validity pass");
+        row(
+            "reconstruction",
+            time(format!("{:.2} µs", s.reconstruction_us)),
+            "Mean time to reconstruct one spectrum (or value) at a random direction (pair)",
+        );
+        row("job", time(format!("{:.1} ms", o.job_secs * 1e3)), "Time of the whole background job: compression and view data");
+        if let Some(b) = &s.basis {
+            row("basis", b.clone(), "The 1D basis of the wavelength space, its boundary mode and level");
+        }
+        row(
+            "thresholds",
+            s.eps.iter().map(|e| format!("{e:.2e}")).collect::<Vec<_>>().join(", "),
+            "The relative thresholds used, outer space first",
+        );
+    });
+}
+
+fn spectrum_tab(ui: &mut egui::Ui, o: &Outcome) {
+    let h = (ui.available_height() / 3.0 - 24.0).max(110.0);
+    let at = o.picked.map_or(String::new(), |d| {
+        format!(
+            " at θ {:.0}°, φ {:.0}°",
+            d.z.clamp(-1.0, 1.0).acos().to_degrees(),
+            d.y.atan2(d.x).to_degrees()
+        )
+    });
+    let pts = |c: &super::model::Curve| -> PlotPoints<'static> {
+        c.x.iter().zip(&c.y).map(|(a, b)| [*a, *b]).collect()
+    };
+    if o.spectrum_compressed.is_none() {
+        ui.label("A monochrome quantity: its curve in the plot plane (original and compressed).");
+        Plot::new("mono-curve")
+            .height(2.0 * h)
+            .legend(Legend::default())
+            .x_axis_label("angle (degrees)")
+            .show(ui, |p| {
+                for c in &o.polar {
+                    p.line(Line::new(c.name.clone(), pts(c)));
+                }
+            });
+        return;
+    }
+    ui.label(format!(
+        "Spectrum{at} (click a direction on the sphere to pick another)"
+    ));
+    Plot::new("spectrum")
+        .height(h)
+        .legend(Legend::default())
+        .x_axis_label("wavelength (nm)")
+        .show(ui, |p| {
+            if let Some(c) = &o.spectrum_original {
+                p.line(Line::new("original", pts(c)).width(2.0));
+            }
+            if let Some(c) = &o.spectrum_compressed {
+                p.line(Line::new("reconstructed", pts(c)).width(1.5));
+            }
+        });
+    ui.label("Wavelet coefficient magnitudes per level (stems; filled = kept)")
+        .on_hover_text("|c| of the original's spectral coefficients, coloured by level (0 = approximation band)");
+    Plot::new("coefficients")
+        .height(h)
+        .legend(Legend::default())
+        .x_axis_label("coefficient index (wavedec order)")
+        .show(ui, |p| {
+            let levels = o.coefficients.iter().map(|c| c.2).max().unwrap_or(0);
+            for l in 0..=levels {
+                let kept: Vec<[f64; 2]> = o
+                    .coefficients
+                    .iter()
+                    .filter(|c| c.2 == l && c.3)
+                    .map(|c| [c.0 as f64, c.1.abs()])
+                    .collect();
+                let dropped: Vec<[f64; 2]> = o
+                    .coefficients
+                    .iter()
+                    .filter(|c| c.2 == l && !c.3)
+                    .map(|c| [c.0 as f64, c.1.abs()])
+                    .collect();
+                let col = ColourMap::Viridis.rgb(l as f64 / levels.max(1) as f64 * 0.85);
+                let col = Color32::from_rgb(col[0], col[1], col[2]);
+                let name = if l == 0 {
+                    "approximation".to_string()
+                } else {
+                    format!("level {l}")
+                };
+                p.points(
+                    Points::new(name.clone(), kept)
+                        .stems(0.0)
+                        .radius(2.5)
+                        .filled(true)
+                        .color(col),
+                );
+                p.points(
+                    Points::new(name, dropped)
+                        .stems(0.0)
+                        .radius(2.5)
+                        .filled(false)
+                        .color(col),
+                );
+            }
+        });
+    ui.label("Error curve: reconstructed − original");
+    Plot::new("error-curve")
+        .height(h)
+        .x_axis_label("wavelength (nm)")
+        .show(ui, |p| {
+            if let (Some(a), Some(b)) = (&o.spectrum_original, &o.spectrum_compressed) {
+                let d: PlotPoints<'static> =
+                    a.x.iter()
+                        .zip(a.y.iter().zip(&b.y))
+                        .map(|(x, (o, r))| [*x, r - o])
+                        .collect();
+                p.line(Line::new("error", d).color(Color32::from_rgb(214, 39, 40)));
+            }
+        });
+}
+
+fn colour_bar(ui: &mut egui::Ui, cm: ColourMap, lo: f64, hi: f64, label: &str) {
+    let (rect, _) = ui.allocate_exact_size(egui::vec2(260.0, 14.0), egui::Sense::hover());
+    let n = 64;
+    for i in 0..n {
+        let t = i as f64 / (n - 1) as f64;
+        let c = cm.rgb(t);
+        let x0 = rect.left() + rect.width() * i as f32 / n as f32;
+        let x1 = rect.left() + rect.width() * (i + 1) as f32 / n as f32;
+        ui.painter().rect_filled(
+            egui::Rect::from_min_max(egui::pos2(x0, rect.top()), egui::pos2(x1, rect.bottom())),
+            0.0,
+            Color32::from_rgb(c[0], c[1], c[2]),
+        );
+    }
+    ui.horizontal(|ui| {
+        ui.label(format!("{lo:.2}"));
+        ui.add_space(70.0);
+        ui.label(label);
+        ui.add_space(70.0);
+        ui.label(format!("{hi:.2}"));
+    });
+}
+
+fn guess_kind(input: &str) -> Kind {
+    let l = input.to_ascii_lowercase();
+    if l.starts_with("brdf:") || l.ends_with(".bsdf") || l.ends_with(".binary") {
+        Kind::Brdf
+    } else if l.starts_with("phase:") {
+        Kind::Phase
+    } else if l.ends_with(".ies") {
+        Kind::Edf
+    } else {
+        Kind::Spectrum
+    }
+}
+
+fn start_load(it: &mut Item) {
+    let (input, params) = (it.input.clone(), it.params.clone());
+    it.job.cancel();
+    it.load.request(move |ctx| {
+        let r = load(&input, &params);
+        if ctx.cancelled() { None } else { Some(r) }
+    });
+}
+
+fn start_compute(it: &mut Item) {
+    let Some(b) = it.built.clone() else {
+        return;
+    };
+    let (p, v, prev) = (it.params.clone(), it.view, it.outcome.clone());
+    it.job.request(move |ctx| {
+        if ctx.cancelled() {
+            return None;
+        }
+        let r = compute(&b, &p, v, prev.as_deref());
+        if ctx.cancelled() { None } else { Some(r) }
+    });
+}
+
+fn spawn_dialog(f: impl FnOnce() + Send + 'static) {
+    let _ = std::thread::Builder::new()
+        .name("waverad-dialog".into())
+        .spawn(f);
+}
+
+fn short(input: &str) -> String {
+    Path::new(input)
+        .file_name()
+        .filter(|_| !input.contains(':') || input.contains('/'))
+        .map_or_else(|| input.to_string(), |n| n.to_string_lossy().into_owned())
+}
+
+fn first_line(s: &str) -> String {
+    let l = s.lines().next().unwrap_or_default();
+    if l.chars().count() > 140 {
+        format!("{}…", l.chars().take(140).collect::<String>())
+    } else {
+        l.to_string()
+    }
+}
+
+fn sanitize(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+impl eframe::App for Inspector {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        // Dropped files.
+        let dropped: Vec<String> = ui.ctx().input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_string_lossy().into_owned())
+                .filter(|p| !p.is_empty())
+                .collect()
+        });
+        for d in dropped {
+            self.commands.push(Command::Open(d));
+        }
+        // Shortcuts.
+        let (undo, redo) = ui.ctx().input_mut(|i| {
+            let redo = i.consume_key(
+                egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+                egui::Key::Z,
+            );
+            let undo = i.consume_key(egui::Modifiers::COMMAND, egui::Key::Z);
+            (undo, redo)
+        });
+        if redo {
+            self.commands.push(Command::Redo);
+        } else if undo {
+            self.commands.push(Command::Undo);
+        }
+        // Ctrl+1..5 switch the view, Ctrl+Up / Ctrl+Down select the previous / next quantity.
+        let keys = [
+            egui::Key::Num1,
+            egui::Key::Num2,
+            egui::Key::Num3,
+            egui::Key::Num4,
+            egui::Key::Num5,
+        ];
+        let (tab, step) = ui.ctx().input_mut(|i| {
+            let tab = keys
+                .iter()
+                .position(|k| i.consume_key(egui::Modifiers::COMMAND, *k));
+            let step = if i.consume_key(egui::Modifiers::COMMAND, egui::Key::ArrowDown) {
+                1
+            } else if i.consume_key(egui::Modifiers::COMMAND, egui::Key::ArrowUp) {
+                -1
+            } else {
+                0
+            };
+            (tab, step)
+        });
+        if let Some(t) = tab {
+            self.commands.push(Command::Tab(Tab::ALL[t].0));
+        }
+        if step != 0 && !self.items.is_empty() {
+            let n = self.items.len() as i64;
+            let next = (self.selected as i64 + step).rem_euclid(n) as usize;
+            self.commands.push(Command::Select(next));
+        }
+        self.poll_jobs();
+        self.apply_commands();
+        self.update_sphere();
+        self.maybe_start_preview();
+
+        egui::Panel::top("menu").show(ui, |ui| self.menu(ui));
+        egui::Panel::bottom("status").show(ui, |ui| self.status(ui));
+        egui::Panel::left("assets")
+            .resizable(true)
+            .default_size(230.0)
+            .show(ui, |ui| self.asset_list(ui));
+        egui::Panel::right("compression")
+            .resizable(true)
+            .default_size(330.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.compression_panel(ui));
+            });
+        egui::CentralPanel::default().show(ui, |ui| self.central(ui));
+        self.apply_commands();
+        if self.busy() || self.preview.busy() {
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_millis(50));
+        }
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        self.settings.sphere = self.sphere.options().clone();
+        eframe::set_value(storage, STORAGE_KEY, &self.settings);
+    }
+}

@@ -1,0 +1,508 @@
+//! The interim preview (until the renderer of `waverad::render` exists): progressive spectral
+//! direct lighting, rendered twice, with the compressed quantity and with its uncompressed
+//! table, and the per-pixel ΔE2000 between the two.
+//!
+//! - A BRDF or a spectrum: a sphere seen orthographically along −z, lit by a distant disc
+//!   light (D65, 8° angular radius) from the upper left. Each sample picks a direction in
+//!   the disc and a position in the pixel; radiance `L(λ) = f(ωi, ωo, λ) cos θi E(λ)`, with
+//!   the BRDF evaluated from the compressed form (or the table's piecewise-constant leaf).
+//!   A reflectance spectrum is a Lambertian sphere (f = ρ/π); an emitter spectrum lights a
+//!   white Lambertian sphere.
+//! - An EDF: the floor of a room seen from above (8 m × 8 m, the luminaire 2.5 m above its
+//!   centre, nadir = −z), Lambertian with albedo 0.5: `L(λ) = ρ/π · I_e(ω, λ) cos θ / d²`.
+//!
+//! Colour: CIE 1931 XYZ on the grid, XYZ → linear sRGB, a fixed exposure (automatic for the
+//! floor from the reference's 99th-percentile luminance), sRGB encoding, clipping. ΔE2000
+//! between the two renders uses the D65 white at Y = 1 after exposure.
+
+use std::sync::Arc;
+use std::sync::mpsc::Sender;
+use std::time::Instant;
+
+use glam::DVec3;
+use waverad::quantity::directional::{Compressed, Samples};
+use waverad::quantity::spectrum::SpectrumKind;
+use waverad::spectrum::cie::{ObserverKind, illuminant, observer};
+use waverad::spectrum::colour::{
+    Xyz, delta_e_2000, srgb_encode, white_point, xyz_to_lab, xyz_to_linear_srgb,
+};
+
+use super::jobs::JobCtx;
+use super::model::{Built, GRID, Kind, Packed, Source};
+
+/// Preview image side in pixels.
+pub const SIDE: usize = 160;
+
+/// One accumulated pass of the preview.
+#[derive(Clone)]
+pub struct Frame {
+    /// Width and height.
+    pub size: [usize; 2],
+    /// The compressed render, RGBA8, top row first.
+    pub rgba: Vec<u8>,
+    /// The uncompressed render (None without an original table).
+    pub reference: Option<Vec<u8>>,
+    /// Per-pixel ΔE2000 of the compressed render against the uncompressed one.
+    pub delta_e: Option<Vec<f32>>,
+    /// Mean and largest ΔE2000.
+    pub delta_e_stats: Option<(f64, f64)>,
+    /// Passes accumulated.
+    pub passes: u32,
+    /// Samples per pixel.
+    pub samples: u32,
+    /// Seconds since the render started.
+    pub secs: f64,
+    /// What is shown.
+    pub caption: String,
+}
+
+/// A scene function: spectral radiance samples for one pixel sample into `out`.
+trait Shade: Sync {
+    fn radiance(&self, px: [f64; 2], u: [f64; 2], out: &mut [f64], scratch: &mut Scratch) -> bool;
+}
+
+/// Per-thread scratch buffers for evaluations.
+struct Scratch {
+    spectral: Option<waverad::quantity::directional::EvalScratch>,
+}
+
+fn d65_on_grid() -> Vec<f64> {
+    let d65 = illuminant("D65").expect("D65 is shipped");
+    let w = xyz_weights();
+    let raw: Vec<f64> = GRID.wavelengths().iter().map(|&l| d65.at(l)).collect();
+    let y: f64 = raw.iter().zip(&w[1]).map(|(a, b)| a * b).sum();
+    raw.iter().map(|v| v / y).collect()
+}
+
+/// CMF weights on the grid with Σ ȳ = 1 (a flat unit spectrum has Y = 1).
+fn xyz_weights() -> [Vec<f64>; 3] {
+    let o = observer(ObserverKind::Cie1931TwoDegree);
+    let l = GRID.wavelengths();
+    let norm: f64 = l.iter().map(|&x| o.y_bar.at(x)).sum();
+    [&o.x_bar, &o.y_bar, &o.z_bar].map(|s| l.iter().map(|&x| s.at(x) / norm).collect())
+}
+
+/// An orthonormal frame with `n` as z.
+fn frame(n: DVec3) -> (DVec3, DVec3) {
+    let t = n.any_orthonormal_vector();
+    (t, n.cross(t))
+}
+
+fn hash(mut x: u64) -> u64 {
+    // splitmix64: seeded, reproducible jitter.
+    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^ (x >> 31)
+}
+
+fn unit(x: u64) -> f64 {
+    (x >> 11) as f64 / (1u64 << 53) as f64
+}
+
+const LIGHT_DIR: DVec3 = DVec3::new(-0.45, 0.55, 0.70);
+const LIGHT_COS: f64 = 0.990_268_068_7; // cos 8°
+
+/// A direction in the light's disc from two uniforms (uniform in the cone).
+fn light_sample(u: [f64; 2]) -> DVec3 {
+    let l = LIGHT_DIR.normalize();
+    let (t, b) = frame(l);
+    let z = 1.0 - u[0] * (1.0 - LIGHT_COS);
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * std::f64::consts::PI * u[1];
+    l * z + t * (r * phi.cos()) + b * (r * phi.sin())
+}
+
+/// The sphere's normal at a pixel position in [-1, 1]², if the ray hits it.
+fn sphere_normal(px: [f64; 2]) -> Option<DVec3> {
+    let r2 = px[0] * px[0] + px[1] * px[1];
+    (r2 < 0.9 * 0.9).then(|| DVec3::new(px[0] / 0.9, px[1] / 0.9, (1.0 - r2 / 0.81).sqrt()))
+}
+
+struct BrdfSphere<F: Fn(DVec3, DVec3, &mut [f64], &mut Scratch) + Sync> {
+    brdf: F,
+    light: Vec<f64>,
+}
+
+impl<F: Fn(DVec3, DVec3, &mut [f64], &mut Scratch) + Sync> Shade for BrdfSphere<F> {
+    fn radiance(&self, px: [f64; 2], u: [f64; 2], out: &mut [f64], s: &mut Scratch) -> bool {
+        let Some(n) = sphere_normal(px) else {
+            return false;
+        };
+        let l = light_sample(u);
+        let (t, b) = frame(n);
+        let local = |d: DVec3| DVec3::new(d.dot(t), d.dot(b), d.dot(n));
+        let wi = local(l);
+        let wo = local(DVec3::Z);
+        if wi.z <= 0.0 || wo.z <= 0.0 {
+            out.fill(0.0);
+            return true;
+        }
+        (self.brdf)(wi.normalize(), wo.normalize(), out, s);
+        for (o, e) in out.iter_mut().zip(&self.light) {
+            *o *= wi.z * e;
+        }
+        true
+    }
+}
+
+struct Floor<F: Fn(DVec3, &mut [f64], &mut Scratch) + Sync> {
+    edf: F,
+}
+
+const FLOOR_HALF_M: f64 = 4.0;
+const HEIGHT_M: f64 = 2.5;
+
+impl<F: Fn(DVec3, &mut [f64], &mut Scratch) + Sync> Shade for Floor<F> {
+    fn radiance(&self, px: [f64; 2], _u: [f64; 2], out: &mut [f64], s: &mut Scratch) -> bool {
+        let p = DVec3::new(px[0] * FLOOR_HALF_M, px[1] * FLOOR_HALF_M, -HEIGHT_M);
+        let d2 = p.length_squared();
+        let w = p / d2.sqrt();
+        (self.edf)(w, out, s);
+        let cos = HEIGHT_M / d2.sqrt();
+        for o in out.iter_mut() {
+            *o *= 0.5 / std::f64::consts::PI * cos / d2;
+        }
+        true
+    }
+}
+
+/// Accumulates `samples` samples per pixel of a scene into XYZ sums.
+fn accumulate(
+    scene: &dyn Shade,
+    pass: u32,
+    acc: &mut [[f64; 3]],
+    w: &[Vec<f64>; 3],
+    spectral: bool,
+) {
+    use rayon::prelude::*;
+    let m = GRID.len;
+    acc.par_chunks_mut(SIDE).enumerate().for_each_init(
+        || Scratch { spectral: None },
+        |s, (row, line)| {
+            let mut buf = vec![0.0; if spectral { m } else { 1 }];
+            for (col, a) in line.iter_mut().enumerate() {
+                let seed = hash((u64::from(pass) << 40) ^ ((row as u64) << 20) ^ col as u64);
+                let (j0, j1, u0, u1) = (
+                    unit(seed),
+                    unit(hash(seed ^ 1)),
+                    unit(hash(seed ^ 2)),
+                    unit(hash(seed ^ 3)),
+                );
+                let px = [
+                    2.0 * (col as f64 + j0) / SIDE as f64 - 1.0,
+                    1.0 - 2.0 * (row as f64 + j1) / SIDE as f64,
+                ];
+                if !scene.radiance(px, [u0, u1], &mut buf, s) {
+                    a[0] = -1.0; // background marker
+                    continue;
+                }
+                for k in 0..3 {
+                    a[k] += buf.iter().zip(&w[k]).map(|(x, y)| x * y).sum::<f64>();
+                }
+            }
+        },
+    );
+}
+
+fn to_rgba(xyz: &[[f64; 3]], n: f64, exposure: f64) -> Vec<u8> {
+    let mut out = Vec::with_capacity(xyz.len() * 4);
+    for p in xyz {
+        if p[0] < 0.0 {
+            out.extend_from_slice(&[38, 38, 42, 255]);
+            continue;
+        }
+        let rgb = xyz_to_linear_srgb(p.map(|c| c / n * exposure));
+        for c in rgb {
+            out.push((srgb_encode(c.clamp(0.0, 1.0)) * 255.0).round() as u8);
+        }
+        out.push(255);
+    }
+    out
+}
+
+/// Renders progressive passes of the selected quantity's preview, sending each accumulated
+/// frame, until `max_passes` or cancellation. Returns None when cancelled, or an error for
+/// a quantity without a preview.
+pub fn render(
+    built: Arc<Built>,
+    packed: Packed,
+    max_passes: u32,
+    ctx: &JobCtx,
+    frames: &Sender<Frame>,
+) -> Option<anyhow::Result<()>> {
+    let t0 = Instant::now();
+    let w = xyz_weights();
+    let light = d65_on_grid();
+    let m = GRID.len;
+    let white = white_point(
+        illuminant("D65").expect("shipped"),
+        ObserverKind::Cie1931TwoDegree,
+    );
+    let white = Xyz {
+        x: white.x / 100.0,
+        y: white.y / 100.0,
+        z: white.z / 100.0,
+    };
+    // The two scenes: compressed and reference.
+    type Boxed<'a> = Box<dyn Shade + 'a>;
+    let (compressed, reference, caption, floor): (Boxed<'_>, Option<Boxed<'_>>, String, bool) =
+        match (&built.source, &packed) {
+            (Source::Spectral(t), Packed::Spectral(c)) if built.kind == Kind::Brdf => {
+                let c = c.clone();
+                let table = &t.table;
+                (
+                    Box::new(BrdfSphere {
+                        brdf: brdf_eval(c),
+                        light: light.clone(),
+                    }),
+                    Some(Box::new(BrdfSphere {
+                        brdf: move |wi: DVec3, wo: DVec3, out: &mut [f64], _s: &mut Scratch| {
+                            let n_out = table.meshes[1].len();
+                            match (table.meshes[0].locate(wi), table.meshes[1].locate(wo)) {
+                                (Some(a), Some(b)) => out.copy_from_slice(
+                                    table.leaves[a.index as usize * n_out + b.index as usize]
+                                        .samples(),
+                                ),
+                                _ => out.fill(0.0),
+                            }
+                        },
+                        light: light.clone(),
+                    })),
+                    "a sphere under a D65 disc light".into(),
+                    false,
+                )
+            }
+            (Source::Spectral(t), Packed::Spectral(c)) if built.kind == Kind::Edf => {
+                let c = c.clone();
+                let table = &t.table;
+                (
+                    Box::new(Floor { edf: edf_eval(c) }),
+                    Some(Box::new(Floor {
+                        edf: move |d: DVec3, out: &mut [f64], _s: &mut Scratch| match table.meshes
+                            [0]
+                        .locate(d)
+                        {
+                            Some(id) => {
+                                out.copy_from_slice(table.leaves[id.index as usize].samples())
+                            }
+                            None => out.fill(0.0),
+                        },
+                    })),
+                    "the floor of a room, luminaire 2.5 m above".into(),
+                    true,
+                )
+            }
+            (Source::Asset(_), Packed::Spectral(c)) if built.kind == Kind::Brdf => (
+                Box::new(BrdfSphere {
+                    brdf: brdf_eval(c.clone()),
+                    light: light.clone(),
+                }),
+                None,
+                "a sphere under a D65 disc light (asset only: no reference)".into(),
+                false,
+            ),
+            (Source::Asset(_), Packed::Spectral(c)) if built.kind == Kind::Edf => (
+                Box::new(Floor {
+                    edf: edf_eval(c.clone()),
+                }),
+                None,
+                "the floor of a room (asset only: no reference)".into(),
+                true,
+            ),
+            (Source::Spectrum { kind, spectrum }, Packed::Spectrum(cs)) => {
+                let recon = cs.reconstruct();
+                let orig = spectrum.values.clone();
+                let k = *kind;
+                let make = move |s: Vec<f64>| {
+                    let light = light.clone();
+                    move |_wi: DVec3, _wo: DVec3, out: &mut [f64], _sc: &mut Scratch| {
+                        for i in 0..out.len() {
+                            out[i] = match k {
+                                SpectrumKind::Reflectance => s[i] / std::f64::consts::PI * light[i],
+                                // The light is the emitter (its Y normalised), the sphere white.
+                                SpectrumKind::Emitter => s[i] / std::f64::consts::PI,
+                            };
+                        }
+                    }
+                };
+                let norm = if k == SpectrumKind::Emitter {
+                    let y: f64 = orig.iter().zip(&w[1]).map(|(a, b)| a * b).sum();
+                    if y > 0.0 { 1.0 / y } else { 1.0 }
+                } else {
+                    1.0
+                };
+                let ones = vec![norm; m];
+                (
+                    Box::new(BrdfSphere {
+                        brdf: make(recon),
+                        light: ones.clone(),
+                    }),
+                    Some(Box::new(BrdfSphere {
+                        brdf: make(orig),
+                        light: ones,
+                    })),
+                    match k {
+                        SpectrumKind::Reflectance => {
+                            "a Lambertian sphere of this reflectance under D65"
+                        }
+                        SpectrumKind::Emitter => "a white Lambertian sphere lit by this emitter",
+                    }
+                    .into(),
+                    false,
+                )
+            }
+            _ => {
+                return Some(Err(anyhow::anyhow!(
+                    "no preview for a {} (the preview shows BRDFs, luminaires and spectra)",
+                    built.kind.label()
+                )));
+            }
+        };
+    let n = SIDE * SIDE;
+    let mut acc_c = vec![[0.0; 3]; n];
+    let mut acc_r = vec![[0.0; 3]; n];
+    let mut exposure = std::f64::consts::PI * 0.8;
+    for pass in 0..max_passes {
+        if ctx.cancelled() {
+            return None;
+        }
+        accumulate(compressed.as_ref(), pass, &mut acc_c, &w, true);
+        if let Some(r) = &reference {
+            accumulate(r.as_ref(), pass, &mut acc_r, &w, true);
+        }
+        if ctx.cancelled() {
+            return None;
+        }
+        let k = f64::from(pass + 1);
+        if pass == 0 && floor {
+            // Exposure from the reference (or the render) 99th-percentile luminance.
+            let src = if reference.is_some() { &acc_r } else { &acc_c };
+            let mut ys: Vec<f64> = src.iter().filter(|p| p[0] >= 0.0).map(|p| p[1]).collect();
+            ys.sort_by(f64::total_cmp);
+            let y99 = ys.get(ys.len() * 99 / 100).copied().unwrap_or(1.0);
+            exposure = if y99 > 0.0 { 0.9 / y99 } else { 1.0 };
+        }
+        let rgba = to_rgba(&acc_c, k, exposure);
+        let (reference_rgba, delta_e, stats) = if reference.is_some() {
+            let de: Vec<f32> = acc_c
+                .iter()
+                .zip(&acc_r)
+                .map(|(a, b)| {
+                    if a[0] < 0.0 || b[0] < 0.0 {
+                        return 0.0;
+                    }
+                    let lab = |p: &[f64; 3]| {
+                        let s = exposure / k;
+                        xyz_to_lab(
+                            Xyz {
+                                x: p[0] * s,
+                                y: p[1] * s,
+                                z: p[2] * s,
+                            },
+                            white,
+                        )
+                    };
+                    delta_e_2000(lab(a), lab(b)) as f32
+                })
+                .collect();
+            let mean = de.iter().map(|v| f64::from(*v)).sum::<f64>() / de.len() as f64;
+            let max = de.iter().fold(0.0f64, |m, v| m.max(f64::from(*v)));
+            (
+                Some(to_rgba(&acc_r, k, exposure)),
+                Some(de),
+                Some((mean, max)),
+            )
+        } else {
+            (None, None, None)
+        };
+        ctx.set_progress((pass + 1) as f32 / max_passes as f32);
+        let f = Frame {
+            size: [SIDE, SIDE],
+            rgba,
+            reference: reference_rgba,
+            delta_e,
+            delta_e_stats: stats,
+            passes: pass + 1,
+            samples: pass + 1,
+            secs: t0.elapsed().as_secs_f64(),
+            caption: caption.clone(),
+        };
+        if frames.send(f).is_err() {
+            return None;
+        }
+    }
+    Some(Ok(()))
+}
+
+fn brdf_eval(
+    c: Arc<Compressed<Vec<f64>>>,
+) -> impl Fn(DVec3, DVec3, &mut [f64], &mut Scratch) + Sync {
+    move |wi, wo, out, s| {
+        let sc = s.spectral.get_or_insert_with(|| c.scratch());
+        c.eval_with_scratch(&[wi, wo], out, sc);
+    }
+}
+
+fn edf_eval(c: Arc<Compressed<Vec<f64>>>) -> impl Fn(DVec3, &mut [f64], &mut Scratch) + Sync {
+    move |d, out, s| {
+        let sc = s.spectral.get_or_insert_with(|| c.scratch());
+        c.eval_with_scratch(&[d], out, sc);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gui::model::{Params, ViewDirs, compute, load};
+
+    #[test]
+    fn lossless_preview_matches_its_reference_and_lossy_does_not() {
+        let mut p = Params::default_for(Kind::Brdf);
+        p.level = 2;
+        p.basis = "haar".into();
+        let b = Arc::new(load("brdf:plastic:color=cc:red:ks=0.3:n=40", &p).unwrap());
+        let mut run = |params: &Params| {
+            let o = compute(&b, params, ViewDirs::default(), None).unwrap();
+            let (tx, rx) = std::sync::mpsc::channel();
+            let mut slot = super::super::jobs::Slot::<()>::new("t", None);
+            let (b2, pk) = (b.clone(), o.packed.clone());
+            slot.request(move |ctx| render(b2, pk, 2, ctx, &tx));
+            slot.wait().unwrap().unwrap();
+            rx.try_iter().last().unwrap()
+        };
+        let mut lossless = p.clone();
+        lossless.target = super::super::model::TargetMode::Thresholds;
+        lossless.eps = vec![0.0; 3];
+        let f = run(&lossless);
+        assert_eq!(f.passes, 2);
+        assert!(f.delta_e_stats.unwrap().1 < 1e-6, "{:?}", f.delta_e_stats);
+        assert_eq!(f.rgba, f.reference.clone().unwrap());
+        // The sphere is lit: some pixels are bright, the background is the marker colour.
+        assert!(f.rgba.chunks(4).any(|p| p[0] > 100));
+        let mut lossy = p.clone();
+        lossy.ratio = 400.0;
+        let g = run(&lossy);
+        assert!(g.delta_e_stats.unwrap().0 > 0.01, "{:?}", g.delta_e_stats);
+    }
+
+    #[test]
+    fn the_d65_light_and_cmf_weights_are_normalised() {
+        let w = xyz_weights();
+        assert!((w[1].iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        let l = d65_on_grid();
+        let y: f64 = l.iter().zip(&w[1]).map(|(a, b)| a * b).sum();
+        assert!((y - 1.0).abs() < 1e-12);
+        // D65 under these weights has the D65 chromaticity (0.3127, 0.3290) to 1e-3
+        // (the 5 nm, 380–775 nm grid truncates the tables).
+        let x: f64 = l.iter().zip(&w[0]).map(|(a, b)| a * b).sum();
+        let z: f64 = l.iter().zip(&w[2]).map(|(a, b)| a * b).sum();
+        let s = x + y + z;
+        assert!(
+            (x / s - 0.3127).abs() < 2e-3 && (y / s - 0.3290).abs() < 2e-3,
+            "{} {}",
+            x / s,
+            y / s
+        );
+    }
+}

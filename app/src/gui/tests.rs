@@ -1,0 +1,238 @@
+//! The inspector driven as a user would (egui_kittest, with the wgpu renderer on whatever
+//! adapter is present: lavapipe here): open data, move a threshold, switch views, load a bad
+//! file, export and re-import an asset; snapshot images of the main views under
+//! `app/tests/snapshots/` (`UPDATE_SNAPSHOTS=1` to rewrite them after looking at them).
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use egui::accesskit::Role;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+
+use super::app::{Command, Inspector, Tab};
+use super::export::What;
+
+fn asset(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(rel)
+}
+
+fn harness(files: Vec<PathBuf>) -> Harness<'static, Inspector> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            let mut app = Inspector::new(cc, &files);
+            app.snapshot_mode = true;
+            app.settings.preview_passes = 2;
+            app
+        });
+    settle(&mut h);
+    h
+}
+
+/// Steps frames until every job (and the preview) is done, at most 120 s.
+fn settle(h: &mut Harness<'static, Inspector>) {
+    let t0 = Instant::now();
+    loop {
+        h.step();
+        let busy = h.state().busy() || h.state().preview_busy();
+        if !busy {
+            // One more frame so the last results are drawn.
+            h.step();
+            h.step();
+            if !(h.state().busy() || h.state().preview_busy()) {
+                break;
+            }
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "jobs did not finish"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn kept(h: &Harness<'static, Inspector>) -> usize {
+    let it = &h.state().items[h.state().selected];
+    it.outcome.as_ref().expect("an outcome").stats.kept
+}
+
+/// A file dropped onto the window.
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+fn tmp(name: &str) -> PathBuf {
+    // A fixed directory: the bad file's path shows in a snapshot.
+    let d = std::env::temp_dir().join("waverad-gui-test");
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+#[test]
+fn the_default_data_opens_with_a_lobe_a_spectrum_and_a_preview() {
+    let mut h = harness(Vec::new());
+    let s = h.state();
+    assert_eq!(s.items.len(), 5, "the bundled defaults");
+    for it in &s.items {
+        assert!(it.error.is_none(), "{}: {:?}", it.input, it.error);
+        assert!(it.outcome.is_some(), "{}", it.input);
+    }
+    // The first screen is the BRDF's sphere view, with its statistics.
+    assert_eq!(s.selected, 0);
+    h.get_by_label("kept");
+    h.get_by_label("e(L2)");
+    h.snapshot("gui_sphere");
+    // The views of the default data.
+    for (tab, name) in [
+        (Tab::Spectrum, "gui_spectrum"),
+        (Tab::Preview, "gui_preview"),
+        (Tab::Error, "gui_error"),
+        (Tab::Teaching, "gui_teaching"),
+    ] {
+        h.get_by_role_and_label(Role::Button, tab_label(tab))
+            .click();
+        settle(&mut h);
+        assert_eq!(h.state().settings.tab, tab);
+        h.snapshot(name);
+    }
+    // The luminaire, as a user selects it in the asset list.
+    h.get_by_role_and_label(Role::Button, "Sphere").click();
+    h.get_by_label_contains("waverad_downlight.ies").click();
+    settle(&mut h);
+    assert_eq!(h.state().selected, 1);
+    h.snapshot("gui_luminaire");
+}
+
+fn tab_label(t: Tab) -> &'static str {
+    match t {
+        Tab::Sphere => "Sphere",
+        Tab::Spectrum => "Spectrum",
+        Tab::Error => "Error",
+        Tab::Preview => "Preview",
+        Tab::Teaching => "Teaching",
+    }
+}
+
+#[test]
+fn moving_a_threshold_slider_changes_the_statistics_and_undo_restores_them() {
+    let mut h = harness(vec![asset("assets/luminaires/waverad_downlight.ies")]);
+    let before = kept(&h);
+    let label_before = format!("{} of", before);
+    h.get_by_label_contains(&label_before);
+    // Drag the directions threshold towards larger values: fewer coefficients kept.
+    let slider = h.get_by_role_and_label(Role::Slider, "directions");
+    let r = slider.rect();
+    let start = egui::pos2(r.left() + 0.55 * r.width(), r.center().y);
+    h.drag_at(start);
+    h.step();
+    h.hover_at(egui::pos2(r.right() - 4.0, r.center().y));
+    h.step();
+    h.drop_at(egui::pos2(r.right() - 4.0, r.center().y));
+    settle(&mut h);
+    let after = kept(&h);
+    assert_ne!(after, before, "the statistics follow the slider");
+    h.get_by_label_contains(&format!("{after} of"));
+    assert_eq!(
+        h.state().items[0].params.target,
+        super::model::TargetMode::Thresholds
+    );
+    // Undo (Ctrl+Z) goes back to the ratio target and its compression.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    settle(&mut h);
+    assert_eq!(kept(&h), before);
+    h.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::Z,
+    );
+    settle(&mut h);
+    assert_eq!(kept(&h), after);
+}
+
+#[test]
+fn a_bad_file_shows_what_is_wrong_and_keeps_the_state() {
+    let mut h = harness(vec![asset("assets/luminaires/waverad_downlight.ies")]);
+    let before = kept(&h);
+    let bad = tmp("broken.ies");
+    std::fs::write(
+        &bad,
+        "IESNA:LM-63-2002\n[TEST] x\nTILT=NONE\n1 1000 1 banana\n",
+    )
+    .unwrap();
+    // Dropped onto the window, as a user would.
+    h.input_mut()
+        .dropped_files
+        .push(std::sync::Arc::new(Dropped(bad.clone())));
+    settle(&mut h);
+    let s = h.state();
+    let it = s
+        .items
+        .iter()
+        .find(|i| i.input.ends_with("broken.ies"))
+        .unwrap();
+    let e = it.error.clone().expect("an error");
+    assert!(e.contains("broken.ies"), "{e}");
+    assert!(
+        s.messages
+            .iter()
+            .any(|(m, err)| *err && m.contains("broken.ies"))
+    );
+    h.get_by_label_contains("error:");
+    // The luminaire is still there with its compression.
+    assert!(h.state().items[0].error.is_none());
+    h.get_by_label_contains("waverad_downlight.ies").click();
+    settle(&mut h);
+    assert_eq!(kept(&h), before);
+    h.snapshot("gui_bad_file");
+}
+
+#[test]
+fn an_exported_asset_reimports_with_the_same_statistics() {
+    let mut h = harness(vec![PathBuf::from("phase:hg:g=0.6")]);
+    let before = h.state().items[0].outcome.as_ref().unwrap().stats.clone();
+    let out = tmp("phase.wvr");
+    let stats = tmp("phase.json");
+    let csv = tmp("phase.csv");
+    let svg = tmp("phase.svg");
+    for (w, p) in [
+        (What::Asset, &out),
+        (What::Stats, &stats),
+        (What::Stats, &csv),
+        (What::Plot, &svg),
+    ] {
+        h.state_mut().send(Command::Export(w, p.clone()));
+        h.step();
+        let m = h.state().messages.last().cloned().unwrap();
+        assert!(!m.1, "{}", m.0);
+    }
+    let json = super::export::stats_from_json(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(json["kept"].as_u64().unwrap() as usize, before.kept);
+    assert!(
+        std::fs::read_to_string(&csv)
+            .unwrap()
+            .starts_with("name,kind,eps,kept")
+    );
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<polyline"));
+    // Re-import: a new entry with the same figures.
+    h.state_mut()
+        .send(Command::Open(out.to_string_lossy().into_owned()));
+    settle(&mut h);
+    let s = h.state();
+    assert_eq!(s.items.len(), 2);
+    let it = &s.items[1];
+    assert!(it.error.is_none(), "{:?}", it.error);
+    let o = it.outcome.as_ref().unwrap();
+    assert_eq!(o.stats.kept, before.kept);
+    assert!((o.stats.e_l2_percent - before.e_l2_percent).abs() < 1e-9);
+}
