@@ -168,8 +168,12 @@ fn compression_keeps_exactly_the_requested_fraction() {
                 .collect();
             assert_eq!(map.coefficients(i), want, "{ratio}% photon {i}");
         }
-        // One index byte and one f32 per kept coefficient.
-        assert_eq!(map.memory().spectra_bytes, b.len() * kept * 5);
+        // One index byte (padded to whole words) and one f32 per kept coefficient.
+        assert_eq!(
+            map.memory().spectra_bytes,
+            b.len() * (kept.div_ceil(4) + kept) * 4
+        );
+        assert_eq!(map.memory().record_bytes, b.len() * 4);
     }
 }
 
@@ -266,4 +270,123 @@ fn bad_input_is_refused_with_a_clear_error() {
             .is_none()
     );
     assert!(out.iter().all(|&v| v == 0.0));
+}
+
+mod scenes {
+    use super::*;
+    use waverad::render::RenderScene;
+    use waverad::render::photon::{
+        DirectLighting, PhotonOptions, ratio_report, render_with_map, trace_photons,
+    };
+    use waverad::render::scene::LightModel;
+
+    /// A 4 m × 4 m grey floor under a 0.1 m × 0.1 m D65 emitter facing down from 1 m.
+    fn floor_scene() -> RenderScene {
+        let json = r#"{
+          "camera": { "position": [0, 3, 3], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov_deg": 40 },
+          "materials": {
+            "floor": { "type": "lambertian", "reflectance": 0.5 },
+            "light": { "type": "lambertian", "reflectance": 0.0 }
+          },
+          "shapes": [
+            { "type": "quad", "corner": [-2, 0, -2], "edge_u": [0, 0, 4], "edge_v": [4, 0, 0], "material": "floor" },
+            { "type": "quad", "corner": [-0.05, 1, -0.05], "edge_u": [0.1, 0, 0], "edge_v": [0, 0, 0.1], "material": "light" }
+          ],
+          "lights": [ { "type": "area", "shape": 1, "spd": "D65", "scale": 1.0 } ],
+          "render": { "width": 24, "height": 16, "spp": 1, "grid": "380:780:5", "max_depth": 3 }
+        }"#;
+        let dir = std::env::temp_dir().join(format!("waverad-photon-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("floor.json");
+        std::fs::write(&path, json).unwrap();
+        let scene = RenderScene::load(&path).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        scene
+    }
+
+    #[test]
+    fn photon_irradiance_matches_the_small_source_formula() {
+        // E(λ) at a floor point = L(λ) · A · cos θ_light · cos θ_floor / d² for a source
+        // small against d (the 0.1 m square at 1 m: < 0.5 % off). Direct photons only
+        // (PhotonMap direct lighting, max depth 3 = one photon segment stored).
+        let scene = floor_scene();
+        let LightModel::Area { radiance, area, .. } = &scene.lights[0] else {
+            panic!("area light expected");
+        };
+        assert!((area - 0.01).abs() < 1e-12);
+        let options = PhotonOptions {
+            photons: 400_000,
+            direct: DirectLighting::PhotonMap,
+            ..PhotonOptions::default()
+        };
+        let mut batch = trace_photons(&scene, &options).unwrap();
+        batch.sort_spatially();
+        let dense = PhotonMap::build(&batch, &SpectralCompression::at_ratio(0.0)).unwrap();
+        let sparse = PhotonMap::build(&batch, &SpectralCompression::at_ratio(90.0)).unwrap();
+        let mut scratch = GatherScratch::new();
+        let (mut e, mut e90) = (vec![0.0; N], vec![0.0; N]);
+        for x in [0.0, 0.3, 0.6] {
+            let p = DVec3::new(x, 0.0, 0.1);
+            let q = GatherQuery {
+                position: p,
+                normal: Some(DVec3::Y),
+                k: 500,
+            };
+            dense.gather_with_scratch(&q, &mut scratch, &mut e).unwrap();
+            sparse
+                .gather_with_scratch(&q, &mut scratch, &mut e90)
+                .unwrap();
+            let d = DVec3::new(0.0, 1.0, 0.0) - p;
+            let cos = d.y / d.length();
+            let g = area * cos * cos / d.length_squared();
+            let want: f64 = radiance.iter().map(|l| l * g).sum();
+            let got: f64 = e.iter().sum();
+            let got90: f64 = e90.iter().sum();
+            // k = 500: a relative standard deviation of 1/√500 ≈ 4.5 %.
+            assert!((got / want - 1.0).abs() < 0.15, "x = {x}: {got} vs {want}");
+            assert!(
+                (got90 / got - 1.0).abs() < 0.01,
+                "x = {x}: 90 % {got90} vs {got}"
+            );
+        }
+    }
+
+    #[test]
+    fn ratio_report_compares_each_rate_with_the_uncompressed_render() {
+        let mut scene = RenderScene::load("assets/scenes/cornell_box.json".as_ref()).unwrap();
+        scene.camera.width = 24;
+        scene.camera.height = 24;
+        let options = PhotonOptions {
+            photons: 20_000,
+            k: 50,
+            spp: 1,
+            ..PhotonOptions::default()
+        };
+        let rows = ratio_report(&scene, &options, &[0.0, 90.0, 95.0]).unwrap();
+        assert_eq!(rows.len(), 3);
+        assert_eq!(rows[0].mean_de2000, 0.0);
+        assert_eq!(rows[0].max_de76, 0.0);
+        assert_eq!(rows[0].kept_per_photon, N);
+        assert_eq!((rows[1].kept_per_photon, rows[2].kept_per_photon), (8, 4));
+        assert!(rows[0].memory_bytes > rows[1].memory_bytes);
+        assert!(rows[1].memory_bytes > rows[2].memory_bytes);
+        for r in &rows {
+            assert_eq!(r.per_pixel_de2000.len(), 24 * 24);
+            assert!(r.mean_de2000 <= r.max_de2000 && r.max_de2000.is_finite());
+            assert_eq!(r.photons_stored, rows[0].photons_stored);
+            assert!(r.gathers > 0 && r.gather_seconds > 0.0);
+        }
+        // The 0 % render lights the box (the light itself is seen directly, the walls by
+        // next-event estimation and the map).
+        let y: f64 = rows[0].xyz.iter().map(|p| p[1]).sum::<f64>() / rows[0].xyz.len() as f64;
+        assert!(y > 0.01, "mean Y {y}");
+        assert!(ratio_report(&scene, &options, &[100.0]).is_err());
+        // The same camera paths with the same map give the same image.
+        let mut batch = trace_photons(&scene, &options).unwrap();
+        batch.sort_spatially();
+        let map = PhotonMap::build(&batch, &SpectralCompression::at_ratio(0.0)).unwrap();
+        let cancel = std::sync::atomic::AtomicBool::new(false);
+        let image = render_with_map(&scene, &map, &options, &cancel);
+        assert_eq!(image.xyz, rows[0].xyz);
+    }
 }

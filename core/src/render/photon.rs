@@ -36,6 +36,12 @@ use rayon::prelude::*;
 
 use crate::wavelet::{Mode, Plan, PlanError, Planner};
 
+mod trace;
+pub use trace::{
+    DirectLighting, PhotonImage, PhotonOptions, PhotonRow, gather_points, ratio_report,
+    render_photons, render_with_map, time_gathers, trace_photons,
+};
+
 /// The kd-tree: `f32` positions, `u32` photon indices, buckets of 32.
 type Tree = ImmutableKdTree<f32, u32, 3, 32>;
 
@@ -266,24 +272,18 @@ impl SpectralCompression {
     }
 }
 
-/// Coefficient indices, one byte when the plan has at most 256 coefficients.
+/// How a photon record stores its spectrum.
 #[derive(Clone, Debug)]
-enum Indices {
-    U8(Vec<u8>),
-    U16(Vec<u16>),
-}
-
-/// The photon spectra, in one arena.
-#[derive(Clone, Debug)]
-enum Spectra {
-    /// `n` samples per photon.
-    Dense(Vec<f32>),
-    /// `kept` (index, value) pairs per photon, indices ascending within a photon.
+enum Storage {
+    /// `n` f32 samples.
+    Dense,
+    /// `kept` coefficient indices (packed four `u8` or two `u16` per word, ascending) then
+    /// their `kept` f32 values.
     Sparse {
         plan: Arc<Plan>,
         kept: usize,
-        indices: Indices,
-        values: Vec<f32>,
+        wide: bool,
+        index_words: usize,
     },
 }
 
@@ -292,9 +292,10 @@ enum Spectra {
 pub struct MemoryUse {
     /// The kd-tree: positions (3 × f32), photon indices (u32), leaf extents and stems.
     pub tree_bytes: usize,
-    /// Per-photon records beside the tree: the incoming direction (2 × u16 octahedral).
+    /// The incoming directions (2 × u16 octahedral per photon).
     pub record_bytes: usize,
-    /// The spectra arena: dense samples, or sparse indices and values.
+    /// The spectra: dense samples, or sparse indices and values (with the padding of the
+    /// packed indices to whole 32-bit words).
     pub spectra_bytes: usize,
 }
 
@@ -370,15 +371,17 @@ pub struct GatherStats {
     pub used: usize,
 }
 
-/// A photon map: positions in a kd-tree, directions and spectra in arenas.
+/// A photon map: positions in a kd-tree, and one arena of fixed-size records (`stride`
+/// 32-bit words per photon: the octahedral incoming direction, then the spectrum as
+/// [`Storage`] says), so that a gathered photon costs one contiguous read.
 #[derive(Clone, Debug)]
 pub struct PhotonMap {
     n_samples: usize,
     len: usize,
     tree: Option<Tree>,
-    /// Incoming directions, octahedral.
-    wi_oct: Vec<[u16; 2]>,
-    spectra: Spectra,
+    storage: Storage,
+    stride: usize,
+    records: Vec<u32>,
     ratio_percent: f64,
 }
 
@@ -397,27 +400,33 @@ fn morton(p: Vec3, lo: Vec3, inv_extent: Vec3) -> u64 {
     spread(q.x as u64) | (spread(q.y as u64) << 1) | (spread(q.z as u64) << 2)
 }
 
-/// Octahedral encoding of a unit vector into two 16-bit numbers.
-fn encode_oct(d: Vec3) -> [u16; 2] {
+/// Octahedral encoding of a unit vector into two 16-bit numbers packed in a word.
+fn encode_oct(d: Vec3) -> u32 {
     let d = d / (d.x.abs() + d.y.abs() + d.z.abs());
     let mut p = Vec2::new(d.x, d.y);
     if d.z < 0.0 {
         p = (Vec2::ONE - Vec2::new(p.y.abs(), p.x.abs())) * Vec2::new(sign(p.x), sign(p.y));
     }
     let q = |v: f32| ((v.clamp(-1.0, 1.0) * 0.5 + 0.5) * 65535.0).round() as u16;
-    [q(p.x), q(p.y)]
+    u32::from(q(p.x)) | (u32::from(q(p.y)) << 16)
 }
 
 /// Inverse of [`encode_oct`] (unit vector).
-fn decode_oct(e: [u16; 2]) -> Vec3 {
-    let p = Vec2::new(e[0] as f32, e[1] as f32) / 65535.0 * 2.0 - Vec2::ONE;
+fn decode_oct(e: u32) -> Vec3 {
+    decode_oct_unnormalized(e).normalize()
+}
+
+/// [`decode_oct`] without the normalisation: the right direction, for sign tests.
+#[inline]
+fn decode_oct_unnormalized(e: u32) -> Vec3 {
+    let p = Vec2::new((e & 0xffff) as f32, (e >> 16) as f32) * (2.0 / 65535.0) - Vec2::ONE;
     let z = 1.0 - p.x.abs() - p.y.abs();
     let (x, y) = if z < 0.0 {
         ((1.0 - p.y.abs()) * sign(p.x), (1.0 - p.x.abs()) * sign(p.y))
     } else {
         (p.x, p.y)
     };
-    Vec3::new(x, y, z).normalize()
+    Vec3::new(x, y, z)
 }
 
 fn sign(v: f32) -> f32 {
@@ -504,68 +513,99 @@ impl PhotonMap {
         };
 
         let positions: Vec<[f32; 3]> = batch.positions.iter().map(|p| p.to_array()).collect();
-        let wi_oct: Vec<[u16; 2]> = batch.wi.iter().map(|&d| encode_oct(d)).collect();
         let tree = (len > 0).then(|| Tree::new_from_slice(&positions));
-
-        let spectra = match plan {
-            None => {
-                let mut dense = vec![0.0f32; len * n];
-                dense
-                    .par_chunks_mut(n.max(1))
-                    .zip(batch.power.par_chunks(n.max(1)))
-                    .for_each(|(dst, src)| {
-                        for (d, s) in dst.iter_mut().zip(src) {
-                            *d = *s as f32;
-                        }
-                    });
-                Spectra::Dense(dense)
-            }
+        let storage = match plan {
+            None => Storage::Dense,
             Some(plan) => {
                 let kept = compression.kept_count(n).min(plan.coeff_len());
-                let m = plan.coeff_len();
-                let norms = plan.atom_norms();
-                let mut idx16 = vec![0u16; len * kept];
-                let mut values = vec![0.0f32; len * kept];
-                idx16
-                    .par_chunks_mut(kept * CHUNK)
-                    .zip(values.par_chunks_mut(kept * CHUNK))
-                    .zip(batch.power.par_chunks(n * CHUNK))
-                    .for_each(|((idx_chunk, val_chunk), src)| {
-                        let mut coeffs = vec![0.0; m];
-                        let mut scratch = vec![0.0; plan.scratch_len()];
-                        let mut rank = vec![0u16; m];
-                        for (j, power) in src.chunks_exact(n).enumerate() {
-                            plan.analyze_with_scratch(power, &mut coeffs, &mut scratch);
-                            select_largest(
-                                &coeffs,
-                                norms,
-                                &mut rank,
-                                &mut idx_chunk[j * kept..(j + 1) * kept],
-                                &mut val_chunk[j * kept..(j + 1) * kept],
-                            );
-                        }
-                    });
-                let indices = if m <= 256 {
-                    Indices::U8(idx16.iter().map(|&i| i as u8).collect())
+                let wide = plan.coeff_len() > 256;
+                let index_words = if wide {
+                    kept.div_ceil(2)
                 } else {
-                    Indices::U16(idx16)
+                    kept.div_ceil(4)
                 };
-                Spectra::Sparse {
+                Storage::Sparse {
                     plan,
                     kept,
-                    indices,
-                    values,
+                    wide,
+                    index_words,
                 }
             }
         };
+        let stride = 1 + match &storage {
+            Storage::Dense => n,
+            Storage::Sparse {
+                kept, index_words, ..
+            } => index_words + kept,
+        };
+        let mut records = vec![0u32; len * stride];
+        let fill = |chunk: &mut [u32], first: usize| {
+            let mut work = match &storage {
+                Storage::Sparse { plan, kept, .. } => Some((
+                    vec![0.0; plan.coeff_len()],
+                    vec![0.0; plan.scratch_len()],
+                    vec![0u16; plan.coeff_len()],
+                    vec![0u16; *kept],
+                    vec![0.0f32; *kept],
+                )),
+                Storage::Dense => None,
+            };
+            for (j, rec) in chunk.chunks_exact_mut(stride).enumerate() {
+                let i = first + j;
+                rec[0] = encode_oct(batch.wi[i]);
+                let power = batch.power(i);
+                match (&storage, work.as_mut()) {
+                    (
+                        Storage::Sparse {
+                            plan,
+                            wide,
+                            index_words,
+                            ..
+                        },
+                        Some((coeffs, scratch, rank, idx, val)),
+                    ) => {
+                        plan.analyze_with_scratch(power, coeffs, scratch);
+                        select_largest(coeffs, plan.atom_norms(), rank, idx, val);
+                        let (iw, vw) = rec[1..].split_at_mut(*index_words);
+                        iw.fill(0);
+                        for (t, &x) in idx.iter().enumerate() {
+                            if *wide {
+                                iw[t / 2] |= u32::from(x) << (16 * (t % 2));
+                            } else {
+                                iw[t / 4] |= u32::from(x) << (8 * (t % 4));
+                            }
+                        }
+                        for (w, v) in vw.iter_mut().zip(val.iter()) {
+                            *w = v.to_bits();
+                        }
+                    }
+                    _ => {
+                        for (w, v) in rec[1..].iter_mut().zip(power) {
+                            *w = (*v as f32).to_bits();
+                        }
+                    }
+                }
+            }
+        };
+        records
+            .par_chunks_mut(stride * CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| fill(chunk, c * CHUNK));
         Ok(PhotonMap {
             n_samples: n,
             len,
             tree,
-            wi_oct,
-            spectra,
+            storage,
+            stride,
+            records,
             ratio_percent: tau,
         })
+    }
+
+    /// Photon `i`'s record.
+    #[inline]
+    fn record(&self, i: usize) -> &[u32] {
+        &self.records[i * self.stride..(i + 1) * self.stride]
     }
 
     /// Number of photons.
@@ -595,9 +635,9 @@ impl PhotonMap {
     /// Values stored per photon spectrum: `n` (dense) or the kept coefficients.
     #[must_use]
     pub fn kept_per_photon(&self) -> usize {
-        match &self.spectra {
-            Spectra::Dense(_) => self.n_samples,
-            Spectra::Sparse { kept, .. } => *kept,
+        match &self.storage {
+            Storage::Dense => self.n_samples,
+            Storage::Sparse { kept, .. } => *kept,
         }
     }
 
@@ -610,9 +650,9 @@ impl PhotonMap {
     /// The spectral plan of a sparse map (`None` when dense).
     #[must_use]
     pub fn plan(&self) -> Option<&Arc<Plan>> {
-        match &self.spectra {
-            Spectra::Dense(_) => None,
-            Spectra::Sparse { plan, .. } => Some(plan),
+        match &self.storage {
+            Storage::Dense => None,
+            Storage::Sparse { plan, .. } => Some(plan),
         }
     }
 
@@ -627,24 +667,10 @@ impl PhotonMap {
         } else {
             leaves.next_power_of_two()
         };
-        let tree_bytes = self.len * (3 * 4 + 4) + leaves * 8 + stems * 4;
-        let record_bytes = self.wi_oct.len() * 4;
-        let spectra_bytes = match &self.spectra {
-            Spectra::Dense(v) => v.len() * 4,
-            Spectra::Sparse {
-                indices, values, ..
-            } => {
-                let i = match indices {
-                    Indices::U8(v) => v.len(),
-                    Indices::U16(v) => 2 * v.len(),
-                };
-                i + values.len() * 4
-            }
-        };
         MemoryUse {
-            tree_bytes,
-            record_bytes,
-            spectra_bytes,
+            tree_bytes: self.len * (3 * 4 + 4) + leaves * 8 + stems * 4,
+            record_bytes: self.len * 4,
+            spectra_bytes: self.len * (self.stride - 1) * 4,
         }
     }
 
@@ -654,7 +680,7 @@ impl PhotonMap {
     /// If `i` is out of range.
     #[must_use]
     pub fn wi(&self, i: usize) -> Vec3 {
-        decode_oct(self.wi_oct[i])
+        decode_oct(self.record(i)[0])
     }
 
     /// Photon `i`'s spectrum as stored, reconstructed (no clamping), into `out` (`n` values).
@@ -663,67 +689,65 @@ impl PhotonMap {
     /// If `i` is out of range or `out` has the wrong length.
     pub fn spectrum_into(&self, i: usize, out: &mut [f64]) {
         assert_eq!(out.len(), self.n_samples, "spectrum length");
-        match &self.spectra {
-            Spectra::Dense(v) => {
-                let n = self.n_samples;
-                for (o, s) in out.iter_mut().zip(&v[i * n..(i + 1) * n]) {
-                    *o = f64::from(*s);
+        match &self.storage {
+            Storage::Dense => {
+                for (o, w) in out.iter_mut().zip(&self.record(i)[1..]) {
+                    *o = f64::from(f32::from_bits(*w));
                 }
             }
-            Spectra::Sparse { plan, .. } => {
+            Storage::Sparse { plan, .. } => {
                 let mut coeffs = vec![0.0; plan.coeff_len()];
-                self.add_coefficients(i, 1.0, &mut coeffs);
+                self.add_coefficients(self.record(i), &mut coeffs);
                 plan.synthesize_with_scratch(&coeffs, out, &mut vec![0.0; plan.scratch_len()]);
             }
         }
     }
 
-    /// Photon `i`'s kept coefficients as (index in wavedec order, value); empty when dense.
+    /// Photon `i`'s kept coefficients as (index in wavedec order, value), indices ascending;
+    /// empty when dense.
     ///
     /// # Panics
     /// If `i` is out of range.
     #[must_use]
     pub fn coefficients(&self, i: usize) -> Vec<(usize, f32)> {
-        match &self.spectra {
-            Spectra::Dense(_) => Vec::new(),
-            Spectra::Sparse {
-                kept,
-                indices,
-                values,
-                ..
-            } => {
-                let r = i * kept..(i + 1) * kept;
-                let idx: Vec<usize> = match indices {
-                    Indices::U8(v) => v[r.clone()].iter().map(|&x| x as usize).collect(),
-                    Indices::U16(v) => v[r.clone()].iter().map(|&x| x as usize).collect(),
+        let mut acc = Vec::new();
+        if let Storage::Sparse {
+            kept,
+            wide,
+            index_words,
+            ..
+        } = &self.storage
+        {
+            let rec = self.record(i);
+            for t in 0..*kept {
+                let j = if *wide {
+                    (rec[1 + t / 2] >> (16 * (t % 2))) & 0xffff
+                } else {
+                    (rec[1 + t / 4] >> (8 * (t % 4))) & 0xff
                 };
-                idx.into_iter().zip(values[r].iter().copied()).collect()
+                acc.push((j as usize, f32::from_bits(rec[1 + index_words + t])));
             }
         }
+        acc
     }
 
-    /// Adds `weight ×` photon `i`'s sparse coefficients into `acc` (a sparse map only).
+    /// Adds the sparse coefficients of record `rec` into `acc` (a sparse map only).
     #[inline]
-    fn add_coefficients(&self, i: usize, weight: f64, acc: &mut [f64]) {
-        if let Spectra::Sparse {
-            kept,
-            indices,
-            values,
-            ..
-        } = &self.spectra
+    fn add_coefficients(&self, rec: &[u32], acc: &mut [f64]) {
+        if let Storage::Sparse {
+            wide, index_words, ..
+        } = &self.storage
         {
-            let r = i * kept..(i + 1) * kept;
-            let vals = &values[r.clone()];
-            match indices {
-                Indices::U8(v) => {
-                    for (&j, &c) in v[r].iter().zip(vals) {
-                        acc[j as usize] += weight * f64::from(c);
-                    }
+            let (iw, vw) = rec[1..].split_at(*index_words);
+            if *wide {
+                for (t, v) in vw.iter().enumerate() {
+                    let j = (iw[t / 2] >> (16 * (t % 2))) & 0xffff;
+                    acc[j as usize] += f64::from(f32::from_bits(*v));
                 }
-                Indices::U16(v) => {
-                    for (&j, &c) in v[r].iter().zip(vals) {
-                        acc[j as usize] += weight * f64::from(c);
-                    }
+            } else {
+                for (t, v) in vw.iter().enumerate() {
+                    let j = (iw[t / 4] >> (8 * (t % 4))) & 0xff;
+                    acc[j as usize] += f64::from(f32::from_bits(*v));
                 }
             }
         }
@@ -758,23 +782,22 @@ impl PhotonMap {
     ) -> usize {
         out.fill(0.0);
         let mut used = 0;
-        match &self.spectra {
-            Spectra::Dense(samples) => {
-                let n = self.n_samples;
+        match &self.storage {
+            Storage::Dense => {
                 for i in ids {
                     used += 1;
-                    for (o, s) in out.iter_mut().zip(&samples[i * n..(i + 1) * n]) {
-                        *o += f64::from(*s);
+                    for (o, w) in out.iter_mut().zip(&self.record(i)[1..]) {
+                        *o += f64::from(f32::from_bits(*w));
                     }
                 }
             }
-            Spectra::Sparse { plan, .. } => {
+            Storage::Sparse { plan, .. } => {
                 scratch.coeffs.clear();
                 scratch.coeffs.resize(plan.coeff_len(), 0.0);
                 scratch.synth.resize(plan.scratch_len(), 0.0);
                 for i in ids {
                     used += 1;
-                    self.add_coefficients(i, 1.0, &mut scratch.coeffs);
+                    self.add_coefficients(self.record(i), &mut scratch.coeffs);
                 }
                 plan.synthesize_with_scratch(&scratch.coeffs, out, &mut scratch.synth);
             }
@@ -811,7 +834,10 @@ impl PhotonMap {
         let t1 = Instant::now();
         let radius_sq = found.iter().fold(0.0f32, |m, nn| m.max(nn.distance)) as f64;
         let normal = query.normal.map(|n| n.as_vec3());
-        let front = |i: usize| normal.is_none_or(|n| decode_oct(self.wi_oct[i]).dot(n) > 0.0);
+        let front = |i: usize| {
+            normal
+                .is_none_or(|n| decode_oct_unnormalized(self.records[i * self.stride]).dot(n) > 0.0)
+        };
         let ids = found
             .iter()
             .map(|nn| nn.item as usize)

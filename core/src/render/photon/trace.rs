@@ -1,0 +1,903 @@
+//! The photon passes on a [`RenderScene`]: photon tracing from the lights, the photon render
+//! from the camera, and the compression-ratio report.
+//!
+//! **Emission.** A light is picked by power ([`RenderScene::pick_light`]). Area lights emit
+//! from a point uniform by area, in a cosine-distributed direction on the side of their normal:
+//! Φ(λ) = L_e(λ) · A · π / (p_light · N). Luminaires (point lights with a compressed EDF) emit
+//! in a direction importance-sampled from their EDF sampling tree ([`crate::sampling::edf_tree`],
+//! built by the scene): Φ(λ) = I(ω, λ) / (pdf(ω) · p_light · N).
+//!
+//! **Tracing.** Photons carry the whole render grid. Specular (dielectric) events keep the
+//! photon's power (the Fresnel choice is sampled exactly; the 1/η² radiance factor does not
+//! apply to power), a dispersive interface keeps one uniformly chosen wavelength (times the
+//! grid length). At non-specular hits the photon is **stored when the surface is a Lambertian
+//! with non-zero reflectance** (the only surfaces where the render gathers, see below) and,
+//! with [`DirectLighting::NextEvent`], only once it has scattered at least once (the direct
+//! part comes from next-event estimation). It continues by BSDF sampling, Φ ← Φ·f·cos/pdf,
+//! with Russian roulette from the first bounce on the material's directional albedo
+//! (survival min(0.95, max_λ A(λ))). A photon travels at most `max_depth − 1` segments. Every
+//! photon has its own random stream, so the batch is the same on any number of cores.
+//!
+//! **Render.** Camera rays (the full grid per path) follow specular events; at a Lambertian
+//! hit the radiance is next-event estimation of the direct light (the path tracer's estimator
+//! through [`RenderScene::sample_light`], without MIS, which an area light does not need when
+//! BSDF-sampled emission is not counted) plus ρ(λ)/π · E(λ) from the photon map; the path ends
+//! there. At a glossy (non-Lambertian, non-specular) hit, whose BRDF is not separable in
+//! direction and wavelength (so the photons' coefficients could not be summed before
+//! synthesis), the path takes next-event estimation and continues by BSDF sampling, as the
+//! path tracer does. Emission is counted only when seen from the camera or through specular
+//! events. So every light path is counted once: this converges to the path tracer's image as
+//! photons grow and k/N shrinks (the estimate's blur is the only bias). With
+//! [`DirectLighting::PhotonMap`] the Lambertian hits take their direct light from the map
+//! too (first-hit photons are then stored): more blur, but the whole Lambertian radiance goes
+//! through the compressed spectra, which is the harder test of the compression.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use glam::DVec3;
+use rand::{RngExt, SeedableRng};
+use rayon::prelude::*;
+
+use super::{
+    DEFAULT_K, GatherQuery, GatherScratch, GatherTiming, MemoryUse, PhotonBatch, PhotonError,
+    PhotonMap, SpectralCompression,
+};
+use crate::render::film::image_delta_e;
+use crate::render::geometry::{Primitive, Ray};
+use crate::render::material::{BsdfSampling, Frame, MaterialModel, MaterialScratch};
+use crate::render::scene::{LightModel, RenderScene};
+use crate::render::spectral::{SpectralMode, SpectralSampler, Wavelengths};
+use crate::sampling::sample_cosine_hemisphere;
+
+/// Where the direct light of a Lambertian gather point comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DirectLighting {
+    /// Next-event estimation; the map holds only photons that scattered at least once.
+    NextEvent,
+    /// The photon map (first-hit photons stored too).
+    PhotonMap,
+}
+
+/// Options of a photon render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhotonOptions {
+    /// Photons emitted (the stored count depends on the scene).
+    pub photons: usize,
+    /// Photons per radiance estimate.
+    pub k: usize,
+    /// Camera samples per pixel.
+    pub spp: u32,
+    /// Seed of both the photon and the camera passes.
+    pub seed: u64,
+    /// Where Lambertian hits get their direct light.
+    pub direct: DirectLighting,
+    /// How photon spectra are stored (the report overrides `ratio_percent`).
+    pub compression: SpectralCompression,
+    /// How glossy BRDFs are sampled.
+    pub bsdf_sampling: BsdfSampling,
+    /// Maximum path depth (None: the scene's).
+    pub max_depth: Option<u32>,
+}
+
+impl Default for PhotonOptions {
+    fn default() -> PhotonOptions {
+        PhotonOptions {
+            photons: 100_000,
+            k: DEFAULT_K,
+            spp: 4,
+            seed: 0,
+            direct: DirectLighting::NextEvent,
+            compression: SpectralCompression::default(),
+            bsdf_sampling: BsdfSampling::Wavelet,
+            max_depth: None,
+        }
+    }
+}
+
+/// A random stream for item `index` of pass `pass` under `seed`.
+fn stream(seed: u64, pass: u64, index: u64) -> rand_pcg::Pcg64Mcg {
+    let mut z = seed
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(pass.wrapping_mul(0xD1B5_4A32_D192_ED03))
+        .wrapping_add(index.wrapping_mul(0x94D0_49BB_1331_11EB));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    rand_pcg::Pcg64Mcg::seed_from_u64(z ^ (z >> 31))
+}
+
+/// A point nudged off a surface to the side of `d`.
+fn offset_point(p: DVec3, n: DVec3, d: DVec3) -> DVec3 {
+    let eps = 1e-6 * (1.0 + p.abs().max_element());
+    if d.dot(n) >= 0.0 {
+        p + n * eps
+    } else {
+        p - n * eps
+    }
+}
+
+fn offset_ray(p: DVec3, n: DVec3, d: DVec3) -> Ray {
+    Ray {
+        o: offset_point(p, n, d),
+        d,
+    }
+}
+
+/// Values of a spectrum on `from` read on the render grid `to` (linear interpolation,
+/// clamped at the ends).
+fn regrid(
+    values: &[f64],
+    from: crate::spectrum::WavelengthGrid,
+    to: crate::spectrum::WavelengthGrid,
+    out: &mut [f64],
+) {
+    if from == to {
+        out.copy_from_slice(values);
+        return;
+    }
+    let n = from.len;
+    for (i, o) in out.iter_mut().enumerate() {
+        let x = ((to.wavelength(i) - from.start_nm) / from.step_nm).clamp(0.0, (n - 1) as f64);
+        let j = (x.floor() as usize).min(n.saturating_sub(2));
+        let t = x - j as f64;
+        *o = if n == 1 {
+            values[0]
+        } else {
+            values[j] * (1.0 - t) + values[j + 1] * t
+        };
+    }
+}
+
+/// A photon leaving a light: origin, unit direction and the normal of the emitting surface
+/// (for the ray offset); its power is left in the path scratch.
+struct Emission {
+    origin: DVec3,
+    dir: DVec3,
+    normal: Option<DVec3>,
+}
+
+/// Scratch of one photon or camera path.
+struct PathScratch {
+    w: Wavelengths,
+    beta: Vec<f64>,
+    f: Vec<f64>,
+    le: Vec<f64>,
+    weight: Vec<f64>,
+    albedo: Vec<f64>,
+    l: Vec<f64>,
+    e: Vec<f64>,
+    mat: MaterialScratch,
+    edf: Vec<Option<crate::quantity::directional::EvalScratch>>,
+    full: Vec<f64>,
+    gather: GatherScratch,
+}
+
+impl PathScratch {
+    fn new(scene: &RenderScene, sampler: &SpectralSampler) -> PathScratch {
+        let m = scene.grid.len;
+        let mut w = sampler.empty();
+        sampler.sample(0.0, &mut w);
+        PathScratch {
+            w,
+            beta: vec![0.0; m],
+            f: vec![0.0; m],
+            le: vec![0.0; m],
+            weight: vec![0.0; m],
+            albedo: vec![0.0; m],
+            l: vec![0.0; m],
+            e: vec![0.0; m],
+            mat: MaterialScratch::default(),
+            edf: vec![None; scene.lights.len()],
+            full: Vec::new(),
+            gather: GatherScratch::new(),
+        }
+    }
+}
+
+/// Samples an emitted photon; its power goes into `s.beta`. None when the light emits
+/// nothing in the sampled direction.
+fn sample_emission(
+    scene: &RenderScene,
+    rng: &mut rand_pcg::Pcg64Mcg,
+    photons: usize,
+    s: &mut PathScratch,
+) -> Option<Emission> {
+    let (li, pl) = scene.pick_light(rng.random())?;
+    let m = scene.grid.len;
+    let norm = 1.0 / (pl * photons as f64);
+    match &scene.lights[li] {
+        LightModel::Area {
+            prims,
+            cdf,
+            area,
+            radiance,
+            ..
+        } => {
+            let target = rng.random::<f64>() * area;
+            let k = cdf.partition_point(|c| *c < target).min(prims.len() - 1);
+            let (p, n) = match scene.bvh.primitives()[prims[k]] {
+                Primitive::Triangle { v, .. } => {
+                    let su = rng.random::<f64>().sqrt();
+                    let (b0, b1) = (1.0 - su, rng.random::<f64>() * su);
+                    let p = v[0] * b0 + v[1] * b1 + v[2] * (1.0 - b0 - b1);
+                    (p, (v[1] - v[0]).cross(v[2] - v[0]).normalize())
+                }
+                Primitive::Sphere { center, radius, .. } => {
+                    let d = crate::sampling::sample_uniform(
+                        crate::wavelet::octa::Domain::Sphere,
+                        [rng.random(), rng.random()],
+                    );
+                    (center + d * radius, d)
+                }
+            };
+            let local = sample_cosine_hemisphere([rng.random(), rng.random()]);
+            if local.z <= 0.0 {
+                return None;
+            }
+            let dir = Frame::new(n).to_world(local).normalize();
+            // L·cos / (pdf_A · pdf_ω) = L · A · π.
+            let k = area * std::f64::consts::PI * norm;
+            for (b, r) in s.beta[..m].iter_mut().zip(radiance) {
+                *b = r.max(0.0) * k;
+            }
+            Some(Emission {
+                origin: p,
+                dir,
+                normal: Some(n),
+            })
+        }
+        LightModel::Luminaire {
+            position,
+            to_world,
+            edf,
+            grid,
+            tree,
+            scale,
+        } => {
+            let ds = tree.sample([rng.random(), rng.random(), rng.random()])?;
+            s.full.resize(grid.len, 0.0);
+            let sc = s.edf[li].get_or_insert_with(|| edf.scratch());
+            edf.eval_with_scratch(&[ds.dir], &mut s.full, sc);
+            regrid(&s.full, *grid, scene.grid, &mut s.le[..m]);
+            let k = scale / ds.pdf * norm;
+            for (b, i) in s.beta[..m].iter_mut().zip(&s.le[..m]) {
+                *b = i.max(0.0) * k;
+            }
+            Some(Emission {
+                origin: *position,
+                dir: (*to_world * ds.dir).normalize(),
+                normal: None,
+            })
+        }
+    }
+}
+
+/// The reflectance of a Lambertian with some non-zero value (where photons are stored and
+/// gathered).
+fn gather_reflectance(mat: &MaterialModel) -> Option<&[f64]> {
+    match mat {
+        MaterialModel::Lambertian { reflectance } if reflectance.iter().any(|r| *r > 0.0) => {
+            Some(reflectance)
+        }
+        _ => None,
+    }
+}
+
+/// Traces one photon from index `index`, storing its hits into `out`.
+fn trace_one(
+    scene: &RenderScene,
+    options: &PhotonOptions,
+    index: u64,
+    s: &mut PathScratch,
+    out: &mut PhotonBatch,
+) -> Result<(), PhotonError> {
+    let m = scene.grid.len;
+    let mut rng = stream(options.seed, 1, index);
+    let Some(em) = sample_emission(scene, &mut rng, options.photons, s) else {
+        return Ok(());
+    };
+    let mut ray = match em.normal {
+        Some(n) => offset_ray(em.origin, n, em.dir),
+        None => Ray {
+            o: em.origin,
+            d: em.dir,
+        },
+    };
+    let max_depth = options.max_depth.unwrap_or(scene.max_depth);
+    // A dispersive event leaves one grid wavelength, moved to slot 0: remember which.
+    let mut single: Option<usize> = None;
+    let mut scattered = false;
+    for _segment in 1..max_depth {
+        let Some(hit) = scene.intersect(&ray, f64::INFINITY) else {
+            break;
+        };
+        let mat = &scene.materials[scene.shape_material[hit.shape]];
+        let wo_world = -ray.d;
+        let n = if mat.transmits() || hit.n.dot(wo_world) >= 0.0 {
+            hit.n
+        } else {
+            -hit.n
+        };
+        let frame = Frame::new(n);
+        let wo = frame.to_local(wo_world);
+        if mat.is_specular() {
+            if mat.dispersive() && single.is_none() {
+                let k = rng.random_range(0..m);
+                s.w.lambda.swap(0, k);
+                s.w.index.swap(0, k);
+                s.w.frac.swap(0, k);
+                s.beta.swap(0, k);
+                s.beta[0] *= m as f64;
+                s.beta[1..m].fill(0.0);
+                s.w.single = true;
+                single = Some(k);
+            }
+            let Some(bs) = mat.sample(
+                wo,
+                [rng.random(), rng.random(), rng.random()],
+                options.bsdf_sampling,
+                &s.w,
+                &mut s.weight,
+            ) else {
+                break;
+            };
+            ray = offset_ray(hit.p, hit.n, frame.to_world(bs.wi));
+            scattered = true;
+            continue;
+        }
+        // Store.
+        if gather_reflectance(mat).is_some()
+            && (scattered || options.direct == DirectLighting::PhotonMap)
+        {
+            match single {
+                None => out.push(hit.p, wo_world, &s.beta[..m])?,
+                Some(k) => {
+                    s.f[..m].fill(0.0);
+                    s.f[k] = s.beta[0];
+                    out.push(hit.p, wo_world, &s.f[..m])?;
+                }
+            }
+        }
+        scattered = true;
+        // Russian roulette on the directional albedo.
+        mat.albedo(wo, &s.w, &mut s.albedo);
+        let q = s.albedo[..m].iter().copied().fold(0.0, f64::max).min(0.95);
+        if rng.random::<f64>() >= q {
+            break;
+        }
+        let Some(bs) = mat.sample(
+            wo,
+            [rng.random(), rng.random(), rng.random()],
+            options.bsdf_sampling,
+            &s.w,
+            &mut s.weight,
+        ) else {
+            break;
+        };
+        // Reciprocal BSDFs: f(ωo → ωi) for light arriving along ωo and leaving along ωi.
+        mat.eval(wo, bs.wi, &s.w, &mut s.f, &mut s.mat);
+        let k = bs.wi.z / (bs.pdf * q);
+        let mut alive = false;
+        for j in 0..m {
+            s.beta[j] *= s.f[j] * k;
+            alive |= s.beta[j] > 0.0;
+        }
+        if !alive {
+            break;
+        }
+        ray = offset_ray(hit.p, hit.n, frame.to_world(bs.wi));
+    }
+    if let Some(k) = single {
+        // Restore the grid order of the shared wavelength set.
+        s.w.lambda.swap(0, k);
+        s.w.index.swap(0, k);
+        s.w.frac.swap(0, k);
+        s.w.single = false;
+    }
+    Ok(())
+}
+
+/// Photons traced per parallel task.
+const PHOTON_CHUNK: usize = 4096;
+
+/// Traces `options.photons` photons from the scene's lights on all cores and returns the
+/// stored photons in emission order (deterministic for a seed, whatever the thread count).
+///
+/// # Errors
+/// [`PhotonError::NonFinite`] if a light or material produced a non-finite power.
+pub fn trace_photons(
+    scene: &RenderScene,
+    options: &PhotonOptions,
+) -> Result<PhotonBatch, PhotonError> {
+    let sampler = SpectralSampler::new(scene.grid, SpectralMode::Full);
+    let chunks: Vec<Result<PhotonBatch, PhotonError>> = (0..options.photons.div_ceil(PHOTON_CHUNK))
+        .into_par_iter()
+        .map_init(
+            || PathScratch::new(scene, &sampler),
+            |s, c| {
+                let mut out = PhotonBatch::new(scene.grid.len);
+                let end = ((c + 1) * PHOTON_CHUNK).min(options.photons);
+                for i in c * PHOTON_CHUNK..end {
+                    trace_one(scene, options, i as u64, s, &mut out)?;
+                }
+                Ok(out)
+            },
+        )
+        .collect();
+    let mut batch = PhotonBatch::new(scene.grid.len);
+    for c in chunks {
+        batch.append(&c?)?;
+    }
+    Ok(batch)
+}
+
+/// A photon render.
+#[derive(Clone, Debug)]
+pub struct PhotonImage {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Mean CIE XYZ per pixel (Y = 1 for a flat unit radiance), row-major from the top.
+    pub xyz: Vec<[f64; 3]>,
+    /// Time in gathers, summed over threads.
+    pub gather: GatherTiming,
+    /// Wall-clock seconds of the camera pass.
+    pub seconds: f64,
+    /// Whether the pass was cancelled (the image is then incomplete).
+    pub cancelled: bool,
+}
+
+/// One camera sample of pixel (x, y): its XYZ.
+fn camera_sample(
+    scene: &RenderScene,
+    map: &PhotonMap,
+    options: &PhotonOptions,
+    x: usize,
+    y: usize,
+    rng: &mut rand_pcg::Pcg64Mcg,
+    s: &mut PathScratch,
+) -> [f64; 3] {
+    let m = scene.grid.len;
+    s.beta[..m].fill(1.0);
+    s.l[..m].fill(0.0);
+    let mut ray = scene.camera.ray(
+        x as f64 + rng.random::<f64>(),
+        y as f64 + rng.random::<f64>(),
+    );
+    let max_depth = options.max_depth.unwrap_or(scene.max_depth);
+    // Emission counts when seen from the camera or through specular events only.
+    let mut count_emission = true;
+    let mut depth = 1u32;
+    while depth <= max_depth {
+        let Some(hit) = scene.intersect(&ray, f64::INFINITY) else {
+            break;
+        };
+        let wo_world = -ray.d;
+        if count_emission
+            && let Some(li) = scene.shape_light[hit.shape]
+            && scene.area_radiance(li, hit.n, wo_world, &s.w, &mut s.le)
+        {
+            for j in 0..m {
+                s.l[j] += s.beta[j] * s.le[j];
+            }
+        }
+        if depth == max_depth {
+            break;
+        }
+        let mat = &scene.materials[scene.shape_material[hit.shape]];
+        let n = if mat.transmits() || hit.n.dot(wo_world) >= 0.0 {
+            hit.n
+        } else {
+            -hit.n
+        };
+        let frame = Frame::new(n);
+        let wo = frame.to_local(wo_world);
+        if mat.is_specular() {
+            // Dispersion is not followed on the camera side: the hero wavelength's index
+            // applies to all (the scenes measured here have no dielectric).
+            let Some(bs) = mat.sample(
+                wo,
+                [rng.random(), rng.random(), rng.random()],
+                options.bsdf_sampling,
+                &s.w,
+                &mut s.weight,
+            ) else {
+                break;
+            };
+            for j in 0..m {
+                s.beta[j] *= s.weight[j];
+            }
+            ray = offset_ray(hit.p, hit.n, frame.to_world(bs.wi));
+            depth += 1;
+            continue;
+        }
+        let reflectance = gather_reflectance(mat);
+        // Next-event estimation (except for map-lit Lambertian hits).
+        if reflectance.is_none() || options.direct == DirectLighting::NextEvent {
+            let u = [rng.random(), rng.random(), rng.random(), rng.random()];
+            if let Some(ls) = scene.sample_light(hit.p, u, &s.w, &mut s.le, &mut s.edf, &mut s.full)
+            {
+                let wi = frame.to_local(ls.wi);
+                if wi.z > 0.0 && s.le[..m].iter().any(|v| *v > 0.0) {
+                    mat.eval(wo, wi, &s.w, &mut s.f, &mut s.mat);
+                    if s.f[..m].iter().any(|v| *v > 0.0)
+                        && !scene.occluded(offset_point(hit.p, hit.n, ls.wi), ls.p)
+                    {
+                        let k = wi.z / ls.pdf;
+                        for j in 0..m {
+                            s.l[j] += s.beta[j] * s.f[j] * s.le[j] * k;
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(rho) = reflectance {
+            // The photon map: L = ρ/π · E.
+            let q = GatherQuery {
+                position: hit.p,
+                normal: Some(n),
+                k: options.k,
+            };
+            if map
+                .gather_with_scratch(&q, &mut s.gather, &mut s.e[..m])
+                .is_some()
+            {
+                for j in 0..m {
+                    s.l[j] += s.beta[j] * rho[j] * std::f64::consts::FRAC_1_PI * s.e[j];
+                }
+            }
+            break;
+        }
+        // A glossy hit: continue by BSDF sampling.
+        let Some(bs) = mat.sample(
+            wo,
+            [rng.random(), rng.random(), rng.random()],
+            options.bsdf_sampling,
+            &s.w,
+            &mut s.weight,
+        ) else {
+            break;
+        };
+        mat.eval(wo, bs.wi, &s.w, &mut s.f, &mut s.mat);
+        let k = bs.wi.z / bs.pdf;
+        let mut alive = false;
+        for j in 0..m {
+            s.beta[j] *= s.f[j] * k;
+            alive |= s.beta[j] > 0.0;
+        }
+        if !alive {
+            break;
+        }
+        ray = offset_ray(hit.p, hit.n, frame.to_world(bs.wi));
+        count_emission = false;
+        depth += 1;
+    }
+    SpectralSampler::to_xyz(&s.l[..m], &s.w)
+}
+
+/// Renders the scene with `map` (the camera pass only): `options.spp` samples per pixel on
+/// all cores, deterministic for a seed (the same camera paths for any map, so two maps'
+/// images differ only by their estimates). A set `cancel` flag stops early.
+#[must_use]
+pub fn render_with_map(
+    scene: &RenderScene,
+    map: &PhotonMap,
+    options: &PhotonOptions,
+    cancel: &AtomicBool,
+) -> PhotonImage {
+    let t0 = Instant::now();
+    let sampler = SpectralSampler::new(scene.grid, SpectralMode::Full);
+    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+    let spp = options.spp.max(1);
+    let rows: Vec<(Vec<[f64; 3]>, GatherTiming)> = (0..h)
+        .into_par_iter()
+        .map_init(
+            || PathScratch::new(scene, &sampler),
+            |s, y| {
+                s.gather.timing = GatherTiming::default();
+                let mut row = vec![[0.0; 3]; w];
+                if cancel.load(Ordering::Relaxed) {
+                    return (row, s.gather.timing);
+                }
+                for (x, px) in row.iter_mut().enumerate() {
+                    let pixel = (y * w + x) as u64;
+                    for k in 0..u64::from(spp) {
+                        let mut rng = stream(options.seed, 2 + pixel, k);
+                        let c = camera_sample(scene, map, options, x, y, &mut rng, s);
+                        for i in 0..3 {
+                            px[i] += c[i] / f64::from(spp);
+                        }
+                    }
+                }
+                (row, s.gather.timing)
+            },
+        )
+        .collect();
+    let mut gather = GatherTiming::default();
+    let mut xyz = Vec::with_capacity(w * h);
+    for (row, t) in rows {
+        xyz.extend(row);
+        gather.add(&t);
+    }
+    PhotonImage {
+        width: w as u32,
+        height: h as u32,
+        xyz,
+        gather,
+        seconds: t0.elapsed().as_secs_f64(),
+        cancelled: cancel.load(Ordering::Relaxed),
+    }
+}
+
+/// Traces photons, builds the map with `options.compression` and renders (the whole photon
+/// render). Returns the image and the map.
+///
+/// # Errors
+/// See [`trace_photons`] and [`PhotonMap::build`].
+pub fn render_photons(
+    scene: &RenderScene,
+    options: &PhotonOptions,
+    cancel: &AtomicBool,
+) -> Result<(PhotonImage, PhotonMap), PhotonError> {
+    let mut batch = trace_photons(scene, options)?;
+    batch.sort_spatially();
+    let map = PhotonMap::build(&batch, &options.compression)?;
+    let image = render_with_map(scene, &map, options, cancel);
+    Ok((image, map))
+}
+
+/// Gather points of a scene for timing: where the ray through the centre of every
+/// `pixel_step`-th pixel (row-major) first meets a Lambertian surface after specular events
+/// (sampled with a fixed seed), with its facing normal and `options.k`.
+#[must_use]
+pub fn gather_points(
+    scene: &RenderScene,
+    options: &PhotonOptions,
+    pixel_step: usize,
+) -> Vec<GatherQuery> {
+    let sampler = SpectralSampler::new(scene.grid, SpectralMode::Full);
+    let mut s = PathScratch::new(scene, &sampler);
+    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+    let max_depth = options.max_depth.unwrap_or(scene.max_depth);
+    let mut rng = stream(options.seed, 0, 0);
+    let mut out = Vec::new();
+    for pixel in (0..w * h).step_by(pixel_step.max(1)) {
+        let (x, y) = (pixel % w, pixel / w);
+        let mut ray = scene.camera.ray(x as f64 + 0.5, y as f64 + 0.5);
+        for _ in 0..max_depth {
+            let Some(hit) = scene.intersect(&ray, f64::INFINITY) else {
+                break;
+            };
+            let mat = &scene.materials[scene.shape_material[hit.shape]];
+            let n = if mat.transmits() || hit.n.dot(-ray.d) >= 0.0 {
+                hit.n
+            } else {
+                -hit.n
+            };
+            if !mat.is_specular() {
+                if gather_reflectance(mat).is_some() {
+                    out.push(GatherQuery {
+                        position: hit.p,
+                        normal: Some(n),
+                        k: options.k,
+                    });
+                }
+                break;
+            }
+            let frame = Frame::new(n);
+            let Some(bs) = mat.sample(
+                frame.to_local(-ray.d),
+                [rng.random(), rng.random(), rng.random()],
+                options.bsdf_sampling,
+                &s.w,
+                &mut s.weight,
+            ) else {
+                break;
+            };
+            ray = offset_ray(hit.p, hit.n, frame.to_world(bs.wi));
+        }
+    }
+    out
+}
+
+/// Times `map` answering `queries` on the calling thread, `repeats` times (at least once),
+/// keeping the fastest run of each phase (k-nearest search, summation and synthesis).
+#[must_use]
+pub fn time_gathers(map: &PhotonMap, queries: &[GatherQuery], repeats: usize) -> GatherTiming {
+    let mut scratch = GatherScratch::new();
+    let mut out = vec![0.0; map.n_samples()];
+    let mut best: Option<GatherTiming> = None;
+    for _ in 0..repeats.max(1) {
+        scratch.timing = GatherTiming::default();
+        for q in queries {
+            let _ = map.gather_with_scratch(q, &mut scratch, &mut out);
+        }
+        let t = scratch.timing;
+        best = Some(match best {
+            None => t,
+            Some(b) => GatherTiming {
+                queries: t.queries,
+                knn_secs: b.knn_secs.min(t.knn_secs),
+                accumulate_secs: b.accumulate_secs.min(t.accumulate_secs),
+            },
+        });
+    }
+    best.unwrap_or_default()
+}
+
+/// One row of the compression report: a map at one rate against the uncompressed (0 %) one.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PhotonRow {
+    /// Compression rate τ, percent.
+    pub ratio_percent: f64,
+    /// Values kept per photon spectrum over grid samples.
+    pub kept_fraction: f64,
+    /// Values kept per photon spectrum.
+    pub kept_per_photon: usize,
+    /// Photons stored.
+    pub photons_stored: usize,
+    /// Bytes of the map (tree + records + spectra).
+    pub memory_bytes: usize,
+    /// The same, by part.
+    pub memory: MemoryUse,
+    /// Seconds of the timing pass: `gathers` estimates at the gather points of every fourth
+    /// pixel ([`gather_points`]) on one thread, fastest of five turns ([`time_gathers`]);
+    /// k-nearest search + summation + synthesis.
+    pub gather_seconds: f64,
+    /// The k-nearest part of `gather_seconds` (the same work at every rate).
+    pub knn_seconds: f64,
+    /// The summation and synthesis part of `gather_seconds`.
+    pub accumulate_seconds: f64,
+    /// Estimates in the timing pass.
+    pub gathers: u64,
+    /// Seconds in the gathers of the render itself, summed over threads.
+    pub render_gather_seconds: f64,
+    /// Wall-clock seconds of the camera pass.
+    pub render_seconds: f64,
+    /// Seconds to build the map (tree and compression).
+    pub build_seconds: f64,
+    /// Mean ΔE*ab (1976) against the 0 % render.
+    pub mean_de76: f64,
+    /// Max ΔE*ab.
+    pub max_de76: f64,
+    /// Mean CIEDE2000.
+    pub mean_de2000: f64,
+    /// Max CIEDE2000.
+    pub max_de2000: f64,
+    /// CIEDE2000 per pixel (row-major from the top), for the heatmap.
+    #[serde(skip)]
+    pub per_pixel_de2000: Vec<f64>,
+    /// The render at this rate.
+    #[serde(skip)]
+    pub xyz: Vec<[f64; 3]>,
+}
+
+/// Traces one photon batch and, for each rate in `ratios` (percent, 0 ≤ τ < 100), builds the
+/// map, renders with the same camera paths and compares with the 0 % render: ΔE of the
+/// images times the scene's exposure (2^`exposure_ev`, as the PNG shows them), in CIELAB with
+/// the D65 white at Y = 1 ([`image_delta_e`]). The 0 % map is built even when `ratios` lacks
+/// 0. Gathering is timed apart from the render (see [`PhotonRow::gather_seconds`]).
+///
+/// # Errors
+/// See [`trace_photons`] and [`PhotonMap::build`].
+pub fn ratio_report(
+    scene: &RenderScene,
+    options: &PhotonOptions,
+    ratios: &[f64],
+) -> Result<Vec<PhotonRow>, PhotonError> {
+    let cancel = AtomicBool::new(false);
+    let mut batch = trace_photons(scene, options)?;
+    batch.sort_spatially();
+    let run = |ratio: f64| -> Result<(PhotonMap, PhotonImage, f64), PhotonError> {
+        let t0 = Instant::now();
+        let compression = SpectralCompression {
+            ratio_percent: ratio,
+            ..options.compression.clone()
+        };
+        let map = PhotonMap::build(&batch, &compression)?;
+        let build = t0.elapsed().as_secs_f64();
+        let image = render_with_map(scene, &map, options, &cancel);
+        Ok((map, image, build))
+    };
+    // Validate every rate before rendering.
+    for &r in ratios {
+        if !(0.0..100.0).contains(&r) {
+            return Err(PhotonError::BadRatio(r));
+        }
+    }
+    let reference = run(0.0)?;
+    let mut others = Vec::with_capacity(ratios.len());
+    for &r in ratios {
+        others.push(if r == 0.0 { None } else { Some(run(r)?) });
+    }
+    let entries: Vec<&(PhotonMap, PhotonImage, f64)> = others
+        .iter()
+        .map(|o| o.as_ref().unwrap_or(&reference))
+        .collect();
+    // Timing: every fourth pixel's gather point, the maps taking turns (so that a change in
+    // the machine's load hits them alike), fastest of five turns per phase.
+    let queries = gather_points(scene, options, 4);
+    let mut timings = vec![GatherTiming::default(); entries.len()];
+    for turn in 0..5 {
+        for (t, e) in timings.iter_mut().zip(&entries) {
+            let run = time_gathers(&e.0, &queries, 1);
+            if turn == 0 {
+                *t = run;
+            } else {
+                t.knn_secs = t.knn_secs.min(run.knn_secs);
+                t.accumulate_secs = t.accumulate_secs.min(run.accumulate_secs);
+            }
+        }
+    }
+    // ΔE on the images as shown: times the scene's exposure.
+    let exposure = 2f64.powf(scene.exposure_ev);
+    let exposed = |xyz: &[[f64; 3]]| -> Vec<[f64; 3]> {
+        xyz.iter().map(|p| p.map(|c| c * exposure)).collect()
+    };
+    let reference_exposed = exposed(&reference.1.xyz);
+    let mut rows = Vec::with_capacity(ratios.len());
+    for ((&r, (map, image, build)), timing) in ratios.iter().zip(entries).zip(timings) {
+        let de = image_delta_e(&exposed(&image.xyz), &reference_exposed);
+        let memory = map.memory();
+        rows.push(PhotonRow {
+            ratio_percent: r,
+            kept_fraction: map.kept_fraction(),
+            kept_per_photon: map.kept_per_photon(),
+            photons_stored: map.len(),
+            memory_bytes: memory.total(),
+            memory,
+            gather_seconds: timing.total_secs(),
+            knn_seconds: timing.knn_secs,
+            accumulate_seconds: timing.accumulate_secs,
+            gathers: timing.queries,
+            render_gather_seconds: image.gather.total_secs(),
+            render_seconds: image.seconds,
+            build_seconds: *build,
+            mean_de76: de.mean_76,
+            max_de76: de.max_76,
+            mean_de2000: de.mean_2000,
+            max_de2000: de.max_2000,
+            per_pixel_de2000: de.per_pixel_2000,
+            xyz: image.xyz.clone(),
+        });
+    }
+    Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn photon_tracing_is_the_same_on_any_number_of_threads() {
+        let scene = RenderScene::load(
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../assets/scenes/cornell_box.json"
+            )
+            .as_ref(),
+        )
+        .unwrap();
+        let options = PhotonOptions {
+            photons: 3 * PHOTON_CHUNK + 17,
+            ..PhotonOptions::default()
+        };
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| trace_photons(&scene, &options).unwrap())
+        };
+        let (one, many) = (on(1), on(3));
+        assert!(one.len() > 1000, "{} photons stored", one.len());
+        assert_eq!(one.len(), many.len());
+        for i in 0..one.len() {
+            assert_eq!(one.position(i), many.position(i));
+            assert_eq!(one.wi(i), many.wi(i));
+            assert_eq!(one.power(i), many.power(i));
+        }
+    }
+}
