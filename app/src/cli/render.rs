@@ -233,7 +233,15 @@ pub fn render(a: RenderArgs) -> anyhow::Result<()> {
             .as_ref()
             .map(|rf| image_delta_e(&r.film().mean_xyz(), rf));
         if let Some(d) = &de {
-            bar.println(format!(
+            let say = |line: String| {
+                if a.quiet {
+                } else if bar.is_hidden() {
+                    println!("{line}");
+                } else {
+                    bar.println(line);
+                }
+            };
+            say(format!(
                 "pass {:>3}: {:>5} spp  {:>8.2} s  mean ΔE2000 {:.3}  mean ΔE76 {:.3}",
                 rows.len() + 1,
                 info.total_spp,

@@ -1,11 +1,108 @@
-//! `waverad render --integrator photon`: the photon-mapping table.
+//! `waverad render --integrator photon`: photon mapping with compressed photon spectra, one
+//! render per compression rate, each compared with the uncompressed (0 %) map.
 
 use std::sync::Arc;
 
-use waverad::render::RenderScene;
+use waverad::render::photon::{PhotonOptions, SpectralCompression, ratio_report};
+use waverad::render::{BsdfSampling, RenderScene, ToneMap};
 
-use super::render::RenderArgs;
+use super::render::{RenderArgs, SamplingArg, write_heatmap};
 
-pub fn run(_a: &RenderArgs, _scene: Arc<RenderScene>) -> anyhow::Result<()> {
-    anyhow::bail!("the photon integrator is being wired")
+pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
+    let options = PhotonOptions {
+        photons: a.photons,
+        k: a.k,
+        spp: a.spp.unwrap_or(4).max(1),
+        seed: a.seed,
+        bsdf_sampling: match a.sampling {
+            SamplingArg::Wavelet => BsdfSampling::Wavelet,
+            SamplingArg::Cosine => BsdfSampling::Cosine,
+        },
+        max_depth: a.max_depth,
+        compression: SpectralCompression::default(),
+        ..PhotonOptions::default()
+    };
+    let t0 = std::time::Instant::now();
+    let rows = ratio_report(&scene, &options, &a.photon_ratio)?;
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let dir = a
+        .heatmap_dir
+        .clone()
+        .or_else(|| {
+            a.out
+                .as_ref()
+                .and_then(|p| p.parent().map(|p| p.to_path_buf()))
+        })
+        .unwrap_or_else(|| ".".into());
+    let stem = a
+        .out
+        .as_ref()
+        .and_then(|p| p.file_stem())
+        .map_or_else(|| "photon".into(), |s| s.to_string_lossy().into_owned());
+    let dense = rows.iter().find(|r| r.ratio_percent == 0.0);
+    println!(
+        "{}: {w}×{h}, {} photons emitted, k = {}, {} spp ({:.1} s)",
+        a.scene.display(),
+        a.photons,
+        a.k,
+        options.spp,
+        t0.elapsed().as_secs_f64()
+    );
+    println!(
+        "| rate % | kept/photon | memory (bytes) | vs 0 % | gather s | vs 0 % | mean ΔE76 | max ΔE76 | mean ΔE2000 | max ΔE2000 |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let tone = ToneMap {
+        exposure_ev: a.exposure.unwrap_or(scene.exposure_ev),
+        operator: a.tone,
+    };
+    for r in &rows {
+        let (mem_x, gather_x) = dense.map_or((f64::NAN, f64::NAN), |d| {
+            (
+                d.memory_bytes as f64 / r.memory_bytes.max(1) as f64,
+                d.gather_seconds / r.gather_seconds.max(1e-12),
+            )
+        });
+        println!(
+            "| {:.0} | {} | {} | {:.2}× less | {:.4} | {:.2}× faster | {:.3} | {:.3} | {:.3} | {:.3} |",
+            r.ratio_percent,
+            r.kept_per_photon,
+            r.memory_bytes,
+            mem_x,
+            r.gather_seconds,
+            gather_x,
+            r.mean_de76,
+            r.max_de76,
+            r.mean_de2000,
+            r.max_de2000
+        );
+        let tag = format!("{:.0}", r.ratio_percent);
+        let png = dir.join(format!("{stem}_{tag}.png"));
+        waverad::render::film::write_png(&png, w, h, &waverad::render::film::srgb8(&r.xyz, &tone))?;
+        if r.ratio_percent > 0.0 {
+            let heat = dir.join(format!("{stem}_{tag}_de2000.png"));
+            write_heatmap(&heat, w, h, &r.per_pixel_de2000, 5.0)?;
+            println!(
+                "  wrote {} and {} (ΔE2000 0–5, magma)",
+                png.display(),
+                heat.display()
+            );
+        } else {
+            println!("  wrote {}", png.display());
+        }
+    }
+    if let Some(p) = &a.stats_json {
+        let v = serde_json::json!({
+            "scene": a.scene.display().to_string(),
+            "integrator": "photon",
+            "photons": a.photons,
+            "k": a.k,
+            "width": w,
+            "height": h,
+            "spp": options.spp,
+            "photon": rows,
+        });
+        waverad::io::write_atomic(p, serde_json::to_string_pretty(&v)?.as_bytes())?;
+    }
+    Ok(())
 }
