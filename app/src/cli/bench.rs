@@ -381,11 +381,23 @@ mod all {
         if status.success() {
             Ok((out, err))
         } else {
-            let last = err
-                .lines()
-                .rev()
-                .find(|l| !l.trim().is_empty())
-                .unwrap_or("")
+            // The panic or error line if there is one, else the last line.
+            let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+            let last = lines
+                .iter()
+                .position(|l| {
+                    l.contains("panicked at") || l.starts_with("Error") || l.starts_with("error")
+                })
+                .map(|i| {
+                    lines[i..]
+                        .iter()
+                        .take(2)
+                        .copied()
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                })
+                .or_else(|| lines.last().map(|l| l.to_string()))
+                .unwrap_or_default()
                 .trim()
                 .to_string();
             Err(format!("exited with {status}: {last}"))
@@ -684,24 +696,37 @@ mod all {
                     });
                     let pps = |who: &str| {
                         text.lines()
-                            .find(|l| l.starts_with(who))
+                            .find(|l| l.starts_with(who) && l.contains(" paths/s"))
                             .and_then(|l| l.split(" paths/s").next())
                             .and_then(|l| l.rsplit(' ').next())
                             .and_then(|v| v.parse::<f64>().ok())
                     };
                     match ratio {
-                        Some(r) => out.push(Line::measured(
-                            name,
-                            pps("waverad:").unwrap_or(f64::NAN),
-                            "paths/s",
-                            format!(
-                                "Mitsuba {:.4e} paths/s",
-                                pps("Mitsuba ").unwrap_or(f64::NAN)
-                            ),
-                            Some(r),
-                            Some(1.0),
-                            Better::Higher,
-                        )),
+                        Some(r) => {
+                            let mut l = Line::measured(
+                                name,
+                                pps("waverad:").unwrap_or(f64::NAN),
+                                "paths/s",
+                                format!(
+                                    "Mitsuba {:.4e} paths/s",
+                                    pps("Mitsuba ").unwrap_or(f64::NAN)
+                                ),
+                                Some(r),
+                                Some(1.0),
+                                Better::Higher,
+                            );
+                            // Mitsuba's thread count and the ΔE between the two images.
+                            l.note = text
+                                .lines()
+                                .filter(|t| {
+                                    t.starts_with("Mitsuba 3")
+                                        || t.starts_with("ΔE2000 waverad vs Mitsuba")
+                                })
+                                .map(|t| t.split(';').next().unwrap_or(t).trim())
+                                .collect::<Vec<_>>()
+                                .join("; ");
+                            out.push(l);
+                        }
                         None => out.push(Line::not_measured(
                             name,
                             "compare.py printed no ratio line".into(),

@@ -868,6 +868,15 @@ fn kept_chart(title: String, points: &[TradeoffPoint]) -> Chart {
     }
 }
 
+/// A target ratio: as given when whole, else two decimals.
+fn fmt_ratio(r: f64) -> String {
+    if r.fract() == 0.0 {
+        format!("{r}")
+    } else {
+        format!("{r:.2}")
+    }
+}
+
 fn fmt_opt(v: Option<f64>) -> String {
     v.map_or_else(|| "–".into(), |x| format!("{x:.3}"))
 }
@@ -881,10 +890,10 @@ fn point_table(title: &str, points: &[TradeoffPoint]) -> String {
     for (i, p) in points.iter().enumerate() {
         let mark = |f: &[usize]| if f.contains(&i) { "●" } else { "·" };
         s.push_str(&format!(
-            "| {} | {} | {} | {:.2} | {} | {:.4} | {:.4} | {} | {:.4} | {:.3} | {} {} |\n",
+            "| {} | {} | {} | {:.2} | {} | {:.4} | {:.4} | {} | {:.3e} | {:.3} | {} {} |\n",
             p.method,
             p.setting,
-            p.target_ratio,
+            fmt_ratio(p.target_ratio),
             p.ratio,
             p.kept,
             p.e_l1_percent,
@@ -1232,6 +1241,81 @@ mod tests {
         let e = classify("nonsense", g).unwrap_err().to_string();
         assert!(e.contains("'nonsense'") && e.contains("brdf="), "{e}");
     }
+
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        a: Args,
+    }
+
+    /// A tiny run end to end (no peers): every file is written, and the fronts in points.csv
+    /// are those of the points beside them.
+    #[test]
+    fn tiny_report_writes_consistent_tables() {
+        use clap::Parser;
+        let dir = std::env::temp_dir().join(format!("waverad-report-time-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let cli = Cli::parse_from([
+            "t",
+            "cie:D65",
+            "hg:g=0.5",
+            "--levels",
+            "1",
+            "--sh-level",
+            "2",
+            "--ratios",
+            "4,16",
+            "--sh-ratios",
+            "4",
+            "--spectrum-ratios",
+            "4,8",
+            "--bases",
+            "haar",
+            "--spectral-levels",
+            "2",
+            "--timing-evals",
+            "1000",
+            "--sampling-runs",
+            "3",
+            "--sampling-samples",
+            "100",
+            "--no-peers",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        run(cli.a).unwrap();
+        for f in ["time.md", "points.csv", "points.json", "sampling.csv"] {
+            assert!(dir.join(f).exists(), "{f} missing");
+        }
+        let rep: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("points.json")).unwrap())
+                .unwrap();
+        let points: Vec<TradeoffPoint> = serde_json::from_value(rep["points"].clone()).unwrap();
+        // Spectra: auto + haar L2 at 2 ratios; phase: 3 variants × 2 ratios; SH sweep: 1.
+        assert_eq!(points.len(), 4 + 6 + 1);
+        let csv = std::fs::read_to_string(dir.join("points.csv")).unwrap();
+        let rows: Vec<&str> = csv.lines().skip(1).collect();
+        assert_eq!(rows.len(), points.len());
+        let phase: Vec<TradeoffPoint> = points
+            .iter()
+            .filter(|p| p.quantity == QuantityClass::Phase)
+            .cloned()
+            .collect();
+        let front = pareto_points(&phase, TimeAxis::EvalUs, ErrorAxis::L2);
+        let flagged: Vec<usize> = rows
+            .iter()
+            .filter(|r| r.starts_with("phase,"))
+            .enumerate()
+            .filter(|(_, r)| r.split(',').nth_back(1) == Some("true"))
+            .map(|(i, _)| i)
+            .collect();
+        assert_eq!(flagged, front);
+        let md = std::fs::read_to_string(dir.join("time.md")).unwrap();
+        assert!(md.contains("### phase hg:g=0.5") && md.contains("render: not measured"));
+        assert!(dir.join("phase_hg_g_0_5_eval.png").exists());
+        assert!(dir.join("phase_hg_g_0_5_eval.svg").exists());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
 
 /// Scatter charts with a Pareto front, drawn with plotters on logarithmic axes, written as
@@ -1310,6 +1394,38 @@ pub(crate) mod plot {
         }
     }
 
+    /// A legend label cut to 40 characters.
+    fn short(label: &str) -> String {
+        if label.chars().count() > 40 {
+            label.chars().take(39).chain(['…']).collect()
+        } else {
+            label.to_string()
+        }
+    }
+
+    /// Labelled ticks of a log axis over [lo, hi]: 1, 2, 5 per decade, or every digit when
+    /// that gives fewer than three.
+    fn keys(lo: f64, hi: f64) -> Vec<f64> {
+        let pick = |mantissas: &[f64]| -> Vec<f64> {
+            let (a, b) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+            (a..=b)
+                .flat_map(|k| mantissas.iter().map(move |m| m * 10f64.powi(k)))
+                .filter(|v| (lo..=hi).contains(v))
+                .collect()
+        };
+        let k = pick(&[1.0, 2.0, 5.0]);
+        if k.len() >= 3 {
+            k
+        } else {
+            pick(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0])
+        }
+    }
+
+    /// The label without a peer's name.
+    fn setting_of(label: &str) -> &str {
+        label.strip_prefix("pywavelets ").unwrap_or(label)
+    }
+
     fn is_peer(label: &str) -> bool {
         label.starts_with("pywavelets") || label.starts_with("sh-")
     }
@@ -1365,7 +1481,10 @@ pub(crate) mod plot {
             b.x_label_area_size(6).y_label_area_size(6);
         }
         let mut chart = b
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .build_cartesian_2d(
+                (x0..x1).log_scale().with_key_points(keys(x0, x1)),
+                (y0..y1).log_scale().with_key_points(keys(y0, y1)),
+            )
             .map_err(e)?;
         let mut mesh = chart.configure_mesh();
         if text {
@@ -1385,8 +1504,24 @@ pub(crate) mod plot {
         chart
             .draw_series(LineSeries::new(front, BLACK.stroke_width(2)))
             .map_err(e)?;
+        // One colour per setting: a peer at the same setting as waverad shares its colour.
+        let settings: Vec<&str> = c.series.iter().map(|s| setting_of(&s.label)).collect();
+        let colour_of = |i: usize| {
+            colour(
+                settings
+                    .iter()
+                    .position(|x| *x == settings[i])
+                    .map_or(i, |first| {
+                        settings[..first]
+                            .iter()
+                            .enumerate()
+                            .filter(|(k, x)| settings[..*k].iter().all(|y| y != *x))
+                            .count()
+                    }),
+            )
+        };
         for (i, s) in c.series.iter().enumerate() {
-            let col = colour(i);
+            let col = colour_of(i);
             let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(drawable).collect();
             if is_peer(&s.label) {
                 chart
@@ -1408,7 +1543,7 @@ pub(crate) mod plot {
                 ))
                 .map_err(e)?;
             for (i, s) in c.series.iter().enumerate() {
-                let col = colour(i);
+                let col = colour_of(i);
                 y += 20;
                 if is_peer(&s.label) {
                     legend
@@ -1420,7 +1555,7 @@ pub(crate) mod plot {
                         .map_err(e)?;
                 }
                 legend
-                    .draw(&Text::new(s.label.clone(), (28, y - 7), ("sans-serif", 13)))
+                    .draw(&Text::new(short(&s.label), (28, y - 7), ("sans-serif", 13)))
                     .map_err(e)?;
             }
         }
