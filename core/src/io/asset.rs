@@ -826,6 +826,100 @@ mod tests {
         (c, bytes)
     }
 
+    /// The flat writer and reader give the bytes and the tree of the nested form's
+    /// [`Encode`] (format v1 unchanged), for one spectral space and two monochrome ones.
+    #[test]
+    fn flat_payload_is_the_nested_payload() {
+        use crate::quantity::directional::Transformed;
+        use crate::wavelet::nested::compress_quantity;
+        use crate::wavelet::space::SphereCoeffs;
+        let (c, bytes) = sample_asset();
+        let (_, payload) = parse_container(&bytes, "a.wvr").unwrap();
+        let mesh = SphereMesh::shared(Domain::Sphere, 2);
+        let leaves: Vec<Vec<f64>> = mesh
+            .leaf_triangles()
+            .iter()
+            .map(|t| {
+                let d = t.centroid();
+                (0..8).map(|k| 1.0 + d.z * k as f64 * 0.1).collect()
+            })
+            .collect();
+        let t = Tabulated {
+            kind: QuantityKind::Edf,
+            meshes: vec![mesh],
+            leaves,
+        };
+        let Transformed::One(q) = transform(&t) else {
+            panic!("one space")
+        };
+        let nested = compress_quantity(
+            &q,
+            &c.settings.eps,
+            c.settings.adaptive,
+            c.settings.mode,
+            c.plan.clone(),
+        )
+        .unwrap();
+        let mut want = Vec::new();
+        nested.encode(&mut want);
+        assert_eq!(payload, &want[..]);
+        let lens = [c.meshes[0].len(), c.plan.as_ref().unwrap().coeff_len()];
+        let back = SparseSphere::<SparseSpectrum>::decode(
+            &mut Cursor {
+                bytes: payload,
+                pos: 0,
+            },
+            &lens,
+        )
+        .unwrap();
+        let Asset::Spectral(d) = decode(&bytes, "a.wvr").unwrap() else {
+            panic!("spectral")
+        };
+        assert!(FlatTree::new::<SphereCoeffs<Vec<f64>>>(&back) == d.root);
+
+        // Two monochrome spaces.
+        let (a, b) = (
+            SphereMesh::shared(Domain::Hemisphere, 1),
+            SphereMesh::shared(Domain::Hemisphere, 2),
+        );
+        let leaves: Vec<f64> = (0..a.len() * b.len())
+            .map(|i| 1.0 + (i as f64 * 0.7).sin())
+            .collect();
+        let t = Tabulated {
+            kind: QuantityKind::Brdf,
+            meshes: vec![a.clone(), b.clone()],
+            leaves,
+        };
+        let s = Settings {
+            eps: vec![0.05, 0.05],
+            adaptive: true,
+            mode: ThresholdMode::Generic,
+        };
+        let tr = transform(&t);
+        let c = compress_table(&t, &tr, &s, None);
+        let bytes = encode_directional(&c, None, Metadata::default());
+        let (_, payload) = parse_container(&bytes, "m.wvr").unwrap();
+        let Transformed::Two(q) = tr else {
+            panic!("two spaces")
+        };
+        let nested = compress_quantity(&q, &s.eps, s.adaptive, s.mode, None).unwrap();
+        let mut want = Vec::new();
+        nested.encode(&mut want);
+        assert_eq!(payload, &want[..]);
+        let Asset::Mono(d) = decode(&bytes, "m.wvr").unwrap() else {
+            panic!("mono")
+        };
+        let back = SparseSphere::<SparseSphere<f64>>::decode(
+            &mut Cursor {
+                bytes: payload,
+                pos: 0,
+            },
+            &[a.len(), b.len()],
+        )
+        .unwrap();
+        assert!(d.root == FlatTree::new::<SphereCoeffs<SphereCoeffs<f64>>>(&back));
+    }
+
     #[test]
     fn round_trip_is_bit_exact() {
         let (_, bytes) = sample_asset();
