@@ -112,7 +112,7 @@ impl ColourScale {
 
 /// The round number (1, 2 or 5 × 10ᵏ) nearest above `raw`.
 pub(super) fn nice_step(raw: f64) -> f64 {
-    if !(raw > 0.0) || !raw.is_finite() {
+    if !raw.is_finite() || raw <= 0.0 {
         return 1.0;
     }
     let mag = 10f64.powf(raw.log10().floor());

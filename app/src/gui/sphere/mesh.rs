@@ -140,6 +140,94 @@ pub(super) fn surface(
     out
 }
 
+/// The radius at each corner of each triangle of `domain` at `level`: the solid-angle
+/// weighted mean of `radius` over the triangles sharing that vertex (so a surface
+/// interpolating them is continuous).
+pub(super) fn corner_radii(domain: Domain, level: usize, radius: &[f32]) -> Vec<[f32; 3]> {
+    let tris = triangles(domain, level);
+    let key = |p: DVec3| (p * 1e6).round().as_i64vec3().to_array();
+    let mut sums: HashMap<[i64; 3], (f64, f64)> = HashMap::new();
+    for (t, &r) in tris.iter().zip(radius) {
+        let a = t.solid_angle();
+        for v in t.v {
+            let e = sums.entry(key(v)).or_insert((0.0, 0.0));
+            e.0 += a * r as f64;
+            e.1 += a;
+        }
+    }
+    tris.iter()
+        .map(|t| {
+            t.v.map(|v| {
+                let (s, w) = sums[&key(v)];
+                (s / w) as f32
+            })
+        })
+        .collect()
+}
+
+/// The smooth surface through `corners` (see [`corner_radii`]): each triangle tessellated
+/// `n` times per side, the radius interpolated linearly in the barycentric grid, flat
+/// colours per triangle, face normals.
+pub(super) fn smooth_surface(
+    domain: Domain,
+    level: usize,
+    corners: &[[f32; 3]],
+    colour: &[[f32; 4]],
+) -> Vec<Vertex> {
+    let tris = triangles(domain, level);
+    let n = tessellation(level);
+    let mut out = Vec::with_capacity(tris.len() * n * n * 3);
+    for (idx, t) in tris.iter().enumerate() {
+        let [r0, r1, r2] = corners[idx].map(f64::from);
+        let c = colour[idx];
+        let at = |i: usize, j: usize| {
+            let k = n - i - j;
+            grid_point(t, n, i, j) * ((k as f64 * r0 + i as f64 * r1 + j as f64 * r2) / n as f64)
+        };
+        let mut face = |a: DVec3, b: DVec3, d: DVec3| {
+            let nrm = v3((b - a).cross(d - a).normalize_or(a.normalize_or_zero()));
+            for p in [a, b, d] {
+                out.push(Vertex {
+                    pos: v3(p),
+                    normal: nrm,
+                    colour: c,
+                });
+            }
+        };
+        for i in 0..n {
+            for j in 0..n - i {
+                face(at(i, j), at(i + 1, j), at(i, j + 1));
+                if i + j + 1 < n {
+                    face(at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The smooth surface's radius in direction `d` (any length): the corner radii of the
+/// triangle containing `d` weighted by `d`'s barycentric coordinates in it.
+pub(super) fn smooth_radius(
+    domain: Domain,
+    level: usize,
+    corners: &[[f32; 3]],
+    d: DVec3,
+) -> Option<f64> {
+    let id = locate(domain, d, level)?;
+    let t = waverad::wavelet::octa::triangle(domain, id);
+    let m = glam::DMat3::from_cols(t.v[0], t.v[1], t.v[2]);
+    let w = m.inverse() * d;
+    let s = w.x + w.y + w.z;
+    let w = if s.abs() > 1e-12 {
+        w / s
+    } else {
+        DVec3::splat(1.0 / 3.0)
+    };
+    let c = corners.get(id.index as usize)?.map(f64::from);
+    Some(w.x * c[0] + w.y * c[1] + w.z * c[2])
+}
+
 /// Point `s` of `n` steps on the arc a→b, as the patches place their edge points.
 fn slerp_grid(a: DVec3, b: DVec3, n: usize, s: usize) -> DVec3 {
     (a * (n - s) as f64 + b * s as f64).normalize()

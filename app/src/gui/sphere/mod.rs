@@ -55,7 +55,8 @@ pub struct SphereData {
     pub values: Vec<f32>,
     /// What the values are (shown on the colour bar and in tooltips), e.g. "radiance at 550 nm".
     pub label: String,
-    /// Their unit, e.g. "sr⁻¹" or "" for a ratio.
+    /// Their unit, e.g. "1/sr" or "" for a ratio (use characters egui's default fonts have:
+    /// Latin, Greek, common symbols; no superscripts).
     pub unit: String,
 }
 
@@ -172,6 +173,10 @@ pub struct SphereOptions {
     pub map: ColourMap,
     /// Logarithmic colour scale (spanning at most 4 decades).
     pub log_scale: bool,
+    /// Lobe only: interpolate the radius between the triangles' corners (a smooth lobe);
+    /// off, each triangle is drawn at its own value with walls between (the exact
+    /// piecewise-constant data).
+    pub smooth: bool,
     /// Draw the subdivision wireframe.
     pub wireframe: bool,
     /// The wireframe's level (clamped to the data's level).
@@ -190,6 +195,7 @@ impl Default for SphereOptions {
             compare: Compare::SideBySide,
             map: ColourMap::Viridis,
             log_scale: false,
+            smooth: true,
             wireframe: false,
             wire_level: 1,
             polar: true,
@@ -197,6 +203,9 @@ impl Default for SphereOptions {
         }
     }
 }
+
+/// Cached corner radii: (data generation, slot content, radii).
+type CornerCache = (u64, Which, std::rc::Rc<Vec<[f32; 3]>>);
 
 /// Which data a view slot shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -221,10 +230,17 @@ pub struct SphereView {
     picked: Option<DVec3>,
     /// Where the 3D views were drawn last frame (points).
     last_rects: Vec<egui::Rect>,
+    /// A number unique to this view, keeping its widget ids apart from other views'.
+    instance: u64,
+    /// Corner radii of the smooth lobes, keyed by data generation and slot content.
+    corners: std::cell::RefCell<Vec<CornerCache>>,
 }
 
 /// Grey of the wireframe.
-const WIRE_COLOUR: [f32; 4] = [0.06, 0.06, 0.06, 1.0];
+const WIRE_COLOUR: [f32; 4] = [0.82, 0.82, 0.82, 1.0];
+
+/// Background of the 3D views: a mid grey, so that the dark ends of the colour maps show.
+const VIEW_BACKGROUND: egui::Color32 = egui::Color32::from_rgb(52, 54, 60);
 
 /// Why `d` cannot be shown, if it cannot.
 fn check(d: &SphereData) -> Result<(), String> {
@@ -264,6 +280,11 @@ impl SphereView {
             dragging_gizmo: false,
             picked: None,
             last_rects: Vec::new(),
+            corners: std::cell::RefCell::new(Vec::new()),
+            instance: {
+                static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+                NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+            },
         }
     }
 
@@ -294,12 +315,6 @@ impl SphereView {
     /// frame; normalised here); `None` hides the gizmo.
     pub fn set_incoming(&mut self, dir: Option<DVec3>) {
         self.incoming = dir.map(|d| d.normalize_or(DVec3::Z));
-    }
-
-    /// The direction last picked by a click, if any.
-    #[must_use]
-    pub fn picked(&self) -> Option<DVec3> {
-        self.picked
     }
 
     /// The display options.
@@ -379,9 +394,43 @@ impl SphereView {
         let data = self.data(w)?;
         let v = mesh::value_at(data, d)?;
         Some(match self.options.shape {
+            Shape::Lobe if self.options.smooth => {
+                let c = self.corner_radii(w);
+                mesh::smooth_radius(data.domain, data.level, &c, d)?
+            }
             Shape::Lobe => (v.max(0.0) as f64) / self.lobe_scale(),
             Shape::Sphere => 1.0,
         })
+    }
+
+    /// The lobe radii of slot `w`'s triangles.
+    fn lobe_radii(&self, w: Which) -> Vec<f32> {
+        let unit = self.lobe_scale();
+        self.data(w)
+            .map(|d| {
+                d.values
+                    .iter()
+                    .map(|&v| (v.max(0.0) as f64 / unit) as f32)
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
+    /// The corner radii of slot `w`'s smooth lobe (cached per data generation).
+    fn corner_radii(&self, w: Which) -> std::rc::Rc<Vec<[f32; 3]>> {
+        let mut cache = self.corners.borrow_mut();
+        cache.retain(|(g, _, _)| *g == self.data_generation);
+        if let Some((_, _, c)) = cache.iter().find(|(_, x, _)| *x == w) {
+            return c.clone();
+        }
+        let c = std::rc::Rc::new(match self.data(w) {
+            Some(d) if check(d).is_ok() => {
+                mesh::corner_radii(d.domain, d.level, &self.lobe_radii(w))
+            }
+            _ => Vec::new(),
+        });
+        cache.push((self.data_generation, w, c.clone()));
+        c
     }
 
     /// The key of slot `w`'s geometry: changes whenever what it draws changes.
@@ -395,6 +444,7 @@ impl SphereView {
             self.colouring(),
             self.options.map,
             self.options.log_scale,
+            self.options.smooth,
             self.options.wireframe,
             self.options.wire_level,
         )
@@ -432,19 +482,14 @@ impl SphereView {
             })
             .collect();
         let lobe = self.options.shape == Shape::Lobe;
-        let unit = self.lobe_scale();
-        let radius: Vec<f32> = data
-            .values
-            .iter()
-            .map(|&v| {
-                if lobe {
-                    (v.max(0.0) as f64 / unit) as f32
-                } else {
-                    1.0
-                }
-            })
-            .collect();
-        let tris_v = mesh::surface(data.domain, data.level, &radius, &colours, lobe);
+        let tris_v = if lobe && self.options.smooth {
+            mesh::smooth_surface(data.domain, data.level, &self.corner_radii(w), &colours)
+        } else if lobe {
+            mesh::surface(data.domain, data.level, &self.lobe_radii(w), &colours, true)
+        } else {
+            let ones = vec![1.0; data.values.len()];
+            mesh::surface(data.domain, data.level, &ones, &colours, false)
+        };
         let lines = if self.options.wireframe {
             let wl = self.options.wire_level.min(data.level);
             let steps = ((1usize << (data.level - wl)) * 2).clamp(8, 256);
@@ -501,13 +546,15 @@ impl SphereView {
             (PlaneChoice::Second, false) => "C90–C270",
             (PlaneChoice::First, true) => "φ = 0°–180°",
             (PlaneChoice::Second, true) => "φ = 90°–270°",
-            (PlaneChoice::Incoming, _) => "incidence plane (ωᵢ)",
+            (PlaneChoice::Incoming, _) => "incidence plane of ω_i",
         }
     }
 
     /// Draws the controls and the view into `ui`, and reports what the user did.
     pub fn ui(&mut self, ui: &mut egui::Ui) -> SphereResponse {
         let mut response = SphereResponse::default();
+        // The width is taken before the controls, which may overflow it when narrow.
+        let width = ui.available_width();
         self.controls(ui);
         let problems: Vec<String> = [&self.original, &self.compressed, &self.error]
             .into_iter()
@@ -521,7 +568,6 @@ impl SphereView {
             ui.label("No directional data to show.");
             return response;
         }
-        let width = ui.available_width();
         let side_polar = self.options.polar && width >= 640.0;
         let polar_w = if side_polar {
             (width * 0.38).min(400.0)
@@ -543,7 +589,10 @@ impl SphereView {
                 colour::colour_bar(ui, bar, self.options.map, &scale, &label, &unit);
             });
             if side_polar {
-                ui.vertical(|ui| self.polar(ui));
+                ui.vertical(|ui| {
+                    ui.set_max_width(polar_w);
+                    self.polar(ui);
+                });
             }
         });
         if self.options.polar && !side_polar {
@@ -580,9 +629,10 @@ impl SphereView {
              for luminaires, the normal (top) for BRDFs. Drag to pan, scroll with Ctrl to \
              zoom, double-click to reset.",
         );
+        let id = format!("sphere_polar_{}", self.instance);
         match plane.zero() {
-            PolarZero::Down => polar_plot(ui, "sphere_polar", &curves),
-            zero => polar_plot_with(ui, "sphere_polar", &curves, zero),
+            PolarZero::Down => polar_plot(ui, &id, &curves),
+            zero => polar_plot_with(ui, &id, &curves, zero),
         }
     }
 
@@ -618,7 +668,7 @@ impl SphereView {
                     .on_disabled_hover_text("No compressed data yet.");
             });
             ui.separator();
-            egui::ComboBox::from_id_salt("sphere_colour_map")
+            egui::ComboBox::from_id_salt(("sphere_colour_map", self.instance))
                 .selected_text(o.map.name())
                 .show_ui(ui, |ui| {
                     for m in [ColourMap::Viridis, ColourMap::Magma] {
@@ -627,6 +677,14 @@ impl SphereView {
                 })
                 .response
                 .on_hover_text("Perceptual colour map (matplotlib's viridis or magma).");
+            ui.add_enabled(
+                o.shape == Shape::Lobe,
+                egui::Checkbox::new(&mut o.smooth, "Smooth"),
+            )
+            .on_hover_text(
+                "Interpolate the lobe's radius between triangle corners; off, each \
+                     triangle is drawn at its own value (the exact piecewise-constant data).",
+            );
             ui.checkbox(&mut o.log_scale, "Log").on_hover_text(
                 "Logarithmic colour scale over at most 4 decades below the maximum.",
             );
@@ -635,7 +693,9 @@ impl SphereView {
                 .on_hover_text("Draw the octahedral subdivision's edges at the chosen level.");
             ui.add_enabled(
                 o.wireframe,
-                egui::Slider::new(&mut o.wire_level, 0..=max_level).text("level"),
+                egui::DragValue::new(&mut o.wire_level)
+                    .range(0..=max_level)
+                    .prefix("level "),
             )
             .on_hover_text("Subdivision level of the wireframe (0 = octahedron).");
             ui.separator();
@@ -806,7 +866,7 @@ impl SphereView {
     fn paint(&mut self, ui: &egui::Ui, slot: usize, which: Which, rect: egui::Rect) {
         let painter = ui.painter_at(rect);
         let visuals = ui.visuals();
-        painter.rect_filled(rect, 4.0, visuals.extreme_bg_color);
+        painter.rect_filled(rect, 4.0, VIEW_BACKGROUND);
         let ppp = ui.ctx().pixels_per_point();
         let size_px = [
             (rect.width() * ppp).round().max(1.0) as u32,
@@ -871,7 +931,7 @@ impl SphereView {
             painter.text(
                 h + egui::vec2(9.0, -9.0),
                 egui::Align2::LEFT_BOTTOM,
-                "ωᵢ",
+                "ω_i",
                 egui::FontId::proportional(13.0),
                 text,
             );

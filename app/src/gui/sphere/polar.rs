@@ -132,7 +132,8 @@ pub fn polar_plot_with(ui: &mut egui::Ui, id: &str, curves: &[PolarCurve], zero:
                 let pts: PlotPoints = (0..=180).map(|k| xy(k as f64 * 2.0, ring)).collect();
                 plot.line(Line::new("", pts).color(grid).width(1.0));
                 plot.text(
-                    Text::new("", PlotPoint::new(0.02 * top, sign * ring), tick(ring))
+                    // On the 180° side, away from most lobes (nadir or normal).
+                    Text::new("", PlotPoint::new(0.02 * top, -sign * ring), tick(ring))
                         .color(label)
                         .anchor(egui::Align2::LEFT_BOTTOM),
                 );

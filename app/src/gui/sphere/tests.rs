@@ -46,7 +46,7 @@ fn colour_maps_match_matplotlib_table_entries() {
         let got = map.rgb(t);
         for c in 0..3 {
             assert!(
-                (got[c] as i32 - want[c] as i32).abs() <= 2,
+                (got[c] as i32 - want[c]).abs() <= 2,
                 "{} at {t}: {got:?} vs {want:?}",
                 map.name()
             );
@@ -136,6 +136,44 @@ fn walls_close_exactly_the_steps() {
         true,
     );
     assert_eq!(v.len(), count * n * n * 3 + count * 3 / 2 * n * 6);
+}
+
+#[test]
+fn smooth_lobes_pass_through_their_corner_means() {
+    let level = 2;
+    let d = random_data(Domain::Hemisphere, level, 11);
+    let tris = triangles(Domain::Hemisphere, level);
+    let corners = mesh::corner_radii(Domain::Hemisphere, level, &d.values);
+    // Independent reference: at each corner, the solid-angle weighted mean over every
+    // triangle that has that vertex (found by distance).
+    for (t, c) in tris.iter().zip(&corners) {
+        for (k, v) in t.v.iter().enumerate() {
+            let (mut s, mut w) = (0.0, 0.0);
+            for (u, &r) in tris.iter().zip(&d.values) {
+                if u.v.iter().any(|x| x.distance(*v) < 1e-9) {
+                    s += u.solid_angle() * r as f64;
+                    w += u.solid_angle();
+                }
+            }
+            assert!((c[k] as f64 - s / w).abs() < 1e-5);
+        }
+    }
+    // The drawn surface's vertices lie at the radius the picking uses.
+    let v = mesh::smooth_surface(
+        Domain::Hemisphere,
+        level,
+        &corners,
+        &vec![[1.0; 4]; tris.len()],
+    );
+    for x in v.iter().step_by(7) {
+        let p = DVec3::from_array(x.pos.map(f64::from));
+        let r = mesh::smooth_radius(Domain::Hemisphere, level, &corners, p).expect("inside");
+        assert!(
+            (p.length() - r).abs() < 2e-3 * r.max(1.0),
+            "{} vs {r}",
+            p.length()
+        );
+    }
 }
 
 #[test]
@@ -283,7 +321,7 @@ fn brdf_data(wi: DVec3) -> SphereData {
             .map(|t| (0.1 + 2.0 * (20.0 * (t.centroid().dot(mirror) - 1.0)).exp()) as f32)
             .collect(),
         label: "BRDF".into(),
-        unit: "sr⁻¹".into(),
+        unit: "1/sr".into(),
     }
 }
 
