@@ -1091,7 +1091,7 @@ pub fn subdivision(max_level: usize) -> Family {
         let total: f64 = areas.iter().sum();
         acc.outputs(areas);
         let min_area = areas.iter().fold(f64::INFINITY, |m, a| m.min(*a));
-        if !(min_area > 0.0) {
+        if min_area.is_nan() || min_area <= 0.0 {
             acc.neg += 1;
         }
         acc.value((total / (4.0 * PI) - 1.0).abs());
