@@ -230,6 +230,8 @@ pub struct SphereView {
     picked: Option<DVec3>,
     /// Where the 3D views were drawn last frame (points).
     last_rects: Vec<egui::Rect>,
+    /// The lobe's unit: the largest positive value shown (radius 1).
+    lobe_unit: f64,
     /// A number unique to this view, keeping its widget ids apart from other views'.
     instance: u64,
     /// Corner radii of the smooth lobes, keyed by data generation and slot content.
@@ -281,6 +283,7 @@ impl SphereView {
             picked: None,
             last_rects: Vec::new(),
             corners: std::cell::RefCell::new(Vec::new()),
+            lobe_unit: 1.0,
             instance: {
                 static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
                 NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
@@ -296,6 +299,7 @@ impl SphereView {
         if self.original.as_ref() != Some(&original) || self.compressed != compressed {
             self.original = Some(original);
             self.compressed = compressed;
+            self.lobe_unit = self.compute_lobe_unit();
             self.data_generation += 1;
         }
     }
@@ -355,8 +359,13 @@ impl SphereView {
         }
     }
 
-    /// The largest positive value of the original and compressed data (the lobe's unit).
+    /// The largest positive value of the original and compressed data (the lobe's unit),
+    /// computed when the data is set.
     fn lobe_scale(&self) -> f64 {
+        self.lobe_unit
+    }
+
+    fn compute_lobe_unit(&self) -> f64 {
         let m = [&self.original, &self.compressed]
             .into_iter()
             .flatten()
