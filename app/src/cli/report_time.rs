@@ -84,6 +84,23 @@ pub struct Args {
     /// Estimates per strategy of the sampling study.
     #[arg(long, default_value_t = 50)]
     pub sampling_runs: usize,
+    /// Render figures (boxed: they are seldom given).
+    #[command(flatten)]
+    pub render: Box<RenderOptions>,
+    /// The peers.
+    #[command(flatten)]
+    pub peers: Box<PeerOptions>,
+    /// Skip the plots.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Print the points as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The render options of `waverad report time`.
+#[derive(clap::Args, Debug)]
+pub struct RenderOptions {
     /// Render statistics files (`waverad render … --stats-json S.json`) to read.
     #[arg(long)]
     pub render_stats: Vec<PathBuf>,
@@ -99,6 +116,11 @@ pub struct Args {
     /// The mean ΔE2000 a render must reach.
     #[arg(long, default_value_t = 1.0)]
     pub target_de: f64,
+}
+
+/// The peer options of `waverad report time`.
+#[derive(clap::Args, Debug)]
+pub struct PeerOptions {
     /// Skip the peers (PyWavelets, spherical harmonics, Mitsuba).
     #[arg(long)]
     pub no_peers: bool,
@@ -108,12 +130,6 @@ pub struct Args {
     /// Folder of the peer scripts.
     #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../tools/peers"))]
     pub peers_dir: PathBuf,
-    /// Skip the plots.
-    #[arg(long)]
-    pub no_plots: bool,
-    /// Print the points as JSON on stdout.
-    #[arg(long)]
-    pub json: bool,
 }
 
 /// What an input is.
@@ -231,7 +247,7 @@ fn run_peer(
     what: &str,
     notes: &mut Notes,
 ) -> Option<Vec<TradeoffPoint>> {
-    let path = a.peers_dir.join(script);
+    let path = a.peers.peers_dir.join(script);
     if !path.exists() {
         notes.add(format!(
             "{what}: not measured: {} does not exist",
@@ -239,13 +255,13 @@ fn run_peer(
         ));
         return None;
     }
-    let r = Command::new(&a.python).arg(&path).args(args).output();
+    let r = Command::new(&a.peers.python).arg(&path).args(args).output();
     let r = match r {
         Ok(r) => r,
         Err(e) => {
             notes.add(format!(
                 "{what}: not measured: cannot run {}: {e}",
-                a.python
+                a.peers.python
             ));
             return None;
         }
@@ -337,7 +353,7 @@ fn spectra_section(
         export.push(serde_json::json!({"input": spec, "name": name, "values": s.values}));
         bar.inc(1);
     }
-    if a.no_peers || specs.is_empty() {
+    if a.peers.no_peers || specs.is_empty() {
         return Ok(points);
     }
     bar.set_message("PyWavelets on the same spectra");
@@ -536,7 +552,7 @@ fn sh_section(
             &sweep,
             |_| ControlFlow::Continue(()),
         );
-        if !a.no_peers {
+        if !a.peers.no_peers {
             // The same data for the peer: one row per finest triangle.
             let mut csv = String::from("x,y,z,solid_angle_sr,value\n");
             let mesh = &f.table.meshes[0];
@@ -659,9 +675,9 @@ fn render_supports_stats() -> Result<(), String> {
 }
 
 fn render_section(a: &Args, notes: &mut Notes) -> anyhow::Result<Vec<RenderFigures>> {
-    let mut files = a.render_stats.clone();
-    if let Some(scene) = &a.scene {
-        match (render_supports_stats(), &a.reference) {
+    let mut files = a.render.render_stats.clone();
+    if let Some(scene) = &a.render.scene {
+        match (render_supports_stats(), &a.render.reference) {
             (Err(why), _) => notes.add(format!("render: not measured: {why}")),
             (Ok(()), None) => notes
                 .add("render: not measured: --scene needs --reference REF.exr for ΔE2000".into()),
@@ -678,7 +694,7 @@ fn render_section(a: &Args, notes: &mut Notes) -> anyhow::Result<Vec<RenderFigur
                     let st = Command::new(&exe)
                         .arg("render")
                         .arg(scene)
-                        .args(["--spp", &a.spp.to_string(), "--reference"])
+                        .args(["--spp", &a.render.spp.to_string(), "--reference"])
                         .arg(r)
                         .arg("--stats-json")
                         .arg(&s)
@@ -715,23 +731,23 @@ fn render_section(a: &Args, notes: &mut Notes) -> anyhow::Result<Vec<RenderFigur
         })?;
         out.push(RenderFigures {
             source: f.display().to_string(),
-            target_de2000: a.target_de,
-            seconds_to_target: time_to_de(&stats.passes, a.target_de),
+            target_de2000: a.render.target_de,
+            seconds_to_target: time_to_de(&stats.passes, a.render.target_de),
             stats,
         });
     }
-    if a.no_peers {
+    if a.peers.no_peers {
         return Ok(out);
     }
-    let compare = a.peers_dir.join("../mitsuba/compare.py");
-    match &a.scene {
+    let compare = a.peers.peers_dir.join("../mitsuba/compare.py");
+    match &a.render.scene {
         None => notes.add("Mitsuba: not measured: no --scene given".into()),
         Some(scene) if compare.exists() => {
-            let r = Command::new(&a.python)
+            let r = Command::new(&a.peers.python)
                 .arg(&compare)
                 .arg("--scene")
                 .arg(scene)
-                .args(["--spp", &a.spp.to_string()])
+                .args(["--spp", &a.render.spp.to_string()])
                 .output();
             match r {
                 Ok(r) if r.status.success() => {
