@@ -572,18 +572,6 @@ impl FlatTree {
         self.starts.push(self.value.len() as u32);
     }
 
-    /// Appends one innermost value given as two parallel slices (see
-    /// [`FlatTree::push_leaf`]).
-    ///
-    /// # Panics
-    /// If the slices differ in length.
-    pub fn push_leaf_slices(&mut self, index: &[u16], value: &[f64]) {
-        assert_eq!(index.len(), value.len(), "one value per index");
-        self.index.extend_from_slice(index);
-        self.value.extend_from_slice(value);
-        self.starts.push(self.value.len() as u32);
-    }
-
     /// The directional space `depth` (outer first).
     ///
     /// # Panics
