@@ -50,8 +50,15 @@ impl OrbitCamera {
     pub fn clip_from_world(&self, aspect: f32) -> Mat4 {
         let view = glam::camera::rh::view::look_at_mat4(self.eye(), Vec3::ZERO, Vec3::Z);
         // wgpu's clip space: depth 0..1, y up (the "directx" convention).
-        let proj =
-            glam::camera::rh::proj::directx::perspective(self.fov_y, aspect.max(1e-3), 0.05, 100.0);
+        // In a view taller than wide, widen the vertical angle so that the horizontal one is
+        // `fov_y`: the scene fits either way.
+        let aspect = aspect.max(1e-3);
+        let fov = if aspect < 1.0 {
+            2.0 * ((self.fov_y * 0.5).tan() / aspect).atan()
+        } else {
+            self.fov_y
+        };
+        let proj = glam::camera::rh::proj::directx::perspective(fov, aspect, 0.05, 100.0);
         proj * view
     }
 

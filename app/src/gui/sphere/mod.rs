@@ -5,7 +5,8 @@
 //! - **Lobe**: each finest-level spherical triangle drawn as a patch of the sphere of radius
 //!   equal to its value (scaled by the largest value shown, so the biggest lobe has radius 1),
 //!   with radial walls between neighbouring patches, so the piecewise-constant data is shown
-//!   as it is. Each patch is tessellated finely enough to look round.
+//!   as it is. Each patch is tessellated finely enough to look round. Optionally
+//!   ([`SphereOptions::smooth`]) the radius is interpolated between the triangles' corners.
 //! - **Colour-mapped sphere**: the unit sphere (or hemisphere), each triangle coloured by its
 //!   value through a perceptual colour map (viridis or magma, from matplotlib's tables by
 //!   Stéfan van der Walt and Nathaniel Smith, as shipped by the `colorous` crate), with a
@@ -173,9 +174,9 @@ pub struct SphereOptions {
     pub map: ColourMap,
     /// Logarithmic colour scale (spanning at most 4 decades).
     pub log_scale: bool,
-    /// Lobe only: interpolate the radius between the triangles' corners (a smooth lobe);
-    /// off, each triangle is drawn at its own value with walls between (the exact
-    /// piecewise-constant data).
+    /// Lobe only: interpolate the radius between the triangles' corners (a smooth lobe, but
+    /// a peak confined to one triangle is flattened); off (the default), each triangle is
+    /// drawn at its own value with walls between (the exact piecewise-constant data).
     pub smooth: bool,
     /// Draw the subdivision wireframe.
     pub wireframe: bool,
@@ -195,7 +196,7 @@ impl Default for SphereOptions {
             compare: Compare::SideBySide,
             map: ColourMap::Viridis,
             log_scale: false,
-            smooth: true,
+            smooth: false,
             wireframe: false,
             wire_level: 1,
             polar: true,
@@ -937,9 +938,15 @@ impl SphereView {
                 egui::Color32::from_rgb(255, 204, 26),
                 egui::Stroke::new(1.5, egui::Color32::BLACK),
             );
+            // The label goes on the side of the handle facing the view's centre.
+            let (offset, align) = if h.x > rect.center().x {
+                (egui::vec2(-9.0, -9.0), egui::Align2::RIGHT_BOTTOM)
+            } else {
+                (egui::vec2(9.0, -9.0), egui::Align2::LEFT_BOTTOM)
+            };
             painter.text(
-                h + egui::vec2(9.0, -9.0),
-                egui::Align2::LEFT_BOTTOM,
+                h + offset,
+                align,
                 "ω_i",
                 egui::FontId::proportional(13.0),
                 text,

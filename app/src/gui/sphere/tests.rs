@@ -398,6 +398,7 @@ fn dragging_the_gizmo_reports_a_new_incoming_direction() {
         v.set_incoming(Some(wi));
         let opt = v.options_mut();
         opt.plane = PlaneChoice::Incoming;
+        opt.smooth = true;
         opt.wireframe = true;
         opt.wire_level = 1;
     });
