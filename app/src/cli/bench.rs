@@ -755,10 +755,12 @@ mod all {
             a.scene.clone()
         };
         let exe = std::env::current_exe().unwrap_or_default();
+        // Run in the temporary folder: the renderer writes its images there.
         let r = run_limited(
             Command::new(exe)
+                .current_dir(std::env::temp_dir())
                 .arg("render")
-                .arg(&scene)
+                .arg(std::path::absolute(&scene).unwrap_or(scene.clone()))
                 .args([
                     "--integrator",
                     "photon",

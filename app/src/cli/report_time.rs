@@ -691,11 +691,15 @@ fn render_section(a: &Args, notes: &mut Notes) -> anyhow::Result<Vec<RenderFigur
                     ),
                 ] {
                     let s = a.out.join(file);
+                    // Run in the output folder: the renderer writes its images beside it.
+                    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+                    let s = abs(&s);
                     let st = Command::new(&exe)
+                        .current_dir(&a.out)
                         .arg("render")
-                        .arg(scene)
+                        .arg(abs(scene))
                         .args(["--spp", &a.render.spp.to_string(), "--reference"])
-                        .arg(r)
+                        .arg(abs(r))
                         .arg("--stats-json")
                         .arg(&s)
                         .args(extra)
