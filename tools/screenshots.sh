@@ -45,22 +45,30 @@ if [ -z "$win" ]; then
 fi
 xdotool windowfocus "$win" 2>/dev/null || true
 
-shot() { import -window root "$out/gui_$1.png"; echo "screenshots/gui_$1.png"; }
-key() { xdotool key --clearmodifiers "$1"; sleep "${2:-1}"; }
+shot() {
+    xdotool mousemove 1200 792; sleep 0.6  # park the pointer on the status bar (no tooltip)
+    import -window root "$out/gui_$1.png"; echo "screenshots/gui_$1.png"
+}
+# A click as egui takes it from xdotool: move, press, release.
+click() { xdotool mousemove "$1" "$2"; sleep 0.2; xdotool mousedown 1; sleep 0.12; xdotool mouseup 1; sleep "${3:-1}"; }
 # A slider drag as xdotool can do it (a plain click does not move egui sliders).
 drag() {
     xdotool mousemove "$1" "$2"; sleep 0.2; xdotool mousedown 1; sleep 0.15
     xdotool mousemove "$3" "$4"; sleep 0.2; xdotool mouseup 1
 }
 
+# Positions in the 1280×800 window: the view tabs along the top of the central area, the
+# quantities in the left list, the first threshold slider in the right panel.
+tab_sphere=(316 43); tab_spectrum=(388 43); tab_error=(455 43); tab_preview=(517 43); tab_teaching=(589 43)
+
 # The bundled data loads in the background; the first screen is the BRDF's sphere view.
 sleep "${SCREENSHOT_WAIT:-25}"
 shot main
-key ctrl+2 2; shot spectrum
-key ctrl+4 12; shot preview
-key ctrl+3 3; shot error
-key ctrl+5 2; shot teaching
-# The luminaire (second in the list): sphere view, then move its directions threshold.
-key ctrl+1 1; key ctrl+Down 4; shot luminaire
-drag 1090 "${SLIDER_Y:-252}" 1180 "${SLIDER_Y:-252}"; sleep 4; shot threshold
+click "${tab_spectrum[@]}" 2; shot spectrum
+click "${tab_preview[@]}" 15; shot preview
+click "${tab_error[@]}" 3; shot error
+click "${tab_teaching[@]}" 2; click 391 98 1; shot teaching
+# The luminaire (second in the list): sphere view, then drag its directions threshold up.
+click "${tab_sphere[@]}" 1; click 100 123 4; shot luminaire
+drag 1110 "${SLIDER_Y:-177}" 1116 "${SLIDER_Y:-177}"; sleep 4; shot threshold
 echo "log:"; cat "$run/app.log"

@@ -170,13 +170,16 @@ impl Item {
     }
 }
 
+/// A basis name with its sampled scaling and wavelet functions (x, φ, ψ).
+type BasisFunctions = (String, Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// Teaching mode's state.
 struct Teaching {
     step: usize,
     removed: Vec<bool>,
     key: Option<(String, String)>,
     decomposition: Option<Decomposition>,
-    functions: Option<(String, Vec<f64>, Vec<f64>, Vec<f64>)>,
+    functions: Option<BasisFunctions>,
     message: Option<String>,
 }
 
@@ -507,11 +510,11 @@ impl Inspector {
             }
         }
         // The preview's frames.
-        if let Some(rx) = &self.preview_rx {
-            if let Some(f) = rx.try_iter().last() {
-                self.preview_frame = Some(f);
-                self.textures.clear();
-            }
+        if let Some(rx) = &self.preview_rx
+            && let Some(f) = rx.try_iter().last()
+        {
+            self.preview_frame = Some(f);
+            self.textures.clear();
         }
         if let Some(Err(e)) = self.preview.poll() {
             self.messages.push((format!("preview: {e:#}"), true));
@@ -722,11 +725,15 @@ impl Inspector {
                                 .join("×L")
                         )
                     };
-                    format!(
-                        "{} coefficients{lv}, built in {:.1} s",
-                        b.size(),
-                        b.build_secs
-                    )
+                    if self.snapshot_mode {
+                        format!("{} coefficients{lv}", b.size())
+                    } else {
+                        format!(
+                            "{} coefficients{lv}, built in {:.1} s",
+                            b.size(),
+                            b.build_secs
+                        )
+                    }
                 });
                 ui.horizontal(|ui| {
                     let r = ui
@@ -791,31 +798,34 @@ impl Inspector {
                     changed |= ui.radio_value(&mut p.target, m, name).on_hover_text(tip).changed();
                 }
             });
-            match p.target {
-                TargetMode::Ratio => {
-                    let r = ui
-                        .add(
-                            egui::Slider::new(&mut p.ratio, 1.0..=2000.0)
-                                .logarithmic(true)
-                                .text("ratio"),
-                        )
-                        .on_hover_text("Target compression ratio: initial coefficients / kept coefficients");
-                    dragging |= r.dragged();
-                    changed |= r.changed();
-                }
-                TargetMode::Error => {
-                    let r = ui
-                        .add(
-                            egui::Slider::new(&mut p.error_percent, 0.01..=50.0)
-                                .logarithmic(true)
-                                .text("e(L2) %"),
-                        )
-                        .on_hover_text("Target relative L2 error in percent (solid-angle weighted)");
-                    dragging |= r.dragged();
-                    changed |= r.changed();
-                }
-                TargetMode::Thresholds => {}
+            // Both target sliders stay in place (a stable layout while dragging); moving one
+            // selects its target.
+            let r = ui
+                .add(
+                    egui::Slider::new(&mut p.ratio, 1.0..=2000.0)
+                        .logarithmic(true)
+                        .text("ratio"),
+                )
+                .on_hover_text(
+                    "Target compression ratio: initial coefficients / kept coefficients",
+                );
+            if r.changed() {
+                p.target = TargetMode::Ratio;
+                changed = true;
             }
+            dragging |= r.dragged();
+            let r = ui
+                .add(
+                    egui::Slider::new(&mut p.error_percent, 0.01..=50.0)
+                        .logarithmic(true)
+                        .text("e(L2) %"),
+                )
+                .on_hover_text("Target relative L2 error in percent (solid-angle weighted)");
+            if r.changed() {
+                p.target = TargetMode::Error;
+                changed = true;
+            }
+            dragging |= r.dragged();
             ui.separator();
             ui.label("Thresholds (relative, per space)");
             for (k, space) in kind.spaces().iter().enumerate() {
@@ -900,10 +910,11 @@ impl Inspector {
             let record = !dragging && it.drag_origin.is_none();
             self.commands.push(Command::SetParams { params: p, record });
         }
-        if !dragging && !ui.input(|i| i.pointer.any_down()) {
-            if let Some(origin) = it.drag_origin.take() {
-                it.history.record(origin);
-            }
+        if !dragging
+            && !ui.input(|i| i.pointer.any_down())
+            && let Some(origin) = it.drag_origin.take()
+        {
+            it.history.record(origin);
         }
         ui.horizontal(|ui| {
             if ui
@@ -1262,7 +1273,7 @@ impl Inspector {
             });
         ui.columns(2, |cols| {
             let ui = &mut cols[0];
-            ui.label("Coefficients (click a stem to remove or restore it)")
+            ui.label("Coefficients, log10 |c| (click a stem to remove or restore it)")
                 .on_hover_text("Magnitudes |c| by position in wavedec order; grey = removed by hand, hollow = not yet added at this step");
             let removed = t.removed.clone();
             let step = t.step;
@@ -1276,7 +1287,7 @@ impl Inspector {
                     let mut later = Vec::new();
                     for (i, c) in d.coeffs.iter().enumerate() {
                         let l = d.level_of(i);
-                        let pt = [i as f64, c.abs()];
+                        let pt = [i as f64, log_mag(*c)];
                         if removed[i] {
                             off.push(pt);
                         } else if l != 0 && l <= step {
@@ -1285,9 +1296,9 @@ impl Inspector {
                             on.push(pt);
                         }
                     }
-                    p.points(Points::new("in use", on).stems(0.0).radius(3.0).filled(true));
-                    p.points(Points::new("not added yet", later).stems(0.0).radius(3.0).filled(false));
-                    p.points(Points::new("removed", off).stems(0.0).radius(3.0).color(Color32::DARK_GRAY));
+                    p.points(Points::new("in use", on).stems(LOG_FLOOR as f32).radius(3.0).filled(true));
+                    p.points(Points::new("not added yet", later).stems(LOG_FLOOR as f32).radius(3.0).filled(false));
+                    p.points(Points::new("removed", off).stems(LOG_FLOOR as f32).radius(3.0).color(Color32::DARK_GRAY));
                     p.pointer_coordinate()
                 });
             if r.response.clicked()
@@ -1429,7 +1440,7 @@ fn spectrum_tab(ui: &mut egui::Ui, o: &Outcome) {
                 p.line(Line::new("reconstructed", pts(c)).width(1.5));
             }
         });
-    ui.label("Wavelet coefficient magnitudes per level (stems; filled = kept)")
+    ui.label("Wavelet coefficient magnitudes log10 |c| per level (stems; filled = kept)")
         .on_hover_text("|c| of the original's spectral coefficients, coloured by level (0 = approximation band)");
     Plot::new("coefficients")
         .height(h)
@@ -1442,13 +1453,13 @@ fn spectrum_tab(ui: &mut egui::Ui, o: &Outcome) {
                     .coefficients
                     .iter()
                     .filter(|c| c.2 == l && c.3)
-                    .map(|c| [c.0 as f64, c.1.abs()])
+                    .map(|c| [c.0 as f64, log_mag(c.1)])
                     .collect();
                 let dropped: Vec<[f64; 2]> = o
                     .coefficients
                     .iter()
                     .filter(|c| c.2 == l && !c.3)
-                    .map(|c| [c.0 as f64, c.1.abs()])
+                    .map(|c| [c.0 as f64, log_mag(c.1)])
                     .collect();
                 let col = ColourMap::Viridis.rgb(l as f64 / levels.max(1) as f64 * 0.85);
                 let col = Color32::from_rgb(col[0], col[1], col[2]);
@@ -1459,14 +1470,14 @@ fn spectrum_tab(ui: &mut egui::Ui, o: &Outcome) {
                 };
                 p.points(
                     Points::new(name.clone(), kept)
-                        .stems(0.0)
+                        .stems(LOG_FLOOR as f32)
                         .radius(2.5)
                         .filled(true)
                         .color(col),
                 );
                 p.points(
                     Points::new(name, dropped)
-                        .stems(0.0)
+                        .stems(LOG_FLOOR as f32)
                         .radius(2.5)
                         .filled(false)
                         .color(col),
@@ -1487,6 +1498,14 @@ fn spectrum_tab(ui: &mut egui::Ui, o: &Outcome) {
                 p.line(Line::new("error", d).color(Color32::from_rgb(214, 39, 40)));
             }
         });
+}
+
+/// The floor of the log-magnitude stem plots (|c| below 1e-8 is drawn there).
+const LOG_FLOOR: f64 = -8.0;
+
+/// log10 |c|, floored at [`LOG_FLOOR`].
+fn log_mag(c: f64) -> f64 {
+    c.abs().max(1e-300).log10().max(LOG_FLOOR)
 }
 
 fn colour_bar(ui: &mut egui::Ui, cm: ColourMap, lo: f64, hi: f64, label: &str) {

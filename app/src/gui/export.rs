@@ -150,10 +150,10 @@ pub fn svg_lines(title: &str, xlabel: &str, ylabel: &str, curves: &[&Curve]) -> 
         y0 = y0.min(*y);
         y1 = y1.max(*y);
     }
-    if !(x1 > x0) {
+    if x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
         (x0, x1) = (0.0, 1.0);
     }
-    if !(y1 > y0) {
+    if y1.partial_cmp(&y0) != Some(std::cmp::Ordering::Greater) {
         y1 = y0 + 1.0;
     }
     let sx = |x: f64| l + (x - x0) / (x1 - x0) * (w - l - r);

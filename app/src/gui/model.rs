@@ -739,10 +739,7 @@ where
     let outer = two.then_some(view.incoming);
     let inner_mesh = c.meshes.last().expect("a mesh").clone();
     let m = c.value_len();
-    let grid = match &c.plan {
-        Some(_) => Some(GRID),
-        None => None,
-    };
+    let grid = c.plan.as_ref().map(|_| GRID);
     // Scalar per value set: candela for an EDF, the V-weighted mean for a BRDF, the value
     // for a monochrome quantity.
     let vw = grid.map(v_weights);
@@ -947,7 +944,8 @@ fn polar_curves<S: Compressible + Samples>(
         }
     };
     let inc_az = incoming.y.atan2(incoming.x);
-    let planes: Vec<(String, Box<dyn Fn(f64) -> DVec3>)> = match kind {
+    type Plane = (String, Box<dyn Fn(f64) -> DVec3>);
+    let planes: Vec<Plane> = match kind {
         Kind::Edf => vec![
             (
                 "C0–C180".into(),

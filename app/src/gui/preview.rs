@@ -462,7 +462,7 @@ mod tests {
         p.level = 2;
         p.basis = "haar".into();
         let b = Arc::new(load("brdf:plastic:color=cc:red:ks=0.3:n=40", &p).unwrap());
-        let mut run = |params: &Params| {
+        let run = |params: &Params| {
             let o = compute(&b, params, ViewDirs::default(), None).unwrap();
             let (tx, rx) = std::sync::mpsc::channel();
             let mut slot = super::super::jobs::Slot::<()>::new("t", None);
