@@ -234,6 +234,9 @@ fn luminance_of(values: &[f64], grid: WavelengthGrid) -> f64 {
         .unwrap_or(0.0)
 }
 
+/// A compressed spectral directional quantity with its wavelength grid.
+pub type SpectralAsset = (Arc<Compressed<Vec<f64>>>, WavelengthGrid);
+
 /// What a scene is built from, besides the file: materials supplied in memory by name (the
 /// GUI's preview uses this to render a BRDF it is editing).
 #[derive(Default)]
@@ -241,7 +244,7 @@ pub struct Overrides {
     /// Materials by name, replacing the scene's.
     pub materials: BTreeMap<String, Arc<MaterialModel>>,
     /// Luminaire EDFs by light index, replacing the scene's IES or asset.
-    pub edfs: BTreeMap<usize, (Arc<Compressed<Vec<f64>>>, WavelengthGrid)>,
+    pub edfs: BTreeMap<usize, SpectralAsset>,
 }
 
 impl RenderScene {
@@ -288,8 +291,7 @@ impl RenderScene {
         // Materials, only those used, in first-use order.
         let mut materials: Vec<Arc<MaterialModel>> = Vec::new();
         let mut material_names: Vec<String> = Vec::new();
-        let mut assets: BTreeMap<String, (Arc<Compressed<Vec<f64>>>, WavelengthGrid)> =
-            BTreeMap::new();
+        let mut assets: BTreeMap<String, SpectralAsset> = BTreeMap::new();
         let mut shape_material = Vec::new();
         let mut prims: Vec<Primitive> = Vec::new();
         let mut shape_interior = Vec::new();

@@ -241,18 +241,41 @@ mod tests {
         }
     }
 
-    /// Hero estimates of a smooth spectrum converge to the full-grid (quadrature) value, and
-    /// the companions are stratified.
+    /// Hero estimates of a smooth spectrum converge to its continuous XYZ (a 0.01 nm
+    /// trapezoid of the interpolated spectrum times the 1 nm CMF table, over ∫ȳ), and the
+    /// companions are stratified; the 5 nm grid quadrature of full mode agrees to its own
+    /// discretisation error (z̄ is the sharpest: 0.3 %).
     #[test]
     fn hero_matches_quadrature_for_a_smooth_spectrum() {
         let grid = WavelengthGrid::parse("380:780:5").unwrap();
         let s: Vec<f64> = (0..grid.len)
             .map(|i| 1.0 + 0.8 * (grid.wavelength(i) / 40.0).sin())
             .collect();
+        let spectrum = crate::spectrum::Spectrum::new(grid, s.clone());
+        let (a, b) = (grid.start_nm, grid.end_nm());
+        let m = 40_000;
+        let h = (b - a) / m as f64;
+        let (mut num, mut ybar) = ([0.0; 3], 0.0);
+        for k in 0..=m {
+            let wk = if k == 0 || k == m { 0.5 } else { 1.0 } * h;
+            let l = a + k as f64 * h;
+            let c = cmf(l);
+            for j in 0..3 {
+                num[j] += wk * c[j] * spectrum.at(l);
+            }
+            ybar += wk * c[1];
+        }
+        let reference = num.map(|v| v / ybar);
         let full = SpectralSampler::new(grid, SpectralMode::Full);
         let mut wf = full.empty();
         full.sample(0.0, &mut wf);
-        let reference = SpectralSampler::to_xyz(&s, &wf);
+        let quadrature = SpectralSampler::to_xyz(&s, &wf);
+        for c in 0..3 {
+            assert!(
+                (quadrature[c] - reference[c]).abs() < 4e-3 * reference[c],
+                "{quadrature:?} vs {reference:?}"
+            );
+        }
         let hero = SpectralSampler::new(grid, SpectralMode::Hero);
         let mut w = hero.empty();
         let mut l = [0.0; HERO_COUNT];
@@ -273,7 +296,7 @@ mod tests {
         }
         for c in 0..3 {
             assert!(
-                (acc[c] - reference[c]).abs() < 2e-3 * reference[c],
+                (acc[c] - reference[c]).abs() < 5e-4 * reference[c],
                 "{acc:?} vs {reference:?}"
             );
         }
