@@ -144,6 +144,9 @@ pub struct Item {
     pub history: History,
     /// The last outcome.
     pub outcome: Option<Arc<Outcome>>,
+    /// Every outcome's (reconstruction µs, e(L2) %, ratio) for the error-against-run-time
+    /// curve, in arrival order.
+    pub curve: Vec<[f64; 3]>,
     /// The view directions.
     pub view: ViewDirs,
     /// An error (load or compression) to show.
@@ -314,6 +317,7 @@ impl Inspector {
             params: params.clone(),
             history: History::default(),
             outcome: None,
+            curve: Vec::new(),
             view: ViewDirs::default(),
             error: None,
             load: Slot::new("load", Some(self.ctx.clone())),
@@ -494,6 +498,11 @@ impl Inspector {
                         // Show the thresholds the target search found; no undo step.
                         if it.params.target != TargetMode::Thresholds && o.params_in == it.params {
                             it.params.eps = o.params.eps.clone();
+                        }
+                        let st = &o.stats;
+                        if st.reconstruction_us.is_finite() && st.e_l2_percent.is_finite() {
+                            it.curve
+                                .push([st.reconstruction_us, st.e_l2_percent, st.ratio]);
                         }
                         it.outcome = Some(Arc::new(o));
                         it.error = None;
@@ -939,7 +948,13 @@ impl Inspector {
         ui.separator();
         ui.label("Statistics");
         match &it.outcome {
-            Some(o) => stats_grid(ui, o, self.snapshot_mode),
+            Some(o) => {
+                stats_grid(ui, o, self.snapshot_mode);
+                // Timings differ from run to run: snapshots leave the curve out.
+                if !self.snapshot_mode {
+                    tradeoff_plot(ui, &it.curve);
+                }
+            }
             None => {
                 ui.spinner();
             }
@@ -1361,6 +1376,43 @@ impl Inspector {
             }
         });
     }
+}
+
+/// e(L2) against reconstruction time for every setting tried on this quantity, with the
+/// Pareto front ([`waverad::tradeoff::pareto_front`], as `waverad report time` draws it) and
+/// the current setting.
+fn tradeoff_plot(ui: &mut egui::Ui, curve: &[[f64; 3]]) {
+    if curve.is_empty() {
+        return;
+    }
+    ui.separator();
+    ui.label("Error against run time")
+        .on_hover_text("e(L2) against the time to reconstruct one spectrum, for every setting tried on this quantity; the line is the Pareto front (waverad report time draws the same)");
+    let xy: Vec<[f64; 2]> = curve.iter().map(|p| [p[0], p[1]]).collect();
+    let mut front: Vec<[f64; 2]> = waverad::tradeoff::pareto_front(&xy)
+        .into_iter()
+        .map(|i| xy[i])
+        .collect();
+    front.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let last = *xy.last().expect("not empty");
+    Plot::new("tradeoff")
+        .height(125.0)
+        .legend(Legend::default())
+        .x_axis_label("µs per spectrum")
+        .y_axis_label("e(L2) %")
+        .show(ui, |p| {
+            p.points(
+                Points::new("settings tried", PlotPoints::from(xy.clone()))
+                    .radius(2.5)
+                    .color(Color32::GRAY),
+            );
+            p.line(Line::new("Pareto front", PlotPoints::from(front)));
+            p.points(
+                Points::new("current", PlotPoints::from(vec![last]))
+                    .radius(4.5)
+                    .color(Color32::from_rgb(250, 200, 40)),
+            );
+        });
 }
 
 fn stats_grid(ui: &mut egui::Ui, o: &Outcome, hide_times: bool) {
