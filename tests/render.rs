@@ -299,3 +299,25 @@ fn packed_scene_renders_like_the_original() {
     assert!(d.mean_2000 <= 0.5, "mean ΔE2000 {}", d.mean_2000);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The EDF level a render needs grows with the image resolution (a pixel's footprint seen from
+/// the luminaire shrinks), and a 320×240 view of the IES room needs the shipped level 5.
+#[test]
+fn needed_edf_level_follows_the_pixel_footprint() {
+    let src = root().join("assets/scenes/ies_room.json");
+    let level_at = |w: u32, h: u32| {
+        let mut l = waverad::io::scene::read(&src, &Default::default()).unwrap();
+        l.scene.render.width = w;
+        l.scene.render.height = h;
+        let s = RenderScene::build(&l, &Overrides::default()).unwrap();
+        let p = match &l.scene.lights[0] {
+            waverad::io::scene::Light::Luminaire { position, .. } => (*position).into(),
+            _ => unreachable!("the room has a luminaire"),
+        };
+        waverad::render::pack::needed_edf_level(&s, p)
+    };
+    let (coarse, fine) = (level_at(16, 12), level_at(320, 240));
+    println!("needed EDF level: 16×12 → {coarse}, 320×240 → {fine}");
+    assert!(coarse < fine, "{coarse} vs {fine}");
+    assert!(fine >= 5);
+}

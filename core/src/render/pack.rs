@@ -280,12 +280,17 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
             } => {
                 let p = loaded.resolve(ies);
                 report.bytes_before += file_len(&p);
-                let b = crate::quantity::edf::build_from_ies(&p, spd, edf_level, grid, 0)
+                let origin = DVec3::from(*position);
+                let needed = needed_edf_level(&built, origin);
+                let level = edf_level.min(needed);
+                report.left_out.push(format!(
+                    "lights[{li}]: EDF levels finer than {level} (the scene asks for {edf_level}; from the luminaire, a pixel's footprint needs level {needed})"
+                ));
+                let b = crate::quantity::edf::build_from_ies(&p, spd, level, grid, 0)
                     .map_err(PackError::Item)?;
                 let mut table = b.table;
                 // Directions that leave the scene: 4×4 stratified rays per leaf triangle.
                 let frame = luminaire_frame(*rotation_deg);
-                let origin = DVec3::from(*position);
                 let tris = table.meshes[0].leaf_triangles();
                 let mut dropped = 0usize;
                 let mut dropped_power = 0.0;
@@ -395,6 +400,36 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
     report.load_seconds_before = best_load(scene_path)?;
     report.load_seconds_after = best_load(&report.scene)?;
     Ok(report)
+}
+
+/// The finest EDF level a render of `scene` can resolve for a luminaire at `origin`: seen
+/// from the luminaire, a camera pixel's footprint on the surface it sees subtends an angle δ
+/// (pixel angle × camera distance / luminaire distance); a leaf of level L subtends about
+/// sqrt(4π / (8·4^L)). The level is the coarsest whose leaves are no wider than the 10th
+/// percentile of δ over every 4th pixel (capped at 7, the deepest level tabulated).
+#[must_use]
+pub fn needed_edf_level(scene: &RenderScene, origin: DVec3) -> usize {
+    let cam = &scene.camera;
+    let pixel_angle = 2.0 * cam.tan_half / f64::from(cam.height);
+    let mut deltas = Vec::new();
+    for y in (0..cam.height).step_by(4) {
+        for x in (0..cam.width).step_by(4) {
+            let ray = cam.ray(f64::from(x) + 0.5, f64::from(y) + 0.5);
+            if let Some(h) = scene.intersect(&ray, f64::INFINITY) {
+                let from_light = (h.p - origin).length();
+                if from_light > 1e-9 {
+                    deltas.push(pixel_angle * h.t / from_light);
+                }
+            }
+        }
+    }
+    if deltas.is_empty() {
+        return 0;
+    }
+    deltas.sort_by(f64::total_cmp);
+    let d = deltas[deltas.len() / 10].max(1e-12);
+    let level = ((4.0 * std::f64::consts::PI / (8.0 * d * d)).ln() / 4f64.ln()).ceil();
+    level.clamp(0.0, 7.0) as usize
 }
 
 fn grid_label(g: WavelengthGrid) -> String {
