@@ -321,3 +321,34 @@ fn needed_edf_level_follows_the_pixel_footprint() {
     assert!(coarse < fine, "{coarse} vs {fine}");
     assert!(fine >= 5);
 }
+
+/// Free-flight sampling in a homogeneous medium: an absorbing medium (σa = 2 m⁻¹, σs = 0)
+/// inside an index-matched dielectric sphere of radius 0.5 in front of an emitter of
+/// radiance 1: the central pixel sees exp(−σa·2r) = e⁻², and an empty sphere (σa = 0) lets
+/// everything through.
+#[test]
+fn absorbing_medium_attenuates_by_beer_lambert() {
+    let scene = |sigma_a: f64| {
+        parse(&format!(
+            r#"{{"camera":{{"position":[0,0,5],"look_at":[0,0,0],"fov_deg":0.2}},
+            "materials":{{"glass":{{"type":"dielectric","ior":1.0}},"e":{{"type":"lambertian","reflectance":0.0}}}},
+            "shapes":[{{"type":"sphere","center":[0,0,0],"radius":0.5,"material":"glass","interior":0}},
+                      {{"type":"quad","corner":[-5,-5,-2],"edge_u":[10,0,0],"edge_v":[0,10,0],"material":"e"}}],
+            "lights":[{{"type":"area","shape":1,"spd":"E","scale":0.01}}],
+            "media":[{{"sigma_a":{sigma_a},"sigma_s":0.0,"phase":"hg:g=0.0"}}],
+            "render":{{"width":2,"height":2,"spp":1,"grid":"380:780:5","max_depth":16}}}}"#
+        ))
+    };
+    let y = |sigma_a: f64| {
+        let s = RenderScene::build(&scene(sigma_a), &Overrides::default()).unwrap();
+        mean_y(&render(s, RenderOptions::default(), 20_000))
+    };
+    let (clear, absorbing) = (y(0.0), y(2.0));
+    let want = (-2.0f64).exp();
+    println!("medium: clear {clear:.5}, absorbing {absorbing:.5} (want {want:.5})");
+    assert!((clear - 1.0).abs() < 2e-3, "clear sphere: {clear}");
+    assert!(
+        (absorbing - want).abs() < 0.01 * want + 3e-3,
+        "absorbing: {absorbing} vs {want}"
+    );
+}

@@ -410,10 +410,14 @@ impl Renderer {
                     s.beta[j] *= s.weight[j];
                 }
                 let d = frame.to_world(bs.wi);
-                if d.dot(hit.n) < 0.0 && bs.wi.z < 0.0 {
-                    medium = scene.shape_interior[hit.shape];
-                } else if bs.wi.z < 0.0 {
-                    medium = None;
+                // Crossing the interface (ωi on the other side from ωo): into the shape's
+                // interior medium when going against the outward normal, out of it otherwise.
+                if bs.wi.z * wo.z < 0.0 {
+                    medium = if d.dot(hit.n) < 0.0 {
+                        scene.shape_interior[hit.shape]
+                    } else {
+                        None
+                    };
                 }
                 ray = offset_ray(hit.p, hit.n, d);
                 prev = None;
