@@ -1,8 +1,13 @@
-//! The interim preview (until the renderer of `waverad::render` exists): progressive spectral
-//! direct lighting, rendered twice, with the compressed quantity and with its uncompressed
-//! table, and the per-pixel ΔE2000 between the two.
+//! The preview: progressive spectral renders of the selected quantity, twice (with the
+//! compressed quantity and with its uncompressed table), and the per-pixel ΔE2000 between the
+//! two.
 //!
-//! - A BRDF or a spectrum: a sphere seen orthographically along −z, lit by a distant disc
+//! - A BRDF with its table: the path tracer of `waverad::render` ([`path_preview`]), a sphere
+//!   of the material on a floor under a D65 area light.
+//! - Otherwise spectral direct lighting (below), the preview this view had before the
+//!   renderer existed; EDFs and spectra still use it.
+//!
+//! - A BRDF asset (no table) or a spectrum: a sphere seen orthographically along −z, lit by a distant disc
 //!   light (D65, 8° angular radius) from the upper left. Each sample picks a direction in
 //!   the disc and a position in the pixel; radiance `L(λ) = f(ωi, ωo, λ) cos θi E(λ)`, with
 //!   the BRDF evaluated from the compressed form (or the table's piecewise-constant leaf).
@@ -231,6 +236,12 @@ pub fn render(
     ctx: &JobCtx,
     frames: &Sender<Frame>,
 ) -> Option<anyhow::Result<()>> {
+    // BRDFs with their table: the path tracer of waverad::render on both forms.
+    if built.kind == Kind::Brdf
+        && let (Source::Spectral(_), Packed::Spectral(c)) = (&built.source, &packed)
+    {
+        return path_preview(built.clone(), c.clone(), max_passes, ctx, frames);
+    }
     let t0 = Instant::now();
     let w = xyz_weights();
     let light = d65_on_grid();
@@ -427,6 +438,122 @@ pub fn render(
             samples: pass + 1,
             secs: t0.elapsed().as_secs_f64(),
             caption: caption.clone(),
+        };
+        if frames.send(f).is_err() {
+            return None;
+        }
+    }
+    Some(Ok(()))
+}
+
+/// The uncompressed table of a BRDF as a renderer material (piecewise constant over its
+/// leaves).
+struct TableBrdf(Arc<Built>);
+
+impl std::fmt::Debug for TableBrdf {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "TableBrdf({})", self.0.name)
+    }
+}
+
+impl waverad::render::material::SpectralBrdf for TableBrdf {
+    fn grid(&self) -> waverad::spectrum::WavelengthGrid {
+        GRID
+    }
+
+    fn eval(&self, wo: DVec3, wi: DVec3, out: &mut [f64]) {
+        let Source::Spectral(t) = &self.0.source else {
+            out.fill(0.0);
+            return;
+        };
+        let table = &t.table;
+        let n_out = table.meshes[1].len();
+        // The renderer looks compressed BRDFs up as [ωo, ωi] (reciprocity): the same here.
+        match (table.meshes[0].locate(wo), table.meshes[1].locate(wi)) {
+            (Some(a), Some(b)) => {
+                out.copy_from_slice(
+                    table.leaves[a.index as usize * n_out + b.index as usize].samples(),
+                );
+            }
+            _ => out.fill(0.0),
+        }
+    }
+}
+
+/// The progressive path-traced preview of a BRDF (`waverad::render`): a sphere of the
+/// compressed BRDF and one of its uncompressed table on a floor under a D65 area light, one
+/// sample per pixel per pass with the same seed (cosine BRDF sampling for both, so that the
+/// noise is shared and the ΔE map shows the compression), exposure from the reference's
+/// 99th-percentile luminance.
+fn path_preview(
+    built: Arc<Built>,
+    c: Arc<Compressed<Vec<f64>>>,
+    max_passes: u32,
+    ctx: &JobCtx,
+    frames: &Sender<Frame>,
+) -> Option<anyhow::Result<()>> {
+    use waverad::render::{
+        BsdfSampling, MaterialModel, RenderOptions, Renderer, ToneMap, ToneOperator, image_delta_e,
+        preview::material_sphere,
+    };
+    let t0 = Instant::now();
+    let side = SIDE as u32;
+    let scenes =
+        material_sphere(MaterialModel::compressed(c, GRID), GRID, side, side).and_then(|a| {
+            material_sphere(
+                MaterialModel::Function(Arc::new(TableBrdf(built))),
+                GRID,
+                side,
+                side,
+            )
+            .map(|b| (a, b))
+        });
+    let (sa, sb) = match scenes {
+        Ok(s) => s,
+        Err(e) => return Some(Err(e.into())),
+    };
+    let options = RenderOptions {
+        bsdf_sampling: BsdfSampling::Cosine,
+        ..RenderOptions::default()
+    };
+    let mut ra = Renderer::new(Arc::new(sa), options.clone());
+    let mut rb = Renderer::new(Arc::new(sb), options);
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let mut tone = ToneMap {
+        exposure_ev: 0.0,
+        operator: ToneOperator::Clamp,
+    };
+    for pass in 0..max_passes {
+        if ctx.cancelled() {
+            return None;
+        }
+        ra.pass(1, &cancel);
+        if ctx.cancelled() {
+            return None;
+        }
+        rb.pass(1, &cancel);
+        let (xa, xb) = (ra.film().mean_xyz(), rb.film().mean_xyz());
+        if pass == 0 {
+            let mut ys: Vec<f64> = xb.iter().map(|p| p[1]).collect();
+            ys.sort_by(f64::total_cmp);
+            let y99 = ys.get(ys.len() * 99 / 100).copied().unwrap_or(1.0);
+            tone.exposure_ev = if y99 > 0.0 { (0.9 / y99).log2() } else { 0.0 };
+        }
+        let k = tone.exposure_ev.exp2();
+        let scale = |x: &[[f64; 3]]| x.iter().map(|p| p.map(|v| v * k)).collect::<Vec<_>>();
+        let d = image_delta_e(&scale(&xa), &scale(&xb));
+        ctx.set_progress((pass + 1) as f32 / max_passes as f32);
+        let f = Frame {
+            size: [SIDE, SIDE],
+            rgba: waverad::render::film::srgb8(&xa, &tone),
+            reference: Some(waverad::render::film::srgb8(&xb, &tone)),
+            delta_e: Some(d.per_pixel_2000.iter().map(|v| *v as f32).collect()),
+            delta_e_stats: Some((d.mean_2000, d.max_2000)),
+            passes: pass + 1,
+            samples: pass + 1,
+            secs: t0.elapsed().as_secs_f64(),
+            caption: "path traced (waverad::render): a sphere on a floor under a D65 area light"
+                .into(),
         };
         if frames.send(f).is_err() {
             return None;

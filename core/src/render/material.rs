@@ -139,6 +139,17 @@ pub enum MaterialModel {
         /// Index of refraction on the render grid.
         ior: Vec<f64>,
     },
+    /// A BRDF given by a function (e.g. an uncompressed table held elsewhere), sampled by
+    /// cosine.
+    Function(Arc<dyn SpectralBrdf>),
+}
+
+/// A spectral BRDF as a function, for [`MaterialModel::Function`].
+pub trait SpectralBrdf: Send + Sync + std::fmt::Debug {
+    /// The wavelength grid of [`SpectralBrdf::eval`]'s values.
+    fn grid(&self) -> WavelengthGrid;
+    /// f(ωo, ωi) on the grid (local directions, upper hemisphere), into `out`.
+    fn eval(&self, wo: DVec3, wi: DVec3, out: &mut [f64]);
 }
 
 /// The lazily built per-leaf sampling data of a glossy material (opaque).
@@ -274,6 +285,12 @@ impl MaterialModel {
                 lookup_any(&s.full, *grid, w, out);
             }
             MaterialModel::Dielectric { .. } => out[..m].fill(0.0),
+            MaterialModel::Function(f) => {
+                let g = f.grid();
+                s.full.resize(g.len, 0.0);
+                f.eval(wo, wi, &mut s.full);
+                lookup_any(&s.full, g, w, out);
+            }
         }
     }
 
@@ -437,6 +454,8 @@ impl MaterialModel {
                 Some((_, a)) => lookup_any(a, *grid, w, out),
                 None => out[..m].fill(0.0),
             },
+            // Unknown: roulette on the throughput alone.
+            MaterialModel::Function(_) => out[..m].fill(1.0),
         }
     }
 }
