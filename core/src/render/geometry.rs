@@ -442,6 +442,27 @@ impl Bvh {
     }
 }
 
+/// A point nudged off a surface with normal `n` to the side of direction `d` (relative to
+/// the scene's scale), so that a ray leaving there does not hit the surface again.
+#[must_use]
+pub fn offset_point(p: DVec3, n: DVec3, d: DVec3) -> DVec3 {
+    let eps = 1e-6 * (1.0 + p.abs().max_element());
+    if d.dot(n) >= 0.0 {
+        p + n * eps
+    } else {
+        p - n * eps
+    }
+}
+
+/// A ray leaving `p` along `d`, nudged off the surface (see [`offset_point`]).
+#[must_use]
+pub fn offset_ray(p: DVec3, n: DVec3, d: DVec3) -> Ray {
+    Ray {
+        o: offset_point(p, n, d),
+        d,
+    }
+}
+
 /// Triangles of a parallelogram `corner + s·u + t·v` (normal `u × v`).
 #[must_use]
 pub fn quad_triangles(corner: DVec3, u: DVec3, v: DVec3) -> [[DVec3; 3]; 2] {

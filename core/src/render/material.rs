@@ -437,6 +437,34 @@ impl MaterialModel {
         }
     }
 
+    /// A non-specular scattering: samples ωi given ωo and multiplies `beta` by
+    /// f·cos θi / (pdf·`q`) at the sampled wavelengths (`q` a Russian-roulette survival
+    /// probability, 1 for none); `f` receives f. None when no direction is drawn or every
+    /// wavelength's throughput is zero.
+    #[allow(clippy::too_many_arguments)]
+    pub fn scatter(
+        &self,
+        wo: DVec3,
+        u: [f64; 3],
+        sampling: BsdfSampling,
+        w: &Wavelengths,
+        q: f64,
+        beta: &mut [f64],
+        f: &mut [f64],
+        weight: &mut [f64],
+        s: &mut MaterialScratch,
+    ) -> Option<BsdfSample> {
+        let bs = self.sample(wo, u, sampling, w, weight)?;
+        self.eval(wo, bs.wi, w, f, s);
+        let k = bs.wi.z / (bs.pdf * q);
+        let mut alive = false;
+        for j in 0..w.lambda.len() {
+            beta[j] *= f[j] * k;
+            alive |= beta[j] > 0.0;
+        }
+        alive.then_some(bs)
+    }
+
     /// The spectral directional albedo ∫ f cos θi dωi for ωo at the sampled wavelengths
     /// (precomputed per outer leaf for glossy materials), for Russian roulette.
     pub fn albedo(&self, wo: DVec3, w: &Wavelengths, out: &mut [f64]) {

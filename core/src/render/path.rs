@@ -18,7 +18,7 @@ use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
 
 use super::film::Film;
-use super::geometry::Ray;
+use super::geometry::{Ray, offset_point, offset_ray};
 use super::material::{BsdfSampling, Frame, MaterialScratch};
 use super::scene::RenderScene;
 use super::spectral::{SpectralMode, SpectralSampler, Wavelengths};
@@ -101,8 +101,9 @@ fn power_heuristic(a: f64, b: f64) -> f64 {
     if a2 + b2 == 0.0 { 0.0 } else { a2 / (a2 + b2) }
 }
 
-/// A random stream for one (pixel, sample) of a render seed.
-fn stream(seed: u64, pixel: u64, sample: u64) -> rand_pcg::Pcg64Mcg {
+/// A random stream for item `index` of pass `pass` under `seed` (the path tracer's
+/// (pixel, sample), the photon tracer's (pass, photon)).
+pub(crate) fn stream(seed: u64, pixel: u64, sample: u64) -> rand_pcg::Pcg64Mcg {
     // SplitMix64-style mixing of the three indices into one seed.
     let mut z = seed
         .wrapping_mul(0x9E37_79B9_7F4A_7C15)
@@ -450,25 +451,19 @@ impl Renderer {
                 }
             }
             // BSDF sampling.
-            let Some(bs) = mat.sample(
+            let Some(bs) = mat.scatter(
                 wo,
                 [rng.random(), rng.random(), rng.random()],
                 self.options.bsdf_sampling,
                 &s.w,
+                1.0,
+                &mut s.beta,
+                &mut s.f,
                 &mut s.weight,
+                &mut s.mat,
             ) else {
                 break;
             };
-            mat.eval(wo, bs.wi, &s.w, &mut s.f, &mut s.mat);
-            let k = bs.wi.z / bs.pdf;
-            let mut alive = false;
-            for j in 0..m {
-                s.beta[j] *= s.f[j] * k;
-                alive |= s.beta[j] > 0.0;
-            }
-            if !alive {
-                break;
-            }
             let d = frame.to_world(bs.wi);
             ray = offset_ray(hit.p, hit.n, d);
             prev = Some((bs.pdf, hit.p));
@@ -476,22 +471,5 @@ impl Renderer {
         }
         let c = SpectralSampler::to_xyz(&s.l[..m], &s.w);
         [c[0] + banked[0], c[1] + banked[1], c[2] + banked[2]]
-    }
-}
-
-/// A point nudged off a surface to the side of `d`.
-fn offset_point(p: DVec3, n: DVec3, d: DVec3) -> DVec3 {
-    let eps = 1e-6 * (1.0 + p.abs().max_element());
-    if d.dot(n) >= 0.0 {
-        p + n * eps
-    } else {
-        p - n * eps
-    }
-}
-
-fn offset_ray(p: DVec3, n: DVec3, d: DVec3) -> Ray {
-    Ray {
-        o: offset_point(p, n, d),
-        d,
     }
 }

@@ -36,7 +36,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use glam::DVec3;
-use rand::{RngExt, SeedableRng};
+use rand::RngExt;
+
+use crate::render::geometry::{offset_point, offset_ray};
+use crate::render::path::stream;
 use rayon::prelude::*;
 
 use super::{
@@ -93,34 +96,6 @@ impl Default for PhotonOptions {
             bsdf_sampling: BsdfSampling::Wavelet,
             max_depth: None,
         }
-    }
-}
-
-/// A random stream for item `index` of pass `pass` under `seed`.
-fn stream(seed: u64, pass: u64, index: u64) -> rand_pcg::Pcg64Mcg {
-    let mut z = seed
-        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        .wrapping_add(pass.wrapping_mul(0xD1B5_4A32_D192_ED03))
-        .wrapping_add(index.wrapping_mul(0x94D0_49BB_1331_11EB));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    rand_pcg::Pcg64Mcg::seed_from_u64(z ^ (z >> 31))
-}
-
-/// A point nudged off a surface to the side of `d`.
-fn offset_point(p: DVec3, n: DVec3, d: DVec3) -> DVec3 {
-    let eps = 1e-6 * (1.0 + p.abs().max_element());
-    if d.dot(n) >= 0.0 {
-        p + n * eps
-    } else {
-        p - n * eps
-    }
-}
-
-fn offset_ray(p: DVec3, n: DVec3, d: DVec3) -> Ray {
-    Ray {
-        o: offset_point(p, n, d),
-        d,
     }
 }
 
@@ -366,26 +341,20 @@ fn trace_one(
         if rng.random::<f64>() >= q {
             break;
         }
-        let Some(bs) = mat.sample(
+        // Reciprocal BSDFs: f(ωo → ωi) for light arriving along ωo and leaving along ωi.
+        let Some(bs) = mat.scatter(
             wo,
             [rng.random(), rng.random(), rng.random()],
             options.bsdf_sampling,
             &s.w,
+            q,
+            &mut s.beta,
+            &mut s.f,
             &mut s.weight,
+            &mut s.mat,
         ) else {
             break;
         };
-        // Reciprocal BSDFs: f(ωo → ωi) for light arriving along ωo and leaving along ωi.
-        mat.eval(wo, bs.wi, &s.w, &mut s.f, &mut s.mat);
-        let k = bs.wi.z / (bs.pdf * q);
-        let mut alive = false;
-        for j in 0..m {
-            s.beta[j] *= s.f[j] * k;
-            alive |= s.beta[j] > 0.0;
-        }
-        if !alive {
-            break;
-        }
         ray = offset_ray(hit.p, hit.n, frame.to_world(bs.wi));
     }
     if let Some(k) = single {
@@ -551,25 +520,19 @@ fn camera_sample(
             break;
         }
         // A glossy hit: continue by BSDF sampling.
-        let Some(bs) = mat.sample(
+        let Some(bs) = mat.scatter(
             wo,
             [rng.random(), rng.random(), rng.random()],
             options.bsdf_sampling,
             &s.w,
+            1.0,
+            &mut s.beta,
+            &mut s.f,
             &mut s.weight,
+            &mut s.mat,
         ) else {
             break;
         };
-        mat.eval(wo, bs.wi, &s.w, &mut s.f, &mut s.mat);
-        let k = bs.wi.z / bs.pdf;
-        let mut alive = false;
-        for j in 0..m {
-            s.beta[j] *= s.f[j] * k;
-            alive |= s.beta[j] > 0.0;
-        }
-        if !alive {
-            break;
-        }
         ray = offset_ray(hit.p, hit.n, frame.to_world(bs.wi));
         count_emission = false;
         depth += 1;
