@@ -403,7 +403,7 @@ pub fn directional_point<S: Compressible + Samples>(
 ///
 /// # Panics
 /// If `plan` does not match the table's spectra (as [`compress_to`]).
-pub fn sweep_directional<S: Compressible + Samples>(
+pub fn sweep_directional<S: Compressible + Samples + crate::wavelet::index::Indexable>(
     quantity: QuantityClass,
     input: &str,
     table: &Tabulated<S>,

@@ -174,6 +174,8 @@ mod all {
 
     use anyhow::Context;
     use glam::DVec3;
+    use waverad::quantity::dense::{DenseTable, EvalTiming, EvalWhat, time_against_dense};
+    use waverad::quantity::directional::{index_for, ratio_from_index, rethreshold};
     use waverad::quantity::pipeline::{
         CompressionTarget, compress_to, default_settings, time_eval_us,
     };
@@ -225,6 +227,10 @@ mod all {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+        /// Only the compressed-form figures (BRDF, EDF and phase evaluation, re-threshold,
+        /// sampling, decode): no 1D transform batch, no renders, no peers.
+        #[arg(long)]
+        quantities_only: bool,
     }
 
     /// Which way a figure is better.
@@ -238,6 +244,9 @@ mod all {
     /// One figure against its peer or target.
     #[derive(serde::Serialize, Debug)]
     struct Line {
+        /// A stable key for the figures that checks read (absent for the others).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        key: Option<String>,
         figure: String,
         value: Option<f64>,
         unit: String,
@@ -265,6 +274,7 @@ mod all {
         ) -> Line {
             let meets = ratio.zip(target_ratio).map(|(r, t)| r >= t);
             Line {
+                key: None,
                 figure: figure.into(),
                 value: Some(value),
                 unit: unit.into(),
@@ -302,6 +312,7 @@ mod all {
 
         fn not_measured(figure: impl Into<String>, why: String) -> Line {
             Line {
+                key: None,
                 figure: figure.into(),
                 value: None,
                 unit: String::new(),
@@ -312,6 +323,31 @@ mod all {
                 meets: None,
                 note: format!("not measured: {why}"),
             }
+        }
+
+        /// The line with a stable key.
+        fn keyed(mut self, key: &str) -> Line {
+            self.key = Some(key.into());
+            self
+        }
+
+        /// A time ratio compressed / reference from the same run, against a ceiling.
+        fn time_ratio(key: &str, figure: String, t: EvalTiming, ceiling: f64, what: &str) -> Line {
+            let mut l = Line::measured(
+                figure,
+                t.ratio,
+                "×",
+                format!("{what} ≤ {ceiling}×"),
+                Some(ceiling / t.ratio),
+                Some(1.0),
+                Better::Lower,
+            )
+            .keyed(key);
+            l.note = format!(
+                "compressed {:.3} µs, reference {:.3} µs",
+                t.compressed_us, t.dense_us
+            );
+            l
         }
 
         fn print(&self) {
@@ -566,6 +602,63 @@ mod all {
         );
         l.note = format!("{}, ratio {:.1}:1", a.brdf, c.stats.ratio);
         out.push(l);
+        // Against the dense f32 table of the same tabulated quantity, same run, same
+        // directions.
+        let dense = DenseTable::from_table(&b.table);
+        let t = time_against_dense(&c, &dense, EvalWhat::Full, a.timing_evals, 3);
+        out.push(Line::time_ratio(
+            "brdf_eval_vs_dense",
+            format!(
+                "BRDF spectrum (80 λ) vs dense f32 lookup, {:.0}:1",
+                c.stats.ratio
+            ),
+            t,
+            3.0,
+            "dense lookup",
+        ));
+        let hero = [7usize, 27, 47, 67];
+        let t = time_against_dense(&c, &dense, EvalWhat::At(&hero), a.timing_evals, 3);
+        out.push(Line::time_ratio(
+            "brdf_hero_eval_vs_dense",
+            "BRDF at 4 hero wavelengths vs dense 80-λ lookup".into(),
+            t,
+            2.0,
+            "dense lookup",
+        ));
+        drop(dense);
+        // Re-thresholding from a kept index: median over thresholds from 8:1 to 64:1.
+        let settings = default_settings(3);
+        let t_index = Instant::now();
+        let index = index_for(&b.transformed, &settings, Some(b.plan.clone()));
+        let index_secs = t_index.elapsed().as_secs_f64();
+        let mut times = Vec::new();
+        for r in [8.0, 12.0, 16.0, 20.0, 24.0, 32.0, 40.0, 48.0, 56.0, 64.0] {
+            let probe = ratio_from_index(&b.table, &index, &settings, Some(b.plan.clone()), r);
+            let t = Instant::now();
+            let again = rethreshold(&b.table, &index, &probe.settings, Some(b.plan.clone()));
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+            std::hint::black_box(&again);
+        }
+        times.sort_by(f64::total_cmp);
+        let median = 0.5 * (times[4] + times[5]);
+        let mut l = Line::target(
+            format!(
+                "re-threshold from the index, BRDF L{}×{} 80 λ (8:1–64:1)",
+                a.level, a.level
+            ),
+            median,
+            "ms",
+            50.0,
+            Better::Lower,
+        )
+        .keyed("rethreshold_brdf_l4_ms");
+        l.note = format!(
+            "median of 10, max {:.1} ms; index built in {index_secs:.2} s, {:.0} MB",
+            times[9],
+            index.memory_bytes() as f64 / 1e6
+        );
+        out.push(l);
+        drop(index);
         // Sampling: the BRDF's tree for θi = 45°, down to the finest level.
         let wi = DVec3::new(45f64.to_radians().sin(), 0.0, 45f64.to_radians().cos());
         let tree = brdf_tree(&c, grid, wi, a.level, 0.05);
@@ -623,6 +716,15 @@ mod all {
         );
         l.note = format!("{}, ratio {:.1}:1", e.name, c.stats.ratio);
         out.push(l);
+        let dense = DenseTable::from_table(&e.table);
+        let t = time_against_dense(&c, &dense, EvalWhat::Full, a.timing_evals, 3);
+        out.push(Line::time_ratio(
+            "edf_eval_vs_dense",
+            format!("EDF spectrum vs dense f32 lookup, {:.0}:1", c.stats.ratio),
+            t,
+            2.0,
+            "dense lookup",
+        ));
         let tree = edf_tree(&c, grid, a.level, 0.05);
         out.push(Line::target(
             format!("photon emission sampling, EDF tree L{}", a.level),
@@ -630,6 +732,27 @@ mod all {
             "samples/s",
             10e6,
             Better::Higher,
+        ));
+        // Phase function: HG g = 0.8, monochrome, sphere × sphere.
+        let ph = super::super::quantity::build_phase_fn("hg:g=0.8", a.level)?;
+        let c = compress_to(
+            &ph.table,
+            &ph.transformed,
+            &default_settings(2),
+            None,
+            CompressionTarget::Ratio(a.ratio),
+        );
+        let dense = DenseTable::from_table(&ph.table);
+        let t = time_against_dense(&c, &dense, EvalWhat::Full, a.timing_evals, 3);
+        out.push(Line::time_ratio(
+            "phase_eval_vs_dense",
+            format!(
+                "phase value (HG g=0.8, L{}) vs dense f32 lookup, {:.0}:1",
+                a.level, c.stats.ratio
+            ),
+            t,
+            4.0,
+            "dense lookup",
         ));
         Ok(())
     }
@@ -813,12 +936,16 @@ mod all {
 
     pub fn run(a: AllArgs) -> anyhow::Result<()> {
         let mut lines = Vec::new();
-        eprintln!("1D transform …");
-        dwt_lines(&a, &mut lines)?;
-        spd_line(&a, &mut lines)?;
+        if !a.quantities_only {
+            eprintln!("1D transform …");
+            dwt_lines(&a, &mut lines)?;
+            spd_line(&a, &mut lines)?;
+        }
         quantity_lines(&a, &mut lines).context("the BRDF and EDF figures")?;
-        eprintln!("renders …");
-        render_lines(&a, &mut lines);
+        if !a.quantities_only {
+            eprintln!("renders …");
+            render_lines(&a, &mut lines);
+        }
         if a.json {
             return super::super::print_json(&lines);
         }

@@ -308,6 +308,11 @@ pub fn compress_edf(
             f64::NAN
         },
         validity_scale: c.scale,
+        e_l2_coeff_percent: c.stats.e_l2_coeff_percent,
+        e_l2_coeff_exact: c.stats.e_l2_coeff_exact,
+        bytes_written: 0,
+        source_bytes: 0,
+        against_source: None,
     };
     let meta = super::asset_metadata(&path.display().to_string());
     Ok((

@@ -7,7 +7,8 @@ use glam::DVec3;
 use waverad::io::asset::{self, Asset};
 use waverad::quantity::directional::{Compressed, Settings};
 use waverad::quantity::pipeline::{
-    BuiltBrdf, BuiltPhase, CompressionTarget, build_phase, compress_to, time_eval_us,
+    BuiltBrdf, BuiltPhase, CompressionTarget, build_phase, compress_to, errors_against_source,
+    time_eval_us,
 };
 use waverad::spectrum::WavelengthGrid;
 use waverad::wavelet::Mode;
@@ -88,6 +89,9 @@ pub struct CompressArgs {
     /// Evaluations timed for eval_us.
     #[arg(long, default_value_t = 1_000_000)]
     timing_evals: usize,
+    /// Random direction pairs for the errors against the source itself (BRDFs; 0: none).
+    #[arg(long, default_value_t = 100_000)]
+    source_samples: usize,
     /// Output asset (.wvr).
     #[arg(short = 'o', long)]
     output: Option<PathBuf>,
@@ -120,6 +124,19 @@ pub struct Report {
     pub analysis_secs: f64,
     pub eval_us: f64,
     pub validity_scale: f64,
+    /// e(L2) before the clamp at zero and the albedo scale, from the coefficients (the search's
+    /// figure), and whether it is exact (orthonormal composite basis) or an estimate.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub e_l2_coeff_percent: Option<f64>,
+    pub e_l2_coeff_exact: bool,
+    /// Bytes of the asset as encoded (written with -o), and of the input file (0 for an
+    /// analytic specification).
+    pub bytes_written: usize,
+    pub source_bytes: u64,
+    /// e(L1), e(L2) of the table and of the compressed form against the source's own
+    /// evaluation at random direction pairs (BRDFs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub against_source: Option<waverad::quantity::pipeline::SourceErrors>,
 }
 
 /// The target from the command line.
@@ -211,6 +228,11 @@ fn report_of<S: Compressible>(
             f64::NAN
         },
         validity_scale: c.scale,
+        e_l2_coeff_percent: c.stats.e_l2_coeff_percent,
+        e_l2_coeff_exact: c.stats.e_l2_coeff_exact,
+        bytes_written: 0,
+        source_bytes: 0,
+        against_source: None,
     }
 }
 
@@ -252,8 +274,28 @@ fn print_report(r: &Report) {
         "  kept        {} of {} coefficients, ratio {:.2}:1, {} bytes",
         r.kept, r.initial, r.ratio, r.bytes
     );
-    println!("  e(L1)       {:.4} %", r.e_l1_percent);
-    println!("  e(L2)       {:.4} %", r.e_l2_percent);
+    println!("  e(L1)       {:.4} % (against the table)", r.e_l1_percent);
+    println!("  e(L2)       {:.4} % (against the table)", r.e_l2_percent);
+    if let Some(c) = r.e_l2_coeff_percent {
+        println!(
+            "  e(L2) coeff {c:.4} % before the clamp and albedo scale ({})",
+            if r.e_l2_coeff_exact {
+                "exact: orthonormal basis"
+            } else {
+                "estimate: non-orthonormal spectral basis"
+            }
+        );
+    }
+    if let Some(s) = &r.against_source {
+        println!(
+            "  vs source   table e(L1) {:.3} % e(L2) {:.3} %; compressed e(L1) {:.3} % e(L2) {:.3} % ({} random pairs)",
+            s.table.e_l1_percent,
+            s.table.e_l2_percent,
+            s.compressed.e_l1_percent,
+            s.compressed.e_l2_percent,
+            s.samples
+        );
+    }
     println!(
         "  times       tabulate {:.3} s, transform {:.3} s, compress {:.3} s, eval {:.3} µs",
         r.tabulate_secs, r.transform_secs, r.analysis_secs, r.eval_us
@@ -290,7 +332,7 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
                 mode,
             };
             let c = compress_to(&b.table, &b.transformed, &s, Some(b.plan.clone()), tgt);
-            let r = report_of(
+            let mut r = report_of(
                 &a.input,
                 "brdf",
                 &c,
@@ -298,6 +340,15 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
                 b.transform_secs,
                 a.timing_evals,
             );
+            if let (Some(src), true) = (&b.source, a.source_samples > 0) {
+                r.against_source = Some(errors_against_source(
+                    &b.table,
+                    &c,
+                    src,
+                    a.source_samples,
+                    0x5EED,
+                ));
+            }
             (
                 r,
                 asset::encode_directional(&c, Some(a.grid), super::asset_metadata(&a.input)),
@@ -355,6 +406,9 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
     if let Some(out) = &a.output {
         save(out, &bytes, a.sidecar).with_context(|| format!("writing {}", out.display()))?;
     }
+    let mut report = report;
+    report.bytes_written = bytes.len();
+    report.source_bytes = std::fs::metadata(&a.input).map_or(0, |m| m.len());
     if let CompressionTarget::Ratio(r) = tgt
         && (report.ratio - r).abs() > 0.01 * r
     {

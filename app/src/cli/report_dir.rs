@@ -59,7 +59,7 @@ pub struct Row {
     pub eval_us: f64,
 }
 
-fn rows_for<S: Compressible + Samples>(
+fn rows_for<S: Compressible + Samples + waverad::wavelet::index::Indexable>(
     name: &str,
     table: &Tabulated<S>,
     tr: &Transformed<S>,

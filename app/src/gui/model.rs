@@ -12,12 +12,13 @@ use glam::DVec3;
 use waverad::io::Limits;
 use waverad::io::asset::{self, Asset};
 use waverad::quantity::directional::{
-    Compressed, Samples, Settings, Tabulated, Transformed, error_map, transform,
+    Compressed, Samples, Settings, Tabulated, Transformed, error_from_index, error_map,
+    finish_exact, index_for, ratio_from_index, rethreshold, transform,
 };
 use waverad::quantity::edf::{SpdChoice, edf_from_candela};
 use waverad::quantity::pipeline::{
-    CompressionTarget, best_spectral_plan, build_brdf, build_phase, compress_to,
-    named_spectral_plan, time_eval_us,
+    CompressionTarget, best_spectral_plan, build_brdf, build_phase, named_spectral_plan,
+    time_eval_us,
 };
 use waverad::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum, load_spectrum};
 use waverad::spectrum::cie::photopic_v;
@@ -25,6 +26,7 @@ use waverad::spectrum::colour::KM_LM_PER_W;
 use waverad::spectrum::{Spectrum, WavelengthGrid};
 use waverad::wavelet::compress::Target;
 use waverad::wavelet::dwt::Plan;
+use waverad::wavelet::index::{Indexable, ThresholdIndex};
 use waverad::wavelet::nested::{Compressible, SparseSpectrum, ThresholdMode};
 use waverad::wavelet::octa::Domain;
 use waverad::wavelet::{Mode, Planner};
@@ -171,6 +173,35 @@ pub struct Table<S: Compressible> {
     pub transformed: Transformed<S>,
     /// The spectral plan (None for monochrome).
     pub plan: Option<Arc<Plan>>,
+    /// The threshold indices, built on first use: non-adaptive (also the global mode's) and
+    /// adaptive. Every later threshold change re-thresholds from them.
+    pub indices: [std::sync::OnceLock<ThresholdIndex>; 2],
+}
+
+impl<S: Compressible + Samples + Indexable> Table<S> {
+    /// The index for `settings`' adaptivity and mode.
+    pub fn index(&self, settings: &Settings) -> &ThresholdIndex {
+        let adaptive = settings.adaptive && settings.mode == ThresholdMode::Generic;
+        self.indices[usize::from(adaptive)]
+            .get_or_init(|| index_for(&self.transformed, settings, self.plan.clone()))
+    }
+
+    /// The compression for `params` from the kept index, with the exact pass (albedo scale,
+    /// e(L1), e(L2)) done once on the result.
+    pub fn compress(&self, params: &Params) -> Compressed<S> {
+        let settings = params.settings();
+        let index = self.index(&settings);
+        let plan = self.plan.clone();
+        let mut c = match params.target() {
+            CompressionTarget::Thresholds => rethreshold(&self.table, index, &settings, plan),
+            CompressionTarget::Ratio(r) => ratio_from_index(&self.table, index, &settings, plan, r),
+            CompressionTarget::ErrorL2Percent(e) => {
+                error_from_index(&self.table, index, &settings, plan, e)
+            }
+        };
+        finish_exact(&self.table, &mut c);
+        c
+    }
 }
 
 /// The data a quantity was built from.
@@ -312,6 +343,7 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
                     table: b.table,
                     transformed: b.transformed,
                     plan: Some(b.plan),
+                    indices: Default::default(),
                 }),
             )
         }
@@ -325,6 +357,7 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
                     table: b.table,
                     transformed: b.transformed,
                     plan: None,
+                    indices: Default::default(),
                 }),
             )
         }
@@ -347,6 +380,7 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
                     table,
                     transformed,
                     plan: Some(plan),
+                    indices: Default::default(),
                 }),
             )
         }
@@ -536,26 +570,14 @@ pub fn compute(
         Source::Spectral(t) => {
             let c = match reuse.map(|p| &p.packed) {
                 Some(Packed::Spectral(c)) => c.clone(),
-                _ => Arc::new(compress_to(
-                    &t.table,
-                    &t.transformed,
-                    &params.settings(),
-                    t.plan.clone(),
-                    params.target(),
-                )),
+                _ => Arc::new(t.compress(params)),
             };
             directional_outcome(built, Some(t), &c, params, view, reuse)
         }
         Source::Mono(t) => {
             let c = match reuse.map(|p| &p.packed) {
                 Some(Packed::Mono(c)) => c.clone(),
-                _ => Arc::new(compress_to(
-                    &t.table,
-                    &t.transformed,
-                    &params.settings(),
-                    None,
-                    params.target(),
-                )),
+                _ => Arc::new(t.compress(params)),
             };
             directional_outcome(built, Some(t), &c, params, view, reuse)
         }

@@ -23,9 +23,9 @@ use rayon::prelude::*;
 
 use crate::wavelet::compress::ErrorSums;
 use crate::wavelet::dwt::Plan;
+use crate::wavelet::index::{Indexable, ThresholdIndex};
 use crate::wavelet::nested::{
-    Compressible, FlatTree, ScaleHistogram, SparseSphere, ThresholdMode, compress_quantity,
-    critical_histogram,
+    Compressible, FlatTree, SparseSphere, ThresholdMode, compress_quantity, effective_eps,
 };
 use crate::wavelet::octa::SphericalTriangle;
 use crate::wavelet::space::SphereCoeffs;
@@ -116,7 +116,7 @@ pub fn transform2<S: Compressible>(t: &Tabulated<S>) -> Bidirectional<S> {
         })
         .collect();
     SphereCoeffs {
-        coeffs: outer.analyze(&rows),
+        coeffs: outer.analyze_owned(rows),
         mesh: outer.clone(),
     }
 }
@@ -140,6 +140,13 @@ pub struct Stats {
     pub e_l2_percent: f64,
     /// Seconds of compression (thresholding, search and validity pass; not the transform).
     pub analysis_secs: f64,
+    /// e(L2) in percent before the clamp at zero and the albedo scale, from the coefficients
+    /// (the threshold index's figure; exact or an estimate as `e_l2_coeff_exact` says).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub e_l2_coeff_percent: Option<f64>,
+    /// True when `e_l2_coeff_percent` is exact (orthonormal composite basis).
+    #[serde(default)]
+    pub e_l2_coeff_exact: bool,
 }
 
 /// The settings of a compression.
@@ -260,15 +267,13 @@ impl<S: Compressible> Compressed<S> {
         }
         match &self.plan {
             Some(plan) => {
-                let atoms = plan.atoms();
-                let n = plan.len();
+                // Sample k of the synthesis is row k of the transposed atoms dotted with the
+                // accumulated coefficients: no full synthesis.
+                let rows = plan.atoms_by_sample();
+                let m = s.acc.len();
                 for (o, &k) in out.iter_mut().zip(samples) {
-                    let mut v = 0.0;
-                    for (c, a) in s.acc.iter().enumerate() {
-                        if *a != 0.0 {
-                            v += a * atoms[c * n + k];
-                        }
-                    }
+                    let row = &rows[k * m..(k + 1) * m];
+                    let v: f64 = row.iter().zip(&s.acc).map(|(a, c)| a * c).sum();
                     *o = v.max(0.0);
                 }
             }
@@ -285,44 +290,84 @@ impl<S: Compressible> Compressed<S> {
 
     /// [`Compressed::slice`] with `scale` in place of the validity scale.
     fn slice_scaled(&self, outer: Option<DVec3>, scale: f64) -> Vec<f64> {
+        let mut sc = SliceScratch::default();
+        let mut out = vec![0.0; self.meshes.last().map_or(0, |m| m.len()) * self.value_len()];
+        self.slice_into(outer, scale, &mut sc, &mut out);
+        out
+    }
+
+    /// Fills `out` (`n_inner × value_len`, leaf-major) with every finest-level value of the
+    /// inner space for the outer direction `outer` (ignored with one space), times `scale`,
+    /// clamped at zero: the kept coefficients of the inner space summed into one flat buffer,
+    /// one flat spherical synthesis, one 1D synthesis per leaf. Allocates only to grow `sc`.
+    fn slice_into(&self, outer: Option<DVec3>, scale: f64, sc: &mut SliceScratch, out: &mut [f64]) {
         let m = self.value_len();
         let clen = self.plan.as_ref().map_or(1, |p| p.coeff_len());
-        // Dense coefficient functions (in the spectral coefficient space) of the last sphere.
         let root = &self.root;
-        let (mesh, dense): (&SphereMesh, Vec<Vec<f64>>) = if root.depth() == 1 {
-            let mut d = vec![vec![0.0; clen]; self.meshes[0].len()];
-            for (i, n) in root.space(0).iter(0) {
-                root.add_leaf(n, scale, &mut d[i as usize]);
+        let mesh = self.meshes.last().expect("a directional space");
+        let n = mesh.len();
+        sc.dense.clear();
+        sc.dense.resize(n * clen, 0.0);
+        if root.depth() == 1 {
+            for (i, leaf) in root.space(0).iter(0) {
+                let i = i as usize;
+                root.add_leaf(leaf, scale, &mut sc.dense[i * clen..(i + 1) * clen]);
             }
-            (&self.meshes[0], d)
         } else {
-            let mut p = [PathWeight {
-                index: 0,
-                weight: 0.0,
-            }; 64];
-            let n = outer
-                .and_then(|w| self.meshes[0].path_weights(w, &mut p))
+            let count = outer
+                .and_then(|w| self.meshes[0].path_weights(w, &mut sc.paths))
                 .unwrap_or(0);
-            let mut d = vec![vec![0.0; clen]; self.meshes[1].len()];
-            for pw in &p[..n] {
+            for pw in &sc.paths[..count] {
                 if let Some(o) = root.space(0).find(0, pw.index) {
                     for (i, leaf) in root.space(1).iter(o) {
-                        root.add_leaf(leaf, scale * pw.weight, &mut d[i as usize]);
+                        let i = i as usize;
+                        root.add_leaf(
+                            leaf,
+                            scale * pw.weight,
+                            &mut sc.dense[i * clen..(i + 1) * clen],
+                        );
                     }
                 }
             }
-            (&self.meshes[1], d)
-        };
-        let leaves = mesh.synthesize(&dense);
-        let mut out = vec![0.0; leaves.len() * m];
-        out.par_chunks_exact_mut(m).zip(&leaves).for_each(|(o, c)| {
-            match &self.plan {
-                Some(plan) => o.copy_from_slice(&plan.synthesize(c)),
-                None => o[0] = c[0],
+        }
+        sc.rows.resize(n * clen, 0.0);
+        sc.tmp.resize(n * clen, 0.0);
+        mesh.synthesize_rows(&sc.dense, clen, &mut sc.rows, &mut sc.tmp);
+        match &self.plan {
+            Some(plan) => {
+                sc.dwt.resize(plan.scratch_len(), 0.0);
+                for (o, c) in out.chunks_exact_mut(m).zip(sc.rows.chunks_exact(clen)) {
+                    plan.synthesize_with_scratch(c, o, &mut sc.dwt);
+                }
             }
-            o.iter_mut().for_each(|v| *v = v.max(0.0));
-        });
-        out
+            None => out.copy_from_slice(&sc.rows),
+        }
+        out.iter_mut().for_each(|v| *v = v.max(0.0));
+    }
+}
+
+/// Reusable buffers of [`Compressed::slice_into`].
+#[derive(Clone, Debug)]
+struct SliceScratch {
+    paths: [PathWeight; 64],
+    dense: Vec<f64>,
+    rows: Vec<f64>,
+    tmp: Vec<f64>,
+    dwt: Vec<f64>,
+}
+
+impl Default for SliceScratch {
+    fn default() -> Self {
+        SliceScratch {
+            paths: [PathWeight {
+                index: 0,
+                weight: 0.0,
+            }; 64],
+            dense: Vec::new(),
+            rows: Vec::new(),
+            tmp: Vec::new(),
+            dwt: Vec::new(),
+        }
     }
 }
 
@@ -385,9 +430,26 @@ pub fn compress_table<S: Compressible + Samples>(
             )
         }
     };
+    let mut c = unfinished(table, root, kept, bytes, settings, plan);
+    finish(table, &mut c);
+    c.stats.analysis_secs = t0.elapsed().as_secs_f64();
+    c
+}
+
+/// A compressed quantity from its evaluation form, with the counts filled in and the exact
+/// statistics still to be computed by [`finish`].
+fn unfinished<S: Compressible + Samples>(
+    table: &Tabulated<S>,
+    root: FlatTree,
+    kept: usize,
+    bytes: usize,
+    settings: &Settings,
+    plan: Option<Arc<Plan>>,
+) -> Compressed<S> {
     let values = table.leaves.first().map_or(1, |v| v.samples().len());
     let initial = table.leaves.len() * values;
-    let mut c = Compressed {
+    let ratio = initial as f64 / kept.max(1) as f64;
+    Compressed {
         kind: table.kind,
         meshes: table.meshes.clone(),
         plan,
@@ -398,32 +460,126 @@ pub fn compress_table<S: Compressible + Samples>(
             initial,
             kept,
             bytes,
-            ratio: initial as f64 / kept.max(1) as f64,
+            ratio,
+            rate_percent: 100.0 * (1.0 - 1.0 / ratio),
             ..Stats::default()
         },
         value: std::marker::PhantomData,
+    }
+}
+
+/// The exact pass over the final result, done once: every leaf is reconstructed (with the
+/// clamp at zero), a BRDF's albedo scale is set (module doc), and e(L1) and e(L2) against the
+/// table are computed. Parallel over the outer leaves, one inner slice at a time (nothing of
+/// the table's size is allocated); a second pass recomputes the errors only when the albedo
+/// scale is below 1.
+fn finish<S: Compressible + Samples>(table: &Tabulated<S>, c: &mut Compressed<S>) {
+    let m = c.value_len();
+    let n_inner = table.meshes.last().map_or(0, |mesh| mesh.len());
+    let outer_dirs: Vec<Option<DVec3>> = if table.meshes.len() == 1 {
+        vec![None]
+    } else {
+        table.meshes[0]
+            .leaf_triangles()
+            .iter()
+            .map(|t| Some(t.centroid()))
+            .collect()
     };
-    c.stats.rate_percent = 100.0 * (1.0 - 1.0 / c.stats.ratio);
-    let recon = reconstruct_all(&c);
-    if table.kind == QuantityKind::Brdf {
+    let brdf = table.kind == QuantityKind::Brdf;
+    let pass = |c: &Compressed<S>, scale: f64| -> (f64, ErrorSums) {
+        outer_dirs
+            .par_iter()
+            .enumerate()
+            .map_init(
+                || (SliceScratch::default(), vec![0.0; n_inner * m]),
+                |(sc, vals), (i, dir)| {
+                    c.slice_into(*dir, 1.0, sc, vals);
+                    let mut albedo = 0.0f64;
+                    if brdf {
+                        let psa = &table.meshes[1].projected;
+                        for k in 0..m {
+                            let a: f64 = (0..n_inner).map(|o| vals[o * m + k] * psa[o]).sum();
+                            albedo = albedo.max(a);
+                        }
+                    }
+                    let mut sums = ErrorSums::default();
+                    for o in 0..n_inner {
+                        let leaf = i * n_inner + o;
+                        let w = table.weight(leaf);
+                        for (k, &v) in table.leaves[leaf].samples().iter().enumerate() {
+                            sums.add(v, scale * vals[o * m + k], w);
+                        }
+                    }
+                    (albedo, sums)
+                },
+            )
+            .reduce(
+                || (0.0, ErrorSums::default()),
+                |(a, mut s), (b, t)| {
+                    s.merge(&t);
+                    (a.max(b), s)
+                },
+            )
+    };
+    let (a_out, mut sums) = pass(c, 1.0);
+    c.scale = 1.0;
+    if brdf {
         let a_in = max_albedo(table, |i| table.leaves[i].samples().to_vec());
-        let a_out = max_albedo(table, |i| recon[i * values..(i + 1) * values].to_vec());
         if a_out > a_in && a_out > 0.0 {
             c.scale = a_in / a_out;
-        }
-    }
-    let mut sums = ErrorSums::default();
-    for (i, leaf) in table.leaves.iter().enumerate() {
-        let w = table.weight(i);
-        for (k, &v) in leaf.samples().iter().enumerate() {
-            sums.add(v, c.scale * recon[i * values + k], w);
+            sums = pass(c, c.scale).1;
         }
     }
     let e = sums.finish();
     c.stats.e_l1_percent = e.e_l1_percent;
     c.stats.e_l2_percent = e.e_l2_percent;
+}
+
+/// The threshold index of a transformed table for `settings`' adaptivity and mode (see
+/// [`ThresholdIndex`]): built once, it serves every later threshold, ratio or error target.
+#[must_use]
+pub fn index_for<S: Compressible + Indexable>(
+    transformed: &Transformed<S>,
+    settings: &Settings,
+    plan: Option<Arc<Plan>>,
+) -> ThresholdIndex {
+    match transformed {
+        Transformed::One(q) => ThresholdIndex::for_mode(q, settings.adaptive, settings.mode, plan),
+        Transformed::Two(q) => ThresholdIndex::for_mode(q, settings.adaptive, settings.mode, plan),
+    }
+}
+
+/// A quick re-threshold: the compression at `settings`' thresholds from a kept index (built
+/// by [`index_for`] with the same adaptivity and mode), with kept, ratio, bytes and e(L2)
+/// before the clamp ([`Stats::e_l2_coeff_percent`]) but without the exact pass: no albedo
+/// scale yet and no e(L1) / exact e(L2) (left at zero; [`finish_exact`] fills them in).
+///
+/// # Panics
+/// If `settings.eps` does not have one threshold per space.
+#[must_use]
+pub fn rethreshold<S: Compressible + Samples>(
+    table: &Tabulated<S>,
+    index: &ThresholdIndex,
+    settings: &Settings,
+    plan: Option<Arc<Plan>>,
+) -> Compressed<S> {
+    let t0 = Instant::now();
+    let eps = effective_eps(&settings.eps, settings.mode);
+    let sel = index.select(&eps);
+    let mut c = unfinished(table, sel.root, sel.kept, sel.bytes, settings, plan);
+    c.stats.e_l2_coeff_percent = Some(sel.e_l2_percent);
+    c.stats.e_l2_coeff_exact = sel.exact;
     c.stats.analysis_secs = t0.elapsed().as_secs_f64();
     c
+}
+
+/// The exact pass of a [`rethreshold`] result: the albedo scale and e(L1), e(L2) against the
+/// table, after the clamp at zero.
+pub fn finish_exact<S: Compressible + Samples>(table: &Tabulated<S>, c: &mut Compressed<S>) {
+    let t0 = Instant::now();
+    c.scale = 1.0;
+    finish(table, c);
+    c.stats.analysis_secs += t0.elapsed().as_secs_f64();
 }
 
 /// The largest directional albedo Σ_o max(0, f)·projected solid angle over outer leaves and
@@ -460,11 +616,17 @@ pub fn max_albedo<S: Compressible>(
 pub fn reconstruct_all<S: Compressible>(c: &Compressed<S>) -> Vec<f64> {
     match c.meshes.len() {
         1 => c.slice_scaled(None, 1.0),
-        _ => c.meshes[0]
-            .leaf_triangles()
-            .par_iter()
-            .flat_map_iter(|t| c.slice_scaled(Some(t.centroid()), 1.0))
-            .collect(),
+        _ => {
+            let per = c.meshes[1].len() * c.value_len();
+            let mut out = vec![0.0; c.meshes[0].len() * per];
+            let tris = c.meshes[0].leaf_triangles();
+            out.par_chunks_mut(per)
+                .zip(&tris)
+                .for_each_init(SliceScratch::default, |sc, (o, t)| {
+                    c.slice_into(Some(t.centroid()), 1.0, sc, o)
+                });
+            out
+        }
     }
 }
 
@@ -486,26 +648,11 @@ pub fn transform<S: Compressible>(t: &Tabulated<S>) -> Transformed<S> {
     }
 }
 
-/// Compresses with every threshold of `base` multiplied by `scale`.
-fn compress_scaled<S: Compressible + Samples>(
-    table: &Tabulated<S>,
-    transformed: &Transformed<S>,
-    base: &Settings,
-    plan: Option<Arc<Plan>>,
-    scale: f64,
-) -> Compressed<S> {
-    let mut st = base.clone();
-    st.eps = base.eps.iter().map(|e| e * scale).collect();
-    compress_table(table, transformed, &st, plan)
-}
-
 /// Finds the scale s of `base.eps` whose compression meets `target_ratio` (initial / kept)
-/// within 1 % when the coefficient counts allow it. Every innermost coefficient has a
-/// critical scale (the largest s at which it is still kept), so one pass builds their
-/// histogram, the scale for the target count is read off it, and one compression at that
-/// scale follows (a short bisection refines it in the rare case the histogram bin was too
-/// coarse).
-pub fn compress_to_ratio<S: Compressible + Samples>(
+/// within 1 % when the coefficient counts allow it, from the threshold index (a bisection on
+/// the kept count, which the index gives without reconstructing anything), then runs the
+/// exact pass once.
+pub fn compress_to_ratio<S: Compressible + Samples + Indexable>(
     table: &Tabulated<S>,
     transformed: &Transformed<S>,
     base: &Settings,
@@ -513,56 +660,63 @@ pub fn compress_to_ratio<S: Compressible + Samples>(
     target_ratio: f64,
 ) -> Compressed<S> {
     let t0 = Instant::now();
-    let with_scale = |s: f64| compress_scaled(table, transformed, base, plan.clone(), s);
+    let index = index_for(transformed, base, plan.clone());
+    let mut c = ratio_from_index(table, &index, base, plan, target_ratio);
+    finish_exact(table, &mut c);
+    c.stats.analysis_secs = t0.elapsed().as_secs_f64();
+    c
+}
+
+/// The [`rethreshold`] result nearest to `target_ratio` along `base.eps` scaled (no exact
+/// pass).
+#[must_use]
+pub fn ratio_from_index<S: Compressible + Samples>(
+    table: &Tabulated<S>,
+    index: &ThresholdIndex,
+    base: &Settings,
+    plan: Option<Arc<Plan>>,
+    target_ratio: f64,
+) -> Compressed<S> {
     let values = table.leaves.first().map_or(1, |v| v.samples().len());
     let initial = table.leaves.len() * values;
     let target = ((initial as f64 / target_ratio).round() as usize).max(1);
-    let hist = match transformed {
-        Transformed::One(q) => {
-            critical_histogram(q, &base.eps, base.adaptive, base.mode, plan.clone())
-        }
-        Transformed::Two(q) => {
-            critical_histogram(q, &base.eps, base.adaptive, base.mode, plan.clone())
-        }
-    };
-    if hist.count() <= target {
+    let eff = effective_eps(&base.eps, base.mode);
+    let scale = if index.scalars() <= target {
         // Every non-zero coefficient is needed for the target: the lossless compression is
         // the closest reachable ratio (higher than the target).
-        let mut best = with_scale(ScaleHistogram::edge(0));
-        best.stats.analysis_secs = t0.elapsed().as_secs_f64();
-        return best;
-    }
-    let (scale, _) = hist.scale_for_count(target);
-    let mut best = with_scale(scale);
-    let within = |c: &Compressed<S>| (c.stats.ratio - target_ratio).abs() <= 0.01 * target_ratio;
-    if !within(&best) {
-        // Refine by bisection on log s around the histogram's answer.
-        let (mut lo, mut hi) = ((scale / 1.01).ln(), (scale * 1.01).ln());
-        for _ in 0..20 {
-            let mid = 0.5 * (lo + hi);
-            let c = with_scale(mid.exp());
-            if (c.stats.ratio / target_ratio).ln().abs()
-                < (best.stats.ratio / target_ratio).ln().abs()
-            {
-                best = c.clone();
-            }
-            if within(&best) {
-                break;
-            }
-            if c.stats.ratio < target_ratio {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-    }
-    best.stats.analysis_secs = t0.elapsed().as_secs_f64();
-    best
+        0.0
+    } else {
+        index.scale_for_count(&eff, target)
+    };
+    let mut st = base.clone();
+    st.eps = base.eps.iter().map(|e| e * scale).collect();
+    rethreshold(table, index, &st, plan)
 }
 
-/// Finds the largest threshold scale whose e(L2) stays within `target_percent` (bisection on
-/// log s); returns that compression.
-pub fn compress_to_error<S: Compressible + Samples>(
+/// The [`rethreshold`] result with the largest scale of `base.eps` whose e(L2) before the
+/// clamp is within `target_percent` (exact for an orthonormal composite basis, an estimate
+/// otherwise; no exact pass).
+#[must_use]
+pub fn error_from_index<S: Compressible + Samples>(
+    table: &Tabulated<S>,
+    index: &ThresholdIndex,
+    base: &Settings,
+    plan: Option<Arc<Plan>>,
+    target_percent: f64,
+) -> Compressed<S> {
+    let eff = effective_eps(&base.eps, base.mode);
+    let scale = index.scale_for_error(&eff, target_percent);
+    let mut st = base.clone();
+    st.eps = base.eps.iter().map(|e| e * scale).collect();
+    rethreshold(table, index, &st, plan)
+}
+
+/// Finds the largest threshold scale whose e(L2) stays within `target_percent`: the search
+/// runs on the threshold index (module [`crate::wavelet::index`]); the exact pass follows
+/// once. Where the exact e(L2) after the clamp and the albedo scale still exceeds the target
+/// (the estimate of a non-orthonormal basis, or the scale), the scale shrinks by steps of
+/// 0.7, each checked exactly, at most 8 times.
+pub fn compress_to_error<S: Compressible + Samples + Indexable>(
     table: &Tabulated<S>,
     transformed: &Transformed<S>,
     base: &Settings,
@@ -570,23 +724,20 @@ pub fn compress_to_error<S: Compressible + Samples>(
     target_percent: f64,
 ) -> Compressed<S> {
     let t0 = Instant::now();
-    let with_scale = |s: f64| compress_scaled(table, transformed, base, plan.clone(), s);
-    let (mut lo, mut hi) = (1e-9f64.ln(), 10f64.ln());
-    let mut best = with_scale(lo.exp());
-    for _ in 0..30 {
-        let mid = 0.5 * (lo + hi);
-        let c = with_scale(mid.exp());
+    let index = index_for(transformed, base, plan.clone());
+    let mut c = error_from_index(table, &index, base, plan.clone(), target_percent);
+    finish_exact(table, &mut c);
+    for _ in 0..8 {
         if c.stats.e_l2_percent <= target_percent {
-            if c.stats.kept <= best.stats.kept {
-                best = c;
-            }
-            lo = mid;
-        } else {
-            hi = mid;
+            break;
         }
+        let mut st = c.settings.clone();
+        st.eps.iter_mut().for_each(|e| *e *= 0.7);
+        c = rethreshold(table, &index, &st, plan.clone());
+        finish_exact(table, &mut c);
     }
-    best.stats.analysis_secs = t0.elapsed().as_secs_f64();
-    best
+    c.stats.analysis_secs = t0.elapsed().as_secs_f64();
+    c
 }
 
 #[cfg(test)]

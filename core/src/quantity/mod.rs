@@ -1,6 +1,7 @@
 //! The radiometric quantities in wavelet form: spectra, and directional quantities (EDFs,
 //! reflectances, BRDFs, phase functions) built on the generic transform.
 
+pub mod dense;
 pub mod directional;
 pub mod edf;
 pub mod pipeline;

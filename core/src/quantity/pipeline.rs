@@ -113,7 +113,7 @@ pub fn named_spectral_plan(
 }
 
 /// Runs a compression of an already transformed table to a target.
-pub fn compress_to<S: Compressible + Samples>(
+pub fn compress_to<S: Compressible + Samples + crate::wavelet::index::Indexable>(
     table: &Tabulated<S>,
     transformed: &Transformed<S>,
     settings: &Settings,
@@ -168,6 +168,72 @@ pub struct BuiltBrdf {
     pub tabulate_secs: f64,
     /// Seconds of the generic transform.
     pub transform_secs: f64,
+    /// The source's own evaluation f(ωi, ωo) on the grid (the measured file's or the
+    /// analytic model's), for errors against the source rather than the table.
+    pub source: Option<BrdfSource>,
+}
+
+/// A BRDF source evaluated pointwise: f(ωi, ωo) as a spectrum on the table's grid.
+pub type BrdfSource = Arc<dyn Fn(DVec3, DVec3) -> Vec<f64> + Send + Sync>;
+
+/// Errors of the table and of the compressed form against the source itself, at seeded
+/// uniformly random direction pairs (Monte Carlo estimates of the solid-angle weighted
+/// e(L1) and e(L2)): what tabulation loses, and what tabulation plus compression lose.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SourceErrors {
+    /// Direction pairs drawn.
+    pub samples: usize,
+    /// The level-L table (dense lookup of the leaf pair) against the source.
+    pub table: RelativeErrors,
+    /// The compressed form against the source.
+    pub compressed: RelativeErrors,
+}
+
+/// [`SourceErrors`] of `table` and `c` against `source` over `samples` seeded direction pairs
+/// (uniform on each hemisphere), in parallel.
+#[must_use]
+pub fn errors_against_source(
+    table: &Tabulated<Vec<f64>>,
+    c: &Compressed<Vec<f64>>,
+    source: &BrdfSource,
+    samples: usize,
+    seed: u64,
+) -> SourceErrors {
+    use crate::wavelet::compress::ErrorSums;
+    use rayon::prelude::*;
+    let dense = super::dense::DenseTable::from_table(table);
+    let dirs = super::dense::random_dirs(&table.meshes, samples, seed);
+    let m = c.value_len();
+    let (t, k) = dirs
+        .par_chunks(1024)
+        .map(|chunk| {
+            let mut sc = c.scratch();
+            let (mut a, mut b) = (vec![0.0; m], vec![0.0; m]);
+            let (mut st, mut sk) = (ErrorSums::default(), ErrorSums::default());
+            for d in chunk {
+                let f = source(d[0], d[1]);
+                dense.eval(d, &mut a);
+                c.eval_with_scratch(d, &mut b, &mut sc);
+                for i in 0..m {
+                    st.add(f[i], a[i], 1.0);
+                    sk.add(f[i], b[i], 1.0);
+                }
+            }
+            (st, sk)
+        })
+        .reduce(
+            || (ErrorSums::default(), ErrorSums::default()),
+            |(mut a, mut b), (c, d)| {
+                a.merge(&c);
+                b.merge(&d);
+                (a, b)
+            },
+        );
+    SourceErrors {
+        samples,
+        table: t.finish(),
+        compressed: k.finish(),
+    }
 }
 
 /// Builds an analytic spectral BRDF (see [`AnalyticBrdf::parse`]) at the given levels, with
@@ -186,13 +252,19 @@ pub fn build_analytic_brdf(
     let model = AnalyticBrdf::parse(spec, grid)?;
     let t0 = Instant::now();
     let table = brdf_from_analytic(&model, level_in, level_out, Quadrature::default());
-    finish_brdf(
+    let mut b = finish_brdf(
         model.name(),
         table,
         t0.elapsed().as_secs_f64(),
         basis_name,
         mode,
-    )
+    )?;
+    b.source = Some(Arc::new(move |wi, wo| {
+        let mut out = vec![0.0; grid.len];
+        model.eval(wi, wo, &mut out);
+        out
+    }));
+    Ok(b)
 }
 
 /// Transforms a tabulated BRDF and picks its spectral plan.
@@ -221,6 +293,7 @@ pub fn finish_brdf(
         plan,
         tabulate_secs,
         transform_secs: t1.elapsed().as_secs_f64(),
+        source: None,
     })
 }
 
@@ -260,36 +333,22 @@ pub fn build_measured_brdf(
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let t0 = Instant::now();
-    let table = match ext.as_str() {
+    let to_spectrum = Arc::new(to_spectrum);
+    let source: BrdfSource = match ext.as_str() {
         "bsdf" => {
             let b = crate::io::rgl::RglBsdf::read(path, &Limits::default())
                 .map_err(|e| PipelineError::Other(e.to_string()))?;
-            super::sources::brdf_from_fn(
-                |wi, wo| to_spectrum(b.eval_rgb(wi, wo)),
-                level_in,
-                level_out,
-                Quadrature::default(),
-            )
+            Arc::new(move |wi, wo| to_spectrum(b.eval_rgb(wi, wo)))
         }
         "binary" | "merl" => {
             let b = crate::io::merl::MerlBrdf::read(path, &Limits::default())
                 .map_err(|e| PipelineError::Other(e.to_string()))?;
-            super::sources::brdf_from_fn(
-                |wi, wo| to_spectrum(b.eval_rgb(wi, wo)),
-                level_in,
-                level_out,
-                Quadrature::default(),
-            )
+            Arc::new(move |wi, wo| to_spectrum(b.eval_rgb(wi, wo)))
         }
         "csv" => {
             let t = crate::io::brdf_csv::BrdfTable::read(path, &Limits::default())
                 .map_err(|e| PipelineError::Other(e.to_string()))?;
-            super::sources::brdf_from_fn(
-                |wi, wo| t.eval_on(wi, wo, grid),
-                level_in,
-                level_out,
-                Quadrature::default(),
-            )
+            Arc::new(move |wi, wo| t.eval_on(wi, wo, grid))
         }
         _ => {
             return Err(PipelineError::Other(format!(
@@ -298,7 +357,16 @@ pub fn build_measured_brdf(
             )));
         }
     };
-    finish_brdf(name, table, t0.elapsed().as_secs_f64(), basis_name, mode)
+    let f = source.clone();
+    let table = super::sources::brdf_from_fn(
+        move |wi, wo| f(wi, wo),
+        level_in,
+        level_out,
+        Quadrature::default(),
+    );
+    let mut b = finish_brdf(name, table, t0.elapsed().as_secs_f64(), basis_name, mode)?;
+    b.source = Some(source);
+    Ok(b)
 }
 
 /// Builds a BRDF from a file path (measured) or an analytic specification.

@@ -71,6 +71,18 @@ pub enum LoadError {
     /// Not a shipped illuminant.
     #[error("unknown CIE illuminant '{0}' (shipped: A, B, C, D50, D55, D65, D75, E, F1-F12)")]
     UnknownIlluminant(String),
+    /// A non-uniform spectrum whose range cannot be resampled at 1 nm.
+    #[error("{name}: cannot resample {lo} … {hi} nm at 1 nm for colorimetry: {why}")]
+    Range {
+        /// The spectrum's display name.
+        name: String,
+        /// First wavelength, nm.
+        lo: f64,
+        /// Last wavelength, nm.
+        hi: f64,
+        /// Why (e.g. more than 10⁷ samples).
+        why: String,
+    },
 }
 
 /// Resolves a spectrum specification to its samples as tabulated: `PATH` (first value column),
@@ -159,7 +171,12 @@ pub fn load_native_spectrum(spec: &str, limits: &Limits) -> Result<(String, Spec
     }
     let w = &t.wavelengths_nm;
     let (lo, hi) = (w[0].ceil(), w[w.len() - 1].floor().max(w[0].ceil()));
-    let grid = WavelengthGrid::from_range(lo, hi, 1.0).expect("a range of whole nanometres");
+    let grid = WavelengthGrid::from_range(lo, hi, 1.0).map_err(|e| LoadError::Range {
+        name: name.clone(),
+        lo,
+        hi,
+        why: e.to_string(),
+    })?;
     Ok((
         name,
         t.resample(grid, Interpolation::Linear, Extrapolation::Constant),
@@ -379,6 +396,18 @@ mod tests {
         let signed: Vec<f64> = s.values.iter().map(|x| x - 0.5).collect();
         let c = crate::wavelet::compress(&plan, &signed, Target::Keep(6));
         assert_eq!(valid_reconstruction(&c, &signed), c.reconstruct());
+    }
+
+    #[test]
+    fn a_huge_non_uniform_range_is_an_error_not_a_panic() {
+        let dir = std::env::temp_dir().join(format!("waverad-native-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("wide.csv");
+        std::fs::write(&p, "wavelength_nm,value\n300,1\n301.5,1\n20000000,1\n").unwrap();
+        let e = load_native_spectrum(p.to_str().unwrap(), &Limits::default()).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("10^7") && msg.contains("wide"), "{msg}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

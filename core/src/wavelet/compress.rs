@@ -73,6 +73,14 @@ impl ErrorSums {
         self.d2 += w * orig * orig;
     }
 
+    /// Adds the sums of another set of samples.
+    pub fn merge(&mut self, o: &ErrorSums) {
+        self.n1 += o.n1;
+        self.d1 += o.d1;
+        self.n2 += o.n2;
+        self.d2 += o.d2;
+    }
+
     /// The errors of the samples added (0 when nothing differs, infinity when only the
     /// reconstruction is non-zero).
     #[must_use]

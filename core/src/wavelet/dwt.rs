@@ -373,6 +373,8 @@ pub struct Plan {
     layout: Layout,
     atom_norms: OnceLock<Vec<f64>>,
     atoms: OnceLock<Vec<f64>>,
+    /// [`Plan::atoms`] transposed, computed on first use.
+    atoms_by_sample: OnceLock<Vec<f64>>,
 }
 
 /// Why a plan cannot be made.
@@ -460,6 +462,7 @@ impl Plan {
             },
             atom_norms: OnceLock::new(),
             atoms: OnceLock::new(),
+            atoms_by_sample: OnceLock::new(),
         })
     }
 
@@ -637,6 +640,23 @@ impl Plan {
                     norm(&out)
                 })
                 .collect()
+        })
+    }
+
+    /// The synthesis atoms by sample: row k (coefficient-count values) holds sample k of every
+    /// atom, so that sample k of a synthesis is the dot product of row k with the coefficients
+    /// (what an evaluation at a few wavelengths reads). Computed once per plan.
+    pub fn atoms_by_sample(&self) -> &[f64] {
+        self.atoms_by_sample.get_or_init(|| {
+            let (m, n) = (self.coeff_len(), self.len());
+            let atoms = self.atoms();
+            let mut t = vec![0.0; m * n];
+            for i in 0..m {
+                for k in 0..n {
+                    t[k * m + i] = atoms[i * n + k];
+                }
+            }
+            t
         })
     }
 

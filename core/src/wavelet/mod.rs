@@ -3,6 +3,7 @@
 pub mod basis;
 pub mod compress;
 pub mod dwt;
+pub mod index;
 pub mod nested;
 pub mod octa;
 pub mod space;

@@ -804,7 +804,9 @@ pub fn critical_histogram<Q: Compressible>(
     h
 }
 
-fn effective_eps(eps: &[f64], mode: ThresholdMode) -> Vec<f64> {
+/// The thresholds a mode applies: as given (generic), or only the innermost (global).
+#[must_use]
+pub fn effective_eps(eps: &[f64], mode: ThresholdMode) -> Vec<f64> {
     match mode {
         ThresholdMode::Generic => eps.to_vec(),
         ThresholdMode::Global => {

@@ -291,6 +291,57 @@ impl SphereMesh {
         cur
     }
 
+    /// Synthesis of `width` values per coefficient stored flat (`coeffs[i·width..]` is
+    /// coefficient i, in the layout of the module doc): the same sums as
+    /// [`SphereMesh::synthesize`] on `Vec<f64>` coefficients, without an allocation per
+    /// coefficient. `out` receives the finest-level values (`out[t·width..]` for triangle t);
+    /// `tmp` is scratch of the same length.
+    ///
+    /// # Panics
+    /// If a slice is not `len() · width` long.
+    pub fn synthesize_rows(&self, coeffs: &[f64], width: usize, out: &mut [f64], tmp: &mut [f64]) {
+        let n = self.len() * width;
+        assert!(
+            coeffs.len() == n && out.len() == n && tmp.len() == n,
+            "flat lengths"
+        );
+        let b = self.domain.base_count();
+        // After `level` swaps the values must lie in `out`.
+        let (mut cur, mut next): (&mut [f64], &mut [f64]) = if self.level % 2 == 0 {
+            (out, tmp)
+        } else {
+            (tmp, out)
+        };
+        cur[..b * width].copy_from_slice(&coeffs[..b * width]);
+        for l in 0..self.level {
+            for (p, u) in self.u[l].iter().enumerate() {
+                let base = 4 * p * width;
+                next[base..base + width].copy_from_slice(&cur[p * width..(p + 1) * width]);
+                for j in 0..3 {
+                    let c = self.wavelet_index(l, p, j) * width;
+                    let dst = base + (j + 1) * width;
+                    next[dst..dst + width].copy_from_slice(&coeffs[c..c + width]);
+                }
+                let (v, k) = householder(u);
+                let rows = &mut next[base..base + 4 * width];
+                let (r0, rest) = rows.split_at_mut(width);
+                let (r1, rest) = rest.split_at_mut(width);
+                let (r2, r3) = rest.split_at_mut(width);
+                for i in 0..width {
+                    let t = v[0] * r0[i] + v[1] * r1[i] + v[2] * r2[i] + v[3] * r3[i];
+                    r0[i] -= k * v[0] * t;
+                    r1[i] -= k * v[1] * t;
+                    r2[i] -= k * v[2] * t;
+                    r3[i] -= k * v[3] * t;
+                }
+            }
+            std::mem::swap(&mut cur, &mut next);
+        }
+        for (row, s) in cur.chunks_exact_mut(width).zip(&self.leaf_inv_sqrt_area) {
+            row.iter_mut().for_each(|x| *x *= s);
+        }
+    }
+
     /// The triangle containing `d` at `level` ≤ the mesh level, by the precomputed edge planes
     /// (3 dot products a level; the same decisions as [`super::octa::locate`]).
     #[must_use]
@@ -409,6 +460,25 @@ mod tests {
                 let ec: f64 = c.iter().map(|v| v * v).sum();
                 assert!((ef - ec).abs() < 1e-12 * ef.max(1.0));
             }
+        }
+    }
+
+    #[test]
+    fn flat_row_synthesis_equals_the_generic_one_bitwise() {
+        for (domain, level, width) in [
+            (Domain::Sphere, 0, 3),
+            (Domain::Hemisphere, 3, 5),
+            (Domain::Sphere, 2, 1),
+        ] {
+            let mesh = SphereMesh::new(domain, level);
+            let flat = random_values(mesh.len() * width, 40 + level as u64);
+            let rows: Vec<Vec<f64>> = flat.chunks(width).map(<[f64]>::to_vec).collect();
+            let want: Vec<f64> = mesh.synthesize(&rows).concat();
+            let mut out = vec![f64::NAN; flat.len()];
+            let mut tmp = vec![f64::NAN; flat.len()];
+            mesh.synthesize_rows(&flat, width, &mut out, &mut tmp);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&out), bits(&want), "{domain:?} L{level}");
         }
     }
 

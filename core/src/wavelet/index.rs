@@ -1,0 +1,961 @@
+//! The threshold index: a quantity's full analysis kept sorted, so that any per-space
+//! thresholds (or a ratio or error target) are applied without touching the coefficients they
+//! drop, and without reconstructing anything (DESIGN §3.4, §3.4b).
+//!
+//! **What it holds.** The generic compression keeps an innermost scalar when every coefficient
+//! on its chain (outer directional coefficient, inner directional coefficient, spectral
+//! coefficient) passes its space's threshold. Each test compares a magnitude with ε·s, where ε
+//! is the space's relative threshold and s a scale fixed by the analysis: the quantity's range
+//! D (non-adaptive), or the range d of the enclosing coefficient function (adaptive). So every
+//! entry has a *relative magnitude* m = magnitude / s, and an entry passes iff m ≥ ε. The index
+//! stores the entries of every space grouped by parent (the kept coefficient they belong to),
+//! each group sorted by decreasing m: the kept part of a group is a prefix, found by a binary
+//! search. Innermost values are stored as f32 with a 16-bit index (six bytes a scalar; the
+//! relative magnitude is recomputed from the value, the atom norm and the group's scale).
+//!
+//! **Errors without reconstruction.** Dropping innermost scalar c removes (|c|·‖ψ‖)² of
+//! squared error when the composite basis is orthonormal (spherical Haar and an orthogonal 1D
+//! basis in periodization mode whose atoms are orthonormal), so e(L2) before the clamp at zero
+//! and the albedo scale is √(Σ dropped / Σ all), summed over the kept prefixes only. With a
+//! biorthogonal or expansive spectral basis the same sum is an estimate (cross terms between
+//! atoms are ignored); [`Selection::exact`] says which.
+//!
+//! **Cost.** A selection visits the kept groups only: O(kept nodes · log group size) for the
+//! counts, plus O(kept scalars) for the energy and for building the evaluation form.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use super::dwt::Plan;
+use super::nested::{
+    Compressible, DIRECTIONAL_COEFF_BYTES, FlatTree, SPECTRAL_COEFF_BYTES, ThresholdMode,
+};
+use super::space::{CoeffSpace, SphereCoeffs};
+
+/// Bytes of a kept monochrome directional scalar (its directional item and its value), as
+/// [`Compressible::stored_bytes`] counts it.
+const SCALAR_LEAF_BYTES: usize = DIRECTIONAL_COEFF_BYTES + 4;
+
+/// Context of an index build (opaque outside this module).
+pub struct BuildCtx<'a> {
+    adaptive: bool,
+    /// 1/D, D the range of the whole quantity.
+    root_inv: f64,
+    plan: Option<&'a Plan>,
+    /// Synthesis atom norms of the spectral plan (empty for monochrome).
+    weights: &'a [f64],
+}
+
+/// The entries of one directional space that own children (all spaces but the innermost).
+#[derive(Clone, Debug, Default)]
+struct NodeLevel {
+    /// Relative magnitude m of each entry.
+    m: Vec<f64>,
+    /// Coefficient index in its space.
+    index: Vec<u32>,
+    /// Children of entry e are entries `child[e]..child[e + 1]` of the next level (one more
+    /// element than entries once the index is complete).
+    child: Vec<u32>,
+    /// Inverse threshold scale of the entry's children (1/d adaptive, 1/D otherwise).
+    child_inv: Vec<f64>,
+}
+
+/// The innermost scalars.
+#[derive(Clone, Debug, Default)]
+struct LeafLevel {
+    value: Vec<f32>,
+    /// Low 16 bits of the coefficient index.
+    index: Vec<u16>,
+    /// High 16 bits, only for a directional innermost space of more than 65,536 coefficients.
+    index_hi: Vec<u16>,
+}
+
+impl LeafLevel {
+    #[inline]
+    fn index_of(&self, e: usize) -> u32 {
+        let lo = u32::from(self.index[e]);
+        match self.index_hi.get(e) {
+            Some(&hi) => lo | (u32::from(hi) << 16),
+            None => lo,
+        }
+    }
+}
+
+/// A subtree of an index under construction: node levels (absolute numbering) and leaves
+/// (opaque outside this module).
+#[derive(Debug, Default)]
+pub struct Part {
+    nodes: Vec<NodeLevel>,
+    leaf: LeafLevel,
+    wide: bool,
+}
+
+impl Part {
+    fn new(node_levels: usize, wide: bool) -> Part {
+        Part {
+            nodes: vec![NodeLevel::default(); node_levels],
+            leaf: LeafLevel::default(),
+            wide,
+        }
+    }
+
+    /// Number of entries of level `lvl` (a node level, or the leaves past the last).
+    fn level_len(&self, lvl: usize) -> usize {
+        self.nodes
+            .get(lvl)
+            .map_or(self.leaf.value.len(), |n| n.index.len())
+    }
+
+    fn push_leaf(&mut self, value: f64, index: u32) {
+        self.leaf.value.push(value as f32);
+        self.leaf.index.push(index as u16);
+        if self.wide {
+            self.leaf.index_hi.push((index >> 16) as u16);
+        }
+    }
+
+    /// Appends `o` (a part filled from level `from` on) after this one's entries.
+    fn append(&mut self, o: Part, from: usize) {
+        for lvl in from..self.nodes.len() {
+            let shift = self.level_len(lvl + 1) as u32;
+            let src = &o.nodes[lvl];
+            let dst = &mut self.nodes[lvl];
+            dst.m.extend_from_slice(&src.m);
+            dst.index.extend_from_slice(&src.index);
+            dst.child.extend(src.child.iter().map(|c| c + shift));
+            dst.child_inv.extend_from_slice(&src.child_inv);
+        }
+        self.leaf.value.extend_from_slice(&o.leaf.value);
+        self.leaf.index.extend_from_slice(&o.leaf.index);
+        self.leaf.index_hi.extend_from_slice(&o.leaf.index_hi);
+    }
+}
+
+/// A coefficient space that can be entered into a [`ThresholdIndex`].
+pub trait Indexable: Compressible {
+    /// True for a scalar (an innermost value of a directional space).
+    const SCALAR: bool;
+
+    /// The scalar value (for [`Indexable::SCALAR`] types).
+    fn scalar(&self) -> f64 {
+        0.0
+    }
+
+    /// Appends this value's own coefficients as one group at level `lvl` of `part` (with
+    /// threshold scale 1/`inv`), sorted by decreasing relative magnitude, and their groups
+    /// below.
+    fn push_group(&self, lvl: usize, inv: f64, ctx: &BuildCtx<'_>, part: &mut Part);
+
+    /// Coefficient count of each directional space from this one inward.
+    fn space_lens(&self, out: &mut Vec<usize>);
+}
+
+/// Inverse threshold scale of the children of `c`.
+fn child_inv<C: CoeffSpace>(c: &C, ctx: &BuildCtx<'_>) -> f64 {
+    if ctx.adaptive {
+        1.0 / c.range()
+    } else {
+        ctx.root_inv
+    }
+}
+
+impl Indexable for f64 {
+    const SCALAR: bool = true;
+    fn scalar(&self) -> f64 {
+        *self
+    }
+    fn push_group(&self, _lvl: usize, _inv: f64, _ctx: &BuildCtx<'_>, _part: &mut Part) {}
+    fn space_lens(&self, _out: &mut Vec<usize>) {}
+}
+
+impl Indexable for Vec<f64> {
+    const SCALAR: bool = false;
+    fn push_group(&self, _lvl: usize, inv: f64, ctx: &BuildCtx<'_>, part: &mut Part) {
+        let plan = ctx.plan.expect("a spectral quantity needs a spectral plan");
+        let coeffs = plan.analyze(self);
+        let mut e: Vec<(f64, u16, f64)> = coeffs
+            .iter()
+            .zip(ctx.weights)
+            .enumerate()
+            .filter(|(_, (c, _))| **c != 0.0)
+            .map(|(i, (c, w))| (c.abs() * w * inv, i as u16, *c))
+            .collect();
+        e.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        for (_, i, c) in e {
+            part.push_leaf(c, u32::from(i));
+        }
+    }
+    fn space_lens(&self, _out: &mut Vec<usize>) {}
+}
+
+impl<C: Indexable> Indexable for SphereCoeffs<C> {
+    const SCALAR: bool = false;
+    fn push_group(&self, lvl: usize, inv: f64, ctx: &BuildCtx<'_>, part: &mut Part) {
+        let mut e: Vec<(f64, u32)> = self
+            .coeffs
+            .iter()
+            .enumerate()
+            .filter_map(|(i, c)| {
+                let n = c.norm();
+                (n != 0.0).then_some((n * inv, i as u32))
+            })
+            .collect();
+        e.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        if C::SCALAR {
+            for (_, i) in e {
+                part.push_leaf(self.coeffs[i as usize].scalar(), i);
+            }
+            return;
+        }
+        for (m, i) in e {
+            let c = &self.coeffs[i as usize];
+            let start = part.level_len(lvl + 1) as u32;
+            let node = &mut part.nodes[lvl];
+            node.m.push(m);
+            node.index.push(i);
+            node.child.push(start);
+            node.child_inv.push(child_inv(c, ctx));
+            c.push_group(lvl + 1, node.child_inv[node.child_inv.len() - 1], ctx, part);
+        }
+    }
+    fn space_lens(&self, out: &mut Vec<usize>) {
+        out.push(self.coeffs.len());
+        if let Some(c) = self.coeffs.first() {
+            c.space_lens(out);
+        }
+    }
+}
+
+/// What a selection keeps: the evaluation form and its statistics (before the clamp at zero
+/// and any albedo scale).
+#[derive(Clone, Debug)]
+pub struct Selection {
+    /// The kept coefficients in evaluation form.
+    pub root: FlatTree,
+    /// Kept innermost scalars.
+    pub kept: usize,
+    /// Bytes of the stored sparse form (as [`Compressible::stored_bytes`]).
+    pub bytes: usize,
+    /// e(L2) in percent before the clamp and the albedo scale.
+    pub e_l2_percent: f64,
+    /// True when `e_l2_percent` is exact (orthonormal composite basis), false for an estimate.
+    pub exact: bool,
+}
+
+/// Counts of a selection without its evaluation form.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Tally {
+    /// Kept innermost scalars.
+    pub kept: usize,
+    /// Bytes of the stored sparse form.
+    pub bytes: usize,
+    /// Squared norm of the kept scalars (0 when not asked for).
+    pub kept_energy: f64,
+}
+
+impl std::ops::Add for Tally {
+    type Output = Tally;
+    fn add(self, o: Tally) -> Tally {
+        Tally {
+            kept: self.kept + o.kept,
+            bytes: self.bytes + o.bytes,
+            kept_energy: self.kept_energy + o.kept_energy,
+        }
+    }
+}
+
+/// A quantity's analysis sorted for thresholding (see the module documentation).
+#[derive(Clone, Debug)]
+pub struct ThresholdIndex {
+    nodes: Vec<NodeLevel>,
+    leaf: LeafLevel,
+    /// True when the innermost scalars are spectral coefficients (a group is one spectrum).
+    spectral: bool,
+    adaptive: bool,
+    root_inv: f64,
+    /// Atom norm per spectral index (empty: all 1).
+    weights: Vec<f64>,
+    /// Coefficient count of each directional space, outer first.
+    space_lens: Vec<usize>,
+    total_energy: f64,
+    exact: bool,
+}
+
+/// True when the plan's synthesis atoms are orthonormal to 1e-9 (then dropping a coefficient
+/// costs exactly its square in squared error).
+#[must_use]
+pub fn plan_is_orthonormal(plan: &Plan) -> bool {
+    let (m, n) = (plan.coeff_len(), plan.len());
+    if m != n {
+        return false;
+    }
+    let atoms = plan.atoms();
+    (0..m).all(|i| {
+        (i..m).all(|j| {
+            let d: f64 = (0..n).map(|k| atoms[i * n + k] * atoms[j * n + k]).sum();
+            (d - if i == j { 1.0 } else { 0.0 }).abs() < 1e-9
+        })
+    })
+}
+
+impl ThresholdIndex {
+    /// Builds the index of a transformed quantity `q` (a spherical transform whose
+    /// coefficients are spectra, scalars or spherical transforms of those), for adaptive or
+    /// non-adaptive thresholds, with the spectral plan of its innermost space (None for
+    /// monochrome). Work is parallel over the outermost coefficients.
+    ///
+    /// # Panics
+    /// If a spectral quantity has no plan.
+    #[must_use]
+    pub fn build<C: Indexable>(
+        q: &SphereCoeffs<C>,
+        adaptive: bool,
+        plan: Option<Arc<Plan>>,
+    ) -> ThresholdIndex {
+        let range = q.range();
+        let weights: Vec<f64> = plan
+            .as_ref()
+            .map(|p| p.atom_norms().to_vec())
+            .unwrap_or_default();
+        let ctx = BuildCtx {
+            adaptive,
+            root_inv: 1.0 / range,
+            plan: plan.as_deref(),
+            weights: &weights,
+        };
+        let mut space_lens = Vec::new();
+        q.space_lens(&mut space_lens);
+        let wide = space_lens.last().is_some_and(|&l| l > 1 << 16) && plan.is_none();
+        let spectral = plan.is_some();
+        // Node levels: every directional space but the innermost when monochrome, all of them
+        // when spectral.
+        let node_levels = space_lens.len() - usize::from(!spectral);
+        let mut root = Part::new(node_levels, wide);
+        if node_levels == 0 {
+            q.push_group(0, ctx.root_inv, &ctx, &mut root);
+        } else {
+            // The root group, sorted, then each entry's subtree in parallel.
+            let mut e: Vec<(f64, u32)> = q
+                .coeffs
+                .iter()
+                .enumerate()
+                .filter_map(|(i, c)| {
+                    let n = c.norm();
+                    (n != 0.0).then_some((n * ctx.root_inv, i as u32))
+                })
+                .collect();
+            e.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            let parts: Vec<(f64, Part)> = e
+                .par_iter()
+                .map(|&(_, i)| {
+                    let c = &q.coeffs[i as usize];
+                    let inv = child_inv(c, &ctx);
+                    let mut p = Part::new(node_levels, wide);
+                    c.push_group(1, inv, &ctx, &mut p);
+                    (inv, p)
+                })
+                .collect();
+            let mut totals = vec![0usize; node_levels + 1];
+            for (_, p) in &parts {
+                for (lvl, t) in totals.iter_mut().enumerate() {
+                    *t += p.level_len(lvl);
+                }
+            }
+            for (lvl, n) in root.nodes.iter_mut().enumerate() {
+                let extra = usize::from(lvl == 0) * e.len();
+                n.m.reserve_exact(totals[lvl] + extra);
+                n.index.reserve_exact(totals[lvl] + extra);
+                n.child.reserve_exact(totals[lvl] + extra + 1);
+                n.child_inv.reserve_exact(totals[lvl] + extra);
+            }
+            root.leaf.value.reserve_exact(totals[node_levels]);
+            root.leaf.index.reserve_exact(totals[node_levels]);
+            for ((m, i), (inv, p)) in e.iter().zip(parts) {
+                let start = root.level_len(1) as u32;
+                let n0 = &mut root.nodes[0];
+                n0.m.push(*m);
+                n0.index.push(*i);
+                n0.child.push(start);
+                n0.child_inv.push(inv);
+                root.append(p, 1);
+            }
+        }
+        // Close every node level with its end sentinel.
+        for lvl in 0..node_levels {
+            let end = root.level_len(lvl + 1) as u32;
+            root.nodes[lvl].child.push(end);
+        }
+        let exact = plan.as_deref().is_none_or(plan_is_orthonormal);
+        let mut index = ThresholdIndex {
+            nodes: root.nodes,
+            leaf: root.leaf,
+            spectral,
+            adaptive,
+            root_inv: ctx.root_inv,
+            weights,
+            space_lens,
+            total_energy: 0.0,
+            exact,
+        };
+        index.total_energy = index.walk(&vec![0.0; index.depth()], true).kept_energy;
+        index
+    }
+
+    /// Builds the index for `mode`: the global mode thresholds only the innermost scalars, on
+    /// the non-adaptive scale.
+    #[must_use]
+    pub fn for_mode<C: Indexable>(
+        q: &SphereCoeffs<C>,
+        adaptive: bool,
+        mode: ThresholdMode,
+        plan: Option<Arc<Plan>>,
+    ) -> ThresholdIndex {
+        ThresholdIndex::build(q, adaptive && mode == ThresholdMode::Generic, plan)
+    }
+
+    /// Number of thresholds a selection takes (spaces, outer first).
+    #[must_use]
+    pub fn depth(&self) -> usize {
+        self.nodes.len() + 1
+    }
+
+    /// True when the index was built for adaptive thresholds.
+    #[must_use]
+    pub fn adaptive(&self) -> bool {
+        self.adaptive
+    }
+
+    /// Number of non-zero innermost scalars (kept at zero thresholds).
+    #[must_use]
+    pub fn scalars(&self) -> usize {
+        self.leaf.value.len()
+    }
+
+    /// Bytes the index holds.
+    #[must_use]
+    pub fn memory_bytes(&self) -> usize {
+        let nodes: usize = self
+            .nodes
+            .iter()
+            .map(|n| n.m.len() * 8 + n.index.len() * 4 + n.child.len() * 4 + n.child_inv.len() * 8)
+            .sum();
+        nodes + self.leaf.value.len() * 4 + (self.leaf.index.len() + self.leaf.index_hi.len()) * 2
+    }
+
+    /// Relative magnitude of leaf `e` in a group of inverse scale `inv`.
+    #[inline]
+    fn leaf_m(&self, e: usize, inv: f64) -> f64 {
+        let w = if self.spectral {
+            self.weights
+                .get(self.leaf.index[e] as usize)
+                .copied()
+                .unwrap_or(1.0)
+        } else {
+            1.0
+        };
+        f64::from(self.leaf.value[e]).abs() * w * inv
+    }
+
+    /// Squared contribution of leaf `e`.
+    #[inline]
+    fn leaf_energy(&self, e: usize) -> f64 {
+        let w = if self.spectral {
+            self.weights
+                .get(self.leaf.index[e] as usize)
+                .copied()
+                .unwrap_or(1.0)
+        } else {
+            1.0
+        };
+        let v = f64::from(self.leaf.value[e]) * w;
+        v * v
+    }
+
+    /// Length of the kept prefix of leaf group `a..b` at threshold `eps`.
+    #[inline]
+    fn leaf_prefix(&self, a: usize, b: usize, inv: f64, eps: f64) -> usize {
+        let (mut lo, mut hi) = (a, b);
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            if self.leaf_m(mid, inv) >= eps {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        lo - a
+    }
+
+    /// Length of the kept prefix of node group `a..b` of level `lvl`.
+    #[inline]
+    fn node_prefix(&self, lvl: usize, a: usize, b: usize, eps: f64) -> usize {
+        self.nodes[lvl].m[a..b].partition_point(|&m| m >= eps)
+    }
+
+    fn walk_group(
+        &self,
+        lvl: usize,
+        a: usize,
+        b: usize,
+        inv: f64,
+        eps: &[f64],
+        energy: bool,
+    ) -> Tally {
+        if lvl == self.nodes.len() {
+            let k = self.leaf_prefix(a, b, inv, eps[lvl]);
+            let kept_energy = if energy {
+                (a..a + k).map(|e| self.leaf_energy(e)).sum()
+            } else {
+                0.0
+            };
+            let bytes = k * if self.spectral {
+                SPECTRAL_COEFF_BYTES
+            } else {
+                SCALAR_LEAF_BYTES
+            };
+            return Tally {
+                kept: k,
+                bytes,
+                kept_energy,
+            };
+        }
+        let n = &self.nodes[lvl];
+        let k = self.node_prefix(lvl, a, b, eps[lvl]);
+        let mut t = Tally::default();
+        for e in a..a + k {
+            let sub = self.walk_group(
+                lvl + 1,
+                n.child[e] as usize,
+                n.child[e + 1] as usize,
+                n.child_inv[e],
+                eps,
+                energy,
+            );
+            if sub.kept > 0 {
+                t = t + sub;
+                t.bytes += DIRECTIONAL_COEFF_BYTES;
+            }
+        }
+        t
+    }
+
+    /// Counts what thresholds `eps` (relative, one per space, outer first) keep; with
+    /// `energy` also the kept squared norm (O(kept scalars) more). Parallel over the
+    /// outermost group.
+    ///
+    /// # Panics
+    /// If `eps` does not have [`ThresholdIndex::depth`] thresholds.
+    #[must_use]
+    pub fn walk(&self, eps: &[f64], energy: bool) -> Tally {
+        assert_eq!(eps.len(), self.depth(), "one threshold per space");
+        if self.nodes.is_empty() {
+            return self.walk_group(0, 0, self.leaf.value.len(), self.root_inv, eps, energy);
+        }
+        let n = &self.nodes[0];
+        let k = self.node_prefix(0, 0, n.index.len(), eps[0]);
+        (0..k)
+            .into_par_iter()
+            .map(|e| {
+                let sub = self.walk_group(
+                    1,
+                    n.child[e] as usize,
+                    n.child[e + 1] as usize,
+                    n.child_inv[e],
+                    eps,
+                    energy,
+                );
+                if sub.kept > 0 {
+                    Tally {
+                        bytes: sub.bytes + DIRECTIONAL_COEFF_BYTES,
+                        ..sub
+                    }
+                } else {
+                    sub
+                }
+            })
+            .reduce(Tally::default, |a, b| a + b)
+    }
+
+    /// e(L2) in percent of a tally (before the clamp and the albedo scale).
+    #[must_use]
+    pub fn e_l2_percent(&self, t: &Tally) -> f64 {
+        if self.total_energy <= 0.0 {
+            return 0.0;
+        }
+        100.0 * ((self.total_energy - t.kept_energy).max(0.0) / self.total_energy).sqrt()
+    }
+
+    /// True when [`ThresholdIndex::e_l2_percent`] is exact (orthonormal composite basis).
+    #[must_use]
+    pub fn exact(&self) -> bool {
+        self.exact
+    }
+
+    /// True when entry `e` of node level `lvl` keeps at least one scalar under `eps`.
+    fn node_nonempty(&self, lvl: usize, e: usize, eps: &[f64]) -> bool {
+        let n = &self.nodes[lvl];
+        let (a, b) = (n.child[e] as usize, n.child[e + 1] as usize);
+        if lvl + 1 == self.nodes.len() {
+            return a < b && self.leaf_m(a, n.child_inv[e]) >= eps[lvl + 1];
+        }
+        let k = self.node_prefix(lvl + 1, a, b, eps[lvl + 1]);
+        (a..a + k).any(|c| self.node_nonempty(lvl + 1, c, eps))
+    }
+
+    /// Emits group `a..b` of level `lvl` as set `set` of directional space `lvl` (or, at the
+    /// leaf level of a spectral quantity, as one leaf) into `flat`, depth first.
+    fn emit(&self, lvl: usize, a: usize, b: usize, inv: f64, eps: &[f64], flat: &mut FlatTree) {
+        if lvl == self.nodes.len() {
+            let k = self.leaf_prefix(a, b, inv, eps[lvl]);
+            let mut kept: Vec<(u32, f64)> = (a..a + k)
+                .map(|e| (self.leaf.index_of(e), f64::from(self.leaf.value[e])))
+                .collect();
+            kept.sort_unstable_by_key(|p| p.0);
+            if self.spectral {
+                flat.push_leaf(kept.into_iter().map(|(i, v)| (i as u16, v)));
+            } else {
+                let set = flat.open_set(lvl);
+                for (i, v) in kept {
+                    flat.mark(lvl, set, i);
+                    flat.push_leaf([(0, v)]);
+                }
+                flat.close_set(lvl, set);
+            }
+            return;
+        }
+        let n = &self.nodes[lvl];
+        let k = self.node_prefix(lvl, a, b, eps[lvl]);
+        let mut kept: Vec<usize> = (a..a + k)
+            .filter(|&e| self.node_nonempty(lvl, e, eps))
+            .collect();
+        kept.sort_unstable_by_key(|&e| n.index[e]);
+        let set = flat.open_set(lvl);
+        for e in kept {
+            flat.mark(lvl, set, n.index[e]);
+            self.emit(
+                lvl + 1,
+                n.child[e] as usize,
+                n.child[e + 1] as usize,
+                n.child_inv[e],
+                eps,
+                flat,
+            );
+        }
+        flat.close_set(lvl, set);
+    }
+
+    /// The compression at relative thresholds `eps` (one per space, outer first): the
+    /// evaluation form, kept scalars, stored bytes and e(L2) before the clamp. Equivalent to
+    /// [`super::nested::compress_quantity`] with the same thresholds and adaptivity (values
+    /// rounded to f32).
+    ///
+    /// # Panics
+    /// If `eps` does not have [`ThresholdIndex::depth`] thresholds.
+    #[must_use]
+    pub fn select(&self, eps: &[f64]) -> Selection {
+        let t = self.walk(eps, true);
+        let mut flat = FlatTree::with_spaces(&self.space_lens);
+        flat.reserve_leaf_values(t.kept);
+        if self.nodes.is_empty() {
+            self.emit(0, 0, self.leaf.value.len(), self.root_inv, eps, &mut flat);
+        } else {
+            self.emit(
+                0,
+                0,
+                self.nodes[0].index.len(),
+                self.root_inv,
+                eps,
+                &mut flat,
+            );
+        }
+        Selection {
+            root: flat,
+            kept: t.kept,
+            bytes: t.bytes,
+            e_l2_percent: self.e_l2_percent(&t),
+            exact: self.exact,
+        }
+    }
+
+    /// The scale s of the thresholds `s·base` whose kept count is nearest to `target` (the
+    /// count falls as s grows): bisection on log s over 10⁻¹² … 10⁶, 60 steps.
+    ///
+    /// # Panics
+    /// If `base` does not have [`ThresholdIndex::depth`] thresholds.
+    #[must_use]
+    pub fn scale_for_count(&self, base: &[f64], target: usize) -> f64 {
+        let at = |s: f64| -> usize {
+            let eps: Vec<f64> = base.iter().map(|b| b * s).collect();
+            self.walk(&eps, false).kept
+        };
+        let (mut lo, mut hi) = (1e-12f64.ln(), 1e6f64.ln());
+        let mut best = (lo.exp(), at(lo.exp()));
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            let k = at(mid.exp());
+            if k.abs_diff(target) < best.1.abs_diff(target) {
+                best = (mid.exp(), k);
+            }
+            if k == target {
+                break;
+            }
+            if k > target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        best.0
+    }
+
+    /// The largest scale s of the thresholds `s·base` whose e(L2) (before the clamp, exact or
+    /// estimated as [`ThresholdIndex::exact`] says) is at most `target_percent`: bisection on
+    /// log s, 50 steps.
+    ///
+    /// # Panics
+    /// If `base` does not have [`ThresholdIndex::depth`] thresholds.
+    #[must_use]
+    pub fn scale_for_error(&self, base: &[f64], target_percent: f64) -> f64 {
+        let at = |s: f64| -> f64 {
+            let eps: Vec<f64> = base.iter().map(|b| b * s).collect();
+            self.e_l2_percent(&self.walk(&eps, true))
+        };
+        let (mut lo, mut hi) = (1e-12f64.ln(), 1e6f64.ln());
+        for _ in 0..50 {
+            let mid = 0.5 * (lo + hi);
+            if at(mid.exp()) <= target_percent {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo.exp()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wavelet::nested::{compress_quantity, critical_histogram};
+    use crate::wavelet::octa::Domain;
+    use crate::wavelet::sphere::{PathWeight, SphereMesh};
+    use crate::wavelet::{Mode, Planner};
+    use rand::{RngExt, SeedableRng};
+
+    /// A seeded spectral BRDF-like transform: a smooth lobe plus noise over two hemispheres.
+    fn spectral2(
+        level: usize,
+        n: usize,
+        seed: u64,
+    ) -> (SphereCoeffs<SphereCoeffs<Vec<f64>>>, Vec<Vec<f64>>) {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let mesh = SphereMesh::shared(Domain::Hemisphere, level);
+        let tris = mesh.leaf_triangles();
+        let mut leaves = Vec::new();
+        for ti in &tris {
+            for to in &tris {
+                let (a, b) = (ti.centroid(), to.centroid());
+                let lobe = (a.x * b.x + a.y * b.y + a.z * b.z).max(0.0).powi(6);
+                leaves.push(
+                    (0..n)
+                        .map(|k| {
+                            0.1 + lobe * (1.0 + 0.3 * (k as f64 * 0.4).sin())
+                                + rng.random_range(0.0..0.02)
+                        })
+                        .collect::<Vec<f64>>(),
+                );
+            }
+        }
+        let m = mesh.len();
+        let rows: Vec<SphereCoeffs<Vec<f64>>> = leaves
+            .chunks(m)
+            .map(|r| SphereCoeffs {
+                coeffs: mesh.analyze(r),
+                mesh: mesh.clone(),
+            })
+            .collect();
+        (
+            SphereCoeffs {
+                coeffs: mesh.analyze(&rows),
+                mesh: mesh.clone(),
+            },
+            leaves,
+        )
+    }
+
+    /// The squared error of a flat tree against the original leaves (no clamp), weighted by
+    /// solid angle: the direct reference for the index's e(L2).
+    fn direct_e_l2(flat: &FlatTree, mesh: &SphereMesh, plan: &Plan, leaves: &[Vec<f64>]) -> f64 {
+        let tris = mesh.leaf_triangles();
+        let areas = mesh.leaf_areas();
+        let (mut num, mut den) = (0.0, 0.0);
+        let mut p0 = [PathWeight {
+            index: 0,
+            weight: 0.0,
+        }; 64];
+        let mut p1 = p0;
+        for (i, ti) in tris.iter().enumerate() {
+            let n0 = mesh.path_weights(ti.centroid(), &mut p0).unwrap();
+            for (o, to) in tris.iter().enumerate() {
+                let n1 = mesh.path_weights(to.centroid(), &mut p1).unwrap();
+                let mut acc = vec![0.0; plan.coeff_len()];
+                flat.accumulate(1.0, &[&p0[..n0], &p1[..n1]], &mut acc);
+                let r = plan.synthesize(&acc);
+                let w = areas[i] * areas[o];
+                let leaf = &leaves[i * tris.len() + o];
+                num += w * r
+                    .iter()
+                    .zip(leaf)
+                    .map(|(a, b)| (a - b).powi(2))
+                    .sum::<f64>();
+                den += w * leaf.iter().map(|v| v * v).sum::<f64>();
+            }
+        }
+        100.0 * (num / den).sqrt()
+    }
+
+    #[test]
+    fn selection_keeps_what_the_nested_compression_keeps() {
+        let (q, _) = spectral2(2, 16, 7);
+        for (basis, mode) in [("haar", Mode::Periodization), ("bior2.2", Mode::Symmetric)] {
+            let plan = Planner::global().plan(basis, mode, 16, 2).unwrap();
+            for adaptive in [false, true] {
+                let index = ThresholdIndex::build(&q, adaptive, Some(plan.clone()));
+                for eps in [[0.0, 0.0, 0.0], [1e-3, 1e-2, 1e-2], [0.02, 0.05, 0.1]] {
+                    let want = compress_quantity(
+                        &q,
+                        &eps,
+                        adaptive,
+                        ThresholdMode::Generic,
+                        Some(plan.clone()),
+                    )
+                    .unwrap();
+                    let sel = index.select(&eps);
+                    type Q = SphereCoeffs<SphereCoeffs<Vec<f64>>>;
+                    assert_eq!(sel.kept, <Q as Compressible>::kept_scalars(&want));
+                    assert_eq!(sel.bytes, <Q as Compressible>::stored_bytes(&want));
+                    let reference = FlatTree::new::<Q>(&want);
+                    assert_eq!(sel.root.kept_scalars(), reference.kept_scalars());
+                    for d in 0..2 {
+                        assert_eq!(sel.root.space(d).kept(), reference.space(d).kept());
+                    }
+                    // Same leaves, values equal to f32 rounding.
+                    for n in 0..reference.leaves() as u32 {
+                        let (ia, va) = sel.root.leaf(n);
+                        let (ib, vb) = reference.leaf(n);
+                        assert_eq!(ia, ib);
+                        for (a, b) in va.iter().zip(vb) {
+                            assert!((a - b).abs() <= 1e-6 * b.abs(), "{a} vs {b}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn error_is_exact_for_an_orthonormal_basis_and_counts_fall_with_scale() {
+        let (q, leaves) = spectral2(2, 16, 11);
+        let plan = Planner::global()
+            .plan("db2", Mode::Periodization, 16, 2)
+            .unwrap();
+        assert!(plan_is_orthonormal(&plan));
+        let mesh = q.mesh.clone();
+        let index = ThresholdIndex::build(&q, false, Some(plan.clone()));
+        assert!(index.exact());
+        let mut last = usize::MAX;
+        for s in [0.0, 1e-3, 3e-3, 1e-2, 3e-2] {
+            let sel = index.select(&[s, s, s]);
+            let direct = direct_e_l2(&sel.root, &mesh, &plan, &leaves);
+            // Exact up to the f32 storage of the values (about 1e-5 % here).
+            assert!(
+                (sel.e_l2_percent - direct).abs() <= 1e-4 * direct + 1e-4,
+                "s {s}: index {} vs direct {direct}",
+                sel.e_l2_percent
+            );
+            assert!(sel.kept <= last);
+            last = sel.kept;
+        }
+        // The symmetric mode is expansive: not exact.
+        let sym = Planner::global()
+            .plan("db2", Mode::Symmetric, 16, 2)
+            .unwrap();
+        assert!(!plan_is_orthonormal(&sym));
+    }
+
+    #[test]
+    fn targets_are_found_from_the_index() {
+        let (q, _) = spectral2(2, 16, 3);
+        let plan = Planner::global()
+            .plan("haar", Mode::Periodization, 16, 4)
+            .unwrap();
+        let index = ThresholdIndex::build(&q, true, Some(plan.clone()));
+        let base = [1.0, 1.0, 1.0];
+        let total = index.scalars();
+        for ratio in [4.0, 16.0] {
+            let target = (total as f64 / ratio) as usize;
+            let s = index.scale_for_count(&base, target);
+            let k = index.walk(&[s, s, s], false).kept;
+            assert!(
+                k.abs_diff(target) as f64 <= 0.01 * target as f64,
+                "{k} vs {target}"
+            );
+            // The critical-scale histogram of the nested form agrees on the count at s.
+            let h = critical_histogram(&q, &base, true, ThresholdMode::Generic, Some(plan.clone()));
+            let (_, hk) = h.scale_for_count(target);
+            assert!(hk.abs_diff(k) as f64 <= 0.02 * target as f64);
+        }
+        let s = index.scale_for_error(&base, 1.0);
+        let e = index.e_l2_percent(&index.walk(&[s, s, s], true));
+        assert!(e <= 1.0 && e > 0.9, "{e}");
+    }
+
+    #[test]
+    fn monochrome_one_and_two_spaces() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let mesh = SphereMesh::shared(Domain::Sphere, 3);
+        let f: Vec<f64> = (0..mesh.len())
+            .map(|i| 1.0 + (i as f64 * 0.3).sin() + rng.random_range(0.0..0.1))
+            .collect();
+        let q1 = SphereCoeffs {
+            coeffs: mesh.analyze(&f),
+            mesh: mesh.clone(),
+        };
+        let small = SphereMesh::shared(Domain::Sphere, 1);
+        let rows: Vec<SphereCoeffs<f64>> = (0..small.len())
+            .map(|r| SphereCoeffs {
+                coeffs: mesh.analyze(&f.iter().map(|v| v * (1.0 + r as f64)).collect::<Vec<f64>>()),
+                mesh: mesh.clone(),
+            })
+            .collect();
+        let q2 = SphereCoeffs {
+            coeffs: small.analyze(&rows),
+            mesh: small.clone(),
+        };
+        for adaptive in [false, true] {
+            let i1 = ThresholdIndex::build(&q1, adaptive, None);
+            let want =
+                compress_quantity(&q1, &[0.01], adaptive, ThresholdMode::Generic, None).unwrap();
+            let sel = i1.select(&[0.01]);
+            assert_eq!(
+                sel.kept,
+                <SphereCoeffs<f64> as Compressible>::kept_scalars(&want)
+            );
+            assert_eq!(
+                sel.bytes,
+                <SphereCoeffs<f64> as Compressible>::stored_bytes(&want)
+            );
+            let i2 = ThresholdIndex::build(&q2, adaptive, None);
+            let want =
+                compress_quantity(&q2, &[0.01, 0.02], adaptive, ThresholdMode::Generic, None)
+                    .unwrap();
+            let sel = i2.select(&[0.01, 0.02]);
+            type Q2 = SphereCoeffs<SphereCoeffs<f64>>;
+            assert_eq!(sel.kept, <Q2 as Compressible>::kept_scalars(&want));
+            assert_eq!(sel.bytes, <Q2 as Compressible>::stored_bytes(&want));
+            let r = FlatTree::new::<Q2>(&want);
+            assert_eq!(sel.root.space(1).kept(), r.space(1).kept());
+        }
+    }
+}
