@@ -603,26 +603,41 @@ impl ThresholdIndex {
         (a..a + k).any(|c| self.node_nonempty(lvl + 1, c, eps))
     }
 
-    /// Emits group `a..b` of level `lvl` as set `set` of directional space `lvl` (or, at the
-    /// leaf level of a spectral quantity, as one leaf) into `flat`, depth first.
-    fn emit(&self, lvl: usize, a: usize, b: usize, inv: f64, eps: &[f64], flat: &mut FlatTree) {
+    /// Emits group `a..b` of level `lvl` as a set of directional space `lvl` (or, at the leaf
+    /// level of a spectral quantity, as one leaf) into `flat`, depth first, and counts what it
+    /// keeps. `buf` is reused scratch for the kept leaves.
+    fn emit(
+        &self,
+        lvl: usize,
+        (a, b): (usize, usize),
+        inv: f64,
+        eps: &[f64],
+        flat: &mut FlatTree,
+        buf: &mut Vec<(u32, f32)>,
+    ) -> Tally {
         if lvl == self.nodes.len() {
             let k = self.leaf_prefix(a, b, inv, eps[lvl]);
-            let mut kept: Vec<(u32, f64)> = (a..a + k)
-                .map(|e| (self.leaf.index_of(e), f64::from(self.leaf.value[e])))
-                .collect();
-            kept.sort_unstable_by_key(|p| p.0);
-            if self.spectral {
-                flat.push_leaf(kept.into_iter().map(|(i, v)| (i as u16, v)));
+            let kept_energy = (a..a + k).map(|e| self.leaf_energy(e)).sum();
+            buf.clear();
+            buf.extend((a..a + k).map(|e| (self.leaf.index_of(e), self.leaf.value[e])));
+            buf.sort_unstable_by_key(|p| p.0);
+            let bytes = if self.spectral {
+                flat.push_leaf(buf.iter().map(|&(i, v)| (i as u16, f64::from(v))));
+                k * SPECTRAL_COEFF_BYTES
             } else {
                 let set = flat.open_set(lvl);
-                for (i, v) in kept {
+                for &(i, v) in buf.iter() {
                     flat.mark(lvl, set, i);
-                    flat.push_leaf([(0, v)]);
+                    flat.push_leaf([(0, f64::from(v))]);
                 }
                 flat.close_set(lvl, set);
-            }
-            return;
+                k * SCALAR_LEAF_BYTES
+            };
+            return Tally {
+                kept: k,
+                bytes,
+                kept_energy,
+            };
         }
         let n = &self.nodes[lvl];
         let k = self.node_prefix(lvl, a, b, eps[lvl]);
@@ -631,44 +646,67 @@ impl ThresholdIndex {
             .collect();
         kept.sort_unstable_by_key(|&e| n.index[e]);
         let set = flat.open_set(lvl);
+        let mut t = Tally::default();
         for e in kept {
             flat.mark(lvl, set, n.index[e]);
-            self.emit(
-                lvl + 1,
-                n.child[e] as usize,
-                n.child[e + 1] as usize,
-                n.child_inv[e],
-                eps,
-                flat,
-            );
+            let range = (n.child[e] as usize, n.child[e + 1] as usize);
+            t = t + self.emit(lvl + 1, range, n.child_inv[e], eps, flat, buf);
+            t.bytes += DIRECTIONAL_COEFF_BYTES;
         }
         flat.close_set(lvl, set);
+        t
     }
 
     /// The compression at relative thresholds `eps` (one per space, outer first): the
     /// evaluation form, kept scalars, stored bytes and e(L2) before the clamp. Equivalent to
     /// [`super::nested::compress_quantity`] with the same thresholds and adaptivity (values
-    /// rounded to f32).
+    /// rounded to f32). One pass over the kept groups.
     ///
     /// # Panics
     /// If `eps` does not have [`ThresholdIndex::depth`] thresholds.
     #[must_use]
     pub fn select(&self, eps: &[f64]) -> Selection {
-        let t = self.walk(eps, true);
+        assert_eq!(eps.len(), self.depth(), "one threshold per space");
         let mut flat = FlatTree::with_spaces(&self.space_lens);
-        flat.reserve_leaf_values(t.kept);
-        if self.nodes.is_empty() {
-            self.emit(0, 0, self.leaf.value.len(), self.root_inv, eps, &mut flat);
-        } else {
-            self.emit(
-                0,
-                0,
-                self.nodes[0].index.len(),
-                self.root_inv,
-                eps,
-                &mut flat,
-            );
-        }
+        let t = match self.nodes.first() {
+            None => {
+                let mut buf = Vec::with_capacity(256);
+                let len = self.leaf.value.len();
+                self.emit(0, (0, len), self.root_inv, eps, &mut flat, &mut buf)
+            }
+            Some(n) => {
+                // The outermost set here; each kept outer coefficient's subtree in parallel,
+                // joined in index order.
+                let k = self.node_prefix(0, 0, n.index.len(), eps[0]);
+                let mut kept: Vec<usize> =
+                    (0..k).filter(|&e| self.node_nonempty(0, e, eps)).collect();
+                kept.sort_unstable_by_key(|&e| n.index[e]);
+                let set = flat.open_set(0);
+                for &e in &kept {
+                    flat.mark(0, set, n.index[e]);
+                }
+                flat.close_set(0, set);
+                let parts: Vec<(FlatTree, Tally)> = kept
+                    .par_iter()
+                    .map_init(
+                        || Vec::with_capacity(256),
+                        |buf, &e| {
+                            let mut f = FlatTree::with_spaces(&self.space_lens);
+                            let range = (n.child[e] as usize, n.child[e + 1] as usize);
+                            let t = self.emit(1, range, n.child_inv[e], eps, &mut f, buf);
+                            (f, t)
+                        },
+                    )
+                    .collect();
+                let mut t = Tally::default();
+                for (f, sub) in parts {
+                    flat.append_from(f, 1);
+                    t = t + sub;
+                    t.bytes += DIRECTIONAL_COEFF_BYTES;
+                }
+                t
+            }
+        };
         Selection {
             root: flat,
             kept: t.kept,

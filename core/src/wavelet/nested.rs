@@ -529,6 +529,33 @@ impl FlatTree {
         }
     }
 
+    /// Appends the sets of spaces `from..` and the leaves of `other` (a tree over the same
+    /// spaces, filled from space `from` on) after this tree's, renumbering its kept
+    /// coefficients and leaves after the ones already here: what filling this tree with
+    /// `other`'s content directly would have given. Lets subtrees be built in parallel and
+    /// joined in order.
+    ///
+    /// # Panics
+    /// If the trees have different spaces.
+    pub fn append_from(&mut self, other: FlatTree, from: usize) {
+        assert_eq!(self.spaces.len(), other.spaces.len(), "same spaces");
+        for (d, o) in other.spaces.into_iter().enumerate().skip(from) {
+            let dst = &mut self.spaces[d];
+            assert_eq!(dst.len, o.len, "same spaces");
+            let base = dst.count;
+            dst.words.extend(o.words.iter().map(|w| RankWord {
+                bits: w.bits,
+                first: w.first + base,
+            }));
+            dst.count += o.count;
+        }
+        let vbase = self.value.len() as u32;
+        self.starts
+            .extend(other.starts[1..].iter().map(|s| s + vbase));
+        self.index.extend_from_slice(&other.index);
+        self.value.extend_from_slice(&other.value);
+    }
+
     /// Reserves room for `values` more leaf pairs.
     pub fn reserve_leaf_values(&mut self, values: usize) {
         self.index.reserve(values);
