@@ -21,6 +21,7 @@ use std::time::Instant;
 use glam::DVec3;
 use rayon::prelude::*;
 
+use crate::wavelet::blocks::BlockTree;
 use crate::wavelet::compress::ErrorSums;
 use crate::wavelet::dwt::Plan;
 use crate::wavelet::index::{Indexable, ThresholdIndex};
@@ -179,6 +180,8 @@ pub struct Compressed<S: Compressible> {
     pub settings: Settings,
     /// Statistics.
     pub stats: Stats,
+    /// The evaluation layout of `root` ([`BlockTree`]), built on the first evaluation.
+    pub(crate) blocks: std::sync::OnceLock<BlockTree>,
     /// The innermost value type (spectrum or scalar).
     pub(crate) value: std::marker::PhantomData<S>,
 }
@@ -215,9 +218,37 @@ impl<S: Compressible> Compressed<S> {
         }
     }
 
+    /// The evaluation layout (built on first use from [`Compressed::root`]).
+    #[must_use]
+    pub fn blocks(&self) -> &BlockTree {
+        self.blocks
+            .get_or_init(|| BlockTree::new(&self.root, &self.meshes))
+    }
+
     /// Sums the kept coefficients along the paths of `dirs` into the dense (spectral
-    /// coefficient) accumulator; false outside the domain.
+    /// coefficient) accumulator through the block layout; false outside the domain.
     fn accumulate(&self, dirs: &[DVec3], s: &mut EvalScratch) -> bool {
+        s.acc.fill(0.0);
+        let blocks = self.blocks();
+        let [p0, p1] = &mut s.paths;
+        let Some(n0) = self.meshes[0].path_weights(dirs[0], p0) else {
+            return false;
+        };
+        if self.root.depth() == 1 {
+            blocks.accumulate(self.scale, &[&p0[..n0]], &mut s.acc);
+        } else {
+            let Some(n1) = self.meshes[1].path_weights(dirs[1], p1) else {
+                return false;
+            };
+            blocks.accumulate(self.scale, &[&p0[..n0], &p1[..n1]], &mut s.acc);
+        }
+        true
+    }
+
+    /// As [`Compressed::accumulate`] through the flat tree itself (the reference of the
+    /// block layout's tests).
+    #[cfg(test)]
+    fn accumulate_flat(&self, dirs: &[DVec3], s: &mut EvalScratch) -> bool {
         s.acc.fill(0.0);
         let [p0, p1] = &mut s.paths;
         let Some(n0) = self.meshes[0].path_weights(dirs[0], p0) else {
@@ -464,6 +495,7 @@ fn unfinished<S: Compressible + Samples>(
             rate_percent: 100.0 * (1.0 - 1.0 / ratio),
             ..Stats::default()
         },
+        blocks: std::sync::OnceLock::new(),
         value: std::marker::PhantomData,
     }
 }
@@ -784,18 +816,18 @@ mod tests {
         };
         let c = compress_table(&t, &q, &s, Some(plan));
         assert!(c.stats.e_l2_percent < 1e-10, "{}", c.stats.e_l2_percent);
+        // Evaluation reads the f32 values of the block layout: exact to f32 rounding.
         let mut sc = c.scratch();
         let mut out = vec![0.0; 16];
         for (i, tri) in t.meshes[0].leaf_triangles().iter().enumerate().step_by(13) {
             c.eval_with_scratch(&[tri.centroid()], &mut out, &mut sc);
             for (a, b) in out.iter().zip(&t.leaves[i]) {
-                assert!((a - b).abs() < 1e-12);
+                assert!((a - b).abs() < 1e-6, "{a} vs {b}");
             }
             let mut some = [0.0; 2];
             c.eval_at_with_scratch(&[tri.centroid()], &[3, 15], &mut some, &mut sc);
             assert!(
-                (some[0] - t.leaves[i][3]).abs() < 1e-12
-                    && (some[1] - t.leaves[i][15]).abs() < 1e-12
+                (some[0] - t.leaves[i][3]).abs() < 1e-6 && (some[1] - t.leaves[i][15]).abs() < 1e-6
             );
         }
     }
@@ -1025,7 +1057,7 @@ mod flat_tests {
             };
             for _ in 0..500 {
                 let dirs = [random_dir(&mut rng), random_dir(&mut rng)];
-                let inside = c.accumulate(&dirs, &mut sc);
+                let inside = c.accumulate_flat(&dirs, &mut sc);
                 let want = match (&one, &two) {
                     (Some(r), _) => eval_nested::<SphereCoeffs<S>>(r, &c, &dirs, &mut acc),
                     (_, Some(r)) => {
@@ -1037,8 +1069,14 @@ mod flat_tests {
                 let Some(want) = want else { continue };
                 let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&sc.acc), bits(&acc), "eps {eps}");
+                // The evaluation goes through the block layout (f32 values): equal to f32
+                // rounding.
                 c.eval_with_scratch(&dirs, &mut got, &mut sc);
-                assert_eq!(bits(&got), bits(&want), "eps {eps}");
+                // The test values are of order 1.
+                let top = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                for (g, w) in got.iter().zip(&want) {
+                    assert!((g - w).abs() <= 1e-6 * top, "eps {eps}: {g} vs {w}");
+                }
             }
         }
     }

@@ -1,6 +1,7 @@
 //! Wavelets: filter banks, the 1D transform, thresholding and best-basis search.
 
 pub mod basis;
+pub mod blocks;
 pub mod compress;
 pub mod dwt;
 pub mod index;

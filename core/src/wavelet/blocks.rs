@@ -1,0 +1,313 @@
+//! The evaluation layout of a compressed directional quantity: kept coefficients grouped by
+//! the path groups they belong to, so that one evaluation reads a few contiguous blocks
+//! instead of chasing one coefficient at a time (DESIGN §3.3, "reconstructing the spectrum for
+//! one pair of directions only walks the two directional trees along the paths").
+//!
+//! **Path groups.** In the spherical Haar layout ([`super::sphere`]) the value at a direction
+//! is a weighted sum of one scaling coefficient (its base triangle's) and, at every level l, the
+//! three wavelets of the parent triangle the direction falls in. Call each such set a *group*:
+//! group b < B is base triangle b's scaling coefficient (one member); group B + q is the q-th
+//! parent (in the layout's order) with its three wavelets (members 0, 1, 2). A path visits
+//! exactly L + 1 groups, one per level, and uses every member of each.
+//!
+//! **Blocks.** For two directional spaces a block is a pair of groups (outer, inner): up to
+//! 3 × 3 coefficient pairs, each a sparse spectrum (or a scalar). An evaluation at (ωo, ωi)
+//! visits (L₀ + 1)(L₁ + 1) blocks, found in a dense table of block starts; the coarse blocks
+//! are shared by every evaluation and stay in cache, and each fine block is one contiguous run
+//! of entries and values. For one space a block is one group. Values are stored as f32.
+
+use super::nested::FlatTree;
+use super::sphere::{PathWeight, SphereMesh};
+
+/// Group number and member of coefficient `index` of a space with `base` base triangles.
+#[inline]
+fn group_of(index: u32, base: u32) -> (usize, usize) {
+    if index < base {
+        (index as usize, 0)
+    } else {
+        let w = index - base;
+        ((base + w / 3) as usize, (w % 3) as usize)
+    }
+}
+
+/// Number of path groups of a mesh: base scaling coefficients plus one per parent.
+fn group_count(mesh: &SphereMesh) -> usize {
+    let base = mesh.domain.base_count();
+    base + (mesh.len() - base) / 3
+}
+
+/// A compressed quantity in block layout (see the module documentation).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BlockTree {
+    /// Groups per directional space, outer first (one or two spaces).
+    groups: Vec<usize>,
+    /// Base triangles per space.
+    base: Vec<u32>,
+    /// Entries of block k are `entry_code[block_start[k]..block_start[k + 1]]`; blocks are
+    /// numbered outer group major.
+    block_start: Vec<u32>,
+    /// Member code of each entry: `m_outer · 3 + m_inner` (or `m` for one space).
+    entry_code: Vec<u8>,
+    /// Values of entry e are `index[entry_start[e]..entry_start[e + 1]]`, `value[..]`.
+    entry_start: Vec<u32>,
+    /// Spectral coefficient index of each value (0 for monochrome).
+    index: Vec<u16>,
+    /// Values.
+    value: Vec<f32>,
+}
+
+impl BlockTree {
+    /// The block layout of a flattened compressed quantity over `meshes` (one mesh per
+    /// directional space of `flat`, outer first; one or two spaces).
+    ///
+    /// # Panics
+    /// If `meshes` does not match `flat`'s spaces, or there are more than two.
+    #[must_use]
+    pub fn new(flat: &FlatTree, meshes: &[std::sync::Arc<SphereMesh>]) -> BlockTree {
+        assert!(
+            meshes.len() == flat.depth() && (1..=2).contains(&meshes.len()),
+            "one or two directional spaces"
+        );
+        let groups: Vec<usize> = meshes.iter().map(|m| group_count(m)).collect();
+        let base: Vec<u32> = meshes
+            .iter()
+            .map(|m| m.domain.base_count() as u32)
+            .collect();
+        // (block, code, leaf) of every kept coefficient (pair).
+        let mut items: Vec<(u32, u8, u32)> = Vec::with_capacity(flat.leaves());
+        if meshes.len() == 1 {
+            for (i, leaf) in flat.space(0).iter(0) {
+                let (g, m) = group_of(i, base[0]);
+                items.push((g as u32, m as u8, leaf));
+            }
+        } else {
+            for (i, o) in flat.space(0).iter(0) {
+                let (go, mo) = group_of(i, base[0]);
+                for (j, leaf) in flat.space(1).iter(o) {
+                    let (gi, mi) = group_of(j, base[1]);
+                    items.push(((go * groups[1] + gi) as u32, (mo * 3 + mi) as u8, leaf));
+                }
+            }
+        }
+        items.sort_unstable_by_key(|&(b, c, _)| (b, c));
+        let blocks: usize = groups.iter().product();
+        let mut t = BlockTree {
+            groups,
+            base,
+            block_start: Vec::with_capacity(blocks + 1),
+            entry_code: Vec::with_capacity(items.len()),
+            entry_start: Vec::with_capacity(items.len() + 1),
+            index: Vec::with_capacity(flat.kept_scalars()),
+            value: Vec::with_capacity(flat.kept_scalars()),
+        };
+        t.entry_start.push(0);
+        let mut next = 0usize;
+        for k in 0..blocks as u32 {
+            t.block_start.push(t.entry_code.len() as u32);
+            while next < items.len() && items[next].0 == k {
+                let (_, code, leaf) = items[next];
+                let (idx, val) = flat.leaf(leaf);
+                t.entry_code.push(code);
+                t.index.extend_from_slice(idx);
+                t.value.extend(val.iter().map(|v| *v as f32));
+                t.entry_start.push(t.value.len() as u32);
+                next += 1;
+            }
+        }
+        t.block_start.push(t.entry_code.len() as u32);
+        t
+    }
+
+    /// Bytes of the layout's arrays.
+    #[must_use]
+    pub fn memory_bytes(&self) -> usize {
+        self.block_start.len() * 4
+            + self.entry_code.len()
+            + self.entry_start.len() * 4
+            + self.index.len() * 2
+            + self.value.len() * 4
+    }
+
+    /// Adds entry range `a..b` of one block to `acc`, member weights from `w`.
+    #[inline]
+    fn add_block(&self, a: usize, b: usize, w: impl Fn(u8) -> f64, acc: &mut [f64]) {
+        for e in a..b {
+            let we = w(self.entry_code[e]);
+            let (s, t) = (
+                self.entry_start[e] as usize,
+                self.entry_start[e + 1] as usize,
+            );
+            for (&i, &v) in self.index[s..t].iter().zip(&self.value[s..t]) {
+                acc[i as usize] += we * f64::from(v);
+            }
+        }
+    }
+
+    /// Adds `scale` times the value at the directions whose path weights are `paths` (one
+    /// slice per space, outer first, as [`SphereMesh::path_weights`] writes them) to `acc`
+    /// (the dense spectral coefficient vector, or one scalar). The same sum as
+    /// [`FlatTree::accumulate`], in block order, from f32 values. Allocates nothing.
+    ///
+    /// # Panics
+    /// If a path has more than 16 groups, or `acc` is too short.
+    #[inline]
+    pub fn accumulate(&self, scale: f64, paths: &[&[PathWeight]], acc: &mut [f64]) {
+        let mut g = [[(0usize, [0.0f64; 3]); 16]; 2];
+        let mut counts = [0usize; 2];
+        for (s, p) in paths.iter().enumerate().take(self.groups.len()) {
+            counts[s] = to_groups(p, self.base[s], &mut g[s]);
+        }
+        if self.groups.len() == 1 {
+            for &(go, w) in &g[0][..counts[0]] {
+                let (a, b) = (
+                    self.block_start[go] as usize,
+                    self.block_start[go + 1] as usize,
+                );
+                self.add_block(a, b, |c| scale * w[c as usize], acc);
+            }
+            return;
+        }
+        let n1 = self.groups[1];
+        for &(go, wo) in &g[0][..counts[0]] {
+            let row = go * n1;
+            for &(gi, wi) in &g[1][..counts[1]] {
+                let k = row + gi;
+                let (a, b) = (
+                    self.block_start[k] as usize,
+                    self.block_start[k + 1] as usize,
+                );
+                if a == b {
+                    continue;
+                }
+                let wo = [scale * wo[0], scale * wo[1], scale * wo[2]];
+                self.add_block(a, b, |c| wo[(c / 3) as usize] * wi[(c % 3) as usize], acc);
+            }
+        }
+    }
+}
+
+/// Regroups a path into its groups with the weights of their members; returns the count.
+#[inline]
+fn to_groups(path: &[PathWeight], base: u32, out: &mut [(usize, [f64; 3]); 16]) -> usize {
+    let mut n = 0;
+    for pw in path {
+        let (g, m) = group_of(pw.index, base);
+        if n > 0 && out[n - 1].0 == g {
+            out[n - 1].1[m] = pw.weight;
+        } else {
+            let mut w = [0.0; 3];
+            w[m] = pw.weight;
+            out[n] = (g, w);
+            n += 1;
+        }
+    }
+    n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wavelet::nested::{ThresholdMode, compress_quantity};
+    use crate::wavelet::octa::Domain;
+    use crate::wavelet::space::SphereCoeffs;
+    use crate::wavelet::{Mode, Planner};
+    use glam::DVec3;
+    use rand::{RngExt, SeedableRng};
+
+    fn dir(rng: &mut rand_pcg::Pcg64) -> DVec3 {
+        DVec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        )
+    }
+
+    /// The block layout sums what the flat tree sums (to f32 rounding of the values), for
+    /// one and two spaces, spectral and monochrome, at seeded random directions.
+    #[test]
+    fn blocks_sum_what_the_flat_tree_sums() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(77);
+        let hemi = SphereMesh::shared(Domain::Hemisphere, 3);
+        let sphere = SphereMesh::shared(Domain::Sphere, 2);
+        let plan = Planner::global()
+            .plan("db2", Mode::Periodization, 12, 2)
+            .unwrap();
+        // Two spaces, spectral.
+        let rows: Vec<SphereCoeffs<Vec<f64>>> = (0..hemi.len())
+            .map(|r| {
+                let leaves: Vec<Vec<f64>> = (0..hemi.len())
+                    .map(|c| {
+                        (0..12)
+                            .map(|k| 1.0 + ((r * 7 + c * 3 + k) % 11) as f64 * 0.1)
+                            .collect()
+                    })
+                    .collect();
+                SphereCoeffs {
+                    coeffs: hemi.analyze(&leaves),
+                    mesh: hemi.clone(),
+                }
+            })
+            .collect();
+        let q = SphereCoeffs {
+            coeffs: hemi.analyze(&rows),
+            mesh: hemi.clone(),
+        };
+        type Q = SphereCoeffs<SphereCoeffs<Vec<f64>>>;
+        for eps in [0.0, 0.01, 0.1] {
+            let s = compress_quantity(
+                &q,
+                &[eps, eps, eps],
+                false,
+                ThresholdMode::Generic,
+                Some(plan.clone()),
+            )
+            .unwrap();
+            let flat = FlatTree::new::<Q>(&s);
+            let blocks = BlockTree::new(&flat, &[hemi.clone(), hemi.clone()]);
+            let mut p = [[PathWeight {
+                index: 0,
+                weight: 0.0,
+            }; 64]; 2];
+            for _ in 0..300 {
+                let (a, b) = (dir(&mut rng), dir(&mut rng));
+                let (Some(n0), Some(n1)) = (
+                    hemi.path_weights(a, &mut p[0]),
+                    hemi.path_weights(b, &mut p[1]),
+                ) else {
+                    continue;
+                };
+                let (mut x, mut y) = (vec![0.0; 12], vec![0.0; 12]);
+                flat.accumulate(0.7, &[&p[0][..n0], &p[1][..n1]], &mut x);
+                blocks.accumulate(0.7, &[&p[0][..n0], &p[1][..n1]], &mut y);
+                let scale = x.iter().map(|v| v.abs()).fold(0.0, f64::max).max(1e-30);
+                for (u, v) in x.iter().zip(&y) {
+                    assert!((u - v).abs() <= 1e-6 * scale, "{u} vs {v}");
+                }
+            }
+        }
+        // One space, monochrome.
+        let f: Vec<f64> = (0..sphere.len())
+            .map(|i| (i as f64 * 0.7).sin() + 2.0)
+            .collect();
+        let q1 = SphereCoeffs {
+            coeffs: sphere.analyze(&f),
+            mesh: sphere.clone(),
+        };
+        let s = compress_quantity(&q1, &[0.01], false, ThresholdMode::Generic, None).unwrap();
+        let flat = FlatTree::new::<SphereCoeffs<f64>>(&s);
+        let blocks = BlockTree::new(&flat, &[sphere.clone()]);
+        let mut p = [PathWeight {
+            index: 0,
+            weight: 0.0,
+        }; 64];
+        for _ in 0..300 {
+            let Some(n) = sphere.path_weights(dir(&mut rng), &mut p) else {
+                continue;
+            };
+            let (mut x, mut y) = ([0.0], [0.0]);
+            flat.accumulate(1.0, &[&p[..n]], &mut x);
+            blocks.accumulate(1.0, &[&p[..n]], &mut y);
+            assert!((x[0] - y[0]).abs() <= 1e-6 * x[0].abs().max(1.0));
+        }
+    }
+}
