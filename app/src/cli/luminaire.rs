@@ -274,7 +274,7 @@ pub fn compress_edf(
         Some(e.plan.clone()),
         target,
     );
-    let r = super::quantity::Report {
+    let mut r = super::quantity::Report {
         input: format!(
             "{} ({} lm, {:.4} W radiant on the grid, SPD {})",
             path.display(),
@@ -313,12 +313,17 @@ pub fn compress_edf(
         bytes_written: 0,
         source_bytes: 0,
         against_source: None,
+        asset_errors: None,
     };
     let meta = super::asset_metadata(&path.display().to_string());
-    Ok((
-        r,
-        waverad::io::asset::encode_directional(&c, Some(grid), meta),
-    ))
+    let bytes = waverad::io::asset::encode_directional(&c, Some(grid), meta);
+    if let waverad::io::asset::Asset::Spectral(d) = waverad::io::asset::decode(&bytes, "(encoded)")?
+    {
+        r.asset_errors = Some(waverad::quantity::directional::errors_against_table(
+            &e.table, &d,
+        ));
+    }
+    Ok((r, bytes))
 }
 
 fn fmt2(v: f64) -> String {

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use glam::DVec3;
 use waverad::io::asset::{self, Asset};
-use waverad::quantity::directional::{Compressed, Settings};
+use waverad::quantity::directional::{Compressed, Settings, errors_against_table};
 use waverad::quantity::pipeline::{
     BuiltBrdf, BuiltPhase, CompressionTarget, build_phase, compress_to, errors_against_source,
     time_eval_us,
@@ -133,6 +133,10 @@ pub struct Report {
     /// analytic specification).
     pub bytes_written: usize,
     pub source_bytes: u64,
+    /// e(L1), e(L2) against the table of the asset as written (decoded: quantised values,
+    /// f32), for directional quantities.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub asset_errors: Option<waverad::wavelet::compress::RelativeErrors>,
     /// e(L1), e(L2) of the table and of the compressed form against the source's own
     /// evaluation at random direction pairs (BRDFs).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -233,6 +237,7 @@ fn report_of<S: Compressible>(
         bytes_written: 0,
         source_bytes: 0,
         against_source: None,
+        asset_errors: None,
     }
 }
 
@@ -284,6 +289,12 @@ fn print_report(r: &Report) {
             } else {
                 "estimate: non-orthonormal spectral basis"
             }
+        );
+    }
+    if let Some(e) = &r.asset_errors {
+        println!(
+            "  asset       e(L1) {:.4} % e(L2) {:.4} % against the table, as written (quantised)",
+            e.e_l1_percent, e.e_l2_percent
         );
     }
     if let Some(s) = &r.against_source {
@@ -349,10 +360,12 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
                     0x5EED,
                 ));
             }
-            (
-                r,
-                asset::encode_directional(&c, Some(a.grid), super::asset_metadata(&a.input)),
-            )
+            let bytes =
+                asset::encode_directional(&c, Some(a.grid), super::asset_metadata(&a.input));
+            if let Asset::Spectral(d) = asset::decode(&bytes, "(encoded)")? {
+                r.asset_errors = Some(errors_against_table(&b.table, &d));
+            }
+            (r, bytes)
         }
         KindWord::Phase => {
             let b = build_phase_fn(&a.input, a.level)?;
@@ -362,7 +375,7 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
                 mode,
             };
             let c = compress_to(&b.table, &b.transformed, &s, None, tgt);
-            let r = report_of(
+            let mut r = report_of(
                 &a.input,
                 "phase",
                 &c,
@@ -370,10 +383,11 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
                 b.transform_secs,
                 a.timing_evals,
             );
-            (
-                r,
-                asset::encode_directional(&c, None, super::asset_metadata(&a.input)),
-            )
+            let bytes = asset::encode_directional(&c, None, super::asset_metadata(&a.input));
+            if let Asset::Mono(d) = asset::decode(&bytes, "(encoded)")? {
+                r.asset_errors = Some(errors_against_table(&b.table, &d));
+            }
+            (r, bytes)
         }
         KindWord::Edf => {
             let s = Settings {

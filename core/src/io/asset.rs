@@ -1,4 +1,15 @@
-//! waverad's compressed asset format (`.wvr`), version 1. Little-endian throughout.
+//! waverad's compressed asset format (`.wvr`). This build writes version 2 and reads 1 and 2;
+//! `docs/FORMAT.md` is the full specification. Little-endian throughout.
+//!
+//! **Version 2** keeps the container below and adds header fields: `spaces` (each space's kind
+//! and basis: directions over hemisphere or sphere triangles with the spherical Haar basis,
+//! or wavelengths with a 1D wavelet basis; later bases and supports — vertices, a 1D angle —
+//! are new values of these fields, not a new version), `codec` (`"zstd"`: the payload is a
+//! zstd frame of the [`super::codec`] streams; absent: the version-1 payload below) with
+//! `raw_payload_bytes`, and `quantisation_step` (values stored as integers times that step,
+//! chosen from the error budget by [`super::codec::quantisation_step`]).
+//!
+//! **Version 1:**
 //!
 //! | bytes | field |
 //! |---|---|
@@ -38,7 +49,7 @@ use crate::wavelet::sphere::SphereMesh;
 /// The magic bytes.
 pub const MAGIC: &[u8; 8] = b"WAVERAD\0";
 /// The format version this build writes and the newest it reads.
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
 /// The deepest subdivision level an asset may declare (a level-8 sphere has 524,288
 /// triangles; deeper meshes are refused before they are built).
 pub const MAX_ASSET_LEVEL: usize = 8;
@@ -98,6 +109,63 @@ pub struct Header {
     pub stats: Option<Stats>,
     /// Provenance.
     pub metadata: Metadata,
+    /// Each space's kind and basis, outer first, innermost (wavelength) last (version 2).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub spaces: Vec<SpaceDesc>,
+    /// The payload codec: `"zstd"` (version 2 streams in a zstd frame) or absent (the
+    /// version-1 payload).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub codec: Option<String>,
+    /// Bytes of the payload once decompressed (with a codec).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub raw_payload_bytes: Option<u64>,
+    /// Values are stored as integers times this step (absent: as f32).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantisation_step: Option<f64>,
+}
+
+/// One space of an asset (version 2): what it is and which basis represents it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpaceDesc {
+    /// `hemisphere`, `sphere` (directions) or `wavelength`.
+    pub space: String,
+    /// What the basis lives on: `triangles` (directions) or `samples` (wavelength).
+    pub support: String,
+    /// The basis: `haar` (orthonormal spherical Haar) or a 1D wavelet name.
+    pub basis: String,
+    /// Subdivision level (directions) or decomposition level (wavelength).
+    pub level: usize,
+    /// Boundary mode of a 1D basis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mode: Option<Mode>,
+}
+
+/// The space descriptions of a directional asset.
+fn space_descs(meshes: &[Arc<SphereMesh>], plan: &Option<Arc<Plan>>) -> Vec<SpaceDesc> {
+    let mut out: Vec<SpaceDesc> = meshes
+        .iter()
+        .map(|m| SpaceDesc {
+            space: match m.domain {
+                Domain::Hemisphere => "hemisphere".into(),
+                Domain::Sphere => "sphere".into(),
+            },
+            support: "triangles".into(),
+            basis: "haar".into(),
+            level: m.level,
+            mode: None,
+        })
+        .collect();
+    if let Some(p) = plan {
+        out.push(SpaceDesc {
+            space: "wavelength".into(),
+            support: "samples".into(),
+            basis: p.basis().name.clone(),
+            level: p.level(),
+            mode: Some(p.mode()),
+        });
+    }
+    out
 }
 
 /// Why an asset could not be read or written.
@@ -450,10 +518,14 @@ pub fn crc32_hex(bytes: &[u8]) -> String {
 }
 
 fn assemble(header: &Header, payload: &[u8]) -> Vec<u8> {
+    assemble_version(header, payload, VERSION)
+}
+
+fn assemble_version(header: &Header, payload: &[u8], version: u16) -> Vec<u8> {
     let h = serde_json::to_vec(header).expect("header serialises");
     let mut out = Vec::with_capacity(24 + h.len() + payload.len());
     out.extend_from_slice(MAGIC);
-    out.extend_from_slice(&VERSION.to_le_bytes());
+    out.extend_from_slice(&version.to_le_bytes());
     out.extend_from_slice(&0u16.to_le_bytes());
     out.extend_from_slice(&(h.len() as u32).to_le_bytes());
     out.extend_from_slice(&h);
@@ -499,10 +571,71 @@ where
         settings: Some(c.settings.clone()),
         stats: Some(c.stats.clone()),
         metadata,
+        spaces: space_descs(&c.meshes, &c.plan),
+        codec: Some("zstd".into()),
+        raw_payload_bytes: None,
+        quantisation_step: None,
+    };
+    encode_v2(&c.root, c.plan.is_some(), header)
+}
+
+/// zstd level of the payload (a good ratio at well over 100 MB/s of encoding).
+const ZSTD_LEVEL: i32 = 9;
+
+/// The version-2 container of a flat tree: quantised to the error budget recorded in the
+/// statistics (or at the step the statistics already carry, so that reading and writing
+/// again gives the same bytes), streams in a zstd frame.
+fn encode_v2(root: &FlatTree, spectral: bool, mut header: Header) -> Vec<u8> {
+    let step = header.stats.as_ref().and_then(|st| {
+        st.quantisation_step
+            .or_else(|| super::codec::quantisation_step(root, st.e_l2_percent))
+    });
+    if let Some(st) = header.stats.as_mut() {
+        st.quantisation_step = step;
+    }
+    let raw = super::codec::encode(root, spectral, step);
+    let packed = zstd::bulk::compress(&raw, ZSTD_LEVEL).expect("zstd compresses in memory");
+    header.raw_payload_bytes = Some(raw.len() as u64);
+    header.quantisation_step = step;
+    assemble(&header, &packed)
+}
+
+/// Encodes a directional quantity in the version-1 layout (uncompressed f32 payload; what
+/// version-1 readers take). Kept for compatibility and its tests.
+#[must_use]
+pub fn encode_directional_v1<S>(
+    c: &Compressed<S>,
+    grid: Option<WavelengthGrid>,
+    metadata: Metadata,
+) -> Vec<u8>
+where
+    S: Compressible,
+    S::Sparse: Encode,
+{
+    let header = Header {
+        kind: kind_name(c.kind).into(),
+        grid,
+        spectral: spectral_basis(&c.plan),
+        directional: c
+            .meshes
+            .iter()
+            .map(|m| DirectionalSpace {
+                domain: m.domain,
+                level: m.level,
+            })
+            .collect(),
+        scale: c.scale,
+        settings: Some(c.settings.clone()),
+        stats: Some(c.stats.clone()),
+        metadata,
+        spaces: Vec::new(),
+        codec: None,
+        raw_payload_bytes: None,
+        quantisation_step: None,
     };
     let mut payload = Vec::with_capacity(c.stats.bytes + 64);
     encode_flat(&c.root, c.plan.is_some(), 0, 0, &mut payload);
-    assemble(&header, &payload)
+    assemble_version(&header, &payload, 1)
 }
 
 /// Encodes a compressed spectrum.
@@ -517,6 +650,10 @@ pub fn encode_spectrum(s: &CompressedSpectrum, metadata: Metadata) -> Vec<u8> {
         settings: None,
         stats: s.stats.clone(),
         metadata,
+        spaces: space_descs(&[], &Some(s.plan.clone())),
+        codec: None,
+        raw_payload_bytes: None,
+        quantisation_step: None,
     };
     let mut payload = Vec::new();
     s.sparse.encode(&mut payload);
@@ -699,13 +836,49 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
         adaptive: false,
         mode: crate::wavelet::nested::ThresholdMode::Generic,
     });
-    let stats = header.stats.clone().unwrap_or_default();
+    let mut stats = header.stats.clone().unwrap_or_default();
     let lens: Vec<usize> = meshes.iter().map(|m| m.len()).collect();
-    let root = decode_flat(&mut cur, &lens, plan.as_ref().map(|p| p.coeff_len()))
-        .map_err(|m| bad(format!("payload: {m}")))?;
-    if cur.remaining() != 0 {
-        return Err(bad(format!("payload has {} unread bytes", cur.remaining())));
-    }
+    check_spaces(header, &meshes, &plan).map_err(bad)?;
+    let spectral_len = plan.as_ref().map(|p| p.coeff_len());
+    let root = match header.codec.as_deref() {
+        None => {
+            let root = decode_flat(&mut cur, &lens, spectral_len)
+                .map_err(|m| bad(format!("payload: {m}")))?;
+            if cur.remaining() != 0 {
+                return Err(bad(format!("payload has {} unread bytes", cur.remaining())));
+            }
+            root
+        }
+        Some("zstd") => {
+            let raw_len = header.raw_payload_bytes.ok_or_else(|| {
+                bad("header field 'raw_payload_bytes' is required with codec zstd".into())
+            })?;
+            // A bound before allocating: the tree streams never compress 1000:1.
+            let cap = DEFAULT_MAX_ASSET_BYTES.min((payload.len() as u64 * 1000).max(1 << 20));
+            if raw_len > cap {
+                return Err(bad(format!(
+                    "header field 'raw_payload_bytes': {raw_len} is more than {cap} for a {} byte payload",
+                    payload.len()
+                )));
+            }
+            let raw = zstd::bulk::decompress(payload, raw_len as usize)
+                .map_err(|e| bad(format!("payload: zstd: {e}")))?;
+            if raw.len() as u64 != raw_len {
+                return Err(bad(format!(
+                    "payload: {} bytes decompressed, the header declares {raw_len}",
+                    raw.len()
+                )));
+            }
+            super::codec::decode(&raw, &lens, spectral_len, header.quantisation_step)
+                .map_err(|m| bad(format!("payload: {m}")))?
+        }
+        Some(other) => {
+            return Err(bad(format!(
+                "header field 'codec': unknown codec '{other}' (zstd, or absent)"
+            )));
+        }
+    };
+    stats.quantisation_step = header.quantisation_step;
     Ok(match plan {
         Some(plan) => Asset::Spectral(Compressed {
             kind,
@@ -730,6 +903,35 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
             value: std::marker::PhantomData,
         }),
     })
+}
+
+/// Checks a version-2 header's space descriptions against its directional and spectral
+/// fields: only the bases this reader evaluates are accepted (a message names the others).
+fn check_spaces(
+    header: &Header,
+    meshes: &[Arc<SphereMesh>],
+    plan: &Option<Arc<Plan>>,
+) -> Result<(), String> {
+    if header.spaces.is_empty() {
+        return Ok(());
+    }
+    let want = space_descs(meshes, plan);
+    if header.spaces.len() != want.len() {
+        return Err(format!(
+            "header field 'spaces': {} spaces, the directional and spectral fields declare {}",
+            header.spaces.len(),
+            want.len()
+        ));
+    }
+    for (k, (got, w)) in header.spaces.iter().zip(&want).enumerate() {
+        if got != w {
+            return Err(format!(
+                "header field 'spaces'[{k}]: {} {} basis '{}' level {} is not what this reader evaluates here ({} {} '{}' level {})",
+                got.space, got.support, got.basis, got.level, w.space, w.support, w.basis, w.level
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Reads an asset file, refusing files larger than `max_bytes` before reading them.
@@ -835,7 +1037,9 @@ mod tests {
         use crate::quantity::directional::Transformed;
         use crate::wavelet::nested::compress_quantity;
         use crate::wavelet::space::SphereCoeffs;
-        let (c, bytes) = sample_asset();
+        let (c, _) = sample_asset();
+        let grid = WavelengthGrid::from_range(400.0, 435.0, 5.0).unwrap();
+        let bytes = encode_directional_v1(&c, Some(grid), Metadata::default());
         let (_, payload) = parse_container(&bytes, "a.wvr").unwrap();
         let mesh = SphereMesh::shared(Domain::Sphere, 2);
         let leaves: Vec<Vec<f64>> = mesh
@@ -899,7 +1103,7 @@ mod tests {
         };
         let tr = transform(&t);
         let c = compress_table(&t, &tr, &s, None);
-        let bytes = encode_directional(&c, None, Metadata::default());
+        let bytes = encode_directional_v1(&c, None, Metadata::default());
         let (_, payload) = parse_container(&bytes, "m.wvr").unwrap();
         let Transformed::Two(q) = tr else {
             panic!("two spaces")
@@ -920,6 +1124,70 @@ mod tests {
         )
         .unwrap();
         assert!(d.root == FlatTree::new::<SphereCoeffs<SphereCoeffs<f64>>>(&back));
+    }
+
+    /// Version 1 files still read (to the same tree as the version-2 writer's, up to the
+    /// quantisation), version 2 is smaller, and its quantisation adds about 1 % of the
+    /// compression's own squared error.
+    #[test]
+    fn version_one_reads_and_version_two_is_smaller_within_budget() {
+        let (lossless, _) = sample_asset();
+        let mesh = lossless.meshes[0].clone();
+        let leaves: Vec<Vec<f64>> = mesh
+            .leaf_triangles()
+            .iter()
+            .map(|t| {
+                let d = t.centroid();
+                (0..8)
+                    .map(|k| 1.0 + d.z.max(0.0).powi(6) * k as f64 * 0.3 + 0.1 * d.x)
+                    .collect()
+            })
+            .collect();
+        let t = Tabulated {
+            kind: QuantityKind::Edf,
+            meshes: vec![mesh],
+            leaves,
+        };
+        let s = Settings {
+            eps: vec![0.01, 0.01],
+            adaptive: false,
+            mode: ThresholdMode::Generic,
+        };
+        let c = compress_table(&t, &transform(&t), &s, lossless.plan.clone());
+        assert!(c.stats.e_l2_percent > 0.1, "{}", c.stats.e_l2_percent);
+        let grid = WavelengthGrid::from_range(400.0, 435.0, 5.0).unwrap();
+        let v1 = encode_directional_v1(&c, Some(grid), Metadata::default());
+        let v2 = encode_directional(&c, Some(grid), Metadata::default());
+        assert_eq!(u16::from_le_bytes([v1[8], v1[9]]), 1);
+        assert_eq!(u16::from_le_bytes([v2[8], v2[9]]), 2);
+        let (Asset::Spectral(a), Asset::Spectral(b)) =
+            (decode(&v1, "1.wvr").unwrap(), decode(&v2, "2.wvr").unwrap())
+        else {
+            panic!("spectral")
+        };
+        assert!(a.root == c.root || a.root.kept_scalars() == c.root.kept_scalars());
+        assert_eq!(b.root.kept_scalars(), c.root.kept_scalars());
+        assert!(v2.len() < v1.len(), "{} vs {}", v2.len(), v1.len());
+        let step = b.stats.quantisation_step.expect("lossy: quantised");
+        // The quantisation error in coefficient space (orthonormal db2 periodization): at
+        // most half a step per value, and about 10 % of the compression error in norm.
+        let (mut d2, mut f2) = (0.0, 0.0);
+        for n in 0..c.root.leaves() as u32 {
+            for (x, y) in c.root.leaf(n).1.iter().zip(b.root.leaf(n).1) {
+                assert!(
+                    (x - y).abs() <= 0.5 * step * (1.0 + 1e-9),
+                    "{x} vs {y}, step {step}"
+                );
+                d2 += (x - y).powi(2);
+                f2 += x * x;
+            }
+        }
+        let added = 100.0 * (d2 / f2).sqrt();
+        assert!(
+            added < 0.25 * c.stats.e_l2_percent,
+            "{added} vs {}",
+            c.stats.e_l2_percent
+        );
     }
 
     #[test]

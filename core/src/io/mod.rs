@@ -4,6 +4,7 @@
 
 pub mod asset;
 pub mod brdf_csv;
+pub mod codec;
 pub mod ies;
 pub mod merl;
 pub mod rgl;

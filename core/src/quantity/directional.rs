@@ -148,6 +148,10 @@ pub struct Stats {
     /// True when `e_l2_coeff_percent` is exact (orthonormal composite basis).
     #[serde(default)]
     pub e_l2_coeff_exact: bool,
+    /// The quantisation step of the stored values (set by the asset writer and reader;
+    /// None: f32).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantisation_step: Option<f64>,
 }
 
 /// The settings of a compression.
@@ -506,6 +510,41 @@ fn unfinished<S: Compressible + Samples>(
 /// the table's size is allocated); a second pass recomputes the errors only when the albedo
 /// scale is below 1.
 fn finish<S: Compressible + Samples>(table: &Tabulated<S>, c: &mut Compressed<S>) {
+    let (a_out, mut sums) = exact_pass(table, c, 1.0);
+    c.scale = 1.0;
+    if table.kind == QuantityKind::Brdf {
+        let a_in = max_albedo(table, |i| table.leaves[i].samples().to_vec());
+        if a_out > a_in && a_out > 0.0 {
+            c.scale = a_in / a_out;
+            sums = exact_pass(table, c, c.scale).1;
+        }
+    }
+    let e = sums.finish();
+    c.stats.e_l1_percent = e.e_l1_percent;
+    c.stats.e_l2_percent = e.e_l2_percent;
+}
+
+/// e(L1) and e(L2) of a compressed quantity as it evaluates (with its own scale and the clamp)
+/// against the table it was made from: what a decoded asset's quantised values give.
+///
+/// # Panics
+/// If `c` does not have the table's meshes and value count.
+#[must_use]
+pub fn errors_against_table<S: Compressible + Samples>(
+    table: &Tabulated<S>,
+    c: &Compressed<S>,
+) -> crate::wavelet::compress::RelativeErrors {
+    exact_pass(table, c, c.scale).1.finish()
+}
+
+/// One exact pass: every leaf reconstructed without the scale (clamped), its largest
+/// directional albedo (BRDFs; 0 otherwise) and the error sums of `scale` times the
+/// reconstruction against the table. Parallel over the outer leaves, one inner slice at a time.
+fn exact_pass<S: Compressible + Samples>(
+    table: &Tabulated<S>,
+    c: &Compressed<S>,
+    scale: f64,
+) -> (f64, ErrorSums) {
     let m = c.value_len();
     let n_inner = table.meshes.last().map_or(0, |mesh| mesh.len());
     let outer_dirs: Vec<Option<DVec3>> = if table.meshes.len() == 1 {
@@ -518,53 +557,39 @@ fn finish<S: Compressible + Samples>(table: &Tabulated<S>, c: &mut Compressed<S>
             .collect()
     };
     let brdf = table.kind == QuantityKind::Brdf;
-    let pass = |c: &Compressed<S>, scale: f64| -> (f64, ErrorSums) {
-        outer_dirs
-            .par_iter()
-            .enumerate()
-            .map_init(
-                || (SliceScratch::default(), vec![0.0; n_inner * m]),
-                |(sc, vals), (i, dir)| {
-                    c.slice_into(*dir, 1.0, sc, vals);
-                    let mut albedo = 0.0f64;
-                    if brdf {
-                        let psa = &table.meshes[1].projected;
-                        for k in 0..m {
-                            let a: f64 = (0..n_inner).map(|o| vals[o * m + k] * psa[o]).sum();
-                            albedo = albedo.max(a);
-                        }
+    outer_dirs
+        .par_iter()
+        .enumerate()
+        .map_init(
+            || (SliceScratch::default(), vec![0.0; n_inner * m]),
+            |(sc, vals), (i, dir)| {
+                c.slice_into(*dir, 1.0, sc, vals);
+                let mut albedo = 0.0f64;
+                if brdf {
+                    let psa = &table.meshes[1].projected;
+                    for k in 0..m {
+                        let a: f64 = (0..n_inner).map(|o| vals[o * m + k] * psa[o]).sum();
+                        albedo = albedo.max(a);
                     }
-                    let mut sums = ErrorSums::default();
-                    for o in 0..n_inner {
-                        let leaf = i * n_inner + o;
-                        let w = table.weight(leaf);
-                        for (k, &v) in table.leaves[leaf].samples().iter().enumerate() {
-                            sums.add(v, scale * vals[o * m + k], w);
-                        }
+                }
+                let mut sums = ErrorSums::default();
+                for o in 0..n_inner {
+                    let leaf = i * n_inner + o;
+                    let w = table.weight(leaf);
+                    for (k, &v) in table.leaves[leaf].samples().iter().enumerate() {
+                        sums.add(v, scale * vals[o * m + k], w);
                     }
-                    (albedo, sums)
-                },
-            )
-            .reduce(
-                || (0.0, ErrorSums::default()),
-                |(a, mut s), (b, t)| {
-                    s.merge(&t);
-                    (a.max(b), s)
-                },
-            )
-    };
-    let (a_out, mut sums) = pass(c, 1.0);
-    c.scale = 1.0;
-    if brdf {
-        let a_in = max_albedo(table, |i| table.leaves[i].samples().to_vec());
-        if a_out > a_in && a_out > 0.0 {
-            c.scale = a_in / a_out;
-            sums = pass(c, c.scale).1;
-        }
-    }
-    let e = sums.finish();
-    c.stats.e_l1_percent = e.e_l1_percent;
-    c.stats.e_l2_percent = e.e_l2_percent;
+                }
+                (albedo, sums)
+            },
+        )
+        .reduce(
+            || (0.0, ErrorSums::default()),
+            |(a, mut s), (b, t)| {
+                s.merge(&t);
+                (a.max(b), s)
+            },
+        )
 }
 
 /// The threshold index of a transformed table for `settings`' adaptivity and mode (see
