@@ -5,10 +5,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use glam::DVec3;
 use waverad::io::asset::{self, Asset};
-use waverad::quantity::directional::{Compressed, Settings, errors_against_table};
+use waverad::quantity::directional::{Compressed, Settings, errors_against_table, index_for};
 use waverad::quantity::pipeline::{
-    BuiltBrdf, BuiltPhase, CompressionTarget, build_phase, compress_to, errors_against_source,
-    time_eval_us,
+    BuiltBrdf, BuiltPhase, CompressionTarget, build_phase, compress_to, compress_with_index,
+    errors_against_source, time_eval_us,
 };
 use waverad::spectrum::WavelengthGrid;
 use waverad::wavelet::Mode;
@@ -342,7 +342,15 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
                 adaptive,
                 mode,
             };
-            let c = compress_to(&b.table, &b.transformed, &s, Some(b.plan.clone()), tgt);
+            // The index replaces the transformed table, which is dropped before the search
+            // (the peak memory is the table, the transform and the index, not more).
+            let t_index = std::time::Instant::now();
+            let index = index_for(&b.transformed, &s, Some(b.plan.clone()));
+            let index_secs = t_index.elapsed().as_secs_f64();
+            drop(b.transformed);
+            let mut c = compress_with_index(&b.table, &index, &s, Some(b.plan.clone()), tgt);
+            drop(index);
+            c.stats.analysis_secs += index_secs;
             let mut r = report_of(
                 &a.input,
                 "brdf",

@@ -93,6 +93,15 @@ pub enum Material {
         /// Index of refraction (constant or a spectrum).
         ior: SpectrumRef,
     },
+    /// A measured BRDF file (RGL `.bsdf`, MERL, tabulated CSV; relative to the scene)
+    /// tabulated at `level` × `level` and evaluated from that dense f32 table, uncompressed:
+    /// the reference a compressed asset of the same file is compared with.
+    Table {
+        /// Path of the measured file.
+        path: String,
+        /// Subdivision level of both hemispheres (1 to 5).
+        level: usize,
+    },
 }
 
 /// A spectrum given as a number or a specification string.
@@ -374,6 +383,15 @@ fn validate(l: &LoadedScene) -> Result<(), SceneError> {
         let field = format!("materials.{name}");
         match m {
             Material::Asset { path } => file_exists(format!("{field}.path"), path)?,
+            Material::Table { path, level } => {
+                file_exists(format!("{field}.path"), path)?;
+                if !(1..=5).contains(level) {
+                    return Err(err(
+                        format!("{field}.level"),
+                        format!("{level} is outside 1 to 5"),
+                    ));
+                }
+            }
             Material::Analytic { spec } => {
                 let grid = crate::spectrum::WavelengthGrid::parse(&s.render.grid)
                     .map_err(|e| err("render.grid".into(), e.to_string()))?;

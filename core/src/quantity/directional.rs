@@ -782,7 +782,23 @@ pub fn compress_to_error<S: Compressible + Samples + Indexable>(
 ) -> Compressed<S> {
     let t0 = Instant::now();
     let index = index_for(transformed, base, plan.clone());
-    let mut c = error_from_index(table, &index, base, plan.clone(), target_percent);
+    let mut c = error_target_exact(table, &index, base, plan, target_percent);
+    c.stats.analysis_secs = t0.elapsed().as_secs_f64();
+    c
+}
+
+/// The error target from a kept index, with the exact pass and the refinement of
+/// [`compress_to_error`].
+#[must_use]
+pub fn error_target_exact<S: Compressible + Samples>(
+    table: &Tabulated<S>,
+    index: &ThresholdIndex,
+    base: &Settings,
+    plan: Option<Arc<Plan>>,
+    target_percent: f64,
+) -> Compressed<S> {
+    let t0 = Instant::now();
+    let mut c = error_from_index(table, index, base, plan.clone(), target_percent);
     finish_exact(table, &mut c);
     for _ in 0..8 {
         if c.stats.e_l2_percent <= target_percent {
@@ -790,7 +806,7 @@ pub fn compress_to_error<S: Compressible + Samples + Indexable>(
         }
         let mut st = c.settings.clone();
         st.eps.iter_mut().for_each(|e| *e *= 0.7);
-        c = rethreshold(table, &index, &st, plan.clone());
+        c = rethreshold(table, index, &st, plan.clone());
         finish_exact(table, &mut c);
     }
     c.stats.analysis_secs = t0.elapsed().as_secs_f64();

@@ -129,6 +129,31 @@ pub fn compress_to<S: Compressible + Samples + crate::wavelet::index::Indexable>
     }
 }
 
+/// Runs a compression to a target from a kept threshold index (built by
+/// [`crate::quantity::directional::index_for`] with `settings`' adaptivity and mode): the
+/// search runs on the index, the exact pass once on the result. The transformed table is not
+/// needed, so a caller may drop it once the index exists.
+pub fn compress_with_index<S: Compressible + Samples>(
+    table: &Tabulated<S>,
+    index: &crate::wavelet::index::ThresholdIndex,
+    settings: &Settings,
+    plan: Option<Arc<Plan>>,
+    target: CompressionTarget,
+) -> Compressed<S> {
+    use super::directional::{error_target_exact, finish_exact, ratio_from_index, rethreshold};
+    let t0 = Instant::now();
+    let mut c = match target {
+        CompressionTarget::Thresholds => rethreshold(table, index, settings, plan),
+        CompressionTarget::Ratio(r) => ratio_from_index(table, index, settings, plan, r),
+        CompressionTarget::ErrorL2Percent(e) => error_target_exact(table, index, settings, plan, e),
+    };
+    if !matches!(target, CompressionTarget::ErrorL2Percent(_)) {
+        finish_exact(table, &mut c);
+    }
+    c.stats.analysis_secs = t0.elapsed().as_secs_f64();
+    c
+}
+
 /// Mean microseconds per evaluation of one value set (a spectrum, or a scalar) at seeded
 /// random direction (pairs) in the domain, over `count` evaluations.
 #[must_use]

@@ -326,6 +326,22 @@ impl RenderScene {
                                 crate::brdf::AnalyticBrdf::parse(spec, grid)
                                     .map_err(|e| err(field.clone(), e.to_string()))?,
                             ),
+                            Material::Table { path, level } => {
+                                let p = loaded.resolve(path);
+                                let b = crate::quantity::pipeline::build_measured_brdf(
+                                    &p,
+                                    grid,
+                                    *level,
+                                    *level,
+                                    "haar",
+                                    crate::wavelet::Mode::Periodization,
+                                )
+                                .map_err(|e| err(field.clone(), e.to_string()))?;
+                                MaterialModel::Function(Arc::new(DenseBrdf {
+                                    table: crate::quantity::dense::DenseTable::from_table(&b.table),
+                                    grid,
+                                }))
+                            }
                             Material::Asset { path } => {
                                 let p = loaded.resolve(path);
                                 let key = p.display().to_string();
@@ -714,5 +730,22 @@ impl RenderScene {
             }
             _ => false,
         }
+    }
+}
+
+/// A BRDF evaluated from a dense f32 table (the `table` scene material), in the render's
+/// argument order (outer space = ωo, as compressed assets are evaluated).
+#[derive(Debug)]
+struct DenseBrdf {
+    table: crate::quantity::dense::DenseTable,
+    grid: WavelengthGrid,
+}
+
+impl super::material::SpectralBrdf for DenseBrdf {
+    fn grid(&self) -> WavelengthGrid {
+        self.grid
+    }
+    fn eval(&self, wo: DVec3, wi: DVec3, out: &mut [f64]) {
+        self.table.eval(&[wo, wi], out);
     }
 }

@@ -346,39 +346,29 @@ impl ThresholdIndex {
                 })
                 .collect();
             e.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-            let parts: Vec<(f64, Part)> = e
-                .par_iter()
-                .map(|&(_, i)| {
-                    let c = &q.coeffs[i as usize];
-                    let inv = child_inv(c, &ctx);
-                    let mut p = Part::new(node_levels, wide);
-                    c.push_group(1, inv, &ctx, &mut p);
-                    (inv, p)
-                })
-                .collect();
-            let mut totals = vec![0usize; node_levels + 1];
-            for (_, p) in &parts {
-                for (lvl, t) in totals.iter_mut().enumerate() {
-                    *t += p.level_len(lvl);
+            // Subtrees are built in parallel a batch at a time and appended in order, so that
+            // at most one batch of parts exists beside the growing index.
+            const BATCH: usize = 64;
+            for batch in e.chunks(BATCH) {
+                let parts: Vec<(f64, Part)> = batch
+                    .par_iter()
+                    .map(|&(_, i)| {
+                        let c = &q.coeffs[i as usize];
+                        let inv = child_inv(c, &ctx);
+                        let mut p = Part::new(node_levels, wide);
+                        c.push_group(1, inv, &ctx, &mut p);
+                        (inv, p)
+                    })
+                    .collect();
+                for ((m, i), (inv, p)) in batch.iter().zip(parts) {
+                    let start = root.level_len(1) as u32;
+                    let n0 = &mut root.nodes[0];
+                    n0.m.push(*m);
+                    n0.index.push(*i);
+                    n0.child.push(start);
+                    n0.child_inv.push(inv);
+                    root.append(p, 1);
                 }
-            }
-            for (lvl, n) in root.nodes.iter_mut().enumerate() {
-                let extra = usize::from(lvl == 0) * e.len();
-                n.m.reserve_exact(totals[lvl] + extra);
-                n.index.reserve_exact(totals[lvl] + extra);
-                n.child.reserve_exact(totals[lvl] + extra + 1);
-                n.child_inv.reserve_exact(totals[lvl] + extra);
-            }
-            root.leaf.value.reserve_exact(totals[node_levels]);
-            root.leaf.index.reserve_exact(totals[node_levels]);
-            for ((m, i), (inv, p)) in e.iter().zip(parts) {
-                let start = root.level_len(1) as u32;
-                let n0 = &mut root.nodes[0];
-                n0.m.push(*m);
-                n0.index.push(*i);
-                n0.child.push(start);
-                n0.child_inv.push(inv);
-                root.append(p, 1);
             }
         }
         // Close every node level with its end sentinel.
