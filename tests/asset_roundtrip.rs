@@ -39,12 +39,19 @@ proptest! {
         prop_assert_eq!(&again, &bytes);
         let (mut a, mut b) = (vec![0.0; 8], vec![0.0; 8]);
         let (mut sa, mut sb) = (c.scratch(), d.scratch());
-        for tri in t.meshes[0].leaf_triangles() {
+        // The written values are quantised to 1 % of the compression's squared error (a tenth
+        // of its e(L2) in norm; f32 when lossless): the decoded asset differs from the
+        // compression by about that, solid-angle weighted over the leaves.
+        let (mut num, mut den) = (0.0, 0.0);
+        for (tri, area) in t.meshes[0].leaf_triangles().iter().zip(t.meshes[0].leaf_areas()) {
             c.eval_with_scratch(&[tri.centroid()], &mut a, &mut sa);
             d.eval_with_scratch(&[tri.centroid()], &mut b, &mut sb);
             for (x, y) in a.iter().zip(&b) {
-                prop_assert!((x - y).abs() <= 1e-5 * x.abs().max(1.0));
+                num += area * (x - y).powi(2);
+                den += area * x * x;
             }
         }
+        let diff = 100.0 * (num / den.max(1e-300)).sqrt();
+        prop_assert!(diff <= 0.3 * c.stats.e_l2_percent + 1e-4, "{} vs e(L2) {}", diff, c.stats.e_l2_percent);
     }
 }

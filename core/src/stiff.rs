@@ -1034,9 +1034,9 @@ pub fn grazing() -> Family {
             spec,
             "level 2×2, lossless (ε = 0), θi, θo → 90°".into(),
             "compressed eval against the tabulated leaf of the located pair, over all pairs: L∞/peak (max), e(L2) (mean)",
-            1e-9,
+            1e-6,
             "zero thresholds keep every coefficient: the O(L) path evaluation is the leaf value \
-             up to rounding"
+             up to the f32 rounding of the stored values"
                 .into(),
         ));
     }

@@ -1245,16 +1245,24 @@ mod tests {
         let Packed::Spectral(c) = &o.packed else {
             panic!("spectral")
         };
-        let d = [
-            DVec3::new(0.3, 0.1, 0.9).normalize(),
-            DVec3::new(-0.2, 0.0, 0.97).normalize(),
-        ];
+        // The asset's values are quantised to 1 % of the error budget's squared error (a
+        // tenth of e(L2) in norm): over random direction pairs the two differ by about that.
         let (mut a1, mut a2) = (vec![0.0; 80], vec![0.0; 80]);
-        c.eval_with_scratch(&d, &mut a1, &mut c.scratch());
-        c2.eval_with_scratch(&d, &mut a2, &mut c2.scratch());
-        for (x, y) in a1.iter().zip(&a2) {
-            assert!((x - y).abs() <= 1e-6 * x.abs().max(1e-6), "{x} {y}");
+        let (mut num, mut den) = (0.0, 0.0);
+        for d in waverad::quantity::dense::random_dirs(&c.meshes, 400, 3) {
+            c.eval_with_scratch(&d, &mut a1, &mut c.scratch());
+            c2.eval_with_scratch(&d, &mut a2, &mut c2.scratch());
+            for (x, y) in a1.iter().zip(&a2) {
+                num += (x - y).powi(2);
+                den += x * x;
+            }
         }
+        let diff = 100.0 * (num / den).sqrt();
+        let e = o.stats.e_l2_percent;
+        assert!(
+            diff <= 0.3 * e + 1e-4,
+            "asset differs by {diff} %, e(L2) {e} %"
+        );
     }
 
     #[test]

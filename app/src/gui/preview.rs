@@ -603,8 +603,15 @@ mod tests {
         lossless.eps = vec![0.0; 3];
         let f = run(&lossless);
         assert_eq!(f.passes, 2);
-        assert!(f.delta_e_stats.unwrap().1 < 1e-6, "{:?}", f.delta_e_stats);
-        assert_eq!(f.rgba, f.reference.clone().unwrap());
+        // The compressed form evaluates from f32 values: lossless to f32 rounding.
+        assert!(f.delta_e_stats.unwrap().1 < 1e-3, "{:?}", f.delta_e_stats);
+        let reference = f.reference.clone().unwrap();
+        assert!(
+            f.rgba
+                .iter()
+                .zip(&reference)
+                .all(|(a, b)| a.abs_diff(*b) <= 1)
+        );
         // The sphere is lit: some pixels are bright, the background is the marker colour.
         assert!(f.rgba.chunks(4).any(|p| p[0] > 100));
         let mut lossy = p.clone();
