@@ -682,14 +682,21 @@ mod all {
             std::hint::black_box(&asset);
             best = best.min(t.elapsed().as_secs_f64());
         }
+        // Decoded data: the kept tree in the uncompressed (version 1) layout, what the
+        // decoder rebuilds from the entropy-coded file.
+        let decoded = c.stats.bytes as f64;
         let mut l = Line::target(
-            "asset decode (checksum + validate + decode)",
-            bytes.len() as f64 / 1e9 / best,
+            "asset decode (checksum + zstd + validate + decode)",
+            decoded / 1e9 / best,
             "GB/s",
             1.0,
             Better::Higher,
         );
-        l.note = format!("{:.1} MB BRDF asset, in memory", bytes.len() as f64 / 1e6);
+        l.note = format!(
+            "{:.1} MB of decoded data from a {:.2} MB v2 BRDF asset, in memory",
+            decoded / 1e6,
+            bytes.len() as f64 / 1e6
+        );
         out.push(l);
         drop(b);
         // EDF.

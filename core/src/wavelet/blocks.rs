@@ -295,7 +295,7 @@ mod tests {
         };
         let s = compress_quantity(&q1, &[0.01], false, ThresholdMode::Generic, None).unwrap();
         let flat = FlatTree::new::<SphereCoeffs<f64>>(&s);
-        let blocks = BlockTree::new(&flat, &[sphere.clone()]);
+        let blocks = BlockTree::new(&flat, std::slice::from_ref(&sphere));
         let mut p = [PathWeight {
             index: 0,
             weight: 0.0,

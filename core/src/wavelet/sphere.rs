@@ -307,7 +307,7 @@ impl SphereMesh {
         );
         let b = self.domain.base_count();
         // After `level` swaps the values must lie in `out`.
-        let (mut cur, mut next): (&mut [f64], &mut [f64]) = if self.level % 2 == 0 {
+        let (mut cur, mut next): (&mut [f64], &mut [f64]) = if self.level.is_multiple_of(2) {
             (out, tmp)
         } else {
             (tmp, out)
