@@ -31,6 +31,13 @@ pub fn put_varint(out: &mut Vec<u8>, mut v: u64) {
 /// Truncated or over-long varints.
 #[inline]
 pub fn get_varint(bytes: &[u8], pos: &mut usize) -> Result<u64, String> {
+    // One byte: most gaps, counts and small quantised values.
+    if let Some(&b) = bytes.get(*pos)
+        && b < 0x80
+    {
+        *pos += 1;
+        return Ok(u64::from(b));
+    }
     let mut v = 0u64;
     for shift in (0..70).step_by(7) {
         let Some(&b) = bytes.get(*pos) else {
@@ -131,15 +138,16 @@ impl Reader<'_> {
         Ok(n as usize)
     }
 
-    fn indices(&mut self, n: usize, len: usize, what: &str) -> Result<IndexIter, String> {
+    fn indices(&mut self, n: usize, len: usize, what: &'static str) -> Result<IndexIter, String> {
         Ok(IndexIter {
             left: n,
             prev: -1,
             len,
-            what: what.to_owned(),
+            what,
         })
     }
 
+    #[inline]
     fn next_index(&mut self, it: &mut IndexIter) -> Result<u32, String> {
         let gap = get_varint(self.s, &mut self.sp)?;
         let i = it.prev.saturating_add(1).saturating_add(gap as i64);
@@ -154,6 +162,7 @@ impl Reader<'_> {
         Ok(i as u32)
     }
 
+    #[inline]
     fn value(&mut self) -> Result<f64, String> {
         let v = match self.step {
             Some(d) => unzigzag(get_varint(self.v, &mut self.vp)?) as f64 * d,
@@ -177,7 +186,7 @@ struct IndexIter {
     left: usize,
     prev: i64,
     len: usize,
-    what: String,
+    what: &'static str,
 }
 
 /// Decodes a raw v2 payload into a flat tree over directional spaces of `lens` coefficients
