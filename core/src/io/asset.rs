@@ -555,7 +555,19 @@ where
     S: Compressible,
     S::Sparse: Encode,
 {
-    let header = Header {
+    let header = directional_header(c, grid, metadata, true);
+    encode_v2(&c.root, c.plan.is_some(), header)
+}
+
+/// The header of a directional asset; `v2` adds the space descriptions and the codec (the
+/// payload fields are filled in by the writer).
+fn directional_header<S: Compressible>(
+    c: &Compressed<S>,
+    grid: Option<WavelengthGrid>,
+    metadata: Metadata,
+    v2: bool,
+) -> Header {
+    Header {
         kind: kind_name(c.kind).into(),
         grid,
         spectral: spectral_basis(&c.plan),
@@ -571,12 +583,15 @@ where
         settings: Some(c.settings.clone()),
         stats: Some(c.stats.clone()),
         metadata,
-        spaces: space_descs(&c.meshes, &c.plan),
-        codec: Some("zstd".into()),
+        spaces: if v2 {
+            space_descs(&c.meshes, &c.plan)
+        } else {
+            Vec::new()
+        },
+        codec: v2.then(|| "zstd".into()),
         raw_payload_bytes: None,
         quantisation_step: None,
-    };
-    encode_v2(&c.root, c.plan.is_some(), header)
+    }
 }
 
 /// zstd level of the payload (a good ratio at well over 100 MB/s of encoding).
@@ -612,27 +627,7 @@ where
     S: Compressible,
     S::Sparse: Encode,
 {
-    let header = Header {
-        kind: kind_name(c.kind).into(),
-        grid,
-        spectral: spectral_basis(&c.plan),
-        directional: c
-            .meshes
-            .iter()
-            .map(|m| DirectionalSpace {
-                domain: m.domain,
-                level: m.level,
-            })
-            .collect(),
-        scale: c.scale,
-        settings: Some(c.settings.clone()),
-        stats: Some(c.stats.clone()),
-        metadata,
-        spaces: Vec::new(),
-        codec: None,
-        raw_payload_bytes: None,
-        quantisation_step: None,
-    };
+    let header = directional_header(c, grid, metadata, false);
     let mut payload = Vec::with_capacity(c.stats.bytes + 64);
     encode_flat(&c.root, c.plan.is_some(), 0, 0, &mut payload);
     assemble_version(&header, &payload, 1)

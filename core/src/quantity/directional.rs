@@ -232,40 +232,41 @@ impl<S: Compressible> Compressed<S> {
     /// Sums the kept coefficients along the paths of `dirs` into the dense (spectral
     /// coefficient) accumulator through the block layout; false outside the domain.
     fn accumulate(&self, dirs: &[DVec3], s: &mut EvalScratch) -> bool {
-        s.acc.fill(0.0);
         let blocks = self.blocks();
-        let [p0, p1] = &mut s.paths;
-        let Some(n0) = self.meshes[0].path_weights(dirs[0], p0) else {
-            return false;
-        };
-        if self.root.depth() == 1 {
-            blocks.accumulate(self.scale, &[&p0[..n0]], &mut s.acc);
-        } else {
-            let Some(n1) = self.meshes[1].path_weights(dirs[1], p1) else {
-                return false;
-            };
-            blocks.accumulate(self.scale, &[&p0[..n0], &p1[..n1]], &mut s.acc);
-        }
-        true
+        self.accumulate_by(dirs, s, |paths, acc| {
+            blocks.accumulate(self.scale, paths, acc);
+        })
     }
 
     /// As [`Compressed::accumulate`] through the flat tree itself (the reference of the
     /// block layout's tests).
     #[cfg(test)]
     fn accumulate_flat(&self, dirs: &[DVec3], s: &mut EvalScratch) -> bool {
+        self.accumulate_by(dirs, s, |paths, acc| {
+            self.root.accumulate(self.scale, paths, acc);
+        })
+    }
+
+    /// The path weights of `dirs` (one slice per space) handed to `sum` with the cleared
+    /// accumulator; false outside the domain.
+    fn accumulate_by(
+        &self,
+        dirs: &[DVec3],
+        s: &mut EvalScratch,
+        sum: impl FnOnce(&[&[PathWeight]], &mut [f64]),
+    ) -> bool {
         s.acc.fill(0.0);
         let [p0, p1] = &mut s.paths;
         let Some(n0) = self.meshes[0].path_weights(dirs[0], p0) else {
             return false;
         };
         if self.root.depth() == 1 {
-            self.root.accumulate(self.scale, &[&p0[..n0]], &mut s.acc);
+            sum(&[&p0[..n0]], &mut s.acc);
         } else {
             let Some(n1) = self.meshes[1].path_weights(dirs[1], p1) else {
                 return false;
             };
-            self.root
-                .accumulate(self.scale, &[&p0[..n0], &p1[..n1]], &mut s.acc);
+            sum(&[&p0[..n0], &p1[..n1]], &mut s.acc);
         }
         true
     }
