@@ -632,11 +632,14 @@ mod all {
         let index = index_for(&b.transformed, &settings, Some(b.plan.clone()));
         let index_secs = t_index.elapsed().as_secs_f64();
         let mut times = Vec::new();
+        let mut per_ratio = Vec::new();
         for r in [8.0, 12.0, 16.0, 20.0, 24.0, 32.0, 40.0, 48.0, 56.0, 64.0] {
             let probe = ratio_from_index(&b.table, &index, &settings, Some(b.plan.clone()), r);
             let t = Instant::now();
             let again = rethreshold(&b.table, &index, &probe.settings, Some(b.plan.clone()));
-            times.push(t.elapsed().as_secs_f64() * 1e3);
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            times.push(ms);
+            per_ratio.push(format!("{r}:1 {ms:.0}"));
             std::hint::black_box(&again);
         }
         times.sort_by(f64::total_cmp);
@@ -653,8 +656,9 @@ mod all {
         )
         .keyed("rethreshold_brdf_l4_ms");
         l.note = format!(
-            "median of 10, max {:.1} ms; index built in {index_secs:.2} s, {:.0} MB",
+            "median of 10, max {:.1} ms (ms per ratio: {}); index built in {index_secs:.2} s, {:.0} MB",
             times[9],
+            per_ratio.join(", "),
             index.memory_bytes() as f64 / 1e6
         );
         out.push(l);
