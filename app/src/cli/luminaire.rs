@@ -317,12 +317,7 @@ pub fn compress_edf(
     };
     let meta = super::asset_metadata(&path.display().to_string());
     let bytes = waverad::io::asset::encode_directional(&c, Some(grid), meta);
-    if let waverad::io::asset::Asset::Spectral(d) = waverad::io::asset::decode(&bytes, "(encoded)")?
-    {
-        r.asset_errors = Some(waverad::quantity::directional::errors_against_table(
-            &e.table, &d,
-        ));
-    }
+    r.asset_errors = Some(super::quantity::written_errors(&e.table, &bytes)?);
     Ok((r, bytes))
 }
 

@@ -241,6 +241,26 @@ fn report_of<S: Compressible>(
     }
 }
 
+/// e(L1), e(L2) against `table` of the asset `bytes` as written (decoded: quantised values).
+pub fn written_errors<S>(
+    table: &waverad::quantity::directional::Tabulated<S>,
+    bytes: &[u8],
+) -> anyhow::Result<waverad::wavelet::compress::RelativeErrors>
+where
+    S: Compressible + waverad::quantity::directional::Samples + 'static,
+{
+    use std::any::Any;
+    let any: Box<dyn Any> = match asset::decode(bytes, "(encoded)")? {
+        Asset::Spectral(d) => Box::new(d),
+        Asset::Mono(d) => Box::new(d),
+        Asset::Spectrum(_) => bail!("a spectrum asset has no directional table"),
+    };
+    let d = any
+        .downcast::<Compressed<S>>()
+        .map_err(|_| anyhow::anyhow!("the written asset's value type is not the table's"))?;
+    Ok(errors_against_table(table, &d))
+}
+
 fn save(path: &Path, bytes: &[u8], sidecar: bool) -> anyhow::Result<()> {
     asset::write(path, bytes)?;
     if sidecar {
@@ -370,9 +390,7 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
             }
             let bytes =
                 asset::encode_directional(&c, Some(a.grid), super::asset_metadata(&a.input));
-            if let Asset::Spectral(d) = asset::decode(&bytes, "(encoded)")? {
-                r.asset_errors = Some(errors_against_table(&b.table, &d));
-            }
+            r.asset_errors = Some(written_errors(&b.table, &bytes)?);
             (r, bytes)
         }
         KindWord::Phase => {
@@ -392,9 +410,7 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
                 a.timing_evals,
             );
             let bytes = asset::encode_directional(&c, None, super::asset_metadata(&a.input));
-            if let Asset::Mono(d) = asset::decode(&bytes, "(encoded)")? {
-                r.asset_errors = Some(errors_against_table(&b.table, &d));
-            }
+            r.asset_errors = Some(written_errors(&b.table, &bytes)?);
             (r, bytes)
         }
         KindWord::Edf => {

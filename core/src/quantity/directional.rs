@@ -725,6 +725,19 @@ pub fn compress_to_ratio<S: Compressible + Samples + Indexable>(
     c
 }
 
+/// [`rethreshold`] at every threshold of `base` multiplied by `scale`.
+fn rethreshold_scaled<S: Compressible + Samples>(
+    table: &Tabulated<S>,
+    index: &ThresholdIndex,
+    base: &Settings,
+    plan: Option<Arc<Plan>>,
+    scale: f64,
+) -> Compressed<S> {
+    let mut st = base.clone();
+    st.eps = base.eps.iter().map(|e| e * scale).collect();
+    rethreshold(table, index, &st, plan)
+}
+
 /// The [`rethreshold`] result nearest to `target_ratio` along `base.eps` scaled (no exact
 /// pass).
 #[must_use]
@@ -746,9 +759,7 @@ pub fn ratio_from_index<S: Compressible + Samples>(
     } else {
         index.scale_for_count(&eff, target)
     };
-    let mut st = base.clone();
-    st.eps = base.eps.iter().map(|e| e * scale).collect();
-    rethreshold(table, index, &st, plan)
+    rethreshold_scaled(table, index, base, plan, scale)
 }
 
 /// The [`rethreshold`] result with the largest scale of `base.eps` whose e(L2) before the
@@ -764,9 +775,7 @@ pub fn error_from_index<S: Compressible + Samples>(
 ) -> Compressed<S> {
     let eff = effective_eps(&base.eps, base.mode);
     let scale = index.scale_for_error(&eff, target_percent);
-    let mut st = base.clone();
-    st.eps = base.eps.iter().map(|e| e * scale).collect();
-    rethreshold(table, index, &st, plan)
+    rethreshold_scaled(table, index, base, plan, scale)
 }
 
 /// Finds the largest threshold scale whose e(L2) stays within `target_percent`: the search
@@ -805,9 +814,8 @@ pub fn error_target_exact<S: Compressible + Samples>(
         if c.stats.e_l2_percent <= target_percent {
             break;
         }
-        let mut st = c.settings.clone();
-        st.eps.iter_mut().for_each(|e| *e *= 0.7);
-        c = rethreshold(table, index, &st, plan.clone());
+        let settings = c.settings.clone();
+        c = rethreshold_scaled(table, index, &settings, plan.clone(), 0.7);
         finish_exact(table, &mut c);
     }
     c.stats.analysis_secs = t0.elapsed().as_secs_f64();
