@@ -2,7 +2,7 @@
 //! same bytes, and the decoded quantity evaluates like the original (to f32 rounding).
 
 use proptest::prelude::*;
-use waverad::io::asset::{Asset, decode, encode_directional};
+use waverad::quantity::asset::{Asset, decode, encode_directional};
 use waverad::quantity::directional::{
     QuantityKind, Settings, Tabulated, compress_table, transform,
 };

@@ -4,27 +4,21 @@
 
 use std::path::{Path, PathBuf};
 
-use waverad::io::{Limits, spectra};
+use waverad::io::Limits;
 use waverad::spectrum::cie::{ObserverKind, illuminant};
 use waverad::spectrum::colour::{
     Lab, delta_e_2000, emission_to_xyz, reflectance_to_xyz, uv_to_cct, white_point, xyz_to_lab,
     xyz_to_linear_srgb, xyz_to_uv1960,
 };
+use waverad::spectrum::file as spectra;
 use waverad::spectrum::{Extrapolation, Interpolation, Spectrum, Tabulated, WavelengthGrid};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
+use common::{floats, root};
 
-/// ../shared/data beside the checkout, or None (with a message) when it is absent.
+/// ../shared/data beside the checkout, or None (reported as a skip) when it is absent.
 fn shared_data() -> Option<PathBuf> {
-    let p = root().join("../shared/data");
-    if p.join("MANIFEST.tsv").exists() {
-        Some(p)
-    } else {
-        eprintln!("SKIPPED: ../shared/data is absent; this test needs the shared reference data");
-        None
-    }
+    common::shared("MANIFEST.tsv").map(|m| m.with_file_name(""))
 }
 
 fn ohta() -> Vec<(String, Spectrum)> {
@@ -147,16 +141,7 @@ fn ciede2000_sharma_pairs() {
 }
 
 fn fixture() -> serde_json::Value {
-    let text = std::fs::read_to_string(root().join("tests/data/colour_fixtures.json")).unwrap();
-    serde_json::from_str(&text).unwrap()
-}
-
-fn floats(v: &serde_json::Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
+    common::fixture_json("colour_fixtures.json")
 }
 
 #[test]

@@ -14,18 +14,14 @@ use waverad::io::ies::{
 
 use glam::DVec3;
 
+mod common;
+
 fn shared_ies() -> Option<PathBuf> {
-    let p = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/ies"));
-    if p.is_dir() {
-        Some(p)
-    } else {
-        eprintln!("SKIPPED: ../shared/data is absent");
-        None
-    }
+    common::shared("ies")
 }
 
 fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/ies")).join(name)
+    common::fixture_path("ies").join(name)
 }
 
 fn read(path: &Path) -> (ies::Ies, Vec<ies::Lint>) {

@@ -17,10 +17,10 @@ fn read_error(path: &Path) -> Option<String> {
     let name = path.file_name()?.to_str()?;
     let ext = path.extension()?.to_str()?;
     let r: Result<(), String> = match (name.split('_').next()?, ext) {
-        ("spectrum", _) => waverad::io::spectra::read(path, &lim)
+        ("spectrum", _) => waverad::spectrum::file::read(path, &lim)
             .map(|_| ())
             .map_err(|e| e.to_string()),
-        ("asset", _) => waverad::io::asset::read(path, 1 << 30)
+        ("asset", _) => waverad::quantity::asset::read(path, 1 << 30)
             .map(|_| ())
             .map_err(|e| e.to_string()),
         ("scene", _) => waverad::io::scene::read(path, &lim)
@@ -90,11 +90,11 @@ fn every_truncation_and_byte_flip_of_an_asset_is_an_error() {
         Some(b.plan.clone()),
         CompressionTarget::Ratio(4.0),
     );
-    let bytes = waverad::io::asset::encode_directional(&c, Some(grid), Default::default());
-    assert!(waverad::io::asset::decode(&bytes, "ok.wvr").is_ok());
+    let bytes = waverad::quantity::asset::encode_directional(&c, Some(grid), Default::default());
+    assert!(waverad::quantity::asset::decode(&bytes, "ok.wvr").is_ok());
     for cut in 0..bytes.len() {
         assert!(
-            waverad::io::asset::decode(&bytes[..cut], "cut.wvr").is_err(),
+            waverad::quantity::asset::decode(&bytes[..cut], "cut.wvr").is_err(),
             "cut {cut}"
         );
     }
@@ -103,7 +103,7 @@ fn every_truncation_and_byte_flip_of_an_asset_is_an_error() {
             let mut d = bytes.clone();
             d[i] ^= bit;
             assert!(
-                waverad::io::asset::decode(&d, "flip.wvr").is_err(),
+                waverad::quantity::asset::decode(&d, "flip.wvr").is_err(),
                 "byte {i} bit {bit:#x}"
             );
         }

@@ -11,14 +11,10 @@ use std::path::{Path, PathBuf};
 
 use waverad::phase::{Complex64, MieSolution, MieTable, PhaseFunction, PhaseTable};
 
+mod common;
+
 fn shared_phase() -> Option<PathBuf> {
-    let data = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
-    if data.is_dir() {
-        Some(data.join("phase"))
-    } else {
-        eprintln!("SKIPPED: ../shared/data is absent");
-        None
-    }
+    common::shared("phase")
 }
 
 /// The cases of make_mie.py: (file stem, relative index as miepython takes it (n − ik),

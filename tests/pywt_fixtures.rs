@@ -1,22 +1,10 @@
 //! waverad's filter banks and 1D transform against fixtures exported from PyWavelets
 //! (tools/export_pywt_filters.py, tools/export_pywt_wavedec.py). Python is not needed to run.
 
-use serde_json::Value;
 use waverad::wavelet::{Mode, Planner, all_bases, basis};
 
-fn fixture(name: &str) -> Value {
-    let path = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    serde_json::from_str(&text).expect("fixture JSON")
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .expect("array")
-        .iter()
-        .map(|x| x.as_f64().expect("number"))
-        .collect()
-}
+mod common;
+use common::{fixture_json as fixture, floats};
 
 #[test]
 fn every_pywavelets_filter_matches() {

@@ -1,7 +1,7 @@
 //! The spectral path tracer: a white furnace with every kind of diffuse material, agreement with
 //! Mitsuba 3 on the shipped Cornell box, and wavelet against cosine BRDF sampling.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
@@ -12,9 +12,8 @@ use waverad::render::{
 };
 use waverad::spectrum::WavelengthGrid;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
-}
+mod common;
+use common::root;
 
 fn parse(json: &str) -> LoadedScene {
     waverad::io::scene::parse(json, &root().join("tests/data/inline.json")).unwrap()

@@ -8,8 +8,6 @@
 //! Tolerance: `|ours − mitsuba| ≤ 1e-3 · |mitsuba| + ABS_FLOOR`, with an absolute floor for
 //! values near zero, where float32 cancellation in Mitsuba dominates the relative error.
 
-use std::path::{Path, PathBuf};
-
 use waverad::io::Limits;
 use waverad::io::rgl::{DVec3, RglBsdf};
 
@@ -17,13 +15,7 @@ const REL_TOL: f64 = 1e-3;
 /// Absolute floor in 1/sr (values of `f_r cos θ_o` are of order 0.01 to 10).
 const ABS_FLOOR: f64 = 1e-6;
 
-fn data_dir() -> PathBuf {
-    Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/data/brdf/rgl"
-    ))
-    .to_path_buf()
-}
+mod common;
 
 /// Numbers of a flat float32 array (written as shortest float32 decimals).
 fn f32_array(v: &serde_json::Value, key: &str) -> Vec<f64> {
@@ -81,16 +73,11 @@ impl Agreement {
 
 #[test]
 fn rgl_matches_mitsuba() {
-    let dir = data_dir();
-    if !dir.is_dir() {
-        println!("SKIPPED: ../shared/data is absent");
+    let Some(dir) = common::shared("brdf/rgl") else {
         return;
-    }
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/rgl_mitsuba.json"
-    ))
-    .expect("tests/data/rgl_mitsuba.json");
+    };
+    let text = std::fs::read_to_string(common::fixture_path("rgl_mitsuba.json"))
+        .expect("tests/data/rgl_mitsuba.json");
     let json: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
     assert_eq!(json["eval_includes_cosine"], serde_json::Value::Bool(true));
     let files = json["files"].as_array().expect("`files`");

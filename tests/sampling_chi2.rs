@@ -12,6 +12,8 @@ use waverad::sampling::{SamplingTree, brdf_tree};
 use waverad::spectrum::WavelengthGrid;
 use waverad::wavelet::Mode;
 
+mod common;
+
 const TESTS: usize = 30;
 
 fn dir(theta_deg: f64) -> DVec3 {
@@ -84,16 +86,19 @@ fn analytic_brdfs_at_several_incidences_and_levels() {
 
 #[test]
 fn measured_brdf() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/data/brdf/rgl/satin_rosaline_rgb.bsdf"
-    );
-    if !std::path::Path::new(path).exists() {
-        eprintln!("SKIPPED: ../shared/data is absent");
+    let Some(path) = common::shared("brdf/rgl/satin_rosaline_rgb.bsdf") else {
         return;
-    }
+    };
     let grid = WavelengthGrid::parse("400:700:20").unwrap();
-    let b = build_brdf(path, grid, 2, 4, "haar", Mode::Periodization).unwrap();
+    let b = build_brdf(
+        path.to_str().expect("a UTF-8 path"),
+        grid,
+        2,
+        4,
+        "haar",
+        Mode::Periodization,
+    )
+    .unwrap();
     let c = compress_to(
         &b.table,
         &b.transformed,
@@ -116,11 +121,9 @@ fn ies_luminaire_emission() {
     use waverad::quantity::directional::transform;
     use waverad::quantity::edf::{SpdChoice, edf_from_candela};
     use waverad::sampling::edf_tree;
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/ies");
-    if !std::path::Path::new(dir).exists() {
-        eprintln!("SKIPPED: ../shared/data is absent");
+    let Some(dir) = common::shared("ies") else {
         return;
-    }
+    };
     let grid = WavelengthGrid::parse("400:700:20").unwrap();
     let spd = SpdChoice::parse("D65").spectrum(grid).unwrap();
     let files = [
@@ -131,8 +134,7 @@ fn ies_luminaire_emission() {
         ("aec_italo1_181x73.ies", 0),
     ];
     for (i, (f, stop)) in files.iter().enumerate() {
-        let (ies, _) =
-            waverad::io::ies::read(&std::path::Path::new(dir).join(f), &Limits::default()).unwrap();
+        let (ies, _) = waverad::io::ies::read(&dir.join(f), &Limits::default()).unwrap();
         let t = edf_from_candela(|d| ies.candela(d), &spd, 4, 2).unwrap();
         let plan = waverad::quantity::pipeline::named_spectral_plan(
             "haar",

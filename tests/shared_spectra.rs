@@ -3,37 +3,21 @@
 
 use std::path::PathBuf;
 
-use waverad::io::{Limits, spectra};
+use waverad::io::Limits;
+use waverad::spectrum::file as spectra;
 use waverad::spectrum::{Extrapolation, Interpolation, WavelengthGrid};
 use waverad::wavelet::{Mode, Planner};
 
-fn shared_spectra() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/spectra");
-    if p.is_dir() {
-        Some(p)
-    } else {
-        eprintln!("SKIPPED: ../shared/data/spectra is absent; this test needs the shared data");
-        None
-    }
-}
+mod common;
 
-fn csv_files(dir: &std::path::Path, out: &mut Vec<PathBuf>) {
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            csv_files(&p, out);
-        } else if p.extension().is_some_and(|x| x == "csv") {
-            out.push(p);
-        }
-    }
+fn shared_spectra() -> Option<PathBuf> {
+    common::shared("spectra")
 }
 
 #[test]
 fn every_shared_spectrum_parses_and_round_trips() {
     let Some(dir) = shared_spectra() else { return };
-    let mut files = Vec::new();
-    csv_files(&dir, &mut files);
-    files.sort();
+    let files = common::files_with_ext(&dir, "csv");
     assert!(
         files.len() > 100,
         "expected the shared spectra set, found {}",

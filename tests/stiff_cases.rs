@@ -7,13 +7,14 @@ use std::path::PathBuf;
 
 use waverad::stiff::{self, Family, StiffRow};
 
+mod common;
+
 fn shared() -> Option<PathBuf> {
-    let p = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
-    p.is_dir().then_some(p)
+    common::shared_data_dir()
 }
 
 fn fixtures() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/stiff"))
+    common::fixture_path("stiff")
 }
 
 /// Prints the rows, asserts each, and that the family produced `at_least` rows.
@@ -54,7 +55,7 @@ fn print_row(r: &StiffRow) {
 fn line_spectra() {
     let f = stiff::line_spectra(shared().as_deref());
     if shared().is_none() {
-        eprintln!("SKIPPED: the measured LPS lamp (../shared/data is absent)");
+        common::skip_data("the measured LPS lamp (../shared/data is absent)");
     }
     assert_family(&f, 19);
     // Known answers: a single-sample spike is exactly representable by Haar with one

@@ -11,7 +11,8 @@ use waverad::quantity::directional::{Samples, reconstruct_all};
 use waverad::quantity::pipeline::{
     CompressionTarget, build_analytic_brdf, build_phase, compress_to,
 };
-use waverad::quantity::spectrum::{SpectrumKind, compress_spectrum, load_spectrum};
+use waverad::quantity::spectrum::{SpectrumKind, compress_spectrum};
+use waverad::spectrum::load::load_spectrum;
 use waverad::spectrum::{Spectrum, WavelengthGrid};
 use waverad::tradeoff::{
     DirectionalSweep, ErrorAxis, QuantityClass, SpectrumSetting, TimeAxis, Variant, XyzSpec,

@@ -8,7 +8,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::DVec3;
-use waverad::io::asset;
+use waverad::quantity::asset;
 use waverad::quantity::directional::{QuantityKind, transform};
 use waverad::quantity::pipeline::{
     CompressionTarget, build_analytic_brdf, compress_to, default_settings,

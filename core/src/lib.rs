@@ -3,9 +3,11 @@
 //!
 //! The crate is headless and has no GUI dependency. Start with [`wavelet`] (filter banks and
 //! the 1D transform), [`spectrum`] (grids, sampled spectra, CIE colorimetry) and [`io`]
-//! (readers with errors that name file, line and column).
+//! (readers with errors that name file, line and column). The modules depend on each other
+//! one way only, in the order `ARCHITECTURE.md` draws (checked by `tests/architecture.rs`).
 
 pub mod brdf;
+pub mod file;
 pub mod io;
 pub mod phase;
 pub mod quantity;

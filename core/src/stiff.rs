@@ -456,7 +456,7 @@ pub fn line_spectra(shared: Option<&Path>) -> Family {
     match shared.map(|d| d.join("spectra/light_sources/LPS.csv")) {
         Some(p) if p.is_file() => {
             let spec = p.display().to_string();
-            match crate::quantity::spectrum::load_native_spectrum(&spec, &Limits::default()) {
+            match crate::spectrum::load::load_native_spectrum(&spec, &Limits::default()) {
                 Ok((_, lps)) => {
                     f.rows
                         .push(perfect_row("lines", "LPS (measured)", &lps.values));

@@ -1,7 +1,7 @@
 #![no_main]
 //! Fuzz the asset decoder (and evaluate what it accepts).
 use libfuzzer_sys::fuzz_target;
-use waverad::io::asset::{Asset, decode};
+use waverad::quantity::asset::{Asset, decode};
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(a) = decode(data, "fuzz.wvr") {

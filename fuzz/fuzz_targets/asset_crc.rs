@@ -2,7 +2,7 @@
 //! Fuzz the asset decoder behind its checksum: the last four bytes are replaced by the
 //! CRC-32 of the rest, so mutations reach the header and payload validation.
 use libfuzzer_sys::fuzz_target;
-use waverad::io::asset::{Asset, decode};
+use waverad::quantity::asset::{Asset, decode};
 
 fuzz_target!(|data: &[u8]| {
     if data.len() < 4 {
@@ -10,7 +10,7 @@ fuzz_target!(|data: &[u8]| {
     }
     let mut bytes = data.to_vec();
     let n = bytes.len() - 4;
-    let crc = waverad::io::asset::crc32_hex(&bytes[..n]);
+    let crc = waverad::quantity::asset::crc32_hex(&bytes[..n]);
     let crc = u32::from_str_radix(&crc, 16).unwrap_or(0);
     bytes[n..].copy_from_slice(&crc.to_le_bytes());
     if let Ok(a) = decode(&bytes, "fuzz.wvr") {

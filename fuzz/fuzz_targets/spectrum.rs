@@ -2,7 +2,8 @@
 //! Fuzz the spectrum CSV and .spd readers.
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
-use waverad::io::{Limits, spectra};
+use waverad::io::Limits;
+use waverad::spectrum::file as spectra;
 
 fuzz_target!(|data: &[u8]| {
     let text = String::from_utf8_lossy(data);

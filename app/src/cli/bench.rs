@@ -29,13 +29,16 @@ pub struct ReadArgs {
 
 fn read(a: ReadArgs) -> anyhow::Result<()> {
     let size = std::fs::metadata(&a.asset)?.len() as f64;
-    let _ = waverad::io::asset::read(&a.asset, waverad::io::asset::DEFAULT_MAX_ASSET_BYTES)?; // warm the page cache
+    let _ = waverad::quantity::asset::read(
+        &a.asset,
+        waverad::quantity::asset::DEFAULT_MAX_ASSET_BYTES,
+    )?; // warm the page cache
     let (mut best_read, mut best_all) = (f64::INFINITY, f64::INFINITY);
     for _ in 0..a.repeat.max(1) {
         let t = Instant::now();
         let bytes = std::fs::read(&a.asset)?;
         let t_read = t.elapsed().as_secs_f64();
-        let asset = waverad::io::asset::decode(&bytes, &a.asset.display().to_string())?;
+        let asset = waverad::quantity::asset::decode(&bytes, &a.asset.display().to_string())?;
         std::hint::black_box(&asset);
         best_read = best_read.min(t_read);
         best_all = best_all.min(t.elapsed().as_secs_f64());
@@ -179,9 +182,10 @@ mod all {
     use waverad::quantity::pipeline::{
         CompressionTarget, compress_to, default_settings, time_eval_us,
     };
-    use waverad::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum, load_spectrum};
+    use waverad::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum};
     use waverad::sampling::{brdf_tree, edf_tree};
     use waverad::spectrum::WavelengthGrid;
+    use waverad::spectrum::load::load_spectrum;
     use waverad::wavelet::compress::Target;
     use waverad::wavelet::{Mode, Planner};
 
@@ -674,7 +678,7 @@ mod all {
             Better::Higher,
         ));
         // Decode of the compressed BRDF asset (from memory: checksum + validate + decode).
-        let bytes = waverad::io::asset::encode_directional(
+        let bytes = waverad::quantity::asset::encode_directional(
             &c,
             Some(grid),
             super::super::asset_metadata(&a.brdf),
@@ -682,7 +686,7 @@ mod all {
         let mut best = f64::INFINITY;
         for _ in 0..5 {
             let t = Instant::now();
-            let asset = waverad::io::asset::decode(&bytes, "bench")?;
+            let asset = waverad::quantity::asset::decode(&bytes, "bench")?;
             std::hint::black_box(&asset);
             best = best.min(t.elapsed().as_secs_f64());
         }

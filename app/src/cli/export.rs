@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use glam::DVec3;
-use waverad::io::asset::{self, Asset};
+use waverad::quantity::asset::{self, Asset};
 
 /// Output formats.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,9 +55,9 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
         (Asset::Spectrum(s), Format::Csv | Format::Spd) => {
             let sp = waverad::spectrum::Spectrum::new(s.grid, s.reconstruct());
             out = if a.format == Format::Csv {
-                waverad::io::spectra::to_csv(&[("value", &sp)])
+                waverad::spectrum::file::to_csv(&[("value", &sp)])
             } else {
-                waverad::io::spectra::to_spd(&sp)
+                waverad::spectrum::file::to_spd(&sp)
             };
         }
         (Asset::Mono(c), Format::Tabphase | Format::Csv) if header.kind == "phase" => {

@@ -316,7 +316,7 @@ pub fn compress_edf(
         asset_errors: None,
     };
     let meta = super::asset_metadata(&path.display().to_string());
-    let bytes = waverad::io::asset::encode_directional(&c, Some(grid), meta);
+    let bytes = waverad::quantity::asset::encode_directional(&c, Some(grid), meta);
     r.asset_errors = Some(super::quantity::written_errors(&e.table, &bytes)?);
     Ok((r, bytes))
 }

@@ -112,10 +112,10 @@ pub(crate) fn progress_bar(n: usize) -> indicatif::ProgressBar {
 
 /// Provenance for an asset made from `input` (a file, whose bytes are checksummed, or an
 /// analytic specification, whose text is) by this command line.
-pub(crate) fn asset_metadata(input: &str) -> waverad::io::asset::Metadata {
-    use waverad::io::asset::crc32_hex;
+pub(crate) fn asset_metadata(input: &str) -> waverad::quantity::asset::Metadata {
+    use waverad::quantity::asset::crc32_hex;
     let crc = std::fs::read(input).map_or_else(|_| crc32_hex(input.as_bytes()), |b| crc32_hex(&b));
-    waverad::io::asset::Metadata {
+    waverad::quantity::asset::Metadata {
         source: input.to_string(),
         source_crc32: crc,
         tool_version: env!("CARGO_PKG_VERSION").into(),

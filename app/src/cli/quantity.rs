@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use glam::DVec3;
-use waverad::io::asset::{self, Asset};
+use waverad::quantity::asset::{self, Asset};
 use waverad::quantity::directional::{Compressed, Settings, errors_against_table, index_for};
 use waverad::quantity::pipeline::{
     BuiltBrdf, BuiltPhase, CompressionTarget, build_phase, compress_to, compress_with_index,

@@ -6,9 +6,10 @@ use anyhow::Context;
 use indicatif::ProgressBar;
 use waverad::io::Limits;
 use waverad::quantity::spectrum::{
-    BasisSpec, SpectrumCompression, SpectrumKind, compress_spectrum, load_spectrum,
+    BasisSpec, SpectrumCompression, SpectrumKind, compress_spectrum,
 };
 use waverad::spectrum::WavelengthGrid;
+use waverad::spectrum::load::load_spectrum;
 use waverad::wavelet::Planner;
 use waverad::wavelet::compress::Target;
 
@@ -76,7 +77,7 @@ pub fn expand_inputs(inputs: &[String]) -> anyhow::Result<Vec<String>> {
             out.push(i.clone());
             continue;
         }
-        let cols = waverad::io::spectra::read(std::path::Path::new(i), &Limits::default())?;
+        let cols = waverad::spectrum::file::read(std::path::Path::new(i), &Limits::default())?;
         if cols.len() == 1 {
             out.push(i.clone());
         } else {

@@ -21,10 +21,11 @@ use waverad::io::Limits;
 use waverad::quantity::directional::{QuantityKind, Tabulated, transform};
 use waverad::quantity::pipeline::{CompressionTarget, compress_to, default_settings};
 use waverad::quantity::sources::directional_from_fn;
-use waverad::quantity::spectrum::{SpectrumKind, load_spectrum};
+use waverad::quantity::spectrum::SpectrumKind;
 use waverad::sampling::report::{trees_by_level, variance_study};
 use waverad::sampling::{Fallback, luminance};
 use waverad::spectrum::WavelengthGrid;
+use waverad::spectrum::load::load_spectrum;
 use waverad::tradeoff::{
     DirectionalSweep, ErrorAxis, QuantityClass, RenderStats, SamplingPoint, SpectrumSetting,
     TimeAxis, TradeoffPoint, Variant, XyzSpec, pareto_front, pareto_points, sampling_points,

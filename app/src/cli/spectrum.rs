@@ -4,12 +4,13 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use waverad::io::Limits;
-use waverad::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum, load_spectrum};
+use waverad::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum};
 use waverad::spectrum::WavelengthGrid;
 use waverad::spectrum::cie::{ObserverKind, illuminant};
 use waverad::spectrum::colour::{
     srgb_encode, uv_to_cct, white_point, xyz_to_lab, xyz_to_linear_srgb, xyz_to_uv1960,
 };
+use waverad::spectrum::load::load_spectrum;
 use waverad::wavelet::compress::Target;
 use waverad::wavelet::{Mode, Planner};
 
@@ -77,7 +78,7 @@ struct Info {
 fn info(a: InfoArgs) -> anyhow::Result<()> {
     // Native samples (grid and range as the file has them).
     let (name, native) =
-        waverad::quantity::spectrum::load_native_spectrum(&a.input, &Limits::default())?;
+        waverad::spectrum::load::load_native_spectrum(&a.input, &Limits::default())?;
     let kind = a.kind.resolve(&native.values);
     let obs = ObserverKind::Cie1931TwoDegree;
     let d65 = illuminant("D65").expect("shipped");
@@ -295,7 +296,7 @@ pub fn compress_to_asset(
     output: Option<&std::path::Path>,
     json: bool,
 ) -> anyhow::Result<()> {
-    use waverad::io::asset;
+    use waverad::quantity::asset;
     let (name, s) = load_spectrum(input, grid, &Limits::default())?;
     let kind = SpectrumKind::guess(&s.values);
     let target = target_of(None, ratio, error)?;

@@ -14,6 +14,8 @@ pub mod preview;
 pub mod sphere;
 pub mod teaching;
 #[cfg(test)]
+mod test_gpu;
+#[cfg(test)]
 mod tests;
 
 use std::path::PathBuf;

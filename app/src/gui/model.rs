@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use glam::DVec3;
 use waverad::io::Limits;
-use waverad::io::asset::{self, Asset};
+use waverad::quantity::asset::{self, Asset};
 use waverad::quantity::directional::{
     Compressed, Samples, Settings, Tabulated, Transformed, error_from_index, error_map,
     finish_exact, index_for, ratio_from_index, rethreshold, transform,
@@ -20,9 +20,10 @@ use waverad::quantity::pipeline::{
     CompressionTarget, best_spectral_plan, build_brdf, build_phase, named_spectral_plan,
     time_eval_us,
 };
-use waverad::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum, load_spectrum};
+use waverad::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum};
 use waverad::spectrum::cie::photopic_v;
 use waverad::spectrum::colour::KM_LM_PER_W;
+use waverad::spectrum::load::load_spectrum;
 use waverad::spectrum::{Spectrum, WavelengthGrid};
 use waverad::wavelet::compress::Target;
 use waverad::wavelet::dwt::Plan;

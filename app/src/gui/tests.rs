@@ -12,6 +12,7 @@ use egui_kittest::kittest::Queryable;
 
 use super::app::{Command, Inspector, Tab};
 use super::export::What;
+use super::test_gpu;
 
 fn asset(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -20,9 +21,8 @@ fn asset(rel: &str) -> PathBuf {
 }
 
 fn harness(files: Vec<PathBuf>) -> Harness<'static, Inspector> {
-    let mut h = Harness::builder()
+    let mut h = test_gpu::builder()
         .with_size(egui::vec2(1280.0, 800.0))
-        .wgpu()
         .build_eframe(move |cc| {
             let mut app = Inspector::new(cc, &files);
             app.snapshot_mode = true;
@@ -93,7 +93,7 @@ fn the_default_data_opens_with_a_lobe_a_spectrum_and_a_preview() {
     assert_eq!(s.selected, 0);
     h.get_by_label("kept");
     h.get_by_label("e(L2)");
-    h.snapshot("gui_sphere");
+    test_gpu::snapshot(&mut h, "gui_sphere");
     // The views of the default data.
     for (tab, name) in [
         (Tab::Spectrum, "gui_spectrum"),
@@ -105,14 +105,14 @@ fn the_default_data_opens_with_a_lobe_a_spectrum_and_a_preview() {
             .click();
         settle(&mut h);
         assert_eq!(h.state().settings.tab, tab);
-        h.snapshot(name);
+        test_gpu::snapshot(&mut h, name);
     }
     // The luminaire, as a user selects it in the asset list.
     h.get_by_role_and_label(Role::Button, "Sphere").click();
     h.get_by_label_contains("waverad_downlight.ies").click();
     settle(&mut h);
     assert_eq!(h.state().selected, 1);
-    h.snapshot("gui_luminaire");
+    test_gpu::snapshot(&mut h, "gui_luminaire");
 }
 
 fn tab_label(t: Tab) -> &'static str {
@@ -194,7 +194,7 @@ fn a_bad_file_shows_what_is_wrong_and_keeps_the_state() {
     h.get_by_label_contains("waverad_downlight.ies").click();
     settle(&mut h);
     assert_eq!(kept(&h), before);
-    h.snapshot("gui_bad_file");
+    test_gpu::snapshot(&mut h, "gui_bad_file");
 }
 
 #[test]

@@ -214,7 +214,7 @@ impl AnalyticBrdf {
                 }
                 return Ok(Spectrum::constant(grid, x));
             }
-            crate::quantity::spectrum::load_spectrum(v, grid, &crate::io::Limits::default())
+            crate::spectrum::load::load_spectrum(v, grid, &crate::file::Limits::default())
                 .map(|(_, s)| s)
                 .map_err(|e| field_err(key, e.to_string()))
         };

@@ -7,7 +7,8 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
-use crate::io::{Limits, spectra::parse_csv};
+use crate::file::Limits;
+use crate::spectrum::file::parse_csv;
 use crate::spectrum::{Extrapolation, Interpolation, Spectrum, Tabulated, WavelengthGrid};
 
 fn table(name: &str, text: &str) -> (Tabulated, Tabulated) {

@@ -20,7 +20,7 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 use super::angular::AngularTable;
-use crate::io::{Limits, read_text};
+use crate::file::{Limits, read_text};
 
 /// Why a tabulated phase function could not be read.
 #[derive(Debug, thiserror::Error)]

@@ -73,7 +73,8 @@ impl DenseTable {
 pub fn random_dirs(meshes: &[Arc<SphereMesh>], count: usize, seed: u64) -> Vec<[DVec3; 2]> {
     use rand::{RngExt, SeedableRng};
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-    let mut dir = |domain| crate::sampling::sample_uniform(domain, [rng.random(), rng.random()]);
+    let mut dir =
+        |domain: crate::wavelet::octa::Domain| domain.sample_uniform([rng.random(), rng.random()]);
     (0..count)
         .map(|_| {
             [

@@ -29,7 +29,7 @@ use crate::wavelet::nested::{
     Compressible, FlatTree, SparseSphere, ThresholdMode, compress_quantity, effective_eps,
 };
 use crate::wavelet::octa::SphericalTriangle;
-use crate::wavelet::space::SphereCoeffs;
+use crate::wavelet::sphere::SphereCoeffs;
 use crate::wavelet::sphere::{PathWeight, SphereMesh};
 
 /// Which radiometric quantity a table holds.
@@ -584,13 +584,14 @@ fn exact_pass<S: Compressible + Samples>(
                 (albedo, sums)
             },
         )
-        .reduce(
-            || (0.0, ErrorSums::default()),
-            |(a, mut s), (b, t)| {
-                s.merge(&t);
-                (a.max(b), s)
-            },
-        )
+        // Collected and summed in order: a float reduction in rayon's split order would give
+        // the same compression errors that differ in the last bit from run to run.
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold((0.0, ErrorSums::default()), |(a, mut s), (b, t)| {
+            s.merge(&t);
+            (a.max(b), s)
+        })
 }
 
 /// The threshold index of a transformed table for `settings`' adaptivity and mode (see

@@ -27,7 +27,7 @@ pub enum SpdChoice {
     /// A blackbody at this temperature in kelvin.
     Blackbody(f64),
     /// A spectrum specification (file, `FILE#COLUMN`, `cc:`…), see
-    /// [`crate::quantity::spectrum::load_spectrum`].
+    /// [`crate::spectrum::load::load_spectrum`].
     File(String),
 }
 
@@ -77,7 +77,7 @@ impl SpdChoice {
                 Ok(blackbody(grid, *t))
             }
             SpdChoice::File(f) => {
-                crate::quantity::spectrum::load_spectrum(f, grid, &crate::io::Limits::default())
+                crate::spectrum::load::load_spectrum(f, grid, &crate::io::Limits::default())
                     .map(|(_, s)| s)
                     .map_err(|e| e.to_string())
             }

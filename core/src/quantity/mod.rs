@@ -1,6 +1,8 @@
 //! The radiometric quantities in wavelet form: spectra, and directional quantities (EDFs,
 //! reflectances, BRDFs, phase functions) built on the generic transform.
 
+pub mod asset;
+pub mod codec;
 pub mod dense;
 pub mod directional;
 pub mod edf;
@@ -8,4 +10,4 @@ pub mod pipeline;
 pub mod sources;
 pub mod spectrum;
 
-pub use spectrum::{SpectrumCompression, SpectrumKind, compress_spectrum, load_spectrum};
+pub use spectrum::{SpectrumCompression, SpectrumKind, compress_spectrum};

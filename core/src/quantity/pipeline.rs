@@ -160,7 +160,8 @@ pub fn compress_with_index<S: Compressible + Samples>(
 pub fn time_eval_us<S: Compressible>(c: &Compressed<S>, count: usize) -> f64 {
     use rand::{RngExt, SeedableRng};
     let mut rng = rand_pcg::Pcg64::seed_from_u64(0x2545_F491_4F6C_DD1D);
-    let mut dir = |domain| crate::sampling::sample_uniform(domain, [rng.random(), rng.random()]);
+    let mut dir =
+        |domain: crate::wavelet::octa::Domain| domain.sample_uniform([rng.random(), rng.random()]);
     let dirs: Vec<[DVec3; 2]> = (0..count.min(1 << 16))
         .map(|_| {
             [
@@ -246,8 +247,11 @@ pub fn errors_against_source(
             }
             (st, sk)
         })
-        .reduce(
-            || (ErrorSums::default(), ErrorSums::default()),
+        // Summed in chunk order, so that the same call gives the same figures every run.
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold(
+            (ErrorSums::default(), ErrorSums::default()),
             |(mut a, mut b), (c, d)| {
                 a.merge(&c);
                 b.merge(&d);

@@ -173,7 +173,7 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
         let path = loaded.resolve(spec.split('#').next().unwrap_or(spec));
         report.bytes_before += file_len(&path);
         let resolved = loaded.resolve(spec).display().to_string();
-        let (_, s) = crate::quantity::spectrum::load_spectrum(&resolved, grid, &limits)
+        let (_, s) = crate::spectrum::load::load_spectrum(&resolved, grid, &limits)
             .map_err(|e| PackError::Item(e.to_string()))?;
         let mut csv = String::from("wavelength_nm,value\n");
         for (i, v) in s.values.iter().enumerate() {
@@ -203,9 +203,12 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
             Material::Asset { path } => {
                 let p = loaded.resolve(path);
                 report.bytes_before += file_len(&p);
-                let (h, a) = crate::io::asset::read(&p, crate::io::asset::DEFAULT_MAX_ASSET_BYTES)
-                    .map_err(|e| PackError::Item(e.to_string()))?;
-                let crate::io::asset::Asset::Spectral(c) = a else {
+                let (h, a) = crate::quantity::asset::read(
+                    &p,
+                    crate::quantity::asset::DEFAULT_MAX_ASSET_BYTES,
+                )
+                .map_err(|e| PackError::Item(e.to_string()))?;
+                let crate::quantity::asset::Asset::Spectral(c) = a else {
                     return Err(PackError::Item(format!(
                         "{}: not a spectral BRDF",
                         p.display()
@@ -251,7 +254,7 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
                         Some(plan),
                         CompressionTarget::ErrorL2Percent(c.stats.e_l2_percent.max(0.1)),
                     );
-                    crate::io::asset::encode_directional(&cc, Some(grid), h.metadata.clone())
+                    crate::quantity::asset::encode_directional(&cc, Some(grid), h.metadata.clone())
                 };
                 counter.set(counter.get() + 1);
                 *path = write(
@@ -335,11 +338,11 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
                     Some(b.plan),
                     CompressionTarget::ErrorL2Percent(1.0),
                 );
-                let meta = crate::io::asset::Metadata {
+                let meta = crate::quantity::asset::Metadata {
                     source: p.display().to_string(),
                     ..Default::default()
                 };
-                let bytes = crate::io::asset::encode_directional(&c, Some(grid), meta);
+                let bytes = crate::quantity::asset::encode_directional(&c, Some(grid), meta);
                 counter.set(counter.get() + 1);
                 let name = write(
                     &format!("luminaire{li}_{}.wvr", counter.get()),

@@ -282,7 +282,7 @@ impl RenderScene {
                     } else {
                         loaded.resolve(spec).display().to_string()
                     };
-                    crate::quantity::spectrum::load_spectrum(&resolved, grid, &limits)
+                    crate::spectrum::load::load_spectrum(&resolved, grid, &limits)
                         .map(|(_, sp)| sp.values)
                         .map_err(|e| err(field.into(), e.to_string()))
                 }
@@ -348,12 +348,12 @@ impl RenderScene {
                                 let (c, g) = match assets.get(&key) {
                                     Some(c) => c.clone(),
                                     None => {
-                                        let (h, a) = crate::io::asset::read(
+                                        let (h, a) = crate::quantity::asset::read(
                                             &p,
-                                            crate::io::asset::DEFAULT_MAX_ASSET_BYTES,
+                                            crate::quantity::asset::DEFAULT_MAX_ASSET_BYTES,
                                         )
                                         .map_err(|e| err(field.clone(), e.to_string()))?;
-                                        let crate::io::asset::Asset::Spectral(c) = a else {
+                                        let crate::quantity::asset::Asset::Spectral(c) = a else {
                                             return Err(err(
                                                 field,
                                                 format!("{key}: not a spectral BRDF asset"),
@@ -498,10 +498,12 @@ impl RenderScene {
                         e.clone()
                     } else if let Some(a) = asset {
                         let p = loaded.resolve(a);
-                        let (h, a) =
-                            crate::io::asset::read(&p, crate::io::asset::DEFAULT_MAX_ASSET_BYTES)
-                                .map_err(|e| err(field.clone(), e.to_string()))?;
-                        let crate::io::asset::Asset::Spectral(c) = a else {
+                        let (h, a) = crate::quantity::asset::read(
+                            &p,
+                            crate::quantity::asset::DEFAULT_MAX_ASSET_BYTES,
+                        )
+                        .map_err(|e| err(field.clone(), e.to_string()))?;
+                        let crate::quantity::asset::Asset::Spectral(c) = a else {
                             return Err(err(field, "not a spectral EDF asset".into()));
                         };
                         (Arc::new(c), h.grid.unwrap_or(grid))

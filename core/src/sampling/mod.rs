@@ -58,16 +58,11 @@ pub fn sample_cosine_hemisphere(u: [f64; 2]) -> DVec3 {
     DVec3::new(x, y, (1.0 - x * x - y * y).max(0.0).sqrt())
 }
 
-/// Uniform direction over a domain.
+/// Uniform direction over a domain (defined with [`Domain`], below the quantities that draw
+/// test directions with it).
 #[must_use]
 pub fn sample_uniform(domain: Domain, u: [f64; 2]) -> DVec3 {
-    let z = match domain {
-        Domain::Sphere => 1.0 - 2.0 * u[0],
-        Domain::Hemisphere => 1.0 - u[0],
-    };
-    let r = (1.0 - z * z).max(0.0).sqrt();
-    let phi = 2.0 * PI * u[1];
-    DVec3::new(r * phi.cos(), r * phi.sin(), z)
+    domain.sample_uniform(u)
 }
 
 /// A hierarchical sampler over the octahedral subdivision.

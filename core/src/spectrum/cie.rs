@@ -7,7 +7,8 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use super::{Spectrum, Tabulated};
-use crate::io::{Limits, spectra::parse_csv};
+use crate::file::Limits;
+use crate::spectrum::file::parse_csv;
 
 /// A standard observer: three colour-matching functions on one grid (1 nm, 360–830 nm).
 #[derive(Clone, Debug)]
@@ -31,7 +32,7 @@ pub enum ObserverKind {
     Cie1964TenDegree,
 }
 
-fn parse_embedded(name: &str, text: &str) -> Vec<crate::io::spectra::NamedSpectrum> {
+fn parse_embedded(name: &str, text: &str) -> Vec<crate::spectrum::file::NamedSpectrum> {
     parse_csv(text, Path::new(name), &Limits::default()).expect("embedded CIE table")
 }
 

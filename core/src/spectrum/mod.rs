@@ -2,7 +2,9 @@
 
 pub mod cie;
 pub mod colour;
+pub mod file;
 mod interp;
+pub mod load;
 
 pub use interp::{Extrapolation, Interpolation};
 

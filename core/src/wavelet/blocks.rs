@@ -209,7 +209,7 @@ mod tests {
     use super::*;
     use crate::wavelet::nested::{ThresholdMode, compress_quantity};
     use crate::wavelet::octa::Domain;
-    use crate::wavelet::space::SphereCoeffs;
+    use crate::wavelet::sphere::SphereCoeffs;
     use crate::wavelet::{Mode, Planner};
     use glam::DVec3;
     use rand::{RngExt, SeedableRng};

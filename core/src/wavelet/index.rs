@@ -31,7 +31,8 @@ use super::dwt::Plan;
 use super::nested::{
     Compressible, DIRECTIONAL_COEFF_BYTES, FlatTree, SPECTRAL_COEFF_BYTES, ThresholdMode,
 };
-use super::space::{CoeffSpace, SphereCoeffs};
+use super::space::CoeffSpace;
+use super::sphere::SphereCoeffs;
 
 /// Bytes of a kept monochrome directional scalar (its directional item and its value), as
 /// [`Compressible::stored_bytes`] counts it.
@@ -564,7 +565,11 @@ impl ThresholdIndex {
                     sub
                 }
             })
-            .reduce(Tally::default, |a, b| a + b)
+            // Summed in coefficient order: the energy is a float sum, and rayon's split order
+            // would make it differ in the last bit between runs.
+            .collect::<Vec<_>>()
+            .into_iter()
+            .fold(Tally::default(), |a, b| a + b)
     }
 
     /// e(L2) in percent of a tally (before the clamp and the albedo scale).

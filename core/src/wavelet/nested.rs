@@ -16,8 +16,9 @@
 use std::sync::Arc;
 
 use super::dwt::Plan;
-use super::space::{CoeffSpace, SphereCoeffs};
+use super::space::CoeffSpace;
 use super::sphere::PathWeight;
+use super::sphere::SphereCoeffs;
 
 /// Context shared by a whole compression.
 #[derive(Clone, Debug)]
@@ -477,7 +478,7 @@ impl FlatTree {
     /// use std::sync::Arc;
     /// use waverad::wavelet::nested::{Compressible, FlatTree, compress_quantity, ThresholdMode};
     /// use waverad::wavelet::octa::Domain;
-    /// use waverad::wavelet::space::SphereCoeffs;
+    /// use waverad::wavelet::sphere::SphereCoeffs;
     /// use waverad::wavelet::sphere::{PathWeight, SphereMesh};
     /// let mesh = SphereMesh::shared(Domain::Sphere, 2);
     /// let f: Vec<f64> = (0..mesh.len()).map(|i| (i % 7) as f64).collect();

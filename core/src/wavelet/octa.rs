@@ -28,6 +28,18 @@ pub enum Domain {
 }
 
 impl Domain {
+    /// The direction of `u ∈ [0, 1)²` under the uniform (solid-angle) measure of the domain.
+    #[must_use]
+    pub fn sample_uniform(self, u: [f64; 2]) -> DVec3 {
+        let z = match self {
+            Domain::Sphere => 1.0 - 2.0 * u[0],
+            Domain::Hemisphere => 1.0 - u[0],
+        };
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let phi = std::f64::consts::TAU * u[1];
+        DVec3::new(r * phi.cos(), r * phi.sin(), z)
+    }
+
     /// Number of level-0 triangles.
     #[must_use]
     pub fn base_count(self) -> usize {

@@ -427,6 +427,85 @@ impl SphereMesh {
     }
 }
 
+/// The coefficients of a spherical wavelet transform, themselves a coefficient space
+/// (orthonormal transform: the inner product of coefficient vectors is that of the functions).
+#[derive(Clone, Debug)]
+pub struct SphereCoeffs<C> {
+    /// One coefficient per position of the transform layout.
+    pub coeffs: Vec<C>,
+    /// Synthesis of the coefficients is needed for [`CoeffSpace::range`]; this is the mesh
+    /// the coefficients belong to.
+    pub mesh: std::sync::Arc<SphereMesh>,
+}
+
+impl<C: CoeffSpace> CoeffSpace for SphereCoeffs<C> {
+    fn zero_like(&self) -> Self {
+        SphereCoeffs {
+            coeffs: self.coeffs.iter().map(C::zero_like).collect(),
+            mesh: self.mesh.clone(),
+        }
+    }
+    fn axpy(&mut self, a: f64, x: &Self) {
+        for (s, v) in self.coeffs.iter_mut().zip(&x.coeffs) {
+            s.axpy(a, v);
+        }
+    }
+    fn scale(&mut self, a: f64) {
+        for s in &mut self.coeffs {
+            s.scale(a);
+        }
+    }
+    fn dot(&self, o: &Self) -> f64 {
+        self.coeffs
+            .iter()
+            .zip(&o.coeffs)
+            .map(|(a, b)| a.dot(b))
+            .sum()
+    }
+    fn range(&self) -> f64 {
+        let (lo, hi) = self.extrema();
+        hi - lo
+    }
+    fn reflect4(ys: &mut [Self], v: [f64; 4], k: f64) {
+        let [a, b, c, d] = ys else {
+            panic!("reflect4 takes four elements")
+        };
+        for i in 0..a.coeffs.len() {
+            let mut four = [
+                std::mem::replace(&mut a.coeffs[i], C::placeholder()),
+                std::mem::replace(&mut b.coeffs[i], C::placeholder()),
+                std::mem::replace(&mut c.coeffs[i], C::placeholder()),
+                std::mem::replace(&mut d.coeffs[i], C::placeholder()),
+            ];
+            C::reflect4(&mut four, v, k);
+            let [x0, x1, x2, x3] = four;
+            a.coeffs[i] = x0;
+            b.coeffs[i] = x1;
+            c.coeffs[i] = x2;
+            d.coeffs[i] = x3;
+        }
+    }
+    fn placeholder() -> Self {
+        // Called for every element moved during a transform: no lock, one shared empty mesh.
+        static EMPTY: std::sync::OnceLock<std::sync::Arc<SphereMesh>> = std::sync::OnceLock::new();
+        SphereCoeffs {
+            coeffs: Vec::new(),
+            mesh: EMPTY
+                .get_or_init(|| std::sync::Arc::new(SphereMesh::new(Domain::Hemisphere, 0)))
+                .clone(),
+        }
+    }
+    fn extrema(&self) -> (f64, f64) {
+        let leaves = self.mesh.synthesize(&self.coeffs);
+        leaves
+            .iter()
+            .map(C::extrema)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (a, b)| {
+                (lo.min(a), hi.max(b))
+            })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,6 +12,7 @@ use super::camera::OrbitCamera;
 use super::colour::ColourScale;
 use super::mesh;
 use super::*;
+use crate::gui::test_gpu;
 
 fn rng() -> rand_pcg::Pcg64 {
     rand_pcg::Pcg64::seed_from_u64(0x5f3e_1a7c)
@@ -345,18 +346,15 @@ fn harness(
     size: egui::Vec2,
     setup: impl FnOnce(&mut SphereView) + 'static,
 ) -> egui_kittest::Harness<'static, TestApp> {
-    egui_kittest::Harness::builder()
-        .with_size(size)
-        .wgpu()
-        .build_eframe(move |cc| {
-            let mut view = SphereView::new(cc.wgpu_render_state.as_ref());
-            setup(&mut view);
-            TestApp {
-                view,
-                incoming_changes: Vec::new(),
-                picks: Vec::new(),
-            }
-        })
+    test_gpu::builder().with_size(size).build_eframe(move |cc| {
+        let mut view = SphereView::new(cc.wgpu_render_state.as_ref());
+        setup(&mut view);
+        TestApp {
+            view,
+            incoming_changes: Vec::new(),
+            picks: Vec::new(),
+        }
+    })
 }
 
 #[test]
@@ -367,7 +365,7 @@ fn snapshot_luminaire_lobes_side_by_side_with_polar_plot() {
         v.set_error(Some(e));
     });
     h.run();
-    h.snapshot("sphere_lobe_side_by_side");
+    test_gpu::snapshot(&mut h, "sphere_lobe_side_by_side");
 }
 
 #[test]
@@ -387,7 +385,7 @@ fn snapshot_error_sphere_with_wireframe() {
         opt.polar = false;
     });
     h.run();
-    h.snapshot("sphere_error_wireframe");
+    test_gpu::snapshot(&mut h, "sphere_error_wireframe");
 }
 
 #[test]
@@ -403,7 +401,7 @@ fn dragging_the_gizmo_reports_a_new_incoming_direction() {
         opt.wire_level = 1;
     });
     h.run();
-    h.snapshot("sphere_brdf_gizmo");
+    test_gpu::snapshot(&mut h, "sphere_brdf_gizmo");
     let rect = h.state().view.last_rects[0];
     let handle = h.state().view.gizmo_screen(rect).expect("gizmo on screen");
     h.hover_at(handle);

@@ -1031,7 +1031,7 @@ mod tests {
     fn flat_payload_is_the_nested_payload() {
         use crate::quantity::directional::Transformed;
         use crate::wavelet::nested::compress_quantity;
-        use crate::wavelet::space::SphereCoeffs;
+        use crate::wavelet::sphere::SphereCoeffs;
         let (c, _) = sample_asset();
         let grid = WavelengthGrid::from_range(400.0, 435.0, 5.0).unwrap();
         let bytes = encode_directional_v1(&c, Some(grid), Metadata::default());

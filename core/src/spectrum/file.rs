@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{Limits, read_text};
+use crate::file::{Limits, read_text};
 use crate::spectrum::{Spectrum, Tabulated, WavelengthGrid};
 
 /// Why a spectrum file could not be read.
