@@ -20,7 +20,7 @@ fn read_error(path: &Path) -> Option<String> {
         ("spectrum", _) => waverad::spectrum::file::read(path, &lim)
             .map(|_| ())
             .map_err(|e| e.to_string()),
-        ("asset", _) => waverad::quantity::asset::read(path, 1 << 30)
+        ("asset", _) => waverad::quantity::asset::read(path, &waverad::io::Limits::for_assets())
             .map(|_| ())
             .map_err(|e| e.to_string()),
         ("scene", _) => waverad::io::scene::read(path, &lim)
@@ -35,7 +35,10 @@ fn read_error(path: &Path) -> Option<String> {
         ("rgl", _) => waverad::io::rgl::RglBsdf::read(path, &lim)
             .map(|_| ())
             .map_err(|e| e.to_string()),
-        ("phase", _) => waverad::phase::PhaseTable::read(path)
+        ("ies", _) => waverad::io::ies::read(path, &lim)
+            .map(|_| ())
+            .map_err(|e| e.to_string()),
+        ("phase", _) => waverad::phase::PhaseTable::read(path, &lim)
             .map(|_| ())
             .map_err(|e| e.to_string()),
         _ => return None,
@@ -92,6 +95,17 @@ fn every_truncation_and_byte_flip_of_an_asset_is_an_error() {
     );
     let bytes = waverad::quantity::asset::encode_directional(&c, Some(grid), Default::default());
     assert!(waverad::quantity::asset::decode(&bytes, "ok.wvr").is_ok());
+    // A header whose thresholds do not match its spaces is refused on reading, before a
+    // re-threshold (`waverad pack`) could index past them.
+    for eps in [vec![0.1, 0.1], vec![0.1, -1.0, 0.1]] {
+        let mut bad = c.clone();
+        bad.settings.eps = eps;
+        let d = waverad::quantity::asset::encode_directional(&bad, Some(grid), Default::default());
+        let e = waverad::quantity::asset::decode(&d, "eps.wvr")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("eps.wvr") && e.contains("'settings.eps'"), "{e}");
+    }
     for cut in 0..bytes.len() {
         assert!(
             waverad::quantity::asset::decode(&bytes[..cut], "cut.wvr").is_err(),

@@ -224,7 +224,8 @@ fn cone(f: &dyn Fn(f64) -> f64, theta0: f64, theta1: f64) -> f64 {
 fn petzold_table_is_normalised_and_samples_consistently() {
     let Some(dir) = shared_phase() else { return };
     let path = dir.join("mobley1993_table2_petzold_phase_function.csv");
-    let t = PhaseTable::read(&path).unwrap_or_else(|e| panic!("{e}"));
+    let t =
+        PhaseTable::read(&path, &waverad::io::Limits::default()).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(t.angles_deg().len(), 55);
     // Integrate piecewise between the tabulated angles (the interpolant's kinks).
     let mut edges = vec![0.0];

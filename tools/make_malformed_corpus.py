@@ -42,6 +42,9 @@ w("scene_missing_file.json", '{ "camera": { "position": [0,0,1], "look_at": [0,0
   '"materials": { "m": { "type": "asset", "path": "no/such/file.wvr" } } }')
 w("scene_bad_light.json", '{ "camera": { "position": [0,0,1], "look_at": [0,0,0] }, '
   '"lights": [ { "type": "area", "shape": 3, "spd": "D65" } ] }')
+w("scene_parallel_up.json", '{ "camera": { "position": [0,0,1], "look_at": [0,0,0], "up": [0,0,2] } }')
+w("scene_zero_spp.json", '{ "camera": { "position": [0,0,1], "look_at": [0,0,0] }, '
+  '"render": { "spp": 0 } }')
 # BRDF tables.
 w("brdf_fields.csv", "theta_i,phi_i,theta_o,phi_o,wavelength_nm,value\n0,0,0,0,400\n")
 w("brdf_incomplete.csv", "0,0,0,0,400,0.1\n0,0,10,0,400,0.1\n0,0,0,0,500,0.1\n")
@@ -56,4 +59,15 @@ w("rgl_truncated.bsdf", b"tensor_file\x00\x01\x00" + struct.pack("<I", 12))
 # Phase tables.
 w("phase_text.csv", "angle_deg,value\n0,1.0\n10,x\n")
 w("phase_decreasing.csv", "angle_deg,value\n10,1.0\n5,0.5\n")
+# 5e-324 degrees is 0 in radians: two rows on one node.
+w("phase_same_node.csv", "angle_deg,value\n0,1.0\n5e-324,2.0\n180,1.0\n")
+# Each value is finite, the integral 2*pi*int p dmu is not.
+w("phase_overflow.csv", "angle_deg,value\n0,1e308\n180,1e308\n")
+# IES: a candela value whose product with the multiplier overflows; a TILT file that is a
+# directory (a FIFO or a device is refused the same way, before it is opened).
+IES_HEAD = "IESNA:LM-63-2002\n[TEST] malformed\n"
+w("ies_overflow.ies", IES_HEAD + "TILT=NONE\n1 1000 10 3 1 1 2 0.1 0.1 0.0\n1 1 10\n"
+  "0 45 90\n0\n1.7e308 100 10\n")
+w("ies_tilt_directory.ies", IES_HEAD + "TILT=.\n1 1000 1 3 1 1 2 0.1 0.1 0.0\n1 1 10\n"
+  "0 45 90\n0\n100 100 10\n")
 print("written")

@@ -24,24 +24,65 @@ impl Default for Limits {
     }
 }
 
-/// Reads a whole file as text, refusing one larger than `limits.max_file_bytes` before reading.
-/// Bytes that are not UTF-8 are replaced (spectra and IES keyword lines may be Latin-1).
-pub(crate) fn read_text(path: &std::path::Path, limits: &Limits) -> std::io::Result<String> {
+impl Limits {
+    /// The default limits with 1 GiB files: what `.wvr` assets are read with (a level-4 BRDF
+    /// stored losslessly is a few hundred MB).
+    #[must_use]
+    pub const fn for_assets() -> Limits {
+        Limits {
+            max_file_bytes: 1 << 30,
+            max_samples: 1_000_000,
+            max_columns: 4096,
+        }
+    }
+}
+
+/// The bytes of a regular file of at most `limits.max_file_bytes`, refused before reading when
+/// larger. A FIFO, a device or a directory is refused before it is opened (opening a FIFO
+/// blocks until someone writes to it; a device has no length to check).
+///
+/// # Errors
+/// The open or read error, or `InvalidData` naming the size and the limit, or `InvalidInput`
+/// for something that is not a regular file.
+pub(crate) fn read_bytes(path: &std::path::Path, limits: &Limits) -> std::io::Result<Vec<u8>> {
     use std::io::Read;
-    let file = std::fs::File::open(path)?;
-    let len = file.metadata()?.len();
-    if len > limits.max_file_bytes {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
         return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file (a directory, device or pipe cannot be read as data)",
+        ));
+    }
+    let too_large = |len: u64| {
+        std::io::Error::new(
             std::io::ErrorKind::InvalidData,
             format!(
                 "file is {len} bytes, more than the limit of {} bytes",
                 limits.max_file_bytes
             ),
-        ));
+        )
+    };
+    if meta.len() > limits.max_file_bytes {
+        return Err(too_large(meta.len()));
     }
-    let mut bytes = Vec::with_capacity(len as usize);
+    let file = std::fs::File::open(path)?;
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    // The file may grow between the check and the read: never read past the limit.
     file.take(limits.max_file_bytes + 1)
         .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limits.max_file_bytes {
+        return Err(too_large(bytes.len() as u64));
+    }
+    Ok(bytes)
+}
+
+/// The text of a file read with [`read_bytes`]. Bytes that are not UTF-8 are replaced
+/// (spectra and IES keyword lines may be Latin-1).
+///
+/// # Errors
+/// As [`read_bytes`].
+pub(crate) fn read_text(path: &std::path::Path, limits: &Limits) -> std::io::Result<String> {
+    let bytes = read_bytes(path, limits)?;
     Ok(match String::from_utf8(bytes) {
         Ok(s) => s,
         Err(e) => String::from_utf8_lossy(e.as_bytes()).into_owned(),

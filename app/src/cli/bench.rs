@@ -23,16 +23,13 @@ pub struct ReadArgs {
     /// A waverad asset.
     asset: std::path::PathBuf,
     /// Repetitions (the best is reported).
-    #[arg(long, default_value_t = 10)]
+    #[arg(value_parser = crate::cli::args::usize_in(1, 1_000_000), long, default_value_t = 10)]
     repeat: usize,
 }
 
 fn read(a: ReadArgs) -> anyhow::Result<()> {
     let size = std::fs::metadata(&a.asset)?.len() as f64;
-    let _ = waverad::quantity::asset::read(
-        &a.asset,
-        waverad::quantity::asset::DEFAULT_MAX_ASSET_BYTES,
-    )?; // warm the page cache
+    let _ = waverad::quantity::asset::read(&a.asset, &waverad::io::Limits::for_assets())?; // warm the page cache
     let (mut best_read, mut best_all) = (f64::INFINITY, f64::INFINITY);
     for _ in 0..a.repeat.max(1) {
         let t = Instant::now();
@@ -63,16 +60,16 @@ pub struct DwtArgs {
     #[arg(long, value_parser = super::parse_mode, default_value = "periodization")]
     mode: Mode,
     /// Decomposition level.
-    #[arg(long, default_value_t = 3)]
+    #[arg(value_parser = crate::cli::args::usize_in(0, 64), long, default_value_t = 3)]
     level: usize,
     /// Samples per spectrum.
-    #[arg(long, default_value_t = 80)]
+    #[arg(value_parser = crate::cli::args::usize_in(1, 65_535), long, default_value_t = 80)]
     samples: usize,
-    /// Spectra per batch.
-    #[arg(long, default_value_t = 100_000)]
+    /// Spectra per batch (their product with --samples is at most 10⁹ values).
+    #[arg(value_parser = crate::cli::args::usize_in(1, 10_000_000), long, default_value_t = 100_000)]
     count: usize,
     /// Repetitions (the best is reported).
-    #[arg(long, default_value_t = 5)]
+    #[arg(value_parser = crate::cli::args::usize_in(1, 1_000_000), long, default_value_t = 5)]
     repeat: usize,
     /// Print JSON.
     #[arg(long)]
@@ -196,37 +193,37 @@ mod all {
         #[arg(long, default_value = "ggx:gold:alpha=0.2")]
         brdf: String,
         /// Its subdivision level (each hemisphere; the targets are stated at 4).
-        #[arg(long, default_value_t = 4)]
+        #[arg(value_parser = crate::cli::args::usize_in(0, crate::cli::args::MAX_LEVEL), long, default_value_t = 4)]
         level: usize,
         /// The luminaire of the EDF figure (default: the shipped demo luminaire).
         #[arg(long)]
         ies: Option<PathBuf>,
         /// Compression ratio of the evaluated quantities (20:1 = 95 % compressed).
-        #[arg(long, default_value_t = 20.0)]
+        #[arg(value_parser = crate::cli::args::ratio, long, default_value_t = 20.0)]
         ratio: f64,
         /// Evaluations per timing (DESIGN §3.5: at least 10⁶).
-        #[arg(long, default_value_t = 1_000_000)]
+        #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_COUNT), long, default_value_t = 1_000_000)]
         timing_evals: usize,
         /// Spectra in the DWT batch.
-        #[arg(long, default_value_t = 100_000)]
+        #[arg(value_parser = crate::cli::args::usize_in(1, 10_000_000), long, default_value_t = 100_000)]
         dwt_count: usize,
         /// Samples drawn for the sampling rates.
-        #[arg(long, default_value_t = 4_000_000)]
+        #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_COUNT), long, default_value_t = 4_000_000)]
         samples: usize,
         /// A scene for the render figures.
         #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/scenes/cornell_box.json"))]
         scene: PathBuf,
         /// Samples per pixel and image size of the Mitsuba comparison.
-        #[arg(long, default_value_t = 16)]
+        #[arg(value_parser = crate::cli::args::usize_in(1, 1 << 20), long, default_value_t = 16)]
         render_spp: usize,
         /// Image size (width = height) of the Mitsuba comparison.
-        #[arg(long, default_value_t = 128)]
+        #[arg(value_parser = crate::cli::args::usize_in(1, 16_384), long, default_value_t = 128)]
         render_size: usize,
         /// Python interpreter for the peers.
         #[arg(long, default_value = "python3")]
         python: String,
         /// Seconds allowed to each external command.
-        #[arg(long, default_value_t = 600)]
+        #[arg(value_parser = clap::value_parser!(u64).range(1..=86_400), long, default_value_t = 600)]
         timeout: u64,
         /// Print JSON.
         #[arg(long)]

@@ -15,13 +15,13 @@ pub struct Args {
     #[arg(long, value_parser = super::parse_mode)]
     mode: Mode,
     /// Decomposition level (default: PyWavelets' dwt_max_level, at least 1).
-    #[arg(long)]
+    #[arg(value_parser = crate::cli::args::usize_in(0, 64), long)]
     level: Option<usize>,
     /// Synthesis: read coefficients (wavedec order) and write the signal; needs --len.
     #[arg(long)]
     inverse: bool,
     /// Length of the original signal (with --inverse).
-    #[arg(long)]
+    #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_SIGNAL_LEN), long)]
     len: Option<usize>,
     /// Print the band lengths to stderr.
     #[arg(long)]

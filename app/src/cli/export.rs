@@ -34,7 +34,7 @@ pub struct ExportArgs {
     #[arg(long, value_parser = super::quantity::parse_angles_arg)]
     wi: Option<DVec3>,
     /// Table points for `tabphase` and phase CSV.
-    #[arg(long, default_value_t = 181)]
+    #[arg(value_parser = crate::cli::args::usize_in(2, 1_000_000), long, default_value_t = 181)]
     samples: usize,
     /// Output file.
     #[arg(short = 'o', long)]
@@ -49,7 +49,7 @@ fn angles(d: DVec3) -> (f64, f64) {
 }
 
 pub fn run(a: ExportArgs) -> anyhow::Result<()> {
-    let (header, asset) = asset::read(&a.asset, asset::DEFAULT_MAX_ASSET_BYTES)?;
+    let (header, asset) = asset::read(&a.asset, &waverad::io::Limits::for_assets())?;
     let mut out = String::new();
     match (&asset, a.format) {
         (Asset::Spectrum(s), Format::Csv | Format::Spd) => {

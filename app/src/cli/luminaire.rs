@@ -103,13 +103,13 @@ pub struct EdfReportArgs {
     #[arg(long, value_delimiter = ',', default_value = "B,C,D65")]
     spd: Vec<String>,
     /// Target ratios.
-    #[arg(long, value_delimiter = ',', default_value = "2,8,16,32,64")]
+    #[arg(value_parser = crate::cli::args::ratio, long, value_delimiter = ',', default_value = "2,8,16,32,64")]
     ratios: Vec<f64>,
     /// Subdivision level of the sphere.
-    #[arg(long, default_value_t = 4)]
+    #[arg(value_parser = crate::cli::args::usize_in(0, crate::cli::args::MAX_LEVEL), long, default_value_t = 4)]
     level: usize,
     /// Wavelength grid.
-    #[arg(long, default_value = "380:780:5", value_parser = super::parse_grid)]
+    #[arg(long, default_value = "380:780:5", value_parser = crate::cli::args::grid())]
     grid: WavelengthGrid,
     /// Output directory (edf.md, edf.csv).
     #[arg(long)]

@@ -1,5 +1,6 @@
 //! Command-line subcommands, one file each.
 
+mod args;
 mod bases;
 mod bench;
 mod demo;
@@ -16,6 +17,8 @@ mod report_stiff;
 mod report_time;
 mod sampling;
 mod spectrum;
+#[cfg(test)]
+mod tests;
 
 use clap::{Parser, Subcommand};
 
@@ -82,11 +85,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Pack(a)) => render::pack(a),
         Some(Command::Gui(a)) => crate::gui::run(a),
     }
-}
-
-/// Parses `--grid START:END:STEP`.
-pub(crate) fn parse_grid(s: &str) -> Result<waverad::spectrum::WavelengthGrid, String> {
-    waverad::spectrum::WavelengthGrid::parse(s).map_err(|e| e.to_string())
 }
 
 /// Parses a boundary mode name.

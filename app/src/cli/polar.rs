@@ -36,8 +36,12 @@ pub fn svg(title: &str, curves: &[Curve]) -> String {
         .flat_map(|c| c.points.iter().map(|p| p.1))
         .fold(0.0f64, f64::max)
         .max(1e-12);
+    // A peak beyond f64's range (an IES value near 1.8e308) has no finite ring spacing: the
+    // plot then spans the largest finite value, and the ring count below is bounded anyway.
+    let max = max.min(f64::MAX / 16.0);
     let step = nice_step(max);
-    let top = (max / step).ceil() * step;
+    let rings = (max / step).ceil().clamp(1.0, 64.0) as u32;
+    let top = f64::from(rings) * step;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -50,8 +54,8 @@ pub fn svg(title: &str, curves: &[Curve]) -> String {
         xml(title)
     );
     // Rings and spokes.
-    let mut ring = step;
-    while ring <= top + 1e-9 {
+    for k in 1..=rings {
+        let ring = f64::from(k) * step;
         let rr = r * ring / top;
         let _ = writeln!(
             s,
@@ -64,7 +68,6 @@ pub fn svg(title: &str, curves: &[Curve]) -> String {
             cy + rr - 3.0,
             fmt(ring)
         );
-        ring += step;
     }
     for a in (0..360).step_by(30) {
         let t = (a as f64).to_radians();

@@ -41,28 +41,28 @@ pub struct CompressArgs {
     #[arg(long, value_enum)]
     kind: KindWord,
     /// Subdivision level of the (outgoing / only) directional space.
-    #[arg(long, default_value_t = 4)]
+    #[arg(value_parser = crate::cli::args::usize_in(0, crate::cli::args::MAX_LEVEL), long, default_value_t = 4)]
     level: usize,
     /// Subdivision level of the incoming directions (BRDF, phase; default: --level).
-    #[arg(long)]
+    #[arg(value_parser = crate::cli::args::usize_in(0, crate::cli::args::MAX_LEVEL), long)]
     level_in: Option<usize>,
     /// Wavelength grid, START:END:STEP nm.
-    #[arg(long, default_value = "380:775:5", value_parser = super::parse_grid)]
+    #[arg(long, default_value = "380:775:5", value_parser = crate::cli::args::grid())]
     grid: WavelengthGrid,
     /// Target compression ratio (initial / kept), met within 1 %.
-    #[arg(long, conflicts_with = "error")]
+    #[arg(value_parser = crate::cli::args::ratio, long, conflicts_with = "error")]
     ratio: Option<f64>,
     /// Target e(L2) in percent.
-    #[arg(long)]
+    #[arg(value_parser = crate::cli::args::error_percent, long)]
     error: Option<f64>,
     /// Relative threshold of the incoming-direction space.
-    #[arg(long)]
+    #[arg(value_parser = crate::cli::args::threshold, long)]
     eps_in: Option<f64>,
     /// Relative threshold of the outgoing-direction space (the only one for an EDF).
-    #[arg(long)]
+    #[arg(value_parser = crate::cli::args::threshold, long)]
     eps_out: Option<f64>,
     /// Relative threshold of the spectral space.
-    #[arg(long)]
+    #[arg(value_parser = crate::cli::args::threshold, long)]
     eps_spec: Option<f64>,
     /// Adaptive local thresholds ε·d, d the range of each coefficient function.
     #[arg(long, overrides_with = "no_adaptive")]
@@ -87,10 +87,10 @@ pub struct CompressArgs {
     #[arg(long, value_parser = super::parse_mode, default_value = "periodization")]
     mode: Mode,
     /// Evaluations timed for eval_us.
-    #[arg(long, default_value_t = 1_000_000)]
+    #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_COUNT), long, default_value_t = 1_000_000)]
     timing_evals: usize,
     /// Random direction pairs for the errors against the source itself (BRDFs; 0: none).
-    #[arg(long, default_value_t = 100_000)]
+    #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_SOURCE_SAMPLES), long, default_value_t = 100_000)]
     source_samples: usize,
     /// Output asset (.wvr).
     #[arg(short = 'o', long)]
@@ -150,18 +150,9 @@ pub fn target(
     any_eps: bool,
 ) -> anyhow::Result<CompressionTarget> {
     Ok(match (ratio, error) {
-        (Some(r), _) => {
-            if !(r.is_finite() && r >= 1.0) {
-                bail!("--ratio must be ≥ 1 (got {r})");
-            }
-            CompressionTarget::Ratio(r)
-        }
-        (_, Some(e)) => {
-            if !(e.is_finite() && e >= 0.0) {
-                bail!("--error must be a non-negative percentage (got {e})");
-            }
-            CompressionTarget::ErrorL2Percent(e)
-        }
+        // The parsers refused ratios below 1 and errors outside [0, 100] (`cli::args`).
+        (Some(r), _) => CompressionTarget::Ratio(r),
+        (_, Some(e)) => CompressionTarget::ErrorL2Percent(e),
         _ if any_eps => CompressionTarget::Thresholds,
         _ => CompressionTarget::Ratio(32.0),
     })
@@ -195,6 +186,7 @@ pub fn build_brdf(
 /// Builds a phase function from its specification.
 pub fn build_phase_fn(input: &str, level: usize) -> anyhow::Result<BuiltPhase> {
     let p = waverad::phase::PhaseFunction::parse(input)?;
+    waverad::quantity::pipeline::check_phase_table_size(level)?;
     Ok(build_phase(input.to_string(), move |mu| p.eval(mu), level))
 }
 
@@ -483,7 +475,7 @@ pub struct EvalArgs {
     #[arg(long, value_parser = parse_angles)]
     wo: Option<DVec3>,
     /// Only this wavelength (nm, the nearest grid sample).
-    #[arg(long)]
+    #[arg(value_parser = crate::cli::args::positive, long)]
     lambda: Option<f64>,
 }
 
@@ -512,7 +504,7 @@ fn parse_angles(s: &str) -> Result<DVec3, String> {
 }
 
 pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
-    let (header, asset) = asset::read(&a.asset, asset::DEFAULT_MAX_ASSET_BYTES)?;
+    let (header, asset) = asset::read(&a.asset, &waverad::io::Limits::for_assets())?;
     let dirs: Vec<DVec3> = match header.directional.len() {
         0 => vec![],
         1 => vec![a.wi.context("this asset has one directional space: give --wi THETA,PHI")?],
@@ -538,6 +530,12 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     };
     match (grid, a.lambda) {
         (Some(g), Some(l)) => {
+            let (lo, hi) = (g.start_nm, g.wavelength(g.len - 1));
+            anyhow::ensure!(
+                l >= lo - 0.5 * g.step_nm && l <= hi + 0.5 * g.step_nm,
+                "--lambda {l}: outside the asset's grid {lo}…{hi} nm (step {} nm)",
+                g.step_nm
+            );
             let i = (((l - g.start_nm) / g.step_nm).round().max(0.0) as usize).min(g.len - 1);
             println!("{},{}", g.wavelength(i), values[i]);
         }
@@ -570,7 +568,7 @@ pub fn info(a: InfoArgs) -> anyhow::Result<()> {
     {
         return super::luminaire::info(&a.file, a.json);
     }
-    let header = asset::read_header(&a.file, asset::DEFAULT_MAX_ASSET_BYTES)?;
+    let header = asset::read_header(&a.file, &waverad::io::Limits::for_assets())?;
     if a.json {
         return super::print_json(&header);
     }

@@ -50,13 +50,13 @@ pub struct RenderArgs {
     #[arg(long, value_enum, default_value_t = IntegratorArg::Path)]
     pub integrator: IntegratorArg,
     /// Samples per pixel (default: the scene's).
-    #[arg(long)]
+    #[arg(value_parser = clap::value_parser!(u32).range(1..=i64::from(crate::cli::args::MAX_SPP)), long)]
     pub spp: Option<u32>,
     /// Stop after this many seconds instead (at a pass boundary).
-    #[arg(long)]
+    #[arg(value_parser = crate::cli::args::positive, long)]
     pub time: Option<f64>,
     /// Samples per pixel per pass (progressive passes).
-    #[arg(long, default_value_t = 4)]
+    #[arg(value_parser = clap::value_parser!(u32).range(1..=1024), long, default_value_t = 4)]
     pub pass_spp: u32,
     /// How paths carry wavelengths.
     #[arg(long, value_enum, default_value_t = SpectralArg::Hero)]
@@ -65,13 +65,13 @@ pub struct RenderArgs {
     #[arg(long, value_enum, default_value_t = SamplingArg::Wavelet)]
     pub sampling: SamplingArg,
     /// Image width (default: the scene's).
-    #[arg(long)]
+    #[arg(value_parser = clap::value_parser!(u32).range(1..=i64::from(crate::cli::args::MAX_IMAGE_SIDE)), long)]
     pub width: Option<u32>,
     /// Image height (default: the scene's).
-    #[arg(long)]
+    #[arg(value_parser = clap::value_parser!(u32).range(1..=i64::from(crate::cli::args::MAX_IMAGE_SIDE)), long)]
     pub height: Option<u32>,
     /// Maximum path depth (Mitsuba's meaning; default: the scene's).
-    #[arg(long)]
+    #[arg(value_parser = clap::value_parser!(u32).range(1..=i64::from(crate::cli::args::MAX_DEPTH)), long)]
     pub max_depth: Option<u32>,
     /// Seed.
     #[arg(long, default_value_t = 0)]
@@ -89,7 +89,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub reference: Option<PathBuf>,
     /// Exposure in stops for the PNG (default: the scene's `render.exposure_ev`).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(value_parser = crate::cli::args::finite, long, allow_hyphen_values = true)]
     pub exposure: Option<f64>,
     /// Tone-mapping operator: clamp, reinhard or aces.
     #[arg(long, default_value = "aces", value_parser = parse_tone)]
@@ -101,13 +101,13 @@ pub struct RenderArgs {
     #[arg(long)]
     pub quiet: bool,
     /// Photons to emit (photon integrator).
-    #[arg(long, default_value_t = 100_000)]
+    #[arg(value_parser = crate::cli::args::usize_in(0, crate::cli::args::MAX_PHOTONS), long, default_value_t = 100_000)]
     pub photons: usize,
     /// Photon spectrum compression rates in percent, each rendered and compared with 0.
-    #[arg(long, value_delimiter = ',', default_value = "0")]
+    #[arg(value_parser = crate::cli::args::rate_percent, long, value_delimiter = ',', default_value = "0")]
     pub photon_ratio: Vec<f64>,
     /// Photons gathered per estimate.
-    #[arg(long, default_value_t = 500)]
+    #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_K), long, default_value_t = 500)]
     pub k: usize,
     /// Directory for the photon ΔE heatmaps (default: beside --out, or the current one).
     #[arg(long)]
@@ -167,7 +167,45 @@ pub fn load_scene(
     Ok(RenderScene::build(&loaded, &Default::default())?)
 }
 
+/// Refuses, before anything is rendered, an output that could not be written afterwards: a
+/// path that is a directory, or one whose directory does not exist.
+fn check_outputs(a: &RenderArgs) -> anyhow::Result<()> {
+    let files = [
+        ("--out", &a.out),
+        ("--exr", &a.exr),
+        ("--exr-spectral", &a.exr_spectral),
+        ("--stats-json", &a.stats_json),
+    ];
+    for (flag, p) in files {
+        let Some(p) = p else { continue };
+        anyhow::ensure!(
+            !p.is_dir(),
+            "{flag} {}: is a directory (expected a file to write)",
+            p.display()
+        );
+        let dir = p
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(std::path::Path::new("."));
+        anyhow::ensure!(
+            dir.is_dir(),
+            "{flag} {}: the directory {} does not exist",
+            p.display(),
+            dir.display()
+        );
+    }
+    if let Some(d) = &a.heatmap_dir {
+        anyhow::ensure!(
+            d.is_dir(),
+            "--heatmap-dir {}: not an existing directory",
+            d.display()
+        );
+    }
+    Ok(())
+}
+
 pub fn render(a: RenderArgs) -> anyhow::Result<()> {
+    check_outputs(&a)?;
     let scene = Arc::new(load_scene(&a.scene, a.width, a.height)?);
     if a.integrator == IntegratorArg::Photon {
         return super::render_photon::run(&a, scene);
@@ -212,7 +250,8 @@ pub fn render(a: RenderArgs) -> anyhow::Result<()> {
     let mut rows = Vec::new();
     let mut rendered = 0u32;
     loop {
-        let remaining = spp - rendered;
+        // With --time, passes go on past the scene's spp.
+        let remaining = spp.saturating_sub(rendered);
         if remaining == 0 && a.time.is_none() {
             break;
         }
@@ -227,7 +266,7 @@ pub fn render(a: RenderArgs) -> anyhow::Result<()> {
             remaining.min(a.pass_spp.max(1))
         };
         let info = r.pass(n, &cancel);
-        rendered += n;
+        rendered = rendered.saturating_add(n);
         let elapsed = t0.elapsed().as_secs_f64();
         let de = reference
             .as_ref()

@@ -43,10 +43,10 @@ pub struct SpectraArgs {
     #[arg(required = true)]
     inputs: Vec<String>,
     /// Kept coefficient counts, comma separated.
-    #[arg(long, default_value = "16,8,4", value_delimiter = ',')]
+    #[arg(value_parser = crate::cli::args::usize_in(1, 1 << 20), long, default_value = "16,8,4", value_delimiter = ',')]
     keep: Vec<usize>,
     /// Wavelength grid, START:END:STEP nm.
-    #[arg(long, default_value = "380:775:5", value_parser = super::parse_grid)]
+    #[arg(long, default_value = "380:775:5", value_parser = crate::cli::args::grid())]
     grid: WavelengthGrid,
     /// What the spectra are.
     #[arg(long, value_enum, default_value_t = KindArg::Auto)]

@@ -21,19 +21,19 @@ pub struct DirArgs {
     #[arg(required = true)]
     inputs: Vec<String>,
     /// Target ratios.
-    #[arg(long, value_delimiter = ',', default_value = "2,8,16,32,64,128,256")]
+    #[arg(value_parser = crate::cli::args::ratio, long, value_delimiter = ',', default_value = "2,8,16,32,64,128,256")]
     ratios: Vec<f64>,
     /// Subdivision level of each directional space.
-    #[arg(long, default_value_t = 4)]
+    #[arg(value_parser = crate::cli::args::usize_in(0, crate::cli::args::MAX_LEVEL), long, default_value_t = 4)]
     level: usize,
     /// Wavelength grid (BRDFs).
-    #[arg(long, default_value = "380:775:5", value_parser = super::parse_grid)]
+    #[arg(long, default_value = "380:775:5", value_parser = crate::cli::args::grid())]
     grid: WavelengthGrid,
     /// Spectral basis (BRDFs): `auto` or a name.
     #[arg(long, default_value = "auto")]
     basis: String,
     /// Evaluations timed per row.
-    #[arg(long, default_value_t = 100_000)]
+    #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_COUNT), long, default_value_t = 100_000)]
     timing_evals: usize,
     /// Output directory.
     #[arg(long)]

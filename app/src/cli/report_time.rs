@@ -49,10 +49,10 @@ pub struct Args {
     #[arg(long)]
     pub out: PathBuf,
     /// Target ratios of the directional quantities.
-    #[arg(long, value_delimiter = ',', default_value = "4,8,16,32,64")]
+    #[arg(value_parser = crate::cli::args::ratio, long, value_delimiter = ',', default_value = "4,8,16,32,64")]
     pub ratios: Vec<f64>,
     /// Target ratios of the spectra (80 samples: keep 40, 20, 10, 8, 5, 4).
-    #[arg(long, value_delimiter = ',', default_value = "2,4,8,10,16,20")]
+    #[arg(value_parser = crate::cli::args::ratio, long, value_delimiter = ',', default_value = "2,4,8,10,16,20")]
     pub spectrum_ratios: Vec<f64>,
     /// Spectral bases swept (periodization, at each of --spectral-levels), besides `auto`.
     #[arg(
@@ -62,28 +62,28 @@ pub struct Args {
     )]
     pub bases: Vec<String>,
     /// Decomposition levels of the named spectral bases.
-    #[arg(long, value_delimiter = ',', default_value = "2,3")]
+    #[arg(value_parser = crate::cli::args::usize_in(1, 32), long, value_delimiter = ',', default_value = "2,3")]
     pub spectral_levels: Vec<usize>,
     /// Subdivision levels of the directional quantities (each directional space).
-    #[arg(long, value_delimiter = ',', default_value = "3")]
+    #[arg(value_parser = crate::cli::args::usize_in(0, crate::cli::args::MAX_LEVEL), long, value_delimiter = ',', default_value = "3")]
     pub levels: Vec<usize>,
     /// Subdivision level of the monochrome functions compared with spherical harmonics.
-    #[arg(long, default_value_t = 5)]
+    #[arg(value_parser = crate::cli::args::usize_in(0, 64), long, default_value_t = 5)]
     pub sh_level: usize,
     /// Ratios of the spherical-harmonics comparison.
-    #[arg(long, value_delimiter = ',', default_value = "4,8,16,32,64,128")]
+    #[arg(value_parser = crate::cli::args::ratio, long, value_delimiter = ',', default_value = "4,8,16,32,64,128")]
     pub sh_ratios: Vec<f64>,
     /// Wavelength grid, START:END:STEP nm.
-    #[arg(long, default_value = "380:775:5", value_parser = super::parse_grid)]
+    #[arg(long, default_value = "380:775:5", value_parser = crate::cli::args::grid())]
     pub grid: WavelengthGrid,
     /// Evaluations timed per directional point (DESIGN §3.5: at least 10⁶).
-    #[arg(long, default_value_t = 1_000_000)]
+    #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_COUNT), long, default_value_t = 1_000_000)]
     pub timing_evals: usize,
     /// Samples per estimate of the sampling study.
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_COUNT), long, default_value_t = 10_000)]
     pub sampling_samples: usize,
     /// Estimates per strategy of the sampling study.
-    #[arg(long, default_value_t = 50)]
+    #[arg(value_parser = crate::cli::args::usize_in(2, 1_000_000), long, default_value_t = 50)]
     pub sampling_runs: usize,
     /// Render figures (boxed: they are seldom given).
     #[command(flatten)]
@@ -112,10 +112,10 @@ pub struct RenderOptions {
     #[arg(long)]
     pub reference: Option<PathBuf>,
     /// Samples per pixel of the render of --scene.
-    #[arg(long, default_value_t = 64)]
+    #[arg(value_parser = crate::cli::args::usize_in(1, 1 << 20), long, default_value_t = 64)]
     pub spp: usize,
     /// The mean ΔE2000 a render must reach.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(value_parser = crate::cli::args::positive, long, default_value_t = 1.0)]
     pub target_de: f64,
 }
 

@@ -26,10 +26,10 @@ pub struct SamplingArgs {
     #[arg(long)]
     ies: Option<PathBuf>,
     /// Samples per estimate.
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_COUNT), long, default_value_t = 10_000)]
     samples: usize,
     /// Estimates per strategy.
-    #[arg(long, default_value_t = 100)]
+    #[arg(value_parser = crate::cli::args::usize_in(2, 1_000_000), long, default_value_t = 100)]
     runs: usize,
     /// Seed of the random incidence and of the samplers.
     #[arg(long, default_value_t = 1)]

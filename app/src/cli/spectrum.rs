@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use waverad::io::Limits;
 use waverad::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum};
 use waverad::spectrum::WavelengthGrid;
@@ -164,13 +164,13 @@ pub struct CompressArgs {
     /// A CSV or .spd file (`FILE#COLUMN` picks a column) `cie:NAME` or `cc:PATCH`.
     input: String,
     /// Keep this many coefficients.
-    #[arg(long, conflicts_with_all = ["ratio", "error"])]
+    #[arg(value_parser = crate::cli::args::usize_in(1, 1 << 20), long, conflicts_with_all = ["ratio", "error"])]
     keep: Option<usize>,
     /// Target compression ratio (samples / kept).
-    #[arg(long, conflicts_with = "error")]
+    #[arg(value_parser = crate::cli::args::ratio, long, conflicts_with = "error")]
     ratio: Option<f64>,
     /// Target e(L2) in percent (fewest coefficients meeting it).
-    #[arg(long)]
+    #[arg(value_parser = crate::cli::args::error_percent, long)]
     error: Option<f64>,
     /// `auto` (search every basis, mode and level) or a basis name.
     #[arg(long, default_value = "auto")]
@@ -179,10 +179,10 @@ pub struct CompressArgs {
     #[arg(long, value_parser = super::parse_mode)]
     mode: Option<Mode>,
     /// Decomposition level (with a named basis; searched when absent).
-    #[arg(long)]
+    #[arg(value_parser = crate::cli::args::usize_in(0, 32), long)]
     level: Option<usize>,
     /// Wavelength grid the spectrum is resampled onto (Sprague), START:END:STEP nm.
-    #[arg(long, default_value = "380:775:5", value_parser = super::parse_grid)]
+    #[arg(long, default_value = "380:775:5", value_parser = crate::cli::args::grid())]
     grid: WavelengthGrid,
     /// What the spectrum is (decides how the XYZ error is computed).
     #[arg(long, value_enum, default_value_t = KindArg::Auto)]
@@ -202,18 +202,9 @@ pub fn target_of(
 ) -> anyhow::Result<Target> {
     Ok(match (keep, ratio, error) {
         (Some(k), _, _) => Target::Keep(k),
-        (_, Some(r), _) => {
-            if !(r.is_finite() && r >= 1.0) {
-                bail!("--ratio must be ≥ 1 (got {r})");
-            }
-            Target::Ratio(r)
-        }
-        (_, _, Some(e)) => {
-            if !(e.is_finite() && e >= 0.0) {
-                bail!("--error must be a non-negative percentage (got {e})");
-            }
-            Target::ErrorL2Percent(e)
-        }
+        // The parsers refused ratios below 1 and errors outside [0, 100] (`cli::args`).
+        (_, Some(r), _) => Target::Ratio(r),
+        (_, _, Some(e)) => Target::ErrorL2Percent(e),
         _ => Target::Ratio(5.0),
     })
 }

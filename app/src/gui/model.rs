@@ -298,7 +298,7 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
     let t0 = Instant::now();
     let lower = input.to_ascii_lowercase();
     if lower.ends_with(".wvr") {
-        let (header, a) = asset::read(Path::new(input), asset::DEFAULT_MAX_ASSET_BYTES)?;
+        let (header, a) = asset::read(Path::new(input), &waverad::io::Limits::for_assets())?;
         let kind = match header.kind.as_str() {
             "spectrum" => Kind::Spectrum,
             "edf" => Kind::Edf,

@@ -128,18 +128,24 @@ impl BrdfTable {
             v.dedup();
             v
         });
-        let count: usize = axes.iter().map(Vec::len).product();
-        if count != rows.len() {
+        // The grid's size, or None when it overflows (then it cannot equal the row count).
+        let count = axes
+            .iter()
+            .try_fold(1usize, |n, a| n.checked_mul(a.len()))
+            .filter(|&n| n == rows.len());
+        let Some(count) = count else {
             return Err(err(
                 0,
                 format!(
                     "{} rows do not form a full grid: the axes have {:?} distinct values, {} rows expected",
                     rows.len(),
                     axes.iter().map(Vec::len).collect::<Vec<_>>(),
-                    count
+                    axes.iter()
+                        .try_fold(1u128, |n, a| n.checked_mul(a.len() as u128))
+                        .map_or_else(|| "more than 2^128".into(), |n| n.to_string())
                 ),
             ));
-        }
+        };
         let mut values = vec![f64::NAN; count];
         for r in &rows {
             let mut idx = 0;
@@ -250,6 +256,22 @@ impl BrdfTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_grid_whose_size_overflows_is_an_error_not_a_panic() {
+        // 7200 rows, every column distinct: the axes' product is 7200⁵ > 2⁶⁴.
+        let mut text = String::new();
+        for i in 0..7200 {
+            let x = f64::from(i) * 1e-3;
+            text.push_str(&format!("{x},{x},{x},{x},{},0.1\n", 400.0 + x));
+        }
+        let e = BrdfTable::parse(&text, Path::new("wide.csv"), &Limits::default()).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("wide.csv") && msg.contains("do not form a full grid"),
+            "{msg}"
+        );
+    }
 
     fn table_text(f: impl Fn(f64, f64, f64, f64, f64) -> f64) -> String {
         let mut s = String::from("theta_i,phi_i,theta_o,phi_o,wavelength_nm,value\n");

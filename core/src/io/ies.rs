@@ -54,6 +54,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 
 use super::Limits;
+use crate::file::read_bytes;
 
 /// Angles closer than this (degrees) are the same angle.
 const ANGLE_EPS_DEG: f64 = 1e-6;
@@ -790,32 +791,6 @@ pub fn read(path: &Path, limits: &Limits) -> Result<(Ies, Vec<Lint>), IesError> 
     parse(&bytes, path, limits)
 }
 
-/// Reads a whole file, refusing one over `limits.max_file_bytes` before reading.
-fn read_bytes(path: &Path, limits: &Limits) -> std::io::Result<Vec<u8>> {
-    use std::io::Read;
-    let file = std::fs::File::open(path)?;
-    let len = file.metadata()?.len();
-    let too_large = |len: u64| {
-        std::io::Error::new(
-            std::io::ErrorKind::InvalidData,
-            format!(
-                "file is {len} bytes, more than the limit of {} bytes",
-                limits.max_file_bytes
-            ),
-        )
-    };
-    if len > limits.max_file_bytes {
-        return Err(too_large(len));
-    }
-    let mut bytes = Vec::with_capacity(len as usize);
-    file.take(limits.max_file_bytes + 1)
-        .read_to_end(&mut bytes)?;
-    if bytes.len() as u64 > limits.max_file_bytes {
-        return Err(too_large(bytes.len() as u64));
-    }
-    Ok(bytes)
-}
-
 /// Splits into lines at LF, CRLF or a lone CR; `(1-based line, bytes without the end)`.
 fn split_lines(bytes: &[u8]) -> Vec<(usize, &[u8])> {
     let mut lines = Vec::new();
@@ -1378,7 +1353,19 @@ pub fn parse(bytes: &[u8], path: &Path, limits: &Limits) -> Result<(Ies, Vec<Lin
                     token: quote(c.text),
                 });
             }
-            candela_cd.push(c.value * factor);
+            let cd = c.value * factor;
+            if !cd.is_finite() {
+                return Err(IesError::NotFinite {
+                    path: path.to_path_buf(),
+                    line: c.line,
+                    token: quote(c.text),
+                    expected: format!(
+                        "a candela value whose product with the multiplier and ballast factors \
+                         ({factor:e}) is finite"
+                    ),
+                });
+            }
+            candela_cd.push(cd);
         }
     }
     lints.extend(cur.trailing_lint("candela table", ""));

@@ -545,8 +545,53 @@ fn validate(l: &LoadedScene) -> Result<(), SceneError> {
             format!("resolution {}×{} is outside 1..16384", r.width, r.height),
         ));
     }
-    crate::spectrum::WavelengthGrid::parse(&r.grid)
+    if r.spp == 0 || r.spp > 1 << 20 {
+        return Err(err(
+            "render.spp".into(),
+            format!("{} samples per pixel is outside 1..=1048576", r.spp),
+        ));
+    }
+    if r.max_depth == 0 || r.max_depth > 1024 {
+        return Err(err(
+            "render.max_depth".into(),
+            format!("{} bounces is outside 1..=1024", r.max_depth),
+        ));
+    }
+    if !r.exposure_ev.is_finite() {
+        return Err(err(
+            "render.exposure_ev".into(),
+            format!("{} is not a finite number of stops", r.exposure_ev),
+        ));
+    }
+    let view = [0, 1, 2].map(|k| s.camera.look_at[k] - s.camera.position[k]);
+    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    if norm(view) <= 0.0 {
+        return Err(err(
+            "camera.look_at".into(),
+            "equals camera.position: the camera looks nowhere".into(),
+        ));
+    }
+    if norm(cross(view, s.camera.up)) <= 1e-9 * norm(view) * norm(s.camera.up) {
+        return Err(err(
+            "camera.up".into(),
+            "is zero or parallel to the view direction (expected a vector across it)".into(),
+        ));
+    }
+    let grid = crate::spectrum::WavelengthGrid::parse(&r.grid)
         .map_err(|e| err("render.grid".into(), e.to_string()))?;
+    if grid.len > 4096 {
+        return Err(err(
+            "render.grid".into(),
+            format!("{} wavelengths is more than 4096 for a render", grid.len),
+        ));
+    }
     Ok(())
 }
 

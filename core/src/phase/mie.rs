@@ -36,6 +36,11 @@ use rayon::prelude::*;
 use super::Complex64;
 use super::angular::AngularTable;
 
+/// The largest modulus of a relative refractive index a Mie solution accepts. Real
+/// particles in real media lie far below it (metals in the visible reach about 10); above it,
+/// the continued fraction for Dₙ(mx) needs about |m|·x terms.
+pub const MAX_RELATIVE_INDEX: f64 = 1000.0;
+
 /// Why a Mie solution could not be computed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum MieError {
@@ -45,8 +50,12 @@ pub enum MieError {
         /// The value given.
         x: f64,
     },
-    /// The relative refractive index is not finite or has a non-positive real part.
-    #[error("relative refractive index {re}{im:+}i is not usable (expected finite, real part > 0)")]
+    /// The relative refractive index is not finite, has a non-positive real part, or is larger
+    /// in modulus than [`MAX_RELATIVE_INDEX`].
+    #[error(
+        "relative refractive index {re}{im:+}i is not usable (expected finite, real part > 0, \
+         modulus at most 1000)"
+    )]
     RefractiveIndex {
         /// Real part.
         re: f64,
@@ -103,7 +112,7 @@ fn log_derivative_cf(n: usize, z: Complex64) -> Complex64 {
     let mut c = f;
     let mut dd = Complex64::ZERO;
     // Converges after about |z| terms; the cap only guards against a bug.
-    let cap = 100_000 + 10 * (z.abs() as usize);
+    let cap = 100_000usize.saturating_add((z.abs() as usize).saturating_mul(10));
     for k in 1..cap {
         let bk = b(k);
         dd = nudge(bk - dd).recip();
@@ -140,13 +149,13 @@ impl MieSolution {
     ///
     /// # Errors
     /// [`MieError::SizeParameter`] unless 0 < x ≤ 1e5; [`MieError::RefractiveIndex`] unless m
-    /// is finite with Re m > 0; [`MieError::NoScattering`] when the sphere scatters nothing
+    /// is finite with Re m > 0 and |m| ≤ [`MAX_RELATIVE_INDEX`]; [`MieError::NoScattering`] when the sphere scatters nothing
     /// (m = 1).
     pub fn new(m: Complex64, x: f64) -> Result<MieSolution, MieError> {
         if !(x > 0.0 && x <= 1e5) {
             return Err(MieError::SizeParameter { x });
         }
-        if !m.is_finite() || m.re <= 0.0 {
+        if !m.is_finite() || m.re <= 0.0 || m.abs() > MAX_RELATIVE_INDEX {
             return Err(MieError::RefractiveIndex { re: m.re, im: m.im });
         }
         let m = Complex64::new(m.re, m.im.abs());

@@ -369,7 +369,10 @@ pub(crate) fn parse(spec: &str) -> Result<PhaseFunction, PhaseSpecError> {
             if path.is_empty() {
                 return Err(PhaseSpecError::MissingPath);
             }
-            PhaseFunction::Tabulated(Box::new(PhaseTable::read(Path::new(path))?))
+            PhaseFunction::Tabulated(Box::new(PhaseTable::read(
+                Path::new(path),
+                &crate::file::Limits::default(),
+            )?))
         }
         other => {
             return Err(PhaseSpecError::UnknownKind {

@@ -45,6 +45,14 @@ pub enum PhaseTableError {
         /// What is wrong and what was expected.
         message: String,
     },
+    /// The rows are each valid but the table as a whole is not.
+    #[error("{}: {message}", path.display())]
+    Table {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong and what was expected.
+        message: String,
+    },
     /// Fewer than two data rows.
     #[error("{}: {rows} data row(s); a phase table needs at least 2 lines of `angle_deg,value`", path.display())]
     TooFewRows {
@@ -75,17 +83,17 @@ fn parse_err(path: &Path, line: usize, column: Option<usize>, message: String) -
 }
 
 impl PhaseTable {
-    /// Reads and normalises the table in `path` (at most [`Limits::default`] bytes and rows).
+    /// Reads and normalises the table in `path` (at most `limits.max_file_bytes` bytes and
+    /// `limits.max_samples` rows).
     ///
     /// # Errors
     /// [`PhaseTableError::Io`] when the file cannot be read; otherwise as [`PhaseTable::parse`].
-    pub fn read(path: &Path) -> Result<PhaseTable, PhaseTableError> {
-        let limits = Limits::default();
-        let text = read_text(path, &limits).map_err(|source| PhaseTableError::Io {
+    pub fn read(path: &Path, limits: &Limits) -> Result<PhaseTable, PhaseTableError> {
+        let text = read_text(path, limits).map_err(|source| PhaseTableError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::parse(&text, path)
+        Self::parse_rows(&text, path, limits.max_samples)
     }
 
     /// Parses table text; `path` only names the source in errors and in [`PhaseTable::path`].
@@ -105,9 +113,13 @@ impl PhaseTable {
     /// [`PhaseTableError::Parse`] naming line and column for a field that is not a finite
     /// number, an angle outside [0, 180] or not above the previous one, a value ≤ 0, a row
     /// without exactly two fields, a header after data, or more rows than
-    /// [`Limits::default`] allows; [`PhaseTableError::TooFewRows`] for fewer than two rows.
+    /// [`Limits::default`] allows; [`PhaseTableError::TooFewRows`] for fewer than two rows;
+    /// [`PhaseTableError::Table`] when the interpolant has no finite integral.
     pub fn parse(text: &str, path: &Path) -> Result<PhaseTable, PhaseTableError> {
-        let max_rows = Limits::default().max_samples;
+        Self::parse_rows(text, path, Limits::default().max_samples)
+    }
+
+    fn parse_rows(text: &str, path: &Path, max_rows: usize) -> Result<PhaseTable, PhaseTableError> {
         let mut angles: Vec<f64> = Vec::new();
         let mut values: Vec<f64> = Vec::new();
         let mut seen_header = false;
@@ -177,6 +189,21 @@ impl PhaseTable {
                     format!("angle {angle} is not greater than the previous angle {prev}"),
                 ));
             }
+            // Distinct in radians too: two angles that round to one node leave a zero-width
+            // segment, whose log-linear slope is infinite.
+            if let Some(&prev) = angles.last()
+                && angle.to_radians() <= prev.to_radians()
+            {
+                return Err(parse_err(
+                    path,
+                    line,
+                    Some(1),
+                    format!(
+                        "angle {angle:e}° is the same node in radians as the previous angle \
+                         {prev:e}° (expected angles that differ after conversion)"
+                    ),
+                ));
+            }
             if value <= 0.0 {
                 return Err(parse_err(
                     path,
@@ -217,7 +244,28 @@ impl PhaseTable {
             theta.push(PI);
             raw.push(*values.last().unwrap_or(&1.0));
         }
+        if theta.windows(2).any(|w| w[1] <= w[0]) {
+            // Only a first angle within a rounding of 0° can do this (later ones are checked).
+            return Err(PhaseTableError::Table {
+                path: path.to_path_buf(),
+                message: format!(
+                    "the first angle {}° is too close to 0° to form a segment with it \
+                     (expected 0 or an angle whose radians are > 0)",
+                    angles[0]
+                ),
+            });
+        }
         let table = AngularTable::new(theta, &raw, false);
+        if !(table.raw_integral().is_finite() && table.raw_integral() > 0.0) {
+            return Err(PhaseTableError::Table {
+                path: path.to_path_buf(),
+                message: format!(
+                    "the table's integral 2π∫p dμ is {} (expected a finite positive number: the \
+                     values change too steeply between neighbouring angles)",
+                    table.raw_integral()
+                ),
+            });
+        }
         Ok(PhaseTable {
             path: path.to_path_buf(),
             angles_deg: angles,
@@ -326,7 +374,8 @@ mod tests {
             parse("angle,value\n5,1\n"),
             Err(PhaseTableError::TooFewRows { rows: 1, .. })
         ));
-        let e = PhaseTable::read(Path::new("/nonexistent/phase.csv")).unwrap_err();
+        let e =
+            PhaseTable::read(Path::new("/nonexistent/phase.csv"), &Limits::default()).unwrap_err();
         assert!(e.to_string().starts_with("/nonexistent/phase.csv: "), "{e}");
     }
 }

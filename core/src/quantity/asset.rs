@@ -38,6 +38,7 @@
 use std::path::Path;
 use std::sync::Arc;
 
+use crate::file::Limits;
 use crate::quantity::directional::{Compressed, QuantityKind, Settings, Stats};
 use crate::spectrum::WavelengthGrid;
 use crate::wavelet::Planner;
@@ -53,8 +54,9 @@ pub const VERSION: u16 = 2;
 /// The deepest subdivision level an asset may declare (a level-8 sphere has 524,288
 /// triangles; deeper meshes are refused before they are built).
 pub const MAX_ASSET_LEVEL: usize = 8;
-/// Files larger than this are refused unless the caller raises [`crate::io::Limits`].
-pub const DEFAULT_MAX_ASSET_BYTES: u64 = 1 << 30;
+/// Files larger than this are refused unless the caller raises [`Limits::max_file_bytes`]
+/// (the size [`Limits::for_assets`] allows).
+pub const DEFAULT_MAX_ASSET_BYTES: u64 = Limits::for_assets().max_file_bytes;
 
 /// The 1D spectral transform of an asset.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -826,11 +828,25 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
         .iter()
         .map(|d| SphereMesh::shared(d.domain, d.level))
         .collect();
+    // One threshold per space (directional spaces, then the spectral one): a re-threshold of
+    // the decoded quantity (`waverad pack`) uses them. Absent settings read as zero thresholds.
+    let depth = meshes.len() + usize::from(plan.is_some());
     let settings = header.settings.clone().unwrap_or(Settings {
-        eps: vec![],
+        eps: vec![0.0; depth],
         adaptive: false,
         mode: crate::wavelet::nested::ThresholdMode::Generic,
     });
+    if settings.eps.len() != depth {
+        return Err(bad(format!(
+            "header field 'settings.eps': {} thresholds for {depth} spaces (expected one per space)",
+            settings.eps.len()
+        )));
+    }
+    if let Some(e) = settings.eps.iter().find(|e| !(e.is_finite() && **e >= 0.0)) {
+        return Err(bad(format!(
+            "header field 'settings.eps': threshold {e} is not a finite number ≥ 0"
+        )));
+    }
     let mut stats = header.stats.clone().unwrap_or_default();
     let lens: Vec<usize> = meshes.iter().map(|m| m.len()).collect();
     check_spaces(header, &meshes, &plan).map_err(bad)?;
@@ -933,21 +949,28 @@ fn check_spaces(
 ///
 /// # Errors
 /// See [`AssetError`].
-pub fn read(path: &Path, max_bytes: u64) -> Result<(Header, Asset), AssetError> {
+pub fn read(path: &Path, limits: &Limits) -> Result<(Header, Asset), AssetError> {
     let p = path.display().to_string();
-    let io = |source| AssetError::Io {
-        path: p.clone(),
-        source,
-    };
-    let meta = std::fs::metadata(path).map_err(io)?;
-    if meta.len() > max_bytes {
-        return Err(AssetError::Invalid {
-            path: p,
-            message: format!("{} bytes is more than the limit of {max_bytes}", meta.len()),
-        });
-    }
-    let bytes = std::fs::read(path).map_err(io)?;
+    let bytes = read_file(path, &p, limits)?;
     decode_with_header(&bytes, &p)
+}
+
+/// The file's bytes within `limits` (a size over the limit is [`AssetError::Invalid`], as a
+/// malformed file is; a FIFO or device is refused before it is opened).
+fn read_file(path: &Path, p: &str, limits: &Limits) -> Result<Vec<u8>, AssetError> {
+    crate::file::read_bytes(path, limits).map_err(|source| {
+        if source.kind() == std::io::ErrorKind::InvalidData {
+            AssetError::Invalid {
+                path: p.to_owned(),
+                message: source.to_string(),
+            }
+        } else {
+            AssetError::Io {
+                path: p.to_owned(),
+                source,
+            }
+        }
+    })
 }
 
 /// Reads and checks an asset's container and returns its header, without decoding the
@@ -955,20 +978,9 @@ pub fn read(path: &Path, max_bytes: u64) -> Result<(Header, Asset), AssetError> 
 ///
 /// # Errors
 /// See [`AssetError`].
-pub fn read_header(path: &Path, max_bytes: u64) -> Result<Header, AssetError> {
+pub fn read_header(path: &Path, limits: &Limits) -> Result<Header, AssetError> {
     let p = path.display().to_string();
-    let io = |source| AssetError::Io {
-        path: p.clone(),
-        source,
-    };
-    let len = std::fs::metadata(path).map_err(io)?.len();
-    if len > max_bytes {
-        return Err(AssetError::Invalid {
-            path: p,
-            message: format!("{len} bytes is more than the limit of {max_bytes}"),
-        });
-    }
-    let bytes = std::fs::read(path).map_err(io)?;
+    let bytes = read_file(path, &p, limits)?;
     Ok(parse_container(&bytes, &p)?.0)
 }
 

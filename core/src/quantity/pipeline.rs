@@ -27,9 +27,96 @@ pub enum PipelineError {
     /// A basis or level problem.
     #[error(transparent)]
     Plan(#[from] crate::wavelet::PlanError),
-    /// Anything else, with its message.
-    #[error("{0}")]
-    Other(String),
+    /// An RGL `.bsdf` file could not be read.
+    #[error(transparent)]
+    Rgl(#[from] crate::io::rgl::RglError),
+    /// A MERL `.binary` file could not be read.
+    #[error(transparent)]
+    Merl(#[from] crate::io::merl::MerlError),
+    /// A tabulated BRDF CSV could not be read.
+    #[error(transparent)]
+    BrdfCsv(#[from] crate::io::brdf_csv::BrdfCsvError),
+    /// A file whose extension names no BRDF format.
+    #[error(
+        "{}: unknown BRDF file type (expected .bsdf from the RGL database, a MERL .binary or a tabulated .csv)",
+        path.display()
+    )]
+    UnknownBrdfFile {
+        /// The file.
+        path: std::path::PathBuf,
+    },
+    /// The table asked for would not fit any machine this runs on.
+    #[error(
+        "a level {level_in} × {level_out} BRDF table on {grid_len} wavelengths has {values} values \
+         ({gib:.1} GiB as f64, about twice that while transforming); at most {MAX_TABLE_VALUES} \
+         values are tabulated (lower --level or --level-in, or use a coarser --grid)",
+        gib = *values as f64 * 8.0 / f64::from(1u32 << 30)
+    )]
+    TableTooLarge {
+        /// Incoming level.
+        level_in: usize,
+        /// Outgoing level.
+        level_out: usize,
+        /// Wavelengths.
+        grid_len: usize,
+        /// Values the table would hold.
+        values: u128,
+    },
+    /// The phase-function table asked for would not fit any machine this runs on.
+    #[error(
+        "a level {level} phase-function table has {values} values ({gib:.1} GiB as f64); at most \
+         {MAX_TABLE_VALUES} values are tabulated (lower --level)",
+        gib = *values as f64 * 8.0 / f64::from(1u32 << 30)
+    )]
+    PhaseTableTooLarge {
+        /// The sphere level of both directions.
+        level: usize,
+        /// Values the table would hold.
+        values: u128,
+    },
+    /// The table has no leaves.
+    #[error("the table is empty")]
+    EmptyTable,
+}
+
+/// The most values a tabulated directional quantity may hold: 2³¹ (16 GiB of f64). A level
+/// 4 × 4 BRDF on 80 wavelengths holds 8.4·10⁷; level 5 × 5 holds 1.3·10⁹.
+pub const MAX_TABLE_VALUES: u128 = 1 << 31;
+
+/// Refuses, before anything is allocated, a phase-function table (sphere × sphere, one value
+/// per pair) larger than [`MAX_TABLE_VALUES`].
+///
+/// # Errors
+/// [`PipelineError::PhaseTableTooLarge`].
+pub fn check_phase_table_size(level: usize) -> Result<(), PipelineError> {
+    let sphere = 8u128 << (2 * level.min(60));
+    let values = sphere * sphere;
+    if values > MAX_TABLE_VALUES {
+        return Err(PipelineError::PhaseTableTooLarge { level, values });
+    }
+    Ok(())
+}
+
+/// Refuses, before anything is allocated, a BRDF table larger than [`MAX_TABLE_VALUES`].
+///
+/// # Errors
+/// [`PipelineError::TableTooLarge`].
+pub fn check_brdf_table_size(
+    level_in: usize,
+    level_out: usize,
+    grid_len: usize,
+) -> Result<(), PipelineError> {
+    let hemisphere = |l: usize| 4u128 << (2 * l.min(60));
+    let values = hemisphere(level_in) * hemisphere(level_out) * grid_len as u128;
+    if values > MAX_TABLE_VALUES {
+        return Err(PipelineError::TableTooLarge {
+            level_in,
+            level_out,
+            grid_len,
+            values,
+        });
+    }
+    Ok(())
 }
 
 /// How the compression target is given.
@@ -55,7 +142,7 @@ pub fn best_spectral_plan(table: &Tabulated<Vec<f64>>) -> Result<Arc<Plan>, Pipe
         .leaves
         .first()
         .map(Vec::len)
-        .ok_or_else(|| PipelineError::Other("empty table".into()))?;
+        .ok_or(PipelineError::EmptyTable)?;
     let mut by_energy: Vec<(f64, usize)> = table
         .leaves
         .iter()
@@ -279,6 +366,7 @@ pub fn build_analytic_brdf(
     mode: Mode,
 ) -> Result<BuiltBrdf, PipelineError> {
     let model = AnalyticBrdf::parse(spec, grid)?;
+    check_brdf_table_size(level_in, level_out, grid.len)?;
     let t0 = Instant::now();
     let table = brdf_from_analytic(&model, level_in, level_out, Quadrature::default());
     let mut b = finish_brdf(
@@ -341,6 +429,7 @@ pub fn build_measured_brdf(
     mode: Mode,
 ) -> Result<BuiltBrdf, PipelineError> {
     use crate::io::Limits;
+    check_brdf_table_size(level_in, level_out, grid.len)?;
     let basis = crate::spectrum::colour::srgb_basis_spectra(grid);
     let to_spectrum = move |rgb: [f64; 3]| -> Vec<f64> {
         let rgb = rgb.map(|c| if c.is_finite() { c.max(0.0) } else { 0.0 });
@@ -365,25 +454,21 @@ pub fn build_measured_brdf(
     let to_spectrum = Arc::new(to_spectrum);
     let source: BrdfSource = match ext.as_str() {
         "bsdf" => {
-            let b = crate::io::rgl::RglBsdf::read(path, &Limits::default())
-                .map_err(|e| PipelineError::Other(e.to_string()))?;
+            let b = crate::io::rgl::RglBsdf::read(path, &Limits::default())?;
             Arc::new(move |wi, wo| to_spectrum(b.eval_rgb(wi, wo)))
         }
         "binary" | "merl" => {
-            let b = crate::io::merl::MerlBrdf::read(path, &Limits::default())
-                .map_err(|e| PipelineError::Other(e.to_string()))?;
+            let b = crate::io::merl::MerlBrdf::read(path, &Limits::default())?;
             Arc::new(move |wi, wo| to_spectrum(b.eval_rgb(wi, wo)))
         }
         "csv" => {
-            let t = crate::io::brdf_csv::BrdfTable::read(path, &Limits::default())
-                .map_err(|e| PipelineError::Other(e.to_string()))?;
+            let t = crate::io::brdf_csv::BrdfTable::read(path, &Limits::default())?;
             Arc::new(move |wi, wo| t.eval_on(wi, wo, grid))
         }
         _ => {
-            return Err(PipelineError::Other(format!(
-                "{}: unknown BRDF file type (expected .bsdf from the RGL database, a MERL .binary or a tabulated .csv)",
-                path.display()
-            )));
+            return Err(PipelineError::UnknownBrdfFile {
+                path: path.to_path_buf(),
+            });
         }
     };
     let f = source.clone();

@@ -203,11 +203,8 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
             Material::Asset { path } => {
                 let p = loaded.resolve(path);
                 report.bytes_before += file_len(&p);
-                let (h, a) = crate::quantity::asset::read(
-                    &p,
-                    crate::quantity::asset::DEFAULT_MAX_ASSET_BYTES,
-                )
-                .map_err(|e| PackError::Item(e.to_string()))?;
+                let (h, a) = crate::quantity::asset::read(&p, &crate::io::Limits::for_assets())
+                    .map_err(|e| PackError::Item(e.to_string()))?;
                 let crate::quantity::asset::Asset::Spectral(c) = a else {
                     return Err(PackError::Item(format!(
                         "{}: not a spectral BRDF",

@@ -350,7 +350,7 @@ impl RenderScene {
                                     None => {
                                         let (h, a) = crate::quantity::asset::read(
                                             &p,
-                                            crate::quantity::asset::DEFAULT_MAX_ASSET_BYTES,
+                                            &crate::io::Limits::for_assets(),
                                         )
                                         .map_err(|e| err(field.clone(), e.to_string()))?;
                                         let crate::quantity::asset::Asset::Spectral(c) = a else {
@@ -498,11 +498,9 @@ impl RenderScene {
                         e.clone()
                     } else if let Some(a) = asset {
                         let p = loaded.resolve(a);
-                        let (h, a) = crate::quantity::asset::read(
-                            &p,
-                            crate::quantity::asset::DEFAULT_MAX_ASSET_BYTES,
-                        )
-                        .map_err(|e| err(field.clone(), e.to_string()))?;
+                        let (h, a) =
+                            crate::quantity::asset::read(&p, &crate::io::Limits::for_assets())
+                                .map_err(|e| err(field.clone(), e.to_string()))?;
                         let crate::quantity::asset::Asset::Spectral(c) = a else {
                             return Err(err(field, "not a spectral EDF asset".into()));
                         };

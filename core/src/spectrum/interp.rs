@@ -80,8 +80,21 @@ fn sprague(start: f64, step: f64, v: &[f64], x: f64) -> f64 {
     y
 }
 
+#[cfg(test)]
 pub(super) fn evaluate(
     tab: &Tabulated,
+    x: f64,
+    interp: Interpolation,
+    extrap: Extrapolation,
+) -> f64 {
+    evaluate_on(tab, tab.uniform_grid(), x, interp, extrap)
+}
+
+/// The value at `x`; `uniform` is `tab.uniform_grid()`, found once by the caller (finding it
+/// scans the whole table, so a resample that asked per sample would be quadratic).
+pub(super) fn evaluate_on(
+    tab: &Tabulated,
+    uniform: Option<super::WavelengthGrid>,
     x: f64,
     interp: Interpolation,
     extrap: Extrapolation,
@@ -104,7 +117,7 @@ pub(super) fn evaluate(
     if w.len() == 1 {
         return v[0];
     }
-    match (interp, tab.uniform_grid()) {
+    match (interp, uniform) {
         (Interpolation::Sprague, Some(g)) if g.len >= 6 => {
             // Exact at the nodes (the polynomial interpolates them).
             let t = (x - g.start_nm) / g.step_nm;

@@ -229,9 +229,10 @@ impl Tabulated {
         extrap: Extrapolation,
     ) -> Spectrum {
         let non_negative = self.values.iter().all(|v| *v >= 0.0);
+        let uniform = self.uniform_grid();
         let values = (0..grid.len)
             .map(|i| {
-                let v = interp::evaluate(self, grid.wavelength(i), interp, extrap);
+                let v = interp::evaluate_on(self, uniform, grid.wavelength(i), interp, extrap);
                 if non_negative { v.max(0.0) } else { v }
             })
             .collect();

@@ -207,8 +207,9 @@ impl Basis {
             return 0;
         }
         // floor(log2(n / (f - 1))) computed in integers.
+        // (f − 1)·2^(k+1) ≤ n, written as a shift of n so that no n overflows it.
         let mut level = 0;
-        while (f - 1) << (level + 1) <= n {
+        while level + 1 < usize::BITS as usize && (n >> (level + 1)) >= f - 1 {
             level += 1;
         }
         level
