@@ -2,6 +2,7 @@
 //! same bytes, and the decoded quantity evaluates like the original (to f32 rounding).
 
 use proptest::prelude::*;
+use rand::{RngExt, SeedableRng};
 use waverad::quantity::asset::{Asset, decode, encode_directional};
 use waverad::quantity::directional::{
     QuantityKind, Settings, Tabulated, compress_table, transform,
@@ -25,8 +26,8 @@ proptest! {
     ) {
         let domain = if sphere { Domain::Sphere } else { Domain::Hemisphere };
         let mesh = SphereMesh::shared(domain, level);
-        let mut s = seed | 1;
-        let mut next = || { s ^= s << 13; s ^= s >> 7; s ^= s << 17; (s >> 11) as f64 / (1u64 << 53) as f64 };
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let mut next = || rng.random::<f64>();
         let leaves: Vec<Vec<f64>> = (0..mesh.len()).map(|_| (0..8).map(|_| next()).collect()).collect();
         let t = Tabulated { kind: QuantityKind::Reflectance, meshes: vec![mesh], leaves };
         let plan = Planner::global().plan("db2", Mode::Periodization, 8, 2).unwrap();

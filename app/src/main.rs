@@ -1,7 +1,9 @@
-//! `waverad`: the command line (and, later, the desktop inspector) over the waverad library.
+//! `waverad`: the desktop inspector (`gui`, what `waverad` with no subcommand opens) and the
+//! command line (`cli`), both over the waverad library.
 
 mod cli;
 mod gui;
+mod svg;
 
 use clap::Parser;
 

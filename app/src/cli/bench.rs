@@ -772,15 +772,9 @@ mod all {
     /// Samples per second of `draw` over `n` seeded random triples (one thread, the random
     /// numbers included).
     fn draw_rate(n: usize, draw: impl Fn([f64; 3]) -> Option<DVec3>) -> f64 {
-        // SplitMix64 (Steele, Lea & Flood 2014), seeded.
-        let mut state: u64 = 7;
-        let mut next = || {
-            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        };
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(7);
+        let mut next = || rng.random::<f64>();
         let t = Instant::now();
         let mut acc = 0.0;
         for _ in 0..n {

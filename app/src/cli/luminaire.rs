@@ -10,7 +10,8 @@ use waverad::io::ies::Ies;
 use waverad::quantity::pipeline::{CompressionTarget, compress_to};
 use waverad::spectrum::WavelengthGrid;
 
-use super::polar::{Curve, png, svg};
+use super::polar::{Curve, svg};
+use crate::svg::png;
 
 pub use waverad::quantity::edf::BuiltEdf;
 

@@ -4,6 +4,8 @@
 
 use std::fmt::Write;
 
+use crate::svg::xml;
+
 /// One curve: a label, a colour and (angle from nadir in degrees, −180..180, candela) points.
 pub struct Curve {
     pub label: String,
@@ -122,27 +124,4 @@ fn fmt(v: f64) -> String {
     } else {
         format!("{v}")
     }
-}
-
-fn xml(t: &str) -> String {
-    t.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
-/// Rasterises SVG text to PNG bytes (system fonts for the labels; without any, the drawing
-/// still renders, without text).
-pub fn png(svg_text: &str) -> anyhow::Result<Vec<u8>> {
-    let mut opt = resvg::usvg::Options::default();
-    opt.fontdb_mut().load_system_fonts();
-    let tree = resvg::usvg::Tree::from_str(svg_text, &opt)?;
-    let size = tree.size().to_int_size();
-    let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height())
-        .ok_or_else(|| anyhow::anyhow!("empty image"))?;
-    resvg::render(
-        &tree,
-        resvg::tiny_skia::Transform::default(),
-        &mut pixmap.as_mut(),
-    );
-    Ok(pixmap.encode_png()?)
 }

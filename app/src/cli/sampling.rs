@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use glam::DVec3;
+use rand::{RngExt, SeedableRng};
 use waverad::quantity::pipeline::{
     CompressionTarget, build_analytic_brdf, compress_to, default_settings,
 };
@@ -73,13 +74,8 @@ fn table(title: &str, rows: &[StrategyRow], reference: &str) -> String {
 pub fn run(a: SamplingArgs) -> anyhow::Result<()> {
     let grid = WavelengthGrid::VISIBLE_80;
     // A random incidence (seeded).
-    let mut st = a.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    let mut next = || {
-        st ^= st << 13;
-        st ^= st >> 7;
-        st ^= st << 17;
-        (st >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(a.seed);
+    let mut next = || rng.random::<f64>();
     let (ti, pi) = ((next() * 80.0).to_radians(), next() * std::f64::consts::TAU);
     let wi = DVec3::new(ti.sin() * pi.cos(), ti.sin() * pi.sin(), ti.cos());
     let b = build_analytic_brdf(&a.brdf, grid, 4, 4, "auto", Mode::Periodization)?;

@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use crate::svg::xml;
 use anyhow::{Context, bail};
 
 use super::model::{Built, Curve, Outcome, asset_bytes};
@@ -65,7 +66,7 @@ pub fn export(
             let svg = plot_svg(outcome);
             match ext(path).as_str() {
                 "svg" => svg.into_bytes(),
-                "png" => svg_to_png(&svg)?,
+                "png" => crate::svg::png(&svg)?,
                 e => bail!(
                     "{}: plots are written as .svg or .png (not .{e})",
                     path.display()
@@ -80,25 +81,6 @@ pub fn export(
     waverad::io::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
 }
 
-/// Rasterises SVG text to PNG bytes with resvg (system fonts for the labels).
-///
-/// # Errors
-/// Invalid SVG, an empty image.
-pub fn svg_to_png(svg: &str) -> anyhow::Result<Vec<u8>> {
-    let mut opt = resvg::usvg::Options::default();
-    opt.fontdb_mut().load_system_fonts();
-    let tree = resvg::usvg::Tree::from_str(svg, &opt)?;
-    let size = tree.size().to_int_size();
-    let mut pm = resvg::tiny_skia::Pixmap::new(size.width(), size.height())
-        .context("the plot has no area")?;
-    resvg::render(
-        &tree,
-        resvg::tiny_skia::Transform::default(),
-        &mut pm.as_mut(),
-    );
-    Ok(pm.encode_png()?)
-}
-
 /// PNG bytes of an RGBA8 image (opaque).
 ///
 /// # Errors
@@ -108,12 +90,6 @@ pub fn png_rgba(rgba: &[u8], size: [usize; 2]) -> anyhow::Result<Vec<u8>> {
         .context("empty image")?;
     let pm = resvg::tiny_skia::Pixmap::from_vec(rgba.to_vec(), s).context("image size")?;
     Ok(pm.encode_png()?)
-}
-
-fn xml(t: &str) -> String {
-    t.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
 }
 
 /// The spectral plot of an outcome as SVG: original and reconstructed spectra (or the
@@ -262,7 +238,7 @@ mod tests {
         // First point at the left axis and the bottom, the maximum at the top margin.
         assert!(s.contains("70.00,380.00"), "{s}");
         assert!(s.contains(",40.00"), "{s}");
-        let png = svg_to_png(&s).unwrap();
+        let png = crate::svg::png(&s).unwrap();
         assert_eq!(&png[1..4], b"PNG");
     }
 

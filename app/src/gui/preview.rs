@@ -25,6 +25,7 @@ use std::sync::mpsc::Sender;
 use std::time::Instant;
 
 use glam::DVec3;
+use rand::RngExt;
 use waverad::quantity::directional::{Compressed, Samples};
 use waverad::quantity::spectrum::SpectrumKind;
 use waverad::spectrum::cie::{ObserverKind, illuminant, observer};
@@ -91,18 +92,6 @@ fn xyz_weights() -> [Vec<f64>; 3] {
 fn frame(n: DVec3) -> (DVec3, DVec3) {
     let t = n.any_orthonormal_vector();
     (t, n.cross(t))
-}
-
-fn hash(mut x: u64) -> u64 {
-    // splitmix64: seeded, reproducible jitter.
-    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
-}
-
-fn unit(x: u64) -> f64 {
-    (x >> 11) as f64 / (1u64 << 53) as f64
 }
 
 const LIGHT_DIR: DVec3 = DVec3::new(-0.45, 0.55, 0.70);
@@ -187,13 +176,11 @@ fn accumulate(
         |s, (row, line)| {
             let mut buf = vec![0.0; if spectral { m } else { 1 }];
             for (col, a) in line.iter_mut().enumerate() {
-                let seed = hash((u64::from(pass) << 40) ^ ((row as u64) << 20) ^ col as u64);
-                let (j0, j1, u0, u1) = (
-                    unit(seed),
-                    unit(hash(seed ^ 1)),
-                    unit(hash(seed ^ 2)),
-                    unit(hash(seed ^ 3)),
-                );
+                // Seeded, reproducible jitter: one stream per (pass, pixel).
+                let mut rng =
+                    waverad::render::stream(u64::from(pass), (row * SIDE + col) as u64, 0);
+                let (j0, j1, u0, u1): (f64, f64, f64, f64) =
+                    (rng.random(), rng.random(), rng.random(), rng.random());
                 let px = [
                     2.0 * (col as f64 + j0) / SIDE as f64 - 1.0,
                     1.0 - 2.0 * (row as f64 + j1) / SIDE as f64,

@@ -347,11 +347,11 @@ impl MaterialModel {
         }
     }
 
-    /// Samples ωi given ωo (local). For delta events the returned sample has `delta` set and
-    /// `weight` receives f·|cos|/pdf per wavelength; otherwise `weight` is untouched and the
-    /// caller evaluates f. `eta_scale` receives the squared relative index for radiance
-    /// transport through refraction (1 otherwise). `entering` tells a dielectric whether ωo
-    /// is on the outside (the normal's side).
+    /// Samples ωi given ωo (local). Opaque materials need ωo above the surface (`wo.z > 0`,
+    /// else `None`); for a dielectric the sign of `wo.z` says which side the ray is on. For
+    /// delta events the returned sample has `delta` set and `weight` receives f·|cos|/pdf per
+    /// wavelength (for a refraction that is 1/η², radiance being scaled across the interface);
+    /// otherwise `weight` is untouched and the caller evaluates f.
     pub fn sample(
         &self,
         wo: DVec3,

@@ -42,6 +42,6 @@ pub mod spectral;
 
 pub use film::{DeltaEStats, Film, ToneMap, ToneOperator, image_delta_e};
 pub use material::{BsdfSampling, MaterialModel};
-pub use path::{PassInfo, RenderOptions, Renderer};
+pub use path::{PassInfo, RenderOptions, Renderer, stream};
 pub use scene::{RenderError, RenderScene};
 pub use spectral::SpectralMode;

@@ -19,7 +19,7 @@ use rayon::prelude::*;
 
 use super::film::Film;
 use super::geometry::{Ray, offset_point, offset_ray};
-use super::material::{BsdfSampling, Frame, MaterialScratch};
+use super::material::{BsdfSampling, Frame, MaterialModel, MaterialScratch};
 use super::scene::RenderScene;
 use super::spectral::{SpectralMode, SpectralSampler, Wavelengths};
 
@@ -80,20 +80,81 @@ pub struct Renderer {
     passes: u32,
 }
 
-/// Per-thread scratch of one path.
-struct PathScratch {
-    w: Wavelengths,
-    beta: Vec<f64>,
-    l: Vec<f64>,
-    f: Vec<f64>,
-    le: Vec<f64>,
-    weight: Vec<f64>,
-    albedo: Vec<f64>,
-    mat: MaterialScratch,
-    edf: Vec<Option<crate::quantity::directional::EvalScratch>>,
-    full: Vec<f64>,
-    /// Spectral radiance banked before a dispersive termination (grid bins).
-    bank: Vec<f64>,
+/// Per-thread scratch of one path: the path tracer's, and the photon tracer's (which adds its
+/// gather scratch around it).
+pub(crate) struct PathScratch {
+    pub(crate) w: Wavelengths,
+    pub(crate) beta: Vec<f64>,
+    pub(crate) l: Vec<f64>,
+    pub(crate) f: Vec<f64>,
+    pub(crate) le: Vec<f64>,
+    pub(crate) weight: Vec<f64>,
+    pub(crate) albedo: Vec<f64>,
+    pub(crate) mat: MaterialScratch,
+    pub(crate) edf: Vec<Option<crate::quantity::directional::EvalScratch>>,
+    pub(crate) full: Vec<f64>,
+    /// Spectral radiance banked before a dispersive termination (grid bins; empty unless the
+    /// spectral film is kept).
+    pub(crate) bank: Vec<f64>,
+}
+
+impl PathScratch {
+    /// Scratch for paths of `scene` carrying the wavelengths `w` (`m` of them), with a bank of
+    /// `bank_len` grid bins.
+    pub(crate) fn new(scene: &RenderScene, w: Wavelengths, m: usize, bank_len: usize) -> Self {
+        PathScratch {
+            w,
+            beta: vec![0.0; m],
+            l: vec![0.0; m],
+            f: vec![0.0; m],
+            le: vec![0.0; m],
+            weight: vec![0.0; m],
+            albedo: vec![0.0; m],
+            mat: MaterialScratch::default(),
+            edf: vec![None; scene.lights.len()],
+            full: Vec::new(),
+            bank: vec![0.0; bank_len],
+        }
+    }
+}
+
+/// Next-event estimation at surface point `p` (geometric normal `n`, shading frame `frame`,
+/// outgoing `wo` in it) of material `mat`: one light sample from `u`, and `s.l += β·f·Le·cos
+/// θ·w / pdf` when it is unoccluded. `w` is the power heuristic against BSDF sampling with
+/// `mis` (the path tracer, which also hits lights by BSDF sampling), or 1 with `None` (the
+/// photon camera pass, which counts emission only through specular chains).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn next_event(
+    scene: &RenderScene,
+    p: DVec3,
+    n: DVec3,
+    frame: &Frame,
+    wo: DVec3,
+    mat: &MaterialModel,
+    u: [f64; 4],
+    mis: Option<BsdfSampling>,
+    s: &mut PathScratch,
+) {
+    let m = s.w.lambda.len();
+    let Some(ls) = scene.sample_light(p, u, &s.w, &mut s.le, &mut s.edf, &mut s.full) else {
+        return;
+    };
+    let wi = frame.to_local(ls.wi);
+    if wi.z <= 0.0 || !s.le[..m].iter().any(|v| *v > 0.0) {
+        return;
+    }
+    mat.eval(wo, wi, &s.w, &mut s.f, &mut s.mat);
+    if !s.f[..m].iter().any(|v| *v > 0.0) || scene.occluded(offset_point(p, n, ls.wi), ls.p) {
+        return;
+    }
+    let weight = match mis {
+        Some(sampling) if !ls.delta => power_heuristic(ls.pdf, mat.pdf(wo, wi, sampling)),
+        _ => 1.0,
+    };
+    let k = wi.z * weight / ls.pdf;
+    for j in 0..m {
+        s.l[j] += s.beta[j] * s.f[j] * s.le[j] * k;
+    }
 }
 
 fn power_heuristic(a: f64, b: f64) -> f64 {
@@ -102,8 +163,11 @@ fn power_heuristic(a: f64, b: f64) -> f64 {
 }
 
 /// A random stream for item `index` of pass `pass` under `seed` (the path tracer's
-/// (pixel, sample), the photon tracer's (pass, photon)).
-pub(crate) fn stream(seed: u64, pixel: u64, sample: u64) -> rand_pcg::Pcg64Mcg {
+/// (pixel, sample), the photon tracer's (pass, photon), the inspector's preview jitter):
+/// the three indices are mixed into one PCG seed, so streams are independent and
+/// reproducible whatever the thread that draws them.
+#[must_use]
+pub fn stream(seed: u64, pixel: u64, sample: u64) -> rand_pcg::Pcg64Mcg {
     // SplitMix64-style mixing of the three indices into one seed.
     let mut z = seed
         .wrapping_mul(0x9E37_79B9_7F4A_7C15)
@@ -153,24 +217,17 @@ impl Renderer {
     }
 
     fn scratch(&self) -> PathScratch {
-        let m = self.sampler.count();
-        PathScratch {
-            w: self.sampler.empty(),
-            beta: vec![0.0; m],
-            l: vec![0.0; m],
-            f: vec![0.0; m],
-            le: vec![0.0; m],
-            weight: vec![0.0; m],
-            albedo: vec![0.0; m],
-            mat: MaterialScratch::default(),
-            edf: vec![None; self.scene.lights.len()],
-            full: Vec::new(),
-            bank: if self.options.keep_spectral {
-                vec![0.0; self.scene.grid.len]
-            } else {
-                Vec::new()
-            },
-        }
+        let bank = if self.options.keep_spectral {
+            self.scene.grid.len
+        } else {
+            0
+        };
+        PathScratch::new(
+            &self.scene,
+            self.sampler.empty(),
+            self.sampler.count(),
+            bank,
+        )
     }
 
     /// Adds `spp` samples per pixel on all cores. A set `cancel` flag stops the pass early and
@@ -428,27 +485,8 @@ impl Renderer {
             // Next-event estimation.
             if self.options.nee {
                 let u = [rng.random(), rng.random(), rng.random(), rng.random()];
-                if let Some(ls) =
-                    scene.sample_light(hit.p, u, &s.w, &mut s.le, &mut s.edf, &mut s.full)
-                {
-                    let wi = frame.to_local(ls.wi);
-                    if wi.z > 0.0 && s.le[..m].iter().any(|v| *v > 0.0) {
-                        mat.eval(wo, wi, &s.w, &mut s.f, &mut s.mat);
-                        if s.f[..m].iter().any(|v| *v > 0.0)
-                            && !scene.occluded(offset_point(hit.p, hit.n, ls.wi), ls.p)
-                        {
-                            let mis = if ls.delta {
-                                1.0
-                            } else {
-                                power_heuristic(ls.pdf, mat.pdf(wo, wi, self.options.bsdf_sampling))
-                            };
-                            let k = wi.z * mis / ls.pdf;
-                            for j in 0..m {
-                                s.l[j] += s.beta[j] * s.f[j] * s.le[j] * k;
-                            }
-                        }
-                    }
-                }
+                let mis = Some(self.options.bsdf_sampling);
+                next_event(scene, hit.p, hit.n, &frame, wo, mat, u, mis, s);
             }
             // BSDF sampling.
             let Some(bs) = mat.scatter(

@@ -43,7 +43,7 @@ pub struct SparseSpectrum {
 #[derive(Clone, Debug, PartialEq)]
 pub struct SparseSphere<K> {
     /// `slot[i]` is the position in `items` of coefficient i, or `u32::MAX` if dropped.
-    pub slot: Vec<u32>,
+    pub(crate) slot: Vec<u32>,
     /// Kept coefficients (coefficient index, compressed inner value), sorted by index.
     pub items: Vec<(u32, K)>,
 }
@@ -567,7 +567,7 @@ impl FlatTree {
     ///
     /// # Panics
     /// If the tree has no space `depth`.
-    pub fn open_set(&mut self, depth: usize) -> u32 {
+    pub(crate) fn open_set(&mut self, depth: usize) -> u32 {
         self.spaces[depth].open()
     }
 
@@ -577,7 +577,7 @@ impl FlatTree {
     /// # Panics
     /// If `index` is not below the space's coefficient count.
     #[inline]
-    pub fn mark(&mut self, depth: usize, set: u32, index: u32) {
+    pub(crate) fn mark(&mut self, depth: usize, set: u32, index: u32) {
         assert!(
             (index as usize) < self.spaces[depth].len,
             "coefficient index {index} out of range"

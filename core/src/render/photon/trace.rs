@@ -38,8 +38,8 @@ use std::time::Instant;
 use glam::DVec3;
 use rand::RngExt;
 
-use crate::render::geometry::{offset_point, offset_ray};
-use crate::render::path::stream;
+use crate::render::geometry::offset_ray;
+use crate::render::path::{PathScratch, next_event, stream};
 use rayon::prelude::*;
 
 use super::{
@@ -48,9 +48,9 @@ use super::{
 };
 use crate::render::film::image_delta_e;
 use crate::render::geometry::{Primitive, Ray};
-use crate::render::material::{BsdfSampling, Frame, MaterialModel, MaterialScratch};
+use crate::render::material::{BsdfSampling, Frame, MaterialModel};
 use crate::render::scene::{LightModel, RenderScene};
-use crate::render::spectral::{SpectralMode, SpectralSampler, Wavelengths};
+use crate::render::spectral::{SpectralMode, SpectralSampler};
 use crate::sampling::sample_cosine_hemisphere;
 
 /// Where the direct light of a Lambertian gather point comes from.
@@ -132,51 +132,33 @@ struct Emission {
     normal: Option<DVec3>,
 }
 
-/// Scratch of one photon or camera path.
-struct PathScratch {
-    w: Wavelengths,
-    beta: Vec<f64>,
-    f: Vec<f64>,
-    le: Vec<f64>,
-    weight: Vec<f64>,
-    albedo: Vec<f64>,
-    l: Vec<f64>,
+/// Scratch of one photon or camera path: the path tracer's, and the gather's.
+struct PhotonScratch {
+    p: PathScratch,
     e: Vec<f64>,
-    mat: MaterialScratch,
-    edf: Vec<Option<crate::quantity::directional::EvalScratch>>,
-    full: Vec<f64>,
     gather: GatherScratch,
 }
 
-impl PathScratch {
-    fn new(scene: &RenderScene, sampler: &SpectralSampler) -> PathScratch {
+impl PhotonScratch {
+    fn new(scene: &RenderScene, sampler: &SpectralSampler) -> PhotonScratch {
         let m = scene.grid.len;
         let mut w = sampler.empty();
         sampler.sample(0.0, &mut w);
-        PathScratch {
-            w,
-            beta: vec![0.0; m],
-            f: vec![0.0; m],
-            le: vec![0.0; m],
-            weight: vec![0.0; m],
-            albedo: vec![0.0; m],
-            l: vec![0.0; m],
+        PhotonScratch {
+            p: PathScratch::new(scene, w, m, 0),
             e: vec![0.0; m],
-            mat: MaterialScratch::default(),
-            edf: vec![None; scene.lights.len()],
-            full: Vec::new(),
             gather: GatherScratch::new(),
         }
     }
 }
 
-/// Samples an emitted photon; its power goes into `s.beta`. None when the light emits
+/// Samples an emitted photon; its power goes into `s.p.beta`. None when the light emits
 /// nothing in the sampled direction.
 fn sample_emission(
     scene: &RenderScene,
     rng: &mut rand_pcg::Pcg64Mcg,
     photons: usize,
-    s: &mut PathScratch,
+    s: &mut PhotonScratch,
 ) -> Option<Emission> {
     let (li, pl) = scene.pick_light(rng.random())?;
     let m = scene.grid.len;
@@ -213,7 +195,7 @@ fn sample_emission(
             let dir = Frame::new(n).to_world(local).normalize();
             // L·cos / (pdf_A · pdf_ω) = L · A · π.
             let k = area * std::f64::consts::PI * norm;
-            for (b, r) in s.beta[..m].iter_mut().zip(radiance) {
+            for (b, r) in s.p.beta[..m].iter_mut().zip(radiance) {
                 *b = r.max(0.0) * k;
             }
             Some(Emission {
@@ -231,12 +213,12 @@ fn sample_emission(
             scale,
         } => {
             let ds = tree.sample([rng.random(), rng.random(), rng.random()])?;
-            s.full.resize(grid.len, 0.0);
-            let sc = s.edf[li].get_or_insert_with(|| edf.scratch());
-            edf.eval_with_scratch(&[ds.dir], &mut s.full, sc);
-            regrid(&s.full, *grid, scene.grid, &mut s.le[..m]);
+            s.p.full.resize(grid.len, 0.0);
+            let sc = s.p.edf[li].get_or_insert_with(|| edf.scratch());
+            edf.eval_with_scratch(&[ds.dir], &mut s.p.full, sc);
+            regrid(&s.p.full, *grid, scene.grid, &mut s.p.le[..m]);
             let k = scale / ds.pdf * norm;
-            for (b, i) in s.beta[..m].iter_mut().zip(&s.le[..m]) {
+            for (b, i) in s.p.beta[..m].iter_mut().zip(&s.p.le[..m]) {
                 *b = i.max(0.0) * k;
             }
             Some(Emission {
@@ -264,7 +246,7 @@ fn trace_one(
     scene: &RenderScene,
     options: &PhotonOptions,
     index: u64,
-    s: &mut PathScratch,
+    s: &mut PhotonScratch,
     out: &mut PhotonBatch,
 ) -> Result<(), PhotonError> {
     let m = scene.grid.len;
@@ -299,21 +281,21 @@ fn trace_one(
         if mat.is_specular() {
             if mat.dispersive() && single.is_none() {
                 let k = rng.random_range(0..m);
-                s.w.lambda.swap(0, k);
-                s.w.index.swap(0, k);
-                s.w.frac.swap(0, k);
-                s.beta.swap(0, k);
-                s.beta[0] *= m as f64;
-                s.beta[1..m].fill(0.0);
-                s.w.single = true;
+                s.p.w.lambda.swap(0, k);
+                s.p.w.index.swap(0, k);
+                s.p.w.frac.swap(0, k);
+                s.p.beta.swap(0, k);
+                s.p.beta[0] *= m as f64;
+                s.p.beta[1..m].fill(0.0);
+                s.p.w.single = true;
                 single = Some(k);
             }
             let Some(bs) = mat.sample(
                 wo,
                 [rng.random(), rng.random(), rng.random()],
                 options.bsdf_sampling,
-                &s.w,
-                &mut s.weight,
+                &s.p.w,
+                &mut s.p.weight,
             ) else {
                 break;
             };
@@ -326,18 +308,22 @@ fn trace_one(
             && (scattered || options.direct == DirectLighting::PhotonMap)
         {
             match single {
-                None => out.push(hit.p, wo_world, &s.beta[..m])?,
+                None => out.push(hit.p, wo_world, &s.p.beta[..m])?,
                 Some(k) => {
-                    s.f[..m].fill(0.0);
-                    s.f[k] = s.beta[0];
-                    out.push(hit.p, wo_world, &s.f[..m])?;
+                    s.p.f[..m].fill(0.0);
+                    s.p.f[k] = s.p.beta[0];
+                    out.push(hit.p, wo_world, &s.p.f[..m])?;
                 }
             }
         }
         scattered = true;
         // Russian roulette on the directional albedo.
-        mat.albedo(wo, &s.w, &mut s.albedo);
-        let q = s.albedo[..m].iter().copied().fold(0.0, f64::max).min(0.95);
+        mat.albedo(wo, &s.p.w, &mut s.p.albedo);
+        let q = s.p.albedo[..m]
+            .iter()
+            .copied()
+            .fold(0.0, f64::max)
+            .min(0.95);
         if rng.random::<f64>() >= q {
             break;
         }
@@ -346,12 +332,12 @@ fn trace_one(
             wo,
             [rng.random(), rng.random(), rng.random()],
             options.bsdf_sampling,
-            &s.w,
+            &s.p.w,
             q,
-            &mut s.beta,
-            &mut s.f,
-            &mut s.weight,
-            &mut s.mat,
+            &mut s.p.beta,
+            &mut s.p.f,
+            &mut s.p.weight,
+            &mut s.p.mat,
         ) else {
             break;
         };
@@ -359,10 +345,10 @@ fn trace_one(
     }
     if let Some(k) = single {
         // Restore the grid order of the shared wavelength set.
-        s.w.lambda.swap(0, k);
-        s.w.index.swap(0, k);
-        s.w.frac.swap(0, k);
-        s.w.single = false;
+        s.p.w.lambda.swap(0, k);
+        s.p.w.index.swap(0, k);
+        s.p.w.frac.swap(0, k);
+        s.p.w.single = false;
     }
     Ok(())
 }
@@ -383,7 +369,7 @@ pub fn trace_photons(
     let chunks: Vec<Result<PhotonBatch, PhotonError>> = (0..options.photons.div_ceil(PHOTON_CHUNK))
         .into_par_iter()
         .map_init(
-            || PathScratch::new(scene, &sampler),
+            || PhotonScratch::new(scene, &sampler),
             |s, c| {
                 let mut out = PhotonBatch::new(scene.grid.len);
                 let end = ((c + 1) * PHOTON_CHUNK).min(options.photons);
@@ -426,11 +412,11 @@ fn camera_sample(
     x: usize,
     y: usize,
     rng: &mut rand_pcg::Pcg64Mcg,
-    s: &mut PathScratch,
+    s: &mut PhotonScratch,
 ) -> [f64; 3] {
     let m = scene.grid.len;
-    s.beta[..m].fill(1.0);
-    s.l[..m].fill(0.0);
+    s.p.beta[..m].fill(1.0);
+    s.p.l[..m].fill(0.0);
     let mut ray = scene.camera.ray(
         x as f64 + rng.random::<f64>(),
         y as f64 + rng.random::<f64>(),
@@ -446,10 +432,10 @@ fn camera_sample(
         let wo_world = -ray.d;
         if count_emission
             && let Some(li) = scene.shape_light[hit.shape]
-            && scene.area_radiance(li, hit.n, wo_world, &s.w, &mut s.le)
+            && scene.area_radiance(li, hit.n, wo_world, &s.p.w, &mut s.p.le)
         {
             for j in 0..m {
-                s.l[j] += s.beta[j] * s.le[j];
+                s.p.l[j] += s.p.beta[j] * s.p.le[j];
             }
         }
         if depth == max_depth {
@@ -470,13 +456,13 @@ fn camera_sample(
                 wo,
                 [rng.random(), rng.random(), rng.random()],
                 options.bsdf_sampling,
-                &s.w,
-                &mut s.weight,
+                &s.p.w,
+                &mut s.p.weight,
             ) else {
                 break;
             };
             for j in 0..m {
-                s.beta[j] *= s.weight[j];
+                s.p.beta[j] *= s.p.weight[j];
             }
             ray = offset_ray(hit.p, hit.n, frame.to_world(bs.wi));
             depth += 1;
@@ -486,21 +472,7 @@ fn camera_sample(
         // Next-event estimation (except for map-lit Lambertian hits).
         if reflectance.is_none() || options.direct == DirectLighting::NextEvent {
             let u = [rng.random(), rng.random(), rng.random(), rng.random()];
-            if let Some(ls) = scene.sample_light(hit.p, u, &s.w, &mut s.le, &mut s.edf, &mut s.full)
-            {
-                let wi = frame.to_local(ls.wi);
-                if wi.z > 0.0 && s.le[..m].iter().any(|v| *v > 0.0) {
-                    mat.eval(wo, wi, &s.w, &mut s.f, &mut s.mat);
-                    if s.f[..m].iter().any(|v| *v > 0.0)
-                        && !scene.occluded(offset_point(hit.p, hit.n, ls.wi), ls.p)
-                    {
-                        let k = wi.z / ls.pdf;
-                        for j in 0..m {
-                            s.l[j] += s.beta[j] * s.f[j] * s.le[j] * k;
-                        }
-                    }
-                }
-            }
+            next_event(scene, hit.p, hit.n, &frame, wo, mat, u, None, &mut s.p);
         }
         if let Some(rho) = reflectance {
             // The photon map: L = ρ/π · E.
@@ -514,7 +486,7 @@ fn camera_sample(
                 .is_some()
             {
                 for j in 0..m {
-                    s.l[j] += s.beta[j] * rho[j] * std::f64::consts::FRAC_1_PI * s.e[j];
+                    s.p.l[j] += s.p.beta[j] * rho[j] * std::f64::consts::FRAC_1_PI * s.e[j];
                 }
             }
             break;
@@ -524,12 +496,12 @@ fn camera_sample(
             wo,
             [rng.random(), rng.random(), rng.random()],
             options.bsdf_sampling,
-            &s.w,
+            &s.p.w,
             1.0,
-            &mut s.beta,
-            &mut s.f,
-            &mut s.weight,
-            &mut s.mat,
+            &mut s.p.beta,
+            &mut s.p.f,
+            &mut s.p.weight,
+            &mut s.p.mat,
         ) else {
             break;
         };
@@ -537,7 +509,7 @@ fn camera_sample(
         count_emission = false;
         depth += 1;
     }
-    SpectralSampler::to_xyz(&s.l[..m], &s.w)
+    SpectralSampler::to_xyz(&s.p.l[..m], &s.p.w)
 }
 
 /// Renders the scene with `map` (the camera pass only): `options.spp` samples per pixel on
@@ -557,7 +529,7 @@ pub fn render_with_map(
     let rows: Vec<(Vec<[f64; 3]>, GatherTiming)> = (0..h)
         .into_par_iter()
         .map_init(
-            || PathScratch::new(scene, &sampler),
+            || PhotonScratch::new(scene, &sampler),
             |s, y| {
                 s.gather.timing = GatherTiming::default();
                 let mut row = vec![[0.0; 3]; w];
@@ -621,7 +593,7 @@ pub fn gather_points(
     pixel_step: usize,
 ) -> Vec<GatherQuery> {
     let sampler = SpectralSampler::new(scene.grid, SpectralMode::Full);
-    let mut s = PathScratch::new(scene, &sampler);
+    let mut s = PhotonScratch::new(scene, &sampler);
     let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
     let max_depth = options.max_depth.unwrap_or(scene.max_depth);
     let mut rng = stream(options.seed, 0, 0);
@@ -654,8 +626,8 @@ pub fn gather_points(
                 frame.to_local(-ray.d),
                 [rng.random(), rng.random(), rng.random()],
                 options.bsdf_sampling,
-                &s.w,
-                &mut s.weight,
+                &s.p.w,
+                &mut s.p.weight,
             ) else {
                 break;
             };
