@@ -22,7 +22,16 @@ fn demo_ies() -> PathBuf {
 #[test]
 fn compressed_edf_keeps_the_luminous_flux() {
     let grid = WavelengthGrid::VISIBLE_80;
-    let e = build_from_ies(&demo_ies(), "D65", 4, grid, 0).unwrap();
+    let e = build_from_ies(
+        &demo_ies(),
+        "D65",
+        4,
+        grid,
+        "auto",
+        Mode::Periodization,
+        None,
+    )
+    .unwrap();
     let c = compress_to(
         &e.table,
         &e.transformed,

@@ -1362,12 +1362,11 @@ pub fn ies_degenerate(fixtures: &Path) -> Result<Family, StiffError> {
                 message: e.to_string(),
             })?;
         let mut acc = RowAcc::new();
-        let table = edf_from_candela(|d| ies.candela(d), &d65, 4, 4).map_err(|message| {
-            StiffError::Fixture {
+        let table =
+            edf_from_candela(|d| ies.candela(d), &d65, 4, 4).map_err(|e| StiffError::Fixture {
                 path: path.clone(),
-                message,
-            }
-        })?;
+                message: e.to_string(),
+            })?;
         let leaves = table.leaves.concat();
         acc.outputs(&leaves);
         let flux = luminous_flux_lm(&table, grid);

@@ -60,7 +60,9 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
                 waverad::spectrum::file::to_spd(&sp)
             };
         }
-        (Asset::Mono(c), Format::Tabphase | Format::Csv) if header.kind == "phase" => {
+        (Asset::Mono(c), Format::Tabphase | Format::Csv)
+            if header.kind == waverad::quantity::asset::AssetKind::Phase =>
+        {
             if a.samples < 2 {
                 bail!("--samples must be at least 2");
             }

@@ -23,8 +23,21 @@ pub fn load_edf(
     grid: WavelengthGrid,
     basis_level: usize,
 ) -> anyhow::Result<BuiltEdf> {
-    waverad::quantity::edf::build_from_ies(path, spd, level, grid, basis_level)
-        .map_err(|e| anyhow::anyhow!(e))
+    // Level 0 searches the bases; any other level is Haar at that level.
+    let (basis, level_of_basis) = if basis_level == 0 {
+        ("auto", None)
+    } else {
+        ("haar", Some(basis_level))
+    };
+    Ok(waverad::quantity::edf::build_from_ies(
+        path,
+        spd,
+        level,
+        grid,
+        basis,
+        waverad::wavelet::Mode::Periodization,
+        level_of_basis,
+    )?)
 }
 
 /// Options of `waverad plot`.

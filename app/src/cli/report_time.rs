@@ -19,6 +19,7 @@ use indicatif::ProgressBar;
 use waverad::brdf::AnalyticBrdf;
 use waverad::io::Limits;
 use waverad::quantity::directional::{QuantityKind, Tabulated, transform};
+use waverad::quantity::input::Input;
 use waverad::quantity::pipeline::{CompressionTarget, compress_to, default_settings};
 use waverad::quantity::sources::directional_from_fn;
 use waverad::quantity::spectrum::SpectrumKind;
@@ -133,41 +134,16 @@ pub struct PeerOptions {
     pub peers_dir: PathBuf,
 }
 
-/// What an input is.
-#[derive(Clone, Debug, PartialEq)]
-enum Input {
-    Spectrum(String),
-    Brdf(String),
-    Phase(String),
-    Edf(PathBuf),
-}
-
-fn classify(s: &str, grid: WavelengthGrid) -> anyhow::Result<Input> {
-    if let Some((k, rest)) = s.split_once('=') {
-        match k {
-            "spectrum" => return Ok(Input::Spectrum(rest.into())),
-            "brdf" => return Ok(Input::Brdf(rest.into())),
-            "phase" => return Ok(Input::Phase(rest.into())),
-            "edf" => return Ok(Input::Edf(rest.into())),
-            _ => {}
-        }
-    }
-    let ext = Path::new(s)
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or_default()
-        .to_ascii_lowercase();
-    Ok(match ext.as_str() {
-        "ies" => Input::Edf(s.into()),
-        "bsdf" | "binary" | "merl" => Input::Brdf(s.into()),
-        "csv" | "spd" => Input::Spectrum(s.into()),
-        _ if s.starts_with("cie:") || s.starts_with("cc:") => Input::Spectrum(s.into()),
-        _ if waverad::phase::PhaseFunction::parse(s).is_ok() => Input::Phase(s.into()),
-        _ if AnalyticBrdf::parse(s, grid).is_ok() => Input::Brdf(s.into()),
-        _ => bail!(
-            "input '{s}': not a spectrum, BRDF, phase function or IES file; say which with spectrum=, brdf=, phase= or edf="
+/// An input of the report (`Input::parse`, the core's one parser); assets are refused, since
+/// the report compresses each quantity from its source.
+fn classify(s: &str) -> anyhow::Result<Input> {
+    match Input::parse(s)? {
+        Input::Asset(p) => bail!(
+            "{}: the report compresses quantities from their sources; give the source, not an asset",
+            p.display()
         ),
-    })
+        i => Ok(i),
+    }
 }
 
 fn default_inputs() -> Vec<String> {
@@ -468,7 +444,8 @@ fn directional_section(
                         tick,
                     ));
                 }
-                Input::Spectrum(_) => {}
+                // Spectra are swept on their own; assets were refused by `classify`.
+                Input::Spectrum(_) | Input::Asset(_) => {}
             }
         }
     }
@@ -519,7 +496,7 @@ fn mono_functions(a: &Args, inputs: &[Input]) -> anyhow::Result<Vec<MonoFn>> {
                     table: mono_table(a.sh_level, |d| p.eval(d.dot(axis).clamp(-1.0, 1.0))),
                 });
             }
-            Input::Spectrum(_) => {}
+            Input::Spectrum(_) | Input::Asset(_) => {}
         }
     }
     Ok(out)
@@ -988,7 +965,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     };
     let inputs: Vec<Input> = raw
         .iter()
-        .map(|s| classify(s, a.grid))
+        .map(|s| classify(s))
         .collect::<anyhow::Result<_>>()?;
     let spectra: Vec<String> = inputs
         .iter()
@@ -1237,29 +1214,14 @@ mod tests {
     use super::*;
 
     #[test]
-    fn inputs_are_classified() {
-        let g = WavelengthGrid::VISIBLE_80;
+    fn inputs_are_classified_by_the_core_and_assets_refused() {
         assert_eq!(
-            classify("cie:D65", g).unwrap(),
-            Input::Spectrum("cie:D65".into())
-        );
-        assert_eq!(
-            classify("hg:g=0.8", g).unwrap(),
-            Input::Phase("hg:g=0.8".into())
-        );
-        assert_eq!(
-            classify("ggx:gold:alpha=0.2", g).unwrap(),
-            Input::Brdf("ggx:gold:alpha=0.2".into())
-        );
-        assert_eq!(
-            classify("x/lamp.IES", g).unwrap(),
-            Input::Edf("x/lamp.IES".into())
-        );
-        assert_eq!(
-            classify("brdf=table.csv", g).unwrap(),
+            classify("brdf=table.csv").unwrap(),
             Input::Brdf("table.csv".into())
         );
-        let e = classify("nonsense", g).unwrap_err().to_string();
+        let e = classify("a.wvr").unwrap_err().to_string();
+        assert!(e.contains("a.wvr") && e.contains("not an asset"), "{e}");
+        let e = classify("nonsense").unwrap_err().to_string();
         assert!(e.contains("'nonsense'") && e.contains("brdf="), "{e}");
     }
 

@@ -1583,17 +1583,10 @@ fn colour_bar(ui: &mut egui::Ui, cm: ColourMap, lo: f64, hi: f64, label: &str) {
     });
 }
 
+/// The kind an input will load as (`Input::parse`, the core's one parser); an input that
+/// does not parse gets a spectrum's defaults, and loading it reports why.
 fn guess_kind(input: &str) -> Kind {
-    let l = input.to_ascii_lowercase();
-    if l.starts_with("brdf:") || l.ends_with(".bsdf") || l.ends_with(".binary") {
-        Kind::Brdf
-    } else if l.starts_with("phase:") {
-        Kind::Phase
-    } else if l.ends_with(".ies") {
-        Kind::Edf
-    } else {
-        Kind::Spectrum
-    }
+    waverad::quantity::input::Input::parse(input).map_or(Kind::Spectrum, |i| Kind::of(&i))
 }
 
 fn start_load(it: &mut Item) {

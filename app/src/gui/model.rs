@@ -13,13 +13,10 @@ use waverad::io::Limits;
 use waverad::quantity::asset::{self, Asset};
 use waverad::quantity::directional::{
     Compressed, Samples, Settings, Tabulated, Transformed, error_from_index, error_map,
-    finish_exact, index_for, ratio_from_index, rethreshold, transform,
+    finish_exact, index_for, ratio_from_index, rethreshold,
 };
-use waverad::quantity::edf::{SpdChoice, edf_from_candela};
-use waverad::quantity::pipeline::{
-    CompressionTarget, best_spectral_plan, build_brdf, build_phase, named_spectral_plan,
-    time_eval_us,
-};
+use waverad::quantity::input::Input;
+use waverad::quantity::pipeline::{CompressionTarget, build_brdf, build_phase, time_eval_us};
 use waverad::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum};
 use waverad::spectrum::cie::photopic_v;
 use waverad::spectrum::colour::KM_LM_PER_W;
@@ -58,6 +55,18 @@ pub enum Kind {
 }
 
 impl Kind {
+    /// The kind of a parsed input. An asset's kind is known only once its header is read
+    /// ([`load`]); until then it has a spectrum's default parameters.
+    #[must_use]
+    pub fn of(input: &Input) -> Kind {
+        match input {
+            Input::Spectrum(_) | Input::Asset(_) => Kind::Spectrum,
+            Input::Brdf(_) => Kind::Brdf,
+            Input::Phase(_) => Kind::Phase,
+            Input::Edf(_) => Kind::Edf,
+        }
+    }
+
     /// A short label.
     #[must_use]
     pub fn label(self) -> &'static str {
@@ -266,28 +275,6 @@ impl Built {
 }
 
 /// What an input string names.
-fn classify(input: &str) -> (Kind, &str) {
-    if let Some(s) = input.strip_prefix("brdf:") {
-        return (Kind::Brdf, s);
-    }
-    if let Some(s) = input.strip_prefix("phase:") {
-        return (Kind::Phase, s);
-    }
-    if input.starts_with("cc:") || input.starts_with("cie:") {
-        return (Kind::Spectrum, input);
-    }
-    let ext = Path::new(input)
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or_default()
-        .to_ascii_lowercase();
-    match ext.as_str() {
-        "ies" => (Kind::Edf, input),
-        "bsdf" | "binary" | "merl" => (Kind::Brdf, input),
-        _ => (Kind::Spectrum, input),
-    }
-}
-
 /// Loads an input with the parameters' level and basis: a file (`.ies` luminaire, `.wvr`
 /// asset, `.bsdf`/`.binary` measured BRDF, `.csv`/`.spd` spectrum) or a specification
 /// (`brdf:SPEC`, `phase:SPEC`, `cc:PATCH`, `cie:NAME`). `cancel` is checked between steps.
@@ -296,15 +283,15 @@ fn classify(input: &str) -> (Kind, &str) {
 /// A message naming the input and what is wrong with it.
 pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
     let t0 = Instant::now();
-    let lower = input.to_ascii_lowercase();
-    if lower.ends_with(".wvr") {
-        let (header, a) = asset::read(Path::new(input), &waverad::io::Limits::for_assets())?;
-        let kind = match header.kind.as_str() {
-            "spectrum" => Kind::Spectrum,
-            "edf" => Kind::Edf,
-            "brdf" => Kind::Brdf,
-            "phase" => Kind::Phase,
-            other => bail!("{input}: asset kind '{other}' is not shown by the inspector"),
+    let parsed = Input::parse(input)?;
+    if let Input::Asset(path) = &parsed {
+        let (header, a) = asset::read(path, &waverad::io::Limits::for_assets())?;
+        let kind = match header.kind {
+            asset::AssetKind::Spectrum => Kind::Spectrum,
+            asset::AssetKind::Edf => Kind::Edf,
+            asset::AssetKind::Brdf => Kind::Brdf,
+            asset::AssetKind::Phase => Kind::Phase,
+            other => bail!("{input}: a {other} asset is not shown by the inspector"),
         };
         return Ok(Built {
             name: file_name(input),
@@ -314,7 +301,9 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
             build_secs: t0.elapsed().as_secs_f64(),
         });
     }
-    let (kind, spec) = classify(input);
+    let kind = Kind::of(&parsed);
+    let spec = parsed.spec();
+    let spec = spec.as_str();
     for (space, l) in [("level", params.level)] {
         if kind != Kind::Spectrum && !(1..=6).contains(&l) {
             bail!("{input}: {space} {l} is outside 1..6 for a directional quantity here");
@@ -363,24 +352,21 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
             )
         }
         Kind::Edf => {
-            let (ies, _lint) = waverad::io::ies::read(Path::new(spec), &Limits::default())?;
-            let spd = SpdChoice::parse("D65")
-                .spectrum(GRID)
-                .map_err(|e| anyhow::anyhow!("D65: {e}"))?;
-            let table = edf_from_candela(|d| ies.candela(d), &spd, params.level, 4)
-                .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
-            let plan = if params.basis == "auto" {
-                best_spectral_plan(&table)?
-            } else {
-                named_spectral_plan(&params.basis, basis_mode, GRID.len, None)?
-            };
-            let transformed = transform(&table);
+            let e = waverad::quantity::edf::build_from_ies(
+                Path::new(spec),
+                "D65",
+                params.level,
+                GRID,
+                &params.basis,
+                basis_mode,
+                None,
+            )?; // The reader's errors name the file and line.
             (
-                file_name(input),
+                e.name,
                 Source::Spectral(Table {
-                    table,
-                    transformed,
-                    plan: Some(plan),
+                    table: e.table,
+                    transformed: e.transformed,
+                    plan: Some(e.plan),
                     indices: Default::default(),
                 }),
             )
@@ -1177,7 +1163,7 @@ mod tests {
             "brdf:plastic:color=cc:red:ks=0.2:n=50",
             "phase:hg:g=0.5",
         ] {
-            let (kind, _) = classify(input);
+            let kind = Kind::of(&Input::parse(input).unwrap());
             let mut p = small(kind);
             if kind == Kind::Spectrum {
                 p.level = 0;

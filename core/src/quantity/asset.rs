@@ -91,12 +91,71 @@ pub struct Metadata {
     pub settings: String,
 }
 
+/// What an asset holds, as its header's `kind` field spells it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AssetKind {
+    /// One spectrum.
+    Spectrum,
+    /// An EDF (sphere).
+    Edf,
+    /// A reflectance over one direction (hemisphere).
+    Reflectance,
+    /// A BRDF (hemisphere × hemisphere).
+    Brdf,
+    /// A phase function (sphere × sphere).
+    Phase,
+}
+
+impl AssetKind {
+    /// The directional quantity, or `None` for a spectrum.
+    #[must_use]
+    pub fn quantity(self) -> Option<QuantityKind> {
+        match self {
+            AssetKind::Spectrum => None,
+            AssetKind::Edf => Some(QuantityKind::Edf),
+            AssetKind::Reflectance => Some(QuantityKind::Reflectance),
+            AssetKind::Brdf => Some(QuantityKind::Brdf),
+            AssetKind::Phase => Some(QuantityKind::Phase),
+        }
+    }
+
+    /// The header's word for it.
+    #[must_use]
+    pub fn word(self) -> &'static str {
+        match self {
+            AssetKind::Spectrum => "spectrum",
+            AssetKind::Edf => "edf",
+            AssetKind::Reflectance => "reflectance",
+            AssetKind::Brdf => "brdf",
+            AssetKind::Phase => "phase",
+        }
+    }
+}
+
+impl From<QuantityKind> for AssetKind {
+    fn from(k: QuantityKind) -> AssetKind {
+        match k {
+            QuantityKind::Edf => AssetKind::Edf,
+            QuantityKind::Reflectance => AssetKind::Reflectance,
+            QuantityKind::Brdf => AssetKind::Brdf,
+            QuantityKind::Phase => AssetKind::Phase,
+        }
+    }
+}
+
+impl std::fmt::Display for AssetKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.word())
+    }
+}
+
 /// The JSON header.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Header {
-    /// What the asset holds: `spectrum`, `edf`, `reflectance`, `brdf`, `phase`.
-    pub kind: String,
+    /// What the asset holds.
+    pub kind: AssetKind,
     /// The wavelength grid (None for monochrome).
     pub grid: Option<WavelengthGrid>,
     /// The spectral transform (None for monochrome).
@@ -504,15 +563,6 @@ fn decode_flat_spectrum(r: &mut Cursor<'_>, t: &mut FlatTree, len: usize) -> Res
     Ok(())
 }
 
-fn kind_name(k: QuantityKind) -> &'static str {
-    match k {
-        QuantityKind::Edf => "edf",
-        QuantityKind::Reflectance => "reflectance",
-        QuantityKind::Brdf => "brdf",
-        QuantityKind::Phase => "phase",
-    }
-}
-
 /// CRC-32 of bytes, as lowercase hex.
 #[must_use]
 pub fn crc32_hex(bytes: &[u8]) -> String {
@@ -570,7 +620,7 @@ fn directional_header<S: Compressible>(
     v2: bool,
 ) -> Header {
     Header {
-        kind: kind_name(c.kind).into(),
+        kind: c.kind.into(),
         grid,
         spectral: spectral_basis(&c.plan),
         directional: c
@@ -639,7 +689,7 @@ where
 #[must_use]
 pub fn encode_spectrum(s: &CompressedSpectrum, metadata: Metadata) -> Vec<u8> {
     let header = Header {
-        kind: "spectrum".into(),
+        kind: AssetKind::Spectrum,
         grid: Some(s.grid),
         spectral: spectral_basis(&Some(s.plan.clone())),
         directional: Vec::new(),
@@ -771,7 +821,7 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
         bytes: payload,
         pos: 0,
     };
-    if header.kind == "spectrum" {
+    if header.kind == AssetKind::Spectrum {
         let plan =
             plan.ok_or_else(|| bad("a spectrum asset needs 'grid' and 'spectral'".into()))?;
         let sparse = SparseSpectrum::decode(&mut cur, &[plan.coeff_len()])
@@ -786,17 +836,10 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
             stats: header.stats.clone(),
         }));
     }
-    let kind = match header.kind.as_str() {
-        "edf" => QuantityKind::Edf,
-        "reflectance" => QuantityKind::Reflectance,
-        "brdf" => QuantityKind::Brdf,
-        "phase" => QuantityKind::Phase,
-        k => {
-            return Err(bad(format!(
-                "header field 'kind': unknown kind '{k}' (spectrum, edf, reflectance, brdf, phase)"
-            )));
-        }
-    };
+    let kind = header
+        .kind
+        .quantity()
+        .expect("a spectrum asset returned above");
     let want_spaces = if matches!(kind, QuantityKind::Brdf | QuantityKind::Phase) {
         2
     } else {

@@ -19,6 +19,34 @@ use crate::spectrum::colour::KM_LM_PER_W;
 use crate::spectrum::{Extrapolation, Interpolation, Spectrum, WavelengthGrid};
 use crate::wavelet::octa::Domain;
 
+/// Why a spectral EDF could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum EdfError {
+    /// The IES file is unreadable or malformed.
+    #[error(transparent)]
+    Ies(#[from] crate::io::ies::IesError),
+    /// A CIE illuminant name that is not shipped.
+    #[error("unknown illuminant {0} (shipped: A, B, C, D50, D55, D65, D75, E, F1-F12)")]
+    UnknownIlluminant(String),
+    /// A blackbody temperature that is not a positive number.
+    #[error("blackbody temperature {0} K is not positive")]
+    Temperature(f64),
+    /// An SPD file or name that could not be loaded.
+    #[error("spd {spd}: {source}")]
+    Spd {
+        /// The SPD as given.
+        spd: String,
+        /// Why.
+        source: crate::spectrum::load::LoadError,
+    },
+    /// The SPD is zero wherever the eye sees: no candela can be converted.
+    #[error("the SPD has no luminous content on the wavelength grid")]
+    NoLuminousContent,
+    /// The spectral basis could not be planned.
+    #[error(transparent)]
+    Plan(#[from] super::pipeline::PipelineError),
+}
+
 /// The spectral distribution assumed for a luminaire.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SpdChoice {
@@ -65,21 +93,24 @@ impl SpdChoice {
     ///
     /// # Errors
     /// An unreadable file, a non-positive temperature.
-    pub fn spectrum(&self, grid: WavelengthGrid) -> Result<Spectrum, String> {
+    pub fn spectrum(&self, grid: WavelengthGrid) -> Result<Spectrum, EdfError> {
         match self {
             SpdChoice::Illuminant(n) => Ok(illuminant(n)
-                .ok_or_else(|| format!("unknown illuminant {n}"))?
+                .ok_or_else(|| EdfError::UnknownIlluminant(n.clone()))?
                 .resample(grid, Interpolation::Sprague, Extrapolation::Constant)),
             SpdChoice::Blackbody(t) => {
                 if !(t.is_finite() && *t > 0.0) {
-                    return Err(format!("blackbody temperature {t} K is not positive"));
+                    return Err(EdfError::Temperature(*t));
                 }
                 Ok(blackbody(grid, *t))
             }
             SpdChoice::File(f) => {
                 crate::spectrum::load::load_spectrum(f, grid, &crate::io::Limits::default())
                     .map(|(_, s)| s)
-                    .map_err(|e| e.to_string())
+                    .map_err(|source| EdfError::Spd {
+                        spd: f.clone(),
+                        source,
+                    })
             }
         }
     }
@@ -90,7 +121,7 @@ impl SpdChoice {
 ///
 /// # Errors
 /// When the SPD has no luminous content on the grid.
-pub fn per_candela(spd: &Spectrum) -> Result<Vec<f64>, String> {
+pub fn per_candela(spd: &Spectrum) -> Result<Vec<f64>, EdfError> {
     let g = spd.grid;
     let v = photopic_v();
     let lum: f64 = (0..g.len)
@@ -98,7 +129,7 @@ pub fn per_candela(spd: &Spectrum) -> Result<Vec<f64>, String> {
         .sum::<f64>()
         * g.step_nm;
     if lum.is_nan() || lum <= 0.0 {
-        return Err("the SPD has no luminous content on the wavelength grid".into());
+        return Err(EdfError::NoLuminousContent);
     }
     Ok(spd
         .values
@@ -118,7 +149,7 @@ pub fn edf_from_candela<F: Fn(DVec3) -> f64 + Sync>(
     spd: &Spectrum,
     level: usize,
     k: usize,
-) -> Result<Tabulated<Vec<f64>>, String> {
+) -> Result<Tabulated<Vec<f64>>, EdfError> {
     let shape = per_candela(spd)?;
     let mono = directional_from_fn(QuantityKind::Edf, Domain::Sphere, level, k, |d| {
         vec![candela(d)]
@@ -179,37 +210,26 @@ pub struct BuiltEdf {
 }
 
 /// Reads an IES file and builds its spectral EDF at `level` (k = 4 sub-samples per triangle
-/// side) with the SPD `spd`; `basis_level` 0 picks the spectral basis automatically, otherwise
-/// Haar (periodization) at that level.
+/// side) with the SPD `spd`, and its spectral plan: `basis` `"auto"` searches the bases
+/// ([`super::pipeline::best_spectral_plan`]), a name plans that basis in `mode` at `level`
+/// (`None`: the deepest). The command line, the GUI and the renderer all build EDFs here.
 ///
 /// # Errors
-/// Unreadable or malformed files, bad SPDs, naming the file.
+/// Unreadable or malformed files, bad SPDs, a basis that cannot be planned.
 pub fn build_from_ies(
     path: &std::path::Path,
     spd: &str,
     level: usize,
     grid: WavelengthGrid,
-    basis_level: usize,
-) -> Result<BuiltEdf, String> {
-    let (ies, _lint) =
-        crate::io::ies::read(path, &crate::io::Limits::default()).map_err(|e| e.to_string())?;
+    basis: &str,
+    mode: crate::wavelet::Mode,
+    basis_level: Option<usize>,
+) -> Result<BuiltEdf, EdfError> {
+    let (ies, _lint) = crate::io::ies::read(path, &crate::io::Limits::default())?;
     let choice = SpdChoice::parse(spd);
-    let s = choice
-        .spectrum(grid)
-        .map_err(|e| format!("spd {spd}: {e}"))?;
-    let table = edf_from_candela(|d| ies.candela(d), &s, level, 4)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    let plan = if basis_level == 0 {
-        super::pipeline::best_spectral_plan(&table).map_err(|e| e.to_string())?
-    } else {
-        super::pipeline::named_spectral_plan(
-            "haar",
-            crate::wavelet::Mode::Periodization,
-            grid.len,
-            Some(basis_level),
-        )
-        .map_err(|e| e.to_string())?
-    };
+    let s = choice.spectrum(grid)?;
+    let table = edf_from_candela(|d| ies.candela(d), &s, level, 4)?;
+    let plan = super::pipeline::spectral_plan(&table, basis, mode, basis_level)?;
     let transformed = super::directional::transform(&table);
     Ok(BuiltEdf {
         name: path

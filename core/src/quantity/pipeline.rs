@@ -384,6 +384,25 @@ pub fn build_analytic_brdf(
     Ok(b)
 }
 
+/// The spectral plan of a table's leaves: `"auto"` searches ([`best_spectral_plan`]), any
+/// other name plans that basis in `mode` at `level` (`None`: the deepest).
+///
+/// # Errors
+/// An empty table, an unknown basis, a level too deep for the leaves.
+pub fn spectral_plan(
+    table: &Tabulated<Vec<f64>>,
+    basis: &str,
+    mode: Mode,
+    level: Option<usize>,
+) -> Result<Arc<Plan>, PipelineError> {
+    if basis == "auto" {
+        best_spectral_plan(table)
+    } else {
+        let n = table.leaves.first().map_or(0, Vec::len);
+        named_spectral_plan(basis, mode, n, level)
+    }
+}
+
 /// Transforms a tabulated BRDF and picks its spectral plan.
 ///
 /// # Errors
@@ -395,12 +414,7 @@ pub fn finish_brdf(
     basis_name: &str,
     mode: Mode,
 ) -> Result<BuiltBrdf, PipelineError> {
-    let n = table.leaves.first().map_or(0, Vec::len);
-    let plan = if basis_name == "auto" {
-        best_spectral_plan(&table)?
-    } else {
-        named_spectral_plan(basis_name, mode, n, None)?
-    };
+    let plan = spectral_plan(&table, basis_name, mode, None)?;
     let t1 = Instant::now();
     let transformed = transform(&table);
     Ok(BuiltBrdf {
@@ -495,8 +509,10 @@ pub fn build_brdf(
     basis_name: &str,
     mode: Mode,
 ) -> Result<BuiltBrdf, PipelineError> {
-    let p = std::path::Path::new(input);
-    if p.extension().is_some() && (p.exists() || input.contains('/')) {
+    // A measured file by its extension, else an analytic specification (the same rule as
+    // `Input::parse`).
+    if super::input::is_brdf_file(input) {
+        let p = std::path::Path::new(input);
         build_measured_brdf(p, grid, level_in, level_out, basis_name, mode)
     } else {
         build_analytic_brdf(input, grid, level_in, level_out, basis_name, mode)

@@ -286,8 +286,16 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
                 report.left_out.push(format!(
                     "lights[{li}]: EDF levels finer than {level} (the scene asks for {edf_level}; from the luminaire, a pixel's footprint needs level {needed})"
                 ));
-                let b = crate::quantity::edf::build_from_ies(&p, spd, level, grid, 0)
-                    .map_err(PackError::Item)?;
+                let b = crate::quantity::edf::build_from_ies(
+                    &p,
+                    spd,
+                    level,
+                    grid,
+                    "auto",
+                    crate::wavelet::Mode::Periodization,
+                    None,
+                )
+                .map_err(|e| PackError::Item(e.to_string()))?;
                 let mut table = b.table;
                 // Directions that leave the scene: 4×4 stratified rays per leaf triangle.
                 let frame = luminaire_frame(*rotation_deg);

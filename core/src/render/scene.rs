@@ -201,7 +201,16 @@ pub fn edf_from_ies(
     level: usize,
     grid: WavelengthGrid,
 ) -> Result<Compressed<Vec<f64>>, String> {
-    let b = crate::quantity::edf::build_from_ies(path, spd, level, grid, 0)?;
+    let b = crate::quantity::edf::build_from_ies(
+        path,
+        spd,
+        level,
+        grid,
+        "auto",
+        crate::wavelet::Mode::Periodization,
+        None,
+    )
+    .map_err(|e| e.to_string())?;
     let settings = crate::quantity::directional::Settings {
         eps: vec![1.0; 2],
         adaptive: false,
@@ -461,7 +470,7 @@ impl RenderScene {
                 Light::Area { shape, spd, scale } => {
                     let sp = crate::quantity::edf::SpdChoice::parse(spd)
                         .spectrum(grid)
-                        .map_err(|e| err(field.clone(), e))?;
+                        .map_err(|e| err(field.clone(), e.to_string()))?;
                     let radiance: Vec<f64> = sp.values.iter().map(|v| v * scale).collect();
                     let mut ps = Vec::new();
                     let mut cdf = Vec::new();
@@ -508,7 +517,7 @@ impl RenderScene {
                     } else if let Some(f) = ies {
                         let p = loaded.resolve(f);
                         let c = edf_from_ies(&p, spd, s.render.edf_level.min(7), grid)
-                            .map_err(|e| err(field.clone(), e))?;
+                            .map_err(|e| err(field.clone(), e.to_string()))?;
                         (Arc::new(c), grid)
                     } else {
                         return Err(err(field, "a luminaire needs `ies` or `asset`".into()));
