@@ -5,15 +5,22 @@
 //! the 1D transform), [`spectrum`] (grids, sampled spectra, CIE colorimetry) and [`io`]
 //! (readers with errors that name file, line and column). The modules depend on each other
 //! one way only, in the order `ARCHITECTURE.md` draws (checked by `tests/architecture.rs`).
+//!
+//! Features: `render` (default) builds [`render`], the spectral path tracer and photon map;
+//! `validate` builds the validation suites (`stiff`, `tradeoff`, `sampling::report`) that the
+//! `waverad report` commands and the tests print.
 
 pub mod brdf;
 pub mod file;
 pub mod io;
 pub mod phase;
 pub mod quantity;
+#[cfg(feature = "render")]
 pub mod render;
 pub mod sampling;
 pub mod spectrum;
+#[cfg(feature = "validate")]
 pub mod stiff;
+#[cfg(feature = "validate")]
 pub mod tradeoff;
 pub mod wavelet;

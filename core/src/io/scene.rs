@@ -1,5 +1,5 @@
 //! Scene files (JSON through serde): camera, shapes (sphere, quad, box, OBJ meshes read with
-//! `tobj`), materials (compressed assets, analytic spectral BRDFs, spectral Lambertian, smooth
+//! `tobj`, loaded by the renderer), materials (compressed assets, analytic spectral BRDFs, spectral Lambertian, smooth
 //! dielectric), lights (area emitters with an SPD, luminaires with an IES file or an EDF
 //! asset and a transform), homogeneous media with a phase function, render settings.
 //!
@@ -595,53 +595,6 @@ fn validate(l: &LoadedScene) -> Result<(), SceneError> {
     Ok(())
 }
 
-/// Loads an OBJ mesh referenced by a scene: triangle vertex positions (scaled, translated).
-///
-/// # Errors
-/// Unreadable or malformed files, naming the file.
-pub fn load_obj(
-    path: &Path,
-    scale: f64,
-    translate: [f64; 3],
-) -> Result<Vec<[[f64; 3]; 3]>, SceneError> {
-    let (models, _) = tobj::load_obj(
-        path,
-        &tobj::LoadOptions {
-            triangulate: true,
-            single_index: true,
-            ..Default::default()
-        },
-    )
-    .map_err(|e| SceneError::Field {
-        path: path.display().to_string(),
-        field: "obj".into(),
-        message: e.to_string(),
-    })?;
-    let mut tris = Vec::new();
-    for m in models {
-        let p = &m.mesh.positions;
-        let v = |i: u32| {
-            let i = i as usize * 3;
-            [
-                p[i] as f64 * scale + translate[0],
-                p[i + 1] as f64 * scale + translate[1],
-                p[i + 2] as f64 * scale + translate[2],
-            ]
-        };
-        for t in m.mesh.indices.chunks_exact(3) {
-            if t.iter().any(|&i| (i as usize) * 3 + 2 >= p.len()) {
-                return Err(SceneError::Field {
-                    path: path.display().to_string(),
-                    field: "obj".into(),
-                    message: "face index out of range".into(),
-                });
-            }
-            tris.push([v(t[0]), v(t[1]), v(t[2])]);
-        }
-    }
-    Ok(tris)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -723,26 +676,5 @@ mod shipped {
         let (l, lint) = crate::io::ies::read(&ies, &super::Limits::default()).unwrap();
         assert!(lint.is_empty(), "{lint:?}");
         assert!((l.flux_lm() - 1000.0).abs() < 1.0, "{}", l.flux_lm());
-    }
-}
-
-#[cfg(test)]
-mod obj_tests {
-    #[test]
-    fn obj_meshes_load_scaled_and_bad_ones_error() {
-        let dir = std::env::temp_dir().join(format!("waverad-obj-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = dir.join("quad.obj");
-        std::fs::write(&p, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").unwrap();
-        let tris = super::load_obj(&p, 2.0, [0.0, 0.0, 1.0]).unwrap();
-        assert_eq!(tris.len(), 2);
-        assert_eq!(tris[0][1], [2.0, 0.0, 1.0]);
-        let bad = dir.join("bad.obj");
-        std::fs::write(&bad, "v 0 0 0\nf 1 2 3\n").unwrap();
-        let e = super::load_obj(&bad, 1.0, [0.0; 3])
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("bad.obj"), "{e}");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

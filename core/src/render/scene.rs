@@ -424,7 +424,7 @@ impl RenderScene {
                     translate,
                     ..
                 } => {
-                    let tris = scene::load_obj(&loaded.resolve(path), *scale, *translate)?;
+                    let tris = load_obj(&loaded.resolve(path), *scale, *translate)?;
                     prims.extend(
                         tris.into_iter()
                             .map(|t| tri([t[0].into(), t[1].into(), t[2].into()])),
@@ -756,5 +756,72 @@ impl super::material::SpectralBrdf for DenseBrdf {
     }
     fn eval(&self, wo: DVec3, wi: DVec3, out: &mut [f64]) {
         self.table.eval(&[wo, wi], out);
+    }
+}
+/// Loads an OBJ mesh referenced by a scene: triangle vertex positions (scaled, translated).
+///
+/// # Errors
+/// Unreadable or malformed files, naming the file.
+pub(crate) fn load_obj(
+    path: &Path,
+    scale: f64,
+    translate: [f64; 3],
+) -> Result<Vec<[[f64; 3]; 3]>, crate::io::scene::SceneError> {
+    let (models, _) = tobj::load_obj(
+        path,
+        &tobj::LoadOptions {
+            triangulate: true,
+            single_index: true,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| crate::io::scene::SceneError::Field {
+        path: path.display().to_string(),
+        field: "obj".into(),
+        message: e.to_string(),
+    })?;
+    let mut tris = Vec::new();
+    for m in models {
+        let p = &m.mesh.positions;
+        let v = |i: u32| {
+            let i = i as usize * 3;
+            [
+                p[i] as f64 * scale + translate[0],
+                p[i + 1] as f64 * scale + translate[1],
+                p[i + 2] as f64 * scale + translate[2],
+            ]
+        };
+        for t in m.mesh.indices.chunks_exact(3) {
+            if t.iter().any(|&i| (i as usize) * 3 + 2 >= p.len()) {
+                return Err(crate::io::scene::SceneError::Field {
+                    path: path.display().to_string(),
+                    field: "obj".into(),
+                    message: "face index out of range".into(),
+                });
+            }
+            tris.push([v(t[0]), v(t[1]), v(t[2])]);
+        }
+    }
+    Ok(tris)
+}
+
+#[cfg(test)]
+mod obj_tests {
+    #[test]
+    fn obj_meshes_load_scaled_and_bad_ones_error() {
+        let dir = std::env::temp_dir().join(format!("waverad-obj-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("quad.obj");
+        std::fs::write(&p, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").unwrap();
+        let tris = super::load_obj(&p, 2.0, [0.0, 0.0, 1.0]).unwrap();
+        assert_eq!(tris.len(), 2);
+        assert_eq!(tris[0][1], [2.0, 0.0, 1.0]);
+        let bad = dir.join("bad.obj");
+        std::fs::write(&bad, "v 0 0 0\nf 1 2 3\n").unwrap();
+        let e = super::load_obj(&bad, 1.0, [0.0; 3])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bad.obj"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -15,6 +15,7 @@
 //! and an inverse of the sample map.
 
 pub mod chi2;
+#[cfg(feature = "validate")]
 pub mod report;
 
 use std::f64::consts::{FRAC_1_PI, PI};
