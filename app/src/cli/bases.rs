@@ -31,7 +31,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         })
         .collect();
     if a.json {
-        return super::print_json(&rows);
+        return crate::cli::print_json(&rows);
     }
     println!(
         "{:<10} {:<26} {:<11} {:>4}  source",

@@ -57,7 +57,7 @@ pub struct DwtArgs {
     #[arg(long, value_delimiter = ',', default_value = "haar,db4,bior4.4,cdf9/7")]
     bases: Vec<String>,
     /// Boundary mode.
-    #[arg(long, value_parser = super::parse_mode, default_value = "periodization")]
+    #[arg(long, value_parser = crate::cli::parse_mode, default_value = "periodization")]
     mode: Mode,
     /// Decomposition level.
     #[arg(value_parser = crate::cli::args::usize_in(0, 64), long, default_value_t = 3)]
@@ -146,7 +146,7 @@ fn dwt(a: DwtArgs) -> anyhow::Result<()> {
         )?);
     }
     if a.json {
-        return super::print_json(&figures);
+        return crate::cli::print_json(&figures);
     }
     for f in &figures {
         println!(
@@ -571,7 +571,7 @@ mod all {
         let grid = WavelengthGrid::VISIBLE_80;
         let rate = 100.0 * (1.0 - 1.0 / a.ratio);
         eprintln!("tabulating {} at level {} × {} …", a.brdf, a.level, a.level);
-        let b = super::super::quantity::build_brdf(
+        let b = crate::cli::quantity::build_brdf(
             &a.brdf,
             grid,
             a.level,
@@ -678,7 +678,7 @@ mod all {
         let bytes = waverad::quantity::asset::encode_directional(
             &c,
             Some(grid),
-            super::super::asset_metadata(&a.brdf),
+            crate::cli::asset_metadata(&a.brdf),
         );
         let mut best = f64::INFINITY;
         for _ in 0..5 {
@@ -711,7 +711,7 @@ mod all {
                 "/../assets/luminaires/waverad_downlight.ies"
             ))
         });
-        let e = super::super::luminaire::load_edf(&ies, "D65", a.level, grid, 0)?;
+        let e = crate::cli::luminaire::load_edf(&ies, "D65", a.level, grid, 0)?;
         let c = compress_to(
             &e.table,
             &e.transformed,
@@ -746,7 +746,7 @@ mod all {
             Better::Higher,
         ));
         // Phase function: HG g = 0.8, monochrome, sphere × sphere.
-        let ph = super::super::quantity::build_phase_fn("hg:g=0.8", a.level)?;
+        let ph = crate::cli::quantity::build_phase_fn("hg:g=0.8", a.level)?;
         let c = compress_to(
             &ph.table,
             &ph.transformed,
@@ -953,7 +953,7 @@ mod all {
             render_lines(&a, &mut lines);
         }
         if a.json {
-            return super::super::print_json(&lines);
+            return crate::cli::print_json(&lines);
         }
         println!(
             "waverad bench all: one thread unless stated; ratio ≥ needed means the target is met"

@@ -2,8 +2,8 @@
 
 use waverad::spectrum::WavelengthGrid;
 
-use super::report;
-use super::spectrum::KindArg;
+use crate::cli::report::spectra as report;
+use crate::cli::spectrum::KindArg;
 
 /// Options of `waverad demo`.
 #[derive(clap::Args, Debug, Default)]

@@ -12,7 +12,7 @@ pub struct Args {
     #[arg(long)]
     basis: String,
     /// Boundary mode: periodization, symmetric or zero.
-    #[arg(long, value_parser = super::parse_mode)]
+    #[arg(long, value_parser = crate::cli::parse_mode)]
     mode: Mode,
     /// Decomposition level (default: PyWavelets' dwt_max_level, at least 1).
     #[arg(value_parser = crate::cli::args::usize_in(0, 64), long)]

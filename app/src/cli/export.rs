@@ -31,7 +31,7 @@ pub struct ExportArgs {
     #[arg(long, value_enum)]
     format: Format,
     /// Outer direction THETA,PHI (degrees) of a BRDF slice.
-    #[arg(long, value_parser = super::quantity::parse_angles_arg)]
+    #[arg(long, value_parser = crate::cli::quantity::parse_angles_arg)]
     wi: Option<DVec3>,
     /// Table points for `tabphase` and phase CSV.
     #[arg(value_parser = crate::cli::args::usize_in(2, 1_000_000), long, default_value_t = 181)]

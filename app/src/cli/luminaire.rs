@@ -10,7 +10,7 @@ use waverad::io::ies::Ies;
 use waverad::quantity::pipeline::{CompressionTarget, compress_to};
 use waverad::spectrum::WavelengthGrid;
 
-use super::polar::{Curve, svg};
+use crate::cli::polar::{Curve, svg};
 use crate::svg::png;
 
 pub use waverad::quantity::edf::BuiltEdf;
@@ -107,82 +107,6 @@ pub fn plot(a: PlotArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Options of `waverad report edf`.
-#[derive(clap::Args, Debug)]
-pub struct EdfReportArgs {
-    /// IES files.
-    #[arg(required = true)]
-    files: Vec<PathBuf>,
-    /// SPDs (CIE illuminant names, `3000K`, or spectrum files), comma separated.
-    #[arg(long, value_delimiter = ',', default_value = "B,C,D65")]
-    spd: Vec<String>,
-    /// Target ratios.
-    #[arg(value_parser = crate::cli::args::ratio, long, value_delimiter = ',', default_value = "2,8,16,32,64")]
-    ratios: Vec<f64>,
-    /// Subdivision level of the sphere.
-    #[arg(value_parser = crate::cli::args::usize_in(0, crate::cli::args::MAX_LEVEL), long, default_value_t = 4)]
-    level: usize,
-    /// Wavelength grid.
-    #[arg(long, default_value = "380:780:5", value_parser = crate::cli::args::grid())]
-    grid: WavelengthGrid,
-    /// Output directory (edf.md, edf.csv).
-    #[arg(long)]
-    out: PathBuf,
-}
-
-pub fn report(a: EdfReportArgs) -> anyhow::Result<()> {
-    let bar = super::progress_bar(a.files.len() * a.spd.len());
-    let mut md = format!(
-        "EDF compression: sphere at level {}, spectra on {} ({} samples), non-adaptive generic thresholds; ratio = (triangles × wavelengths) / kept.\n\n| luminaire | SPD | target | ratio | kept | bytes | e(L1) % | e(L2) % |\n|---|---|---:|---:|---:|---:|---:|---:|\n",
-        a.level, a.grid, a.grid.len
-    );
-    let mut csv =
-        String::from("luminaire,spd,target_ratio,ratio,kept,bytes,e_l1_percent,e_l2_percent\n");
-    for f in &a.files {
-        for spd in &a.spd {
-            bar.set_message(format!("{} {spd}", f.display()));
-            let e = load_edf(f, spd, a.level, a.grid, 0)?;
-            for &r in &a.ratios {
-                let s = waverad::quantity::pipeline::default_settings(2);
-                let c = compress_to(
-                    &e.table,
-                    &e.transformed,
-                    &s,
-                    Some(e.plan.clone()),
-                    CompressionTarget::Ratio(r),
-                );
-                md.push_str(&format!(
-                    "| {} | {} | {r} | {:.2} | {} | {} | {:.3} | {:.3} |\n",
-                    e.name,
-                    e.spd.label(),
-                    c.stats.ratio,
-                    c.stats.kept,
-                    c.stats.bytes,
-                    c.stats.e_l1_percent,
-                    c.stats.e_l2_percent
-                ));
-                csv.push_str(&format!(
-                    "\"{}\",\"{}\",{r},{},{},{},{},{}\n",
-                    e.name,
-                    e.spd.label(),
-                    c.stats.ratio,
-                    c.stats.kept,
-                    c.stats.bytes,
-                    c.stats.e_l1_percent,
-                    c.stats.e_l2_percent
-                ));
-            }
-            bar.inc(1);
-        }
-    }
-    bar.finish_and_clear();
-    std::fs::create_dir_all(&a.out)?;
-    waverad::io::write_atomic(&a.out.join("edf.md"), md.as_bytes())?;
-    waverad::io::write_atomic(&a.out.join("edf.csv"), csv.as_bytes())?;
-    print!("{md}");
-    Ok(())
-}
-
 #[derive(serde::Serialize)]
 struct IesInfo {
     file: String,
@@ -227,7 +151,7 @@ pub fn info(path: &Path, json: bool) -> anyhow::Result<()> {
         lint: lint.iter().map(ToString::to_string).collect(),
     };
     if json {
-        return super::print_json(&i);
+        return crate::cli::print_json(&i);
     }
     let grid = |v: &[f64]| match v {
         [] => "none".to_string(),
@@ -279,7 +203,7 @@ pub fn compress_edf(
     settings: &waverad::quantity::directional::Settings,
     target: CompressionTarget,
     timing_evals: usize,
-) -> anyhow::Result<(super::quantity::Report, Vec<u8>)> {
+) -> anyhow::Result<(crate::cli::quantity::Report, Vec<u8>)> {
     let e = load_edf(path, spd, level, grid, 0)?;
     let c = compress_to(
         &e.table,
@@ -288,7 +212,7 @@ pub fn compress_edf(
         Some(e.plan.clone()),
         target,
     );
-    let mut r = super::quantity::Report {
+    let mut r = crate::cli::quantity::Report {
         input: format!(
             "{} ({} lm, {:.4} W radiant on the grid, SPD {})",
             path.display(),
@@ -329,9 +253,9 @@ pub fn compress_edf(
         against_source: None,
         asset_errors: None,
     };
-    let meta = super::asset_metadata(&path.display().to_string());
+    let meta = crate::cli::asset_metadata(&path.display().to_string());
     let bytes = waverad::quantity::asset::encode_directional(&c, Some(grid), meta);
-    r.asset_errors = Some(super::quantity::written_errors(&e.table, &bytes)?);
+    r.asset_errors = Some(crate::cli::quantity::written_errors(&e.table, &bytes)?);
     Ok((r, bytes))
 }
 

@@ -10,12 +10,7 @@ mod luminaire;
 mod polar;
 mod quantity;
 mod render;
-mod render_photon;
 mod report;
-mod report_dir;
-mod report_stiff;
-mod report_time;
-mod sampling;
 mod spectrum;
 #[cfg(test)]
 mod tests;
@@ -61,7 +56,7 @@ enum Command {
     /// Render a scene: spectral path tracing or photon mapping.
     Render(render::RenderArgs),
     /// Write only what a scene uses, cut to what it can reach.
-    Pack(render::PackArgs),
+    Pack(render::pack::PackArgs),
     /// Open the desktop inspector (what `waverad` with no command runs).
     Gui(crate::gui::Args),
 }
@@ -82,7 +77,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Plot(a)) => luminaire::plot(a),
         Some(Command::Export(a)) => export::run(a),
         Some(Command::Render(a)) => render::render(a),
-        Some(Command::Pack(a)) => render::pack(a),
+        Some(Command::Pack(a)) => render::pack::pack(a),
         Some(Command::Gui(a)) => crate::gui::run(a),
     }
 }

@@ -84,7 +84,7 @@ pub struct CompressArgs {
     #[arg(long, default_value = "D65")]
     spd: String,
     /// Spectral boundary mode (with a named basis).
-    #[arg(long, value_parser = super::parse_mode, default_value = "periodization")]
+    #[arg(long, value_parser = crate::cli::parse_mode, default_value = "periodization")]
     mode: Mode,
     /// Evaluations timed for eval_us.
     #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_COUNT), long, default_value_t = 1_000_000)]
@@ -381,7 +381,7 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
                 ));
             }
             let bytes =
-                asset::encode_directional(&c, Some(a.grid), super::asset_metadata(&a.input));
+                asset::encode_directional(&c, Some(a.grid), crate::cli::asset_metadata(&a.input));
             r.asset_errors = Some(written_errors(&b.table, &bytes)?);
             (r, bytes)
         }
@@ -401,7 +401,7 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
                 b.transform_secs,
                 a.timing_evals,
             );
-            let bytes = asset::encode_directional(&c, None, super::asset_metadata(&a.input));
+            let bytes = asset::encode_directional(&c, None, crate::cli::asset_metadata(&a.input));
             r.asset_errors = Some(written_errors(&b.table, &bytes)?);
             (r, bytes)
         }
@@ -411,7 +411,7 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
                 adaptive,
                 mode,
             };
-            super::luminaire::compress_edf(
+            crate::cli::luminaire::compress_edf(
                 Path::new(&a.input),
                 &a.spd,
                 a.level,
@@ -422,7 +422,7 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
             )?
         }
         KindWord::Spectrum => {
-            return super::spectrum::compress_to_asset(
+            return crate::cli::spectrum::compress_to_asset(
                 &a.input,
                 a.grid,
                 a.ratio,
@@ -454,7 +454,7 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
         );
     }
     if a.json {
-        return super::print_json(&report);
+        return crate::cli::print_json(&report);
     }
     print_report(&report);
     if let Some(out) = &a.output {
@@ -566,11 +566,11 @@ pub fn info(a: InfoArgs) -> anyhow::Result<()> {
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("ies"))
     {
-        return super::luminaire::info(&a.file, a.json);
+        return crate::cli::luminaire::info(&a.file, a.json);
     }
     let header = asset::read_header(&a.file, &waverad::io::Limits::for_assets())?;
     if a.json {
-        return super::print_json(&header);
+        return crate::cli::print_json(&header);
     }
     let size = std::fs::metadata(&a.file)?.len();
     println!(

@@ -119,7 +119,7 @@ fn info(a: InfoArgs) -> anyhow::Result<()> {
         srgb_d65: srgb,
     };
     if a.json {
-        return super::print_json(&i);
+        return crate::cli::print_json(&i);
     }
     println!("{}", i.name);
     println!("  kind      {:?}", i.kind);
@@ -176,7 +176,7 @@ pub struct CompressArgs {
     #[arg(long, default_value = "auto")]
     basis: String,
     /// Boundary mode (with a named basis; searched when absent).
-    #[arg(long, value_parser = super::parse_mode)]
+    #[arg(long, value_parser = crate::cli::parse_mode)]
     mode: Option<Mode>,
     /// Decomposition level (with a named basis; searched when absent).
     #[arg(value_parser = crate::cli::args::usize_in(0, 32), long)]
@@ -248,7 +248,7 @@ fn compress(a: CompressArgs) -> anyhow::Result<()> {
             .with_context(|| format!("writing {}", out.display()))?;
     }
     if a.json {
-        return super::print_json(&r);
+        return crate::cli::print_json(&r);
     }
     println!("{name} ({} samples, {})", r.n_samples, s.grid);
     println!(
@@ -302,13 +302,13 @@ pub fn compress_to_asset(
         },
         stats: None,
     };
-    let meta = super::asset_metadata(input);
+    let meta = crate::cli::asset_metadata(input);
     let bytes = asset::encode_spectrum(&cs, meta);
     if let Some(out) = output {
         asset::write(out, &bytes)?;
     }
     if json {
-        return super::print_json(&r);
+        return crate::cli::print_json(&r);
     }
     println!(
         "{name}: {} {} L{}, kept {} of {}, ratio {:.2}:1, e(L1) {:.4} %, e(L2) {:.4} %, XYZ {:.4} %",

@@ -13,27 +13,7 @@ use waverad::spectrum::load::load_spectrum;
 use waverad::wavelet::Planner;
 use waverad::wavelet::compress::Target;
 
-use super::spectrum::KindArg;
-
-/// `waverad report …`
-#[derive(clap::Subcommand, Debug)]
-pub enum Command {
-    /// Spectra: best basis vs Haar at each kept count; e(L1), e(L2), XYZ error, timings.
-    Spectra(SpectraArgs),
-    /// BRDFs: ratio vs e(L1)/e(L2), compression time and µs per evaluation, generic vs global
-    /// and adaptive vs not.
-    Brdf(super::report_dir::DirArgs),
-    /// Phase functions (one wavelength, sphere × sphere): as `report brdf`.
-    Phase(super::report_dir::DirArgs),
-    /// Luminaires: EDF ratio vs e(L1)/e(L2) for several SPDs.
-    Edf(super::luminaire::EdfReportArgs),
-    /// Sampling: variance and time of uniform, cosine and wavelet sampling.
-    Sampling(super::sampling::SamplingArgs),
-    /// Error against run time for each quantity and setting, with the Pareto front.
-    Time(super::report_time::Args),
-    /// Stiff and extreme cases: NaN/Inf, negatives, errors and times.
-    Stiff(super::report_stiff::Args),
-}
+use crate::cli::spectrum::KindArg;
 
 /// Options of `waverad report spectra`.
 #[derive(clap::Args, Debug)]
@@ -97,7 +77,7 @@ pub fn compute(
 ) -> anyhow::Result<Vec<Row>> {
     let planner = Planner::new();
     let bar = if progress {
-        super::progress_bar(inputs.len() * keep.len())
+        crate::cli::progress_bar(inputs.len() * keep.len())
     } else {
         ProgressBar::hidden()
     };
@@ -188,7 +168,7 @@ pub fn csv(rows: &[Row]) -> String {
     s
 }
 
-fn spectra(a: SpectraArgs) -> anyhow::Result<()> {
+pub fn run(a: SpectraArgs) -> anyhow::Result<()> {
     let inputs = expand_inputs(&a.inputs)?;
     let rows = compute(&inputs, &a.keep, a.grid, a.kind, true)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
@@ -196,7 +176,7 @@ fn spectra(a: SpectraArgs) -> anyhow::Result<()> {
     waverad::io::write_atomic(&a.out.join("spectra.md"), md.as_bytes())?;
     waverad::io::write_atomic(&a.out.join("spectra.csv"), csv(&rows).as_bytes())?;
     if a.json {
-        return super::print_json(&rows);
+        return crate::cli::print_json(&rows);
     }
     print!("{md}");
     eprintln!(
@@ -205,16 +185,4 @@ fn spectra(a: SpectraArgs) -> anyhow::Result<()> {
         a.out.join("spectra.csv").display()
     );
     Ok(())
-}
-
-pub fn run(c: Command) -> anyhow::Result<()> {
-    match c {
-        Command::Spectra(a) => spectra(a),
-        Command::Brdf(a) => super::report_dir::brdf(a),
-        Command::Phase(a) => super::report_dir::phase(a),
-        Command::Edf(a) => super::luminaire::report(a),
-        Command::Sampling(a) => super::sampling::run(a),
-        Command::Time(a) => super::report_time::run(a),
-        Command::Stiff(a) => super::report_stiff::run(a),
-    }
 }

@@ -12,7 +12,7 @@ use waverad::wavelet::Mode;
 use waverad::wavelet::dwt::Plan;
 use waverad::wavelet::nested::{Compressible, ThresholdMode};
 
-use super::quantity::{build_brdf, build_phase_fn};
+use crate::cli::quantity::{build_brdf, build_phase_fn};
 
 /// Options shared by `report brdf` and `report phase`.
 #[derive(clap::Args, Debug)]
@@ -166,14 +166,14 @@ fn write(kind: &str, file: &str, rows: Vec<Row>, a: &DirArgs) -> anyhow::Result<
     waverad::io::write_atomic(&a.out.join(format!("{file}.md")), md.as_bytes())?;
     waverad::io::write_atomic(&a.out.join(format!("{file}.csv")), csv(&rows).as_bytes())?;
     if a.json {
-        return super::print_json(&rows);
+        return crate::cli::print_json(&rows);
     }
     print!("{md}");
     Ok(())
 }
 
 pub fn brdf(a: DirArgs) -> anyhow::Result<()> {
-    let b = super::progress_bar(a.inputs.len() * a.ratios.len() * 3);
+    let b = crate::cli::progress_bar(a.inputs.len() * a.ratios.len() * 3);
     let mut rows = Vec::new();
     for input in &a.inputs {
         b.set_message(format!("tabulating {input}"));
@@ -200,7 +200,7 @@ pub fn brdf(a: DirArgs) -> anyhow::Result<()> {
 }
 
 pub fn phase(a: DirArgs) -> anyhow::Result<()> {
-    let b = super::progress_bar(a.inputs.len() * a.ratios.len() * 3);
+    let b = crate::cli::progress_bar(a.inputs.len() * a.ratios.len() * 3);
     let mut rows = Vec::new();
     for input in &a.inputs {
         b.set_message(format!("tabulating {input}"));

@@ -114,7 +114,7 @@ pub fn run(a: SamplingArgs) -> anyhow::Result<()> {
     });
     let mut emission_rows = Vec::new();
     if let Some(path) = &ies {
-        let edf = super::luminaire::load_edf(path, "D65", 4, grid, 0)?;
+        let edf = crate::cli::luminaire::load_edf(path, "D65", 4, grid, 0)?;
         let m = edf.table.meshes[0].clone();
         let lum: Vec<f64> = luminance(&edf.table.leaves.concat(), Some(grid));
         let w: Vec<f64> = lum.iter().zip(m.leaf_areas()).map(|(l, a)| l * a).collect();
@@ -159,7 +159,7 @@ pub fn run(a: SamplingArgs) -> anyhow::Result<()> {
     }
     waverad::io::write_atomic(&a.out.join("sampling.csv"), csv.as_bytes())?;
     if a.json {
-        return super::print_json(&r);
+        return crate::cli::print_json(&r);
     }
     print!("{md}");
     Ok(())

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use waverad::render::photon::{PhotonOptions, SpectralCompression, ratio_report};
 use waverad::render::{BsdfSampling, RenderScene, ToneMap};
 
-use super::render::{RenderArgs, SamplingArg, write_heatmap};
+use crate::cli::render::{RenderArgs, SamplingArg, write_heatmap};
 
 pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
     let options = PhotonOptions {
