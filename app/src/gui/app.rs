@@ -12,12 +12,18 @@ use glam::DVec3;
 use super::export::{self, What};
 use super::jobs::Slot;
 use super::model::{
-    Built, DEFAULT_INPUTS, History, Kind, Lobe, Outcome, Params, Source, TargetMode, ViewDirs,
-    compute, load,
+    Built, DEFAULT_INPUTS, History, Kind, Lobe, Outcome, Params, TargetMode, ViewDirs, compute,
+    load,
 };
 use super::preview::{self, Frame};
 use super::sphere::{ColourMap, Colouring, Compare, Shape, SphereData, SphereOptions, SphereView};
 use super::teaching::{Decomposition, basis_functions, explanation};
+use super::views::compression::CompressionPanel;
+use super::views::menu::MenuBar;
+use super::views::quantities::QuantityList;
+use super::views::spectrum::SpectrumTab;
+use super::views::status::StatusLine;
+use super::views::{LOG_FLOOR, log_mag};
 
 /// The storage key of the persisted settings.
 const STORAGE_KEY: &str = "waverad-inspector";
@@ -38,7 +44,7 @@ pub enum Tab {
 }
 
 impl Tab {
-    const ALL: [(Tab, &'static str, &'static str); 5] = [
+    pub(crate) const ALL: [(Tab, &'static str, &'static str); 5] = [
         (
             Tab::Sphere,
             "Sphere",
@@ -130,6 +136,10 @@ pub enum Command {
     OpenDialog,
     /// Switch the view.
     Tab(Tab),
+    /// Record these parameters (a slider drag's start) as one undo step.
+    RecordUndo(Params),
+    /// Dismiss the last status message.
+    DismissMessage,
 }
 
 /// One loaded (or loading) quantity.
@@ -153,8 +163,6 @@ pub struct Item {
     pub error: Option<String>,
     load: Slot<Built>,
     job: Slot<Outcome>,
-    /// Parameters before the current slider drag (the undo step recorded when it ends).
-    drag_origin: Option<Params>,
     /// Whether the sphere widget needs new data.
     sphere_dirty: bool,
 }
@@ -170,6 +178,22 @@ impl Item {
     #[must_use]
     pub fn busy(&self) -> bool {
         self.load.busy() || self.job.busy()
+    }
+
+    /// What the item's job does (`loading` or `compressing`) and for how many seconds.
+    #[must_use]
+    pub fn job_state(&self) -> (&'static str, f64) {
+        let what = if self.load.busy() {
+            "loading"
+        } else {
+            "compressing"
+        };
+        let secs = self
+            .load
+            .progress()
+            .or(self.job.progress())
+            .map_or(0.0, |p| p.1);
+        (what, secs)
     }
 }
 
@@ -210,6 +234,11 @@ pub struct Inspector {
     textures: Vec<egui::TextureHandle>,
     dialogs: (Sender<Command>, Receiver<Command>),
     teaching: Teaching,
+    menu_bar: MenuBar,
+    quantity_list: QuantityList,
+    compression_panel: CompressionPanel,
+    status_line: StatusLine,
+    spectrum_tab: SpectrumTab,
 }
 
 /// Resolves a bundled input relative to the working directory, else to the source tree.
@@ -258,6 +287,11 @@ impl Inspector {
                 functions: None,
                 message: None,
             },
+            menu_bar: MenuBar,
+            quantity_list: QuantityList,
+            compression_panel: CompressionPanel::default(),
+            status_line: StatusLine,
+            spectrum_tab: SpectrumTab,
         };
         *app.sphere.options_mut() = app.settings.sphere.clone();
         let e = app.error_sphere.options_mut();
@@ -322,7 +356,6 @@ impl Inspector {
             error: None,
             load: Slot::new("load", Some(self.ctx.clone())),
             job: Slot::new("compress", Some(self.ctx.clone())),
-            drag_origin: None,
             sphere_dirty: true,
         };
         start_load(&mut item);
@@ -472,6 +505,14 @@ impl Inspector {
                 });
             }
             Command::Tab(t) => self.settings.tab = t,
+            Command::RecordUndo(origin) => {
+                if let Some(it) = self.items.get_mut(self.selected) {
+                    it.history.record(origin);
+                }
+            }
+            Command::DismissMessage => {
+                self.messages.pop();
+            }
         }
     }
 
@@ -613,357 +654,6 @@ impl Inspector {
 
     // ---- panels -------------------------------------------------------------------------
 
-    fn menu(&mut self, ui: &mut egui::Ui) {
-        egui::MenuBar::new().ui(ui, |ui| {
-            ui.menu_button("File", |ui| {
-                if ui
-                    .button("Open…")
-                    .on_hover_text("Open spectra (.csv, .spd), luminaires (.ies), measured BRDFs (.bsdf, .binary) or waverad assets (.wvr)")
-                    .clicked()
-                {
-                    self.commands.push(Command::OpenDialog);
-                    ui.close();
-                }
-                ui.menu_button("Open recent", |ui| {
-                    if self.settings.recent.is_empty() {
-                        ui.label("(none)");
-                    }
-                    for r in self.settings.recent.clone() {
-                        if ui.button(short(&r)).on_hover_text(&r).clicked() {
-                            self.commands.push(Command::Open(r));
-                            ui.close();
-                        }
-                    }
-                });
-                ui.separator();
-                if ui
-                    .button("Save asset…")
-                    .on_hover_text("Save the compressed quantity in waverad's binary format (.wvr)")
-                    .clicked()
-                {
-                    self.commands.push(Command::ExportDialog(What::Asset));
-                    ui.close();
-                }
-                ui.menu_button("Export", |ui| {
-                    for (w, label, tip) in [
-                        (What::Plot, "Plot (PNG, SVG)…", "The spectral plot as an SVG or PNG image"),
-                        (What::Stats, "Statistics (JSON, CSV)…", "The live statistics as JSON or CSV"),
-                        (What::Preview, "Preview (PNG)…", "The current preview render"),
-                    ] {
-                        if ui.button(label).on_hover_text(tip).clicked() {
-                            self.commands.push(Command::ExportDialog(w));
-                            ui.close();
-                        }
-                    }
-                });
-                ui.separator();
-                if ui.button("Quit").on_hover_text("Close the window").clicked() {
-                    ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
-                }
-            });
-            ui.menu_button("Edit", |ui| {
-                let (u, r) = self
-                    .item()
-                    .map_or((false, false), |i| (i.history.can_undo(), i.history.can_redo()));
-                if ui
-                    .add_enabled(u, egui::Button::new("Undo"))
-                    .on_hover_text("Undo the last threshold change (Ctrl+Z)")
-                    .clicked()
-                {
-                    self.commands.push(Command::Undo);
-                    ui.close();
-                }
-                if ui
-                    .add_enabled(r, egui::Button::new("Redo"))
-                    .on_hover_text("Redo (Ctrl+Shift+Z)")
-                    .clicked()
-                {
-                    self.commands.push(Command::Redo);
-                    ui.close();
-                }
-            });
-            ui.menu_button("View", |ui| {
-                for (t, name, tip) in Tab::ALL {
-                    if ui
-                        .selectable_label(self.settings.tab == t, name)
-                        .on_hover_text(tip)
-                        .clicked()
-                    {
-                        self.commands.push(Command::Tab(t));
-                        ui.close();
-                    }
-                }
-            });
-        });
-    }
-
-    fn asset_list(&mut self, ui: &mut egui::Ui) {
-        ui.heading("Quantities");
-        ui.add_space(4.0);
-        let mut cmds = Vec::new();
-        egui::ScrollArea::vertical().show(ui, |ui| {
-            for (i, it) in self.items.iter().enumerate() {
-                let name = it
-                    .built
-                    .as_ref()
-                    .map_or_else(|| short(&it.input), |b| b.name.clone());
-                let kind = it.kind().map_or("…", Kind::label);
-                let state = if let Some(e) = &it.error {
-                    RichText::new(format!("error: {}", first_line(e))).color(Color32::LIGHT_RED)
-                } else if it.busy() && it.built.is_none() {
-                    RichText::new("loading…").weak()
-                } else if let Some(o) = &it.outcome {
-                    RichText::new(format!(
-                        "{:.1}:1, e(L2) {:.2} %",
-                        o.stats.ratio, o.stats.e_l2_percent
-                    ))
-                    .weak()
-                } else {
-                    RichText::new("compressing…").weak()
-                };
-                let size = it.built.as_ref().map_or(String::new(), |b| {
-                    let l = b.levels();
-                    let lv = if l.is_empty() {
-                        String::new()
-                    } else {
-                        format!(
-                            " L{}",
-                            l.iter()
-                                .map(|x| x.to_string())
-                                .collect::<Vec<_>>()
-                                .join("×L")
-                        )
-                    };
-                    if self.snapshot_mode {
-                        format!("{} coefficients{lv}", b.size())
-                    } else {
-                        format!(
-                            "{} coefficients{lv}, built in {:.1} s",
-                            b.size(),
-                            b.build_secs
-                        )
-                    }
-                });
-                ui.horizontal(|ui| {
-                    let r = ui
-                        .selectable_label(i == self.selected, format!("{name}  [{kind}]"))
-                        .on_hover_text(format!("{}\n{size}", it.input));
-                    if r.clicked() {
-                        cmds.push(Command::Select(i));
-                    }
-                });
-                ui.label(RichText::new(size).small().weak());
-                ui.label(state.small());
-                ui.separator();
-            }
-        });
-        if ui
-            .button("Open…")
-            .on_hover_text("Open more files (or drop them onto the window)")
-            .clicked()
-        {
-            cmds.push(Command::OpenDialog);
-        }
-        if !self.items.is_empty()
-            && ui
-                .button("Close selected")
-                .on_hover_text("Remove the selected quantity from the list")
-                .clicked()
-        {
-            cmds.push(Command::Close(self.selected));
-        }
-        self.commands.extend(cmds);
-    }
-
-    fn compression_panel(&mut self, ui: &mut egui::Ui) {
-        ui.heading("Compression");
-        let Some(it) = self.items.get_mut(self.selected) else {
-            ui.label("Nothing loaded.");
-            return;
-        };
-        let Some(kind) = it.kind() else {
-            if let Some(e) = &it.error {
-                ui.colored_label(Color32::LIGHT_RED, e);
-            } else {
-                ui.spinner();
-            }
-            return;
-        };
-        let is_asset = matches!(
-            it.built.as_deref().map(|b| &b.source),
-            Some(Source::Asset(_))
-        );
-        let mut p = it.params.clone();
-        let mut dragging = false;
-        let mut changed = false;
-        ui.add_enabled_ui(!is_asset, |ui| {
-            ui.label("Target");
-            ui.horizontal(|ui| {
-                for (m, name, tip) in [
-                    (TargetMode::Thresholds, "thresholds", "Use the thresholds below as set"),
-                    (TargetMode::Ratio, "ratio", "Search the thresholds that meet a compression ratio (initial / kept)"),
-                    (TargetMode::Error, "error", "Search the largest thresholds with e(L2) within a target"),
-                ] {
-                    changed |= ui.radio_value(&mut p.target, m, name).on_hover_text(tip).changed();
-                }
-            });
-            // Both target sliders stay in place (a stable layout while dragging); moving one
-            // selects its target.
-            let r = ui
-                .add(
-                    egui::Slider::new(&mut p.ratio, 1.0..=2000.0)
-                        .logarithmic(true)
-                        .text("ratio"),
-                )
-                .on_hover_text(
-                    "Target compression ratio: initial coefficients / kept coefficients",
-                );
-            if r.changed() {
-                p.target = TargetMode::Ratio;
-                changed = true;
-            }
-            dragging |= r.dragged();
-            let r = ui
-                .add(
-                    egui::Slider::new(&mut p.error_percent, 0.01..=50.0)
-                        .logarithmic(true)
-                        .text("e(L2) %"),
-                )
-                .on_hover_text("Target relative L2 error in percent (solid-angle weighted)");
-            if r.changed() {
-                p.target = TargetMode::Error;
-                changed = true;
-            }
-            dragging |= r.dragged();
-            ui.separator();
-            ui.label("Thresholds (relative, per space)");
-            for (k, space) in kind.spaces().iter().enumerate() {
-                if k >= p.eps.len() {
-                    break;
-                }
-                let mut v = p.eps[k].max(1e-8);
-                let r = ui
-                    .add(
-                        egui::Slider::new(&mut v, 1e-8..=1.0)
-                            .logarithmic(true)
-                            .custom_formatter(|x, _| format!("{x:.2e}"))
-                            .text(*space),
-                    )
-                    .on_hover_text(format!(
-                        "Threshold of the {space} space, relative to the range of the function it applies to; moving it switches to the 'thresholds' target"
-                    ));
-                if r.changed() {
-                    p.eps[k] = v;
-                    p.target = TargetMode::Thresholds;
-                    changed = true;
-                }
-                dragging |= r.dragged();
-            }
-            if kind != Kind::Spectrum {
-                changed |= ui
-                    .checkbox(&mut p.adaptive, "adaptive")
-                    .on_hover_text("Adaptive local thresholds ε·d, d the range of each coefficient function: uniform relative accuracy across the domain")
-                    .changed();
-                ui.horizontal(|ui| {
-                    changed |= ui
-                        .radio_value(&mut p.global, false, "generic")
-                        .on_hover_text("Generic (nested) thresholding: outer space first, then inside every kept coefficient")
-                        .changed();
-                    changed |= ui
-                        .radio_value(&mut p.global, true, "global")
-                        .on_hover_text("One global threshold on the innermost coefficients, for comparison")
-                        .changed();
-                });
-            }
-            if kind != Kind::Phase {
-                egui::ComboBox::from_label("1D basis")
-                    .selected_text(p.basis.clone())
-                    .show_ui(ui, |ui| {
-                        changed |= ui
-                            .selectable_value(&mut p.basis, "auto".to_string(), "auto")
-                            .on_hover_text("Try every basis and keep the one with the lowest error")
-                            .changed();
-                        for b in waverad::wavelet::all_bases() {
-                            changed |= ui
-                                .selectable_value(&mut p.basis, b.name.clone(), &b.name)
-                                .changed();
-                        }
-                    })
-                    .response
-                    .on_hover_text("The wavelet basis of the wavelength space ('auto' searches the best)");
-            }
-            let (lo, hi, tip) = if kind == Kind::Spectrum {
-                (0, 6, "Decomposition level of the 1D transform (0 = the basis's deepest; with 'auto' the search chooses)")
-            } else if kind == Kind::Edf {
-                (1, 5, "Subdivision level of the sphere (8·4^L triangles); changing it rebuilds the quantity")
-            } else {
-                (1, 4, "Subdivision level of both directional spaces; changing it rebuilds the quantity (level 4 BRDFs take a while)")
-            };
-            let r = ui
-                .add(egui::Slider::new(&mut p.level, lo..=hi).text("level"))
-                .on_hover_text(tip);
-            // The level rebuilds: only on release.
-            if r.drag_stopped() || (r.changed() && !r.dragged()) {
-                changed = true;
-            } else if r.dragged() {
-                p.level = it.params.level;
-            }
-        });
-        if is_asset {
-            ui.label(RichText::new("A loaded asset: its compression is fixed.").weak());
-        }
-        if changed && p != it.params {
-            if dragging && it.drag_origin.is_none() {
-                it.drag_origin = Some(it.params.clone());
-            }
-            let record = !dragging && it.drag_origin.is_none();
-            self.commands.push(Command::SetParams { params: p, record });
-        }
-        if !dragging
-            && !ui.input(|i| i.pointer.any_down())
-            && let Some(origin) = it.drag_origin.take()
-        {
-            it.history.record(origin);
-        }
-        ui.horizontal(|ui| {
-            if ui
-                .add_enabled(it.history.can_undo(), egui::Button::new("Undo"))
-                .on_hover_text("Undo the last change of the parameters")
-                .clicked()
-            {
-                self.commands.push(Command::Undo);
-            }
-            if ui
-                .add_enabled(it.history.can_redo(), egui::Button::new("Redo"))
-                .on_hover_text("Redo the change undone last")
-                .clicked()
-            {
-                self.commands.push(Command::Redo);
-            }
-            if it.busy() {
-                ui.spinner()
-                    .on_hover_text("A compression runs in the background");
-            }
-        });
-        ui.separator();
-        ui.label("Statistics");
-        match &it.outcome {
-            Some(o) => {
-                stats_grid(ui, o, self.snapshot_mode);
-                // Timings differ from run to run: snapshots leave the curve out.
-                if !self.snapshot_mode {
-                    tradeoff_plot(ui, &it.curve);
-                }
-            }
-            None => {
-                ui.spinner();
-            }
-        }
-        if let Some(e) = &it.error {
-            ui.colored_label(Color32::LIGHT_RED, e);
-        }
-    }
-
     fn central(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             for (t, name, tip) in Tab::ALL {
@@ -990,7 +680,10 @@ impl Inspector {
         let kind = self.item().and_then(Item::kind).unwrap_or(Kind::Spectrum);
         match self.settings.tab {
             Tab::Sphere => self.sphere_tab(ui, &o, kind),
-            Tab::Spectrum => spectrum_tab(ui, &o),
+            Tab::Spectrum => {
+                let c = self.spectrum_tab.ui(ui, &o);
+                self.commands.extend(c);
+            }
             Tab::Error => self.error_tab(ui, &o),
             Tab::Preview => self.preview_tab(ui),
             Tab::Teaching => self.teaching_tab(ui, &o),
@@ -1338,226 +1031,6 @@ impl Inspector {
             }
         });
     }
-
-    fn status(&mut self, ui: &mut egui::Ui) {
-        ui.horizontal(|ui| {
-            let jobs: Vec<String> = self
-                .items
-                .iter()
-                .filter(|i| i.busy())
-                .map(|i| {
-                    let what = if i.load.busy() {
-                        "loading"
-                    } else {
-                        "compressing"
-                    };
-                    let secs = i.load.progress().or(i.job.progress()).map_or(0.0, |p| p.1);
-                    format!("{what} {} ({secs:.1} s)", short(&i.input))
-                })
-                .collect();
-            if !jobs.is_empty() {
-                ui.spinner();
-                ui.label(jobs.join(", "));
-                ui.separator();
-            }
-            if let Some((m, err)) = self.messages.last() {
-                let t = RichText::new(first_line(m));
-                ui.label(if *err { t.color(Color32::LIGHT_RED) } else { t })
-                    .on_hover_text(m.as_str());
-                if ui
-                    .small_button("x")
-                    .on_hover_text("Dismiss the message")
-                    .clicked()
-                {
-                    self.messages.pop();
-                }
-            } else {
-                ui.label(RichText::new("Drop files onto the window to open them.").weak());
-            }
-        });
-    }
-}
-
-/// e(L2) against reconstruction time for every setting tried on this quantity, with the
-/// Pareto front ([`waverad::tradeoff::pareto_front`], as `waverad report time` draws it) and
-/// the current setting.
-fn tradeoff_plot(ui: &mut egui::Ui, curve: &[[f64; 3]]) {
-    if curve.is_empty() {
-        return;
-    }
-    ui.separator();
-    ui.label("Error against run time")
-        .on_hover_text("e(L2) against the time to reconstruct one spectrum, for every setting tried on this quantity; the line is the Pareto front (waverad report time draws the same)");
-    let xy: Vec<[f64; 2]> = curve.iter().map(|p| [p[0], p[1]]).collect();
-    let mut front: Vec<[f64; 2]> = waverad::tradeoff::pareto_front(&xy)
-        .into_iter()
-        .map(|i| xy[i])
-        .collect();
-    front.sort_by(|a, b| a[0].total_cmp(&b[0]));
-    let last = *xy.last().expect("not empty");
-    Plot::new("tradeoff")
-        .height(125.0)
-        .legend(Legend::default())
-        .x_axis_label("µs per spectrum")
-        .y_axis_label("e(L2) %")
-        .show(ui, |p| {
-            p.points(
-                Points::new("settings tried", PlotPoints::from(xy.clone()))
-                    .radius(2.5)
-                    .color(Color32::GRAY),
-            );
-            p.line(Line::new("Pareto front", PlotPoints::from(front)));
-            p.points(
-                Points::new("current", PlotPoints::from(vec![last]))
-                    .radius(4.5)
-                    .color(Color32::from_rgb(250, 200, 40)),
-            );
-        });
-}
-
-fn stats_grid(ui: &mut egui::Ui, o: &Outcome, hide_times: bool) {
-    let s = &o.stats;
-    let time = |v: String| if hide_times { "—".to_string() } else { v };
-    egui::Grid::new("stats").num_columns(2).striped(true).show(ui, |ui| {
-        let mut row = |k: &str, v: String, tip: &str| {
-            ui.label(k).on_hover_text(tip);
-            ui.label(v).on_hover_text(tip);
-            ui.end_row();
-        };
-        row("kept", format!("{} of {}", s.kept, s.initial), "Kept innermost coefficients of the initial count");
-        row("ratio", format!("{:.2}:1", s.ratio), "Compression ratio initial / kept");
-        row("bytes", format!("{}", s.bytes), "Bytes of the stored sparse form");
-        row("e(L1)", format!("{:.4} %", s.e_l1_percent), "Relative L1 error, solid-angle weighted");
-        row("e(L2)", format!("{:.4} %", s.e_l2_percent), "Relative L2 error, solid-angle weighted");
-        row(
-            "XYZ error",
-            s.xyz_error_percent.map_or("—".into(), |v| format!("{v:.4} %")),
-            "Relative CIE XYZ error of the spectrum (at the picked direction for directional quantities)",
-        );
-        row("analysis", time(format!("{:.1} ms", s.analysis_secs * 1e3)), "Time of the compression: thresholding, target search, validity pass");
-        row(
-            "reconstruction",
-            time(format!("{:.2} µs", s.reconstruction_us)),
-            "Mean time to reconstruct one spectrum (or value) at a random direction (pair)",
-        );
-        row("job", time(format!("{:.1} ms", o.job_secs * 1e3)), "Time of the whole background job: compression and view data");
-        if let Some(b) = &s.basis {
-            row("basis", b.clone(), "The 1D basis of the wavelength space, its boundary mode and level");
-        }
-        row(
-            "thresholds",
-            s.eps.iter().map(|e| format!("{e:.2e}")).collect::<Vec<_>>().join(", "),
-            "The relative thresholds used, outer space first",
-        );
-    });
-}
-
-fn spectrum_tab(ui: &mut egui::Ui, o: &Outcome) {
-    let h = (ui.available_height() / 3.0 - 24.0).max(110.0);
-    let at = o.picked.map_or(String::new(), |d| {
-        format!(
-            " at θ {:.0}°, φ {:.0}°",
-            d.z.clamp(-1.0, 1.0).acos().to_degrees(),
-            d.y.atan2(d.x).to_degrees()
-        )
-    });
-    let pts = |c: &super::model::Curve| -> PlotPoints<'static> {
-        c.x.iter().zip(&c.y).map(|(a, b)| [*a, *b]).collect()
-    };
-    if o.spectrum_compressed.is_none() {
-        ui.label("A monochrome quantity: its curve in the plot plane (original and compressed).");
-        Plot::new("mono-curve")
-            .height(2.0 * h)
-            .legend(Legend::default())
-            .x_axis_label("angle (degrees)")
-            .show(ui, |p| {
-                for c in &o.polar {
-                    p.line(Line::new(c.name.clone(), pts(c)));
-                }
-            });
-        return;
-    }
-    ui.label(format!(
-        "Spectrum{at} (click a direction on the sphere to pick another)"
-    ));
-    Plot::new("spectrum")
-        .height(h)
-        .legend(Legend::default())
-        .x_axis_label("wavelength (nm)")
-        .show(ui, |p| {
-            if let Some(c) = &o.spectrum_original {
-                p.line(Line::new("original", pts(c)).width(2.0));
-            }
-            if let Some(c) = &o.spectrum_compressed {
-                p.line(Line::new("reconstructed", pts(c)).width(1.5));
-            }
-        });
-    ui.label("Wavelet coefficient magnitudes log10 |c| per level (stems; filled = kept)")
-        .on_hover_text("|c| of the original's spectral coefficients, coloured by level (0 = approximation band)");
-    Plot::new("coefficients")
-        .height(h)
-        .legend(Legend::default())
-        .x_axis_label("coefficient index (wavedec order)")
-        .show(ui, |p| {
-            let levels = o.coefficients.iter().map(|c| c.2).max().unwrap_or(0);
-            for l in 0..=levels {
-                let kept: Vec<[f64; 2]> = o
-                    .coefficients
-                    .iter()
-                    .filter(|c| c.2 == l && c.3)
-                    .map(|c| [c.0 as f64, log_mag(c.1)])
-                    .collect();
-                let dropped: Vec<[f64; 2]> = o
-                    .coefficients
-                    .iter()
-                    .filter(|c| c.2 == l && !c.3)
-                    .map(|c| [c.0 as f64, log_mag(c.1)])
-                    .collect();
-                let col = ColourMap::Viridis.rgb(l as f64 / levels.max(1) as f64 * 0.85);
-                let col = Color32::from_rgb(col[0], col[1], col[2]);
-                let name = if l == 0 {
-                    "approximation".to_string()
-                } else {
-                    format!("level {l}")
-                };
-                p.points(
-                    Points::new(name.clone(), kept)
-                        .stems(LOG_FLOOR as f32)
-                        .radius(2.5)
-                        .filled(true)
-                        .color(col),
-                );
-                p.points(
-                    Points::new(name, dropped)
-                        .stems(LOG_FLOOR as f32)
-                        .radius(2.5)
-                        .filled(false)
-                        .color(col),
-                );
-            }
-        });
-    ui.label("Error curve: reconstructed − original");
-    Plot::new("error-curve")
-        .height(h)
-        .x_axis_label("wavelength (nm)")
-        .show(ui, |p| {
-            if let (Some(a), Some(b)) = (&o.spectrum_original, &o.spectrum_compressed) {
-                let d: PlotPoints<'static> =
-                    a.x.iter()
-                        .zip(a.y.iter().zip(&b.y))
-                        .map(|(x, (o, r))| [*x, r - o])
-                        .collect();
-                p.line(Line::new("error", d).color(Color32::from_rgb(214, 39, 40)));
-            }
-        });
-}
-
-/// The floor of the log-magnitude stem plots (|c| below 1e-8 is drawn there).
-const LOG_FLOOR: f64 = -8.0;
-
-/// log10 |c|, floored at [`LOG_FLOOR`].
-fn log_mag(c: f64) -> f64 {
-    c.abs().max(1e-300).log10().max(LOG_FLOOR)
 }
 
 fn colour_bar(ui: &mut egui::Ui, cm: ColourMap, lo: f64, hi: f64, label: &str) {
@@ -1616,22 +1089,6 @@ fn spawn_dialog(f: impl FnOnce() + Send + 'static) {
     let _ = std::thread::Builder::new()
         .name("waverad-dialog".into())
         .spawn(f);
-}
-
-fn short(input: &str) -> String {
-    Path::new(input)
-        .file_name()
-        .filter(|_| !input.contains(':') || input.contains('/'))
-        .map_or_else(|| input.to_string(), |n| n.to_string_lossy().into_owned())
-}
-
-fn first_line(s: &str) -> String {
-    let l = s.lines().next().unwrap_or_default();
-    if l.chars().count() > 140 {
-        format!("{}…", l.chars().take(140).collect::<String>())
-    } else {
-        l.to_string()
-    }
 }
 
 fn sanitize(name: &str) -> String {
@@ -1708,17 +1165,37 @@ impl eframe::App for Inspector {
         self.update_sphere();
         self.maybe_start_preview();
 
-        egui::Panel::top("menu").show(ui, |ui| self.menu(ui));
-        egui::Panel::bottom("status").show(ui, |ui| self.status(ui));
+        let selected = self.items.get(self.selected);
+        egui::Panel::top("menu").show(ui, |ui| {
+            let c = self.menu_bar.ui(
+                ui,
+                &self.settings.recent,
+                selected.map(|i| &i.history),
+                self.settings.tab,
+            );
+            self.commands.extend(c);
+        });
+        egui::Panel::bottom("status").show(ui, |ui| {
+            let c = self.status_line.ui(ui, &self.items, &self.messages);
+            self.commands.extend(c);
+        });
         egui::Panel::left("assets")
             .resizable(true)
             .default_size(230.0)
-            .show(ui, |ui| self.asset_list(ui));
+            .show(ui, |ui| {
+                let c = self
+                    .quantity_list
+                    .ui(ui, &self.items, self.selected, self.snapshot_mode);
+                self.commands.extend(c);
+            });
         egui::Panel::right("compression")
             .resizable(true)
             .default_size(330.0)
             .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| self.compression_panel(ui));
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    let c = self.compression_panel.ui(ui, selected, self.snapshot_mode);
+                    self.commands.extend(c);
+                });
             });
         egui::CentralPanel::default().show(ui, |ui| self.central(ui));
         self.apply_commands();

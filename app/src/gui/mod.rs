@@ -17,6 +17,7 @@ pub mod teaching;
 mod test_gpu;
 #[cfg(test)]
 mod tests;
+pub mod views;
 
 use std::path::PathBuf;
 

@@ -1,0 +1,291 @@
+//! The compression panel: the target (thresholds, ratio or error), the thresholds per
+//! space, adaptivity and mode, the 1D basis and level; undo and redo; the live statistics and
+//! the error-against-run-time curve of every setting tried.
+
+use egui::{Color32, RichText};
+use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+
+use crate::gui::app::{Command, Item};
+use crate::gui::model::{Kind, Outcome, Params, Source, TargetMode};
+
+/// The compression panel; it remembers the parameters a slider drag started from, which
+/// become one undo step when the drag ends.
+#[derive(Default)]
+pub struct CompressionPanel {
+    drag_origin: Option<Params>,
+}
+
+impl CompressionPanel {
+    /// Draws the parameters and statistics of `item`, the selected quantity
+    /// (`snapshot_mode` hides the times).
+    pub fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        item: Option<&Item>,
+        snapshot_mode: bool,
+    ) -> Vec<Command> {
+        let mut cmds = Vec::new();
+        ui.heading("Compression");
+        let Some(it) = item else {
+            ui.label("Nothing loaded.");
+            return cmds;
+        };
+        let Some(kind) = it.kind() else {
+            if let Some(e) = &it.error {
+                ui.colored_label(Color32::LIGHT_RED, e);
+            } else {
+                ui.spinner();
+            }
+            return cmds;
+        };
+        let is_asset = matches!(
+            it.built.as_deref().map(|b| &b.source),
+            Some(Source::Asset(_))
+        );
+        let mut p = it.params.clone();
+        let mut dragging = false;
+        let mut changed = false;
+        ui.add_enabled_ui(!is_asset, |ui| {
+            ui.label("Target");
+            ui.horizontal(|ui| {
+                for (m, name, tip) in [
+                    (TargetMode::Thresholds, "thresholds", "Use the thresholds below as set"),
+                    (TargetMode::Ratio, "ratio", "Search the thresholds that meet a compression ratio (initial / kept)"),
+                    (TargetMode::Error, "error", "Search the largest thresholds with e(L2) within a target"),
+                ] {
+                    changed |= ui.radio_value(&mut p.target, m, name).on_hover_text(tip).changed();
+                }
+            });
+            // Both target sliders stay in place (a stable layout while dragging); moving one
+            // selects its target.
+            let r = ui
+                .add(
+                    egui::Slider::new(&mut p.ratio, 1.0..=2000.0)
+                        .logarithmic(true)
+                        .text("ratio"),
+                )
+                .on_hover_text(
+                    "Target compression ratio: initial coefficients / kept coefficients",
+                );
+            if r.changed() {
+                p.target = TargetMode::Ratio;
+                changed = true;
+            }
+            dragging |= r.dragged();
+            let r = ui
+                .add(
+                    egui::Slider::new(&mut p.error_percent, 0.01..=50.0)
+                        .logarithmic(true)
+                        .text("e(L2) %"),
+                )
+                .on_hover_text("Target relative L2 error in percent (solid-angle weighted)");
+            if r.changed() {
+                p.target = TargetMode::Error;
+                changed = true;
+            }
+            dragging |= r.dragged();
+            ui.separator();
+            ui.label("Thresholds (relative, per space)");
+            for (k, space) in kind.spaces().iter().enumerate() {
+                if k >= p.eps.len() {
+                    break;
+                }
+                let mut v = p.eps[k].max(1e-8);
+                let r = ui
+                    .add(
+                        egui::Slider::new(&mut v, 1e-8..=1.0)
+                            .logarithmic(true)
+                            .custom_formatter(|x, _| format!("{x:.2e}"))
+                            .text(*space),
+                    )
+                    .on_hover_text(format!(
+                        "Threshold of the {space} space, relative to the range of the function it applies to; moving it switches to the 'thresholds' target"
+                    ));
+                if r.changed() {
+                    p.eps[k] = v;
+                    p.target = TargetMode::Thresholds;
+                    changed = true;
+                }
+                dragging |= r.dragged();
+            }
+            if kind != Kind::Spectrum {
+                changed |= ui
+                    .checkbox(&mut p.adaptive, "adaptive")
+                    .on_hover_text("Adaptive local thresholds ε·d, d the range of each coefficient function: uniform relative accuracy across the domain")
+                    .changed();
+                ui.horizontal(|ui| {
+                    changed |= ui
+                        .radio_value(&mut p.global, false, "generic")
+                        .on_hover_text("Generic (nested) thresholding: outer space first, then inside every kept coefficient")
+                        .changed();
+                    changed |= ui
+                        .radio_value(&mut p.global, true, "global")
+                        .on_hover_text("One global threshold on the innermost coefficients, for comparison")
+                        .changed();
+                });
+            }
+            if kind != Kind::Phase {
+                egui::ComboBox::from_label("1D basis")
+                    .selected_text(p.basis.clone())
+                    .show_ui(ui, |ui| {
+                        changed |= ui
+                            .selectable_value(&mut p.basis, "auto".to_string(), "auto")
+                            .on_hover_text("Try every basis and keep the one with the lowest error")
+                            .changed();
+                        for b in waverad::wavelet::all_bases() {
+                            changed |= ui
+                                .selectable_value(&mut p.basis, b.name.clone(), &b.name)
+                                .changed();
+                        }
+                    })
+                    .response
+                    .on_hover_text("The wavelet basis of the wavelength space ('auto' searches the best)");
+            }
+            let (lo, hi, tip) = if kind == Kind::Spectrum {
+                (0, 6, "Decomposition level of the 1D transform (0 = the basis's deepest; with 'auto' the search chooses)")
+            } else if kind == Kind::Edf {
+                (1, 5, "Subdivision level of the sphere (8·4^L triangles); changing it rebuilds the quantity")
+            } else {
+                (1, 4, "Subdivision level of both directional spaces; changing it rebuilds the quantity (level 4 BRDFs take a while)")
+            };
+            let r = ui
+                .add(egui::Slider::new(&mut p.level, lo..=hi).text("level"))
+                .on_hover_text(tip);
+            // The level rebuilds: only on release.
+            if r.drag_stopped() || (r.changed() && !r.dragged()) {
+                changed = true;
+            } else if r.dragged() {
+                p.level = it.params.level;
+            }
+        });
+        if is_asset {
+            ui.label(RichText::new("A loaded asset: its compression is fixed.").weak());
+        }
+        if changed && p != it.params {
+            if dragging && self.drag_origin.is_none() {
+                self.drag_origin = Some(it.params.clone());
+            }
+            let record = !dragging && self.drag_origin.is_none();
+            cmds.push(Command::SetParams { params: p, record });
+        }
+        // A drag ends: its starting parameters become one undo step.
+        if !dragging
+            && !ui.input(|i| i.pointer.any_down())
+            && let Some(origin) = self.drag_origin.take()
+        {
+            cmds.push(Command::RecordUndo(origin));
+        }
+        ui.horizontal(|ui| {
+            if ui
+                .add_enabled(it.history.can_undo(), egui::Button::new("Undo"))
+                .on_hover_text("Undo the last change of the parameters")
+                .clicked()
+            {
+                cmds.push(Command::Undo);
+            }
+            if ui
+                .add_enabled(it.history.can_redo(), egui::Button::new("Redo"))
+                .on_hover_text("Redo the change undone last")
+                .clicked()
+            {
+                cmds.push(Command::Redo);
+            }
+            if it.busy() {
+                ui.spinner()
+                    .on_hover_text("A compression runs in the background");
+            }
+        });
+        ui.separator();
+        ui.label("Statistics");
+        match &it.outcome {
+            Some(o) => {
+                stats_grid(ui, o, snapshot_mode);
+                // Timings differ from run to run: snapshots leave the curve out.
+                if !snapshot_mode {
+                    tradeoff_plot(ui, &it.curve);
+                }
+            }
+            None => {
+                ui.spinner();
+            }
+        }
+        if let Some(e) = &it.error {
+            ui.colored_label(Color32::LIGHT_RED, e);
+        }
+        cmds
+    }
+}
+
+/// e(L2) against reconstruction time for every setting tried on this quantity, with the
+/// Pareto front ([`waverad::tradeoff::pareto_front`], as `waverad report time` draws it) and
+/// the current setting.
+fn tradeoff_plot(ui: &mut egui::Ui, curve: &[[f64; 3]]) {
+    if curve.is_empty() {
+        return;
+    }
+    ui.separator();
+    ui.label("Error against run time")
+        .on_hover_text("e(L2) against the time to reconstruct one spectrum, for every setting tried on this quantity; the line is the Pareto front (waverad report time draws the same)");
+    let xy: Vec<[f64; 2]> = curve.iter().map(|p| [p[0], p[1]]).collect();
+    let mut front: Vec<[f64; 2]> = waverad::tradeoff::pareto_front(&xy)
+        .into_iter()
+        .map(|i| xy[i])
+        .collect();
+    front.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let last = *xy.last().expect("not empty");
+    Plot::new("tradeoff")
+        .height(125.0)
+        .legend(Legend::default())
+        .x_axis_label("µs per spectrum")
+        .y_axis_label("e(L2) %")
+        .show(ui, |p| {
+            p.points(
+                Points::new("settings tried", PlotPoints::from(xy.clone()))
+                    .radius(2.5)
+                    .color(Color32::GRAY),
+            );
+            p.line(Line::new("Pareto front", PlotPoints::from(front)));
+            p.points(
+                Points::new("current", PlotPoints::from(vec![last]))
+                    .radius(4.5)
+                    .color(Color32::from_rgb(250, 200, 40)),
+            );
+        });
+}
+
+fn stats_grid(ui: &mut egui::Ui, o: &Outcome, hide_times: bool) {
+    let s = &o.stats;
+    let time = |v: String| if hide_times { "—".to_string() } else { v };
+    egui::Grid::new("stats").num_columns(2).striped(true).show(ui, |ui| {
+        let mut row = |k: &str, v: String, tip: &str| {
+            ui.label(k).on_hover_text(tip);
+            ui.label(v).on_hover_text(tip);
+            ui.end_row();
+        };
+        row("kept", format!("{} of {}", s.kept, s.initial), "Kept innermost coefficients of the initial count");
+        row("ratio", format!("{:.2}:1", s.ratio), "Compression ratio initial / kept");
+        row("bytes", format!("{}", s.bytes), "Bytes of the stored sparse form");
+        row("e(L1)", format!("{:.4} %", s.e_l1_percent), "Relative L1 error, solid-angle weighted");
+        row("e(L2)", format!("{:.4} %", s.e_l2_percent), "Relative L2 error, solid-angle weighted");
+        row(
+            "XYZ error",
+            s.xyz_error_percent.map_or("—".into(), |v| format!("{v:.4} %")),
+            "Relative CIE XYZ error of the spectrum (at the picked direction for directional quantities)",
+        );
+        row("analysis", time(format!("{:.1} ms", s.analysis_secs * 1e3)), "Time of the compression: thresholding, target search, validity pass");
+        row(
+            "reconstruction",
+            time(format!("{:.2} µs", s.reconstruction_us)),
+            "Mean time to reconstruct one spectrum (or value) at a random direction (pair)",
+        );
+        row("job", time(format!("{:.1} ms", o.job_secs * 1e3)), "Time of the whole background job: compression and view data");
+        if let Some(b) = &s.basis {
+            row("basis", b.clone(), "The 1D basis of the wavelength space, its boundary mode and level");
+        }
+        row(
+            "thresholds",
+            s.eps.iter().map(|e| format!("{e:.2e}")).collect::<Vec<_>>().join(", "),
+            "The relative thresholds used, outer space first",
+        );
+    });
+}
