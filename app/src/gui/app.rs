@@ -5,8 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, channel};
 
-use egui::{Color32, RichText};
-use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+use egui::Color32;
 use glam::DVec3;
 
 use super::export::{self, What};
@@ -17,13 +16,15 @@ use super::model::{
 };
 use super::preview::{self, Frame};
 use super::sphere::{ColourMap, Colouring, Compare, Shape, SphereData, SphereOptions, SphereView};
-use super::teaching::{Decomposition, basis_functions, explanation};
 use super::views::compression::CompressionPanel;
+use super::views::error::ErrorTab;
 use super::views::menu::MenuBar;
+use super::views::preview::PreviewTab;
 use super::views::quantities::QuantityList;
 use super::views::spectrum::SpectrumTab;
+use super::views::sphere::SphereTab;
 use super::views::status::StatusLine;
-use super::views::{LOG_FLOOR, log_mag};
+use super::views::teaching::TeachingTab;
 
 /// The storage key of the persisted settings.
 const STORAGE_KEY: &str = "waverad-inspector";
@@ -140,6 +141,12 @@ pub enum Command {
     RecordUndo(Params),
     /// Dismiss the last status message.
     DismissMessage,
+    /// The colour map of the ΔE heatmap.
+    SetHeatmap(ColourMap),
+    /// The passes the preview accumulates.
+    SetPreviewPasses(u32),
+    /// The basis of the teaching view.
+    SetTeachingBasis(String),
 }
 
 /// One loaded (or loading) quantity.
@@ -197,19 +204,6 @@ impl Item {
     }
 }
 
-/// A basis name with its sampled scaling and wavelet functions (x, φ, ψ).
-type BasisFunctions = (String, Vec<f64>, Vec<f64>, Vec<f64>);
-
-/// Teaching mode's state.
-struct Teaching {
-    step: usize,
-    removed: Vec<bool>,
-    key: Option<(String, String)>,
-    decomposition: Option<Decomposition>,
-    functions: Option<BasisFunctions>,
-    message: Option<String>,
-}
-
 /// The application.
 pub struct Inspector {
     /// Persisted settings.
@@ -224,21 +218,21 @@ pub struct Inspector {
     pub snapshot_mode: bool,
     commands: Vec<Command>,
     ctx: egui::Context,
-    sphere: SphereView,
-    error_sphere: SphereView,
     preview: Slot<()>,
     preview_rx: Option<Receiver<Frame>>,
     /// The last preview frame.
     pub preview_frame: Option<Frame>,
     preview_key: Option<(usize, usize)>,
-    textures: Vec<egui::TextureHandle>,
     dialogs: (Sender<Command>, Receiver<Command>),
-    teaching: Teaching,
     menu_bar: MenuBar,
     quantity_list: QuantityList,
     compression_panel: CompressionPanel,
     status_line: StatusLine,
     spectrum_tab: SpectrumTab,
+    sphere_tab: SphereTab,
+    error_tab: ErrorTab,
+    preview_tab: PreviewTab,
+    teaching_tab: TeachingTab,
 }
 
 /// Resolves a bundled input relative to the working directory, else to the source tree.
@@ -271,30 +265,25 @@ impl Inspector {
             snapshot_mode: false,
             commands: Vec::new(),
             ctx: cc.egui_ctx.clone(),
-            sphere: SphereView::new(rs),
-            error_sphere: SphereView::new(rs),
             preview: Slot::new("preview", Some(cc.egui_ctx.clone())),
             preview_rx: None,
             preview_frame: None,
             preview_key: None,
-            textures: Vec::new(),
             dialogs: channel(),
-            teaching: Teaching {
-                step: usize::MAX,
-                removed: Vec::new(),
-                key: None,
-                decomposition: None,
-                functions: None,
-                message: None,
-            },
             menu_bar: MenuBar,
             quantity_list: QuantityList,
             compression_panel: CompressionPanel::default(),
             status_line: StatusLine,
             spectrum_tab: SpectrumTab,
+            sphere_tab: SphereTab {
+                view: SphereView::new(rs),
+            },
+            error_tab: ErrorTab::new(SphereView::new(rs)),
+            preview_tab: PreviewTab::default(),
+            teaching_tab: TeachingTab::default(),
         };
-        *app.sphere.options_mut() = app.settings.sphere.clone();
-        let e = app.error_sphere.options_mut();
+        *app.sphere_tab.view.options_mut() = app.settings.sphere.clone();
+        let e = app.error_tab.view.options_mut();
         e.shape = Shape::Sphere;
         e.colouring = Colouring::RelativeError;
         e.compare = Compare::Compressed;
@@ -513,6 +502,12 @@ impl Inspector {
             Command::DismissMessage => {
                 self.messages.pop();
             }
+            Command::SetHeatmap(c) => self.settings.heatmap = c,
+            Command::SetPreviewPasses(n) => {
+                self.settings.preview_passes = n;
+                self.preview_key = None;
+            }
+            Command::SetTeachingBasis(b) => self.settings.teaching_basis = b,
         }
     }
 
@@ -564,7 +559,6 @@ impl Inspector {
             && let Some(f) = rx.try_iter().last()
         {
             self.preview_frame = Some(f);
-            self.textures.clear();
         }
         if let Some(Err(e)) = self.preview.poll() {
             self.messages.push((format!("preview: {e:#}"), true));
@@ -594,7 +588,6 @@ impl Inspector {
         }
         self.preview_key = Some(key);
         self.preview_frame = None;
-        self.textures.clear();
         if !matches!(b.kind, Kind::Brdf | Kind::Edf | Kind::Spectrum) {
             self.preview.cancel();
             return;
@@ -634,22 +627,22 @@ impl Inspector {
             unit: String::new(),
         });
         match (&o.lobe_original, &o.lobe_compressed) {
-            (Some(a), b) => self.sphere.set_data(data(a), b.as_ref().map(data)),
-            (None, Some(b)) => self.sphere.set_data(data(b), None),
+            (Some(a), b) => self.sphere_tab.view.set_data(data(a), b.as_ref().map(data)),
+            (None, Some(b)) => self.sphere_tab.view.set_data(data(b), None),
             _ => {}
         }
-        self.sphere.set_error(err.clone());
+        self.sphere_tab.view.set_error(err.clone());
         match (&o.lobe_original, &o.lobe_compressed) {
-            (Some(a), b) => self.error_sphere.set_data(data(a), b.as_ref().map(data)),
-            (None, Some(b)) => self.error_sphere.set_data(data(b), None),
+            (Some(a), b) => self.error_tab.view.set_data(data(a), b.as_ref().map(data)),
+            (None, Some(b)) => self.error_tab.view.set_data(data(b), None),
             _ => {}
         }
-        self.error_sphere.set_error(err);
+        self.error_tab.view.set_error(err);
         let inc = it
             .kind()
             .filter(|k| k.has_incoming())
             .map(|_| it.view.incoming);
-        self.sphere.set_incoming(inc);
+        self.sphere_tab.view.set_incoming(inc);
     }
 
     // ---- panels -------------------------------------------------------------------------
@@ -677,383 +670,32 @@ impl Inspector {
             });
             return;
         };
-        let kind = self.item().and_then(Item::kind).unwrap_or(Kind::Spectrum);
-        match self.settings.tab {
-            Tab::Sphere => self.sphere_tab(ui, &o, kind),
-            Tab::Spectrum => {
-                let c = self.spectrum_tab.ui(ui, &o);
-                self.commands.extend(c);
+        let item = self.items.get(self.selected);
+        let item_kind = item.and_then(Item::kind);
+        let kind = item_kind.unwrap_or(Kind::Spectrum);
+        let c = match self.settings.tab {
+            Tab::Sphere => {
+                let incoming = item.map_or(DVec3::Z, |i| i.view.incoming);
+                self.sphere_tab.ui(ui, &o, kind, incoming)
             }
-            Tab::Error => self.error_tab(ui, &o),
-            Tab::Preview => self.preview_tab(ui),
-            Tab::Teaching => self.teaching_tab(ui, &o),
-        }
-    }
-
-    fn sphere_tab(&mut self, ui: &mut egui::Ui, o: &Outcome, kind: Kind) {
-        if o.lobe_compressed.is_none() {
-            ui.label("A spectrum has no directions: see the Spectrum and Teaching views.");
-            return;
-        }
-        if kind.has_incoming() {
-            let inc = self.item().map_or(DVec3::Z, |i| i.view.incoming);
-            let (mut theta, mut phi) = (
-                inc.z.clamp(-1.0, 1.0).acos().to_degrees(),
-                inc.y.atan2(inc.x).to_degrees(),
-            );
-            ui.horizontal(|ui| {
-                ui.label("incoming direction");
-                let a = ui
-                    .add(egui::Slider::new(&mut theta, 0.0..=89.0).text("θi (deg)"))
-                    .on_hover_text("Polar angle of the incoming direction (or drag the yellow handle on the sphere)");
-                let b = ui
-                    .add(egui::Slider::new(&mut phi, -180.0..=180.0).text("φi (deg)"))
-                    .on_hover_text("Azimuth of the incoming direction");
-                if a.changed() || b.changed() {
-                    let (t, f) = (theta.to_radians(), phi.to_radians());
-                    self.commands.push(Command::SetIncoming(DVec3::new(
-                        t.sin() * f.cos(),
-                        t.sin() * f.sin(),
-                        t.cos(),
-                    )));
-                }
-            });
-        }
-        let r = self.sphere.ui(ui);
-        if let Some(d) = r.incoming_changed {
-            self.commands.push(Command::SetIncoming(d));
-        }
-        if let Some(d) = r.picked {
-            self.commands.push(Command::Pick(d));
-        }
-    }
-
-    fn error_tab(&mut self, ui: &mut egui::Ui, o: &Outcome) {
-        let avail = ui.available_size();
-        ui.label(RichText::new("Per-triangle relative error").strong());
-        match &o.error {
-            Some(e) => {
-                let max = e.values.iter().fold(0.0f32, |m, v| m.max(*v));
-                let mean = e.values.iter().sum::<f32>() / e.values.len().max(1) as f32;
-                ui.label(format!(
-                    "|f~ - f| / |f| over the values of each triangle: mean {:.3} %, max {:.3} %",
-                    100.0 * mean,
-                    100.0 * max
-                ))
-                .on_hover_text("Computed by the core's error_map; for a BRDF at the current incoming direction");
-                ui.allocate_ui(egui::vec2(avail.x, avail.y * 0.55), |ui| {
-                    let _ = self.error_sphere.ui(ui);
-                });
+            Tab::Spectrum => self.spectrum_tab.ui(ui, &o),
+            Tab::Error => {
+                self.error_tab
+                    .ui(ui, &o, self.preview_frame.as_ref(), self.settings.heatmap)
             }
-            None => {
-                ui.label("No per-triangle error for this quantity (no directions, or no original table).");
-            }
-        }
-        ui.separator();
-        ui.label(RichText::new("ΔE2000 of the preview against its uncompressed render").strong());
-        let Some(f) = self.preview_frame.clone() else {
-            ui.horizontal(|ui| {
-                ui.spinner();
-                ui.label("The preview is rendering…");
-            });
-            return;
+            Tab::Preview => self.preview_tab.ui(
+                ui,
+                item_kind,
+                self.preview_frame.as_ref(),
+                self.preview.busy(),
+                self.preview.progress().map(|p| p.0),
+                self.settings.preview_passes,
+                self.snapshot_mode,
+            ),
+            Tab::Teaching => self.teaching_tab.ui(ui, &o, &self.settings.teaching_basis),
         };
-        let (Some(de), Some((mean, max))) = (&f.delta_e, f.delta_e_stats) else {
-            ui.label("This preview has no uncompressed reference.");
-            return;
-        };
-        let side = (ui.available_height() - 8.0).clamp(120.0, 320.0);
-        ui.horizontal_top(|ui| {
-            let scale = max.max(1.0);
-            let rgba: Vec<u8> = de
-                .iter()
-                .flat_map(|v| {
-                    let c = self.settings.heatmap.rgb(f64::from(*v) / scale);
-                    [c[0], c[1], c[2], 255]
-                })
-                .collect();
-            self.image(ui, "delta-e", &rgba, f.size, side);
-            ui.vertical(|ui| {
-                ui.label(format!(
-                    "after {} passes: mean {mean:.3}, max {max:.3}\n(ΔE ≈ 1 is the visibility threshold)",
-                    f.passes
-                ));
-                egui::ComboBox::from_label("colour map")
-                    .selected_text(self.settings.heatmap.name())
-                    .show_ui(ui, |ui| {
-                        for c in [ColourMap::Magma, ColourMap::Viridis] {
-                            ui.selectable_value(&mut self.settings.heatmap, c, c.name());
-                        }
-                    })
-                    .response
-                    .on_hover_text("Perceptual colour map of the ΔE heatmap (matplotlib's, through colorous)");
-                colour_bar(ui, self.settings.heatmap, 0.0, scale, "ΔE2000");
-            });
-        });
+        self.commands.extend(c);
     }
-
-    fn image(&mut self, ui: &mut egui::Ui, name: &str, rgba: &[u8], size: [usize; 2], side: f32) {
-        let img = egui::ColorImage::from_rgba_unmultiplied(size, rgba);
-        let tex = ui
-            .ctx()
-            .load_texture(name, img, egui::TextureOptions::NEAREST);
-        ui.image((
-            tex.id(),
-            egui::vec2(side, side * size[1] as f32 / size[0] as f32),
-        ));
-        self.textures.push(tex);
-    }
-
-    fn preview_tab(&mut self, ui: &mut egui::Ui) {
-        let kind = self.item().and_then(Item::kind);
-        if kind == Some(Kind::Phase) {
-            ui.label("No preview for a phase function yet (the interim preview shows BRDFs, luminaires and spectra).");
-            return;
-        }
-        let Some(f) = self.preview_frame.clone() else {
-            ui.spinner();
-            ui.label("starting the preview…");
-            return;
-        };
-        ui.label(format!(
-            "{}: {} passes, {} samples per pixel, {}{}",
-            f.caption,
-            f.passes,
-            f.samples,
-            if self.snapshot_mode { "—".to_string() } else { format!("{:.2} s", f.secs) },
-            if self.preview.busy() { " (rendering…)" } else { "" }
-        ))
-        .on_hover_text("Interim preview: spectral direct lighting (the full renderer is not in the core yet); it restarts when the thresholds change");
-        if let Some((p, _)) = self.preview.progress() {
-            ui.add(egui::ProgressBar::new(p).desired_width(300.0))
-                .on_hover_text("Passes done of the passes asked for");
-        }
-        let side = (ui.available_width() / 2.0 - 16.0).clamp(120.0, 420.0);
-        ui.horizontal(|ui| {
-            ui.vertical(|ui| {
-                ui.label("compressed");
-                self.image(ui, "preview", &f.rgba, f.size, side);
-            });
-            if let Some(r) = &f.reference {
-                ui.vertical(|ui| {
-                    ui.label("uncompressed");
-                    self.image(ui, "reference", r, f.size, side);
-                });
-            }
-        });
-        if let Some((mean, max)) = f.delta_e_stats {
-            ui.label(format!(
-                "ΔE2000 mean {mean:.3}, max {max:.3} (see the Error view for the map)"
-            ));
-        }
-        let mut passes = self.settings.preview_passes;
-        if ui
-            .add(
-                egui::Slider::new(&mut passes, 1..=512)
-                    .logarithmic(true)
-                    .text("passes"),
-            )
-            .on_hover_text("Passes to accumulate (one sample per pixel each)")
-            .changed()
-        {
-            self.settings.preview_passes = passes;
-            self.preview_key = None;
-        }
-    }
-
-    fn teaching_tab(&mut self, ui: &mut egui::Ui, o: &Outcome) {
-        let Some(signal) = o
-            .spectrum_original
-            .as_ref()
-            .or(o.spectrum_compressed.as_ref())
-            .cloned()
-        else {
-            ui.label("Teaching mode works on a spectrum: select a spectral quantity (a spectrum, an EDF or a BRDF).");
-            return;
-        };
-        let t = &mut self.teaching;
-        ui.horizontal(|ui| {
-            egui::ComboBox::from_label("basis")
-                .selected_text(self.settings.teaching_basis.clone())
-                .show_ui(ui, |ui| {
-                    for b in waverad::wavelet::all_bases() {
-                        ui.selectable_value(
-                            &mut self.settings.teaching_basis,
-                            b.name.clone(),
-                            &b.name,
-                        );
-                    }
-                })
-                .response
-                .on_hover_text(
-                    "The 1D wavelet basis to decompose the spectrum with (periodization)",
-                );
-            ui.label(format!(
-                "signal: {} at the picked direction ({} samples)",
-                o.stats.name,
-                signal.y.len()
-            ));
-        });
-        let key = (
-            format!("{}{:?}", o.stats.name, signal.y.first()),
-            self.settings.teaching_basis.clone(),
-        );
-        if t.key.as_ref() != Some(&key) {
-            t.key = Some(key);
-            match Decomposition::new(&signal.y, &self.settings.teaching_basis) {
-                Ok(d) => {
-                    t.removed = vec![false; d.coeffs.len()];
-                    t.step = d.levels();
-                    t.decomposition = Some(d);
-                    t.message = None;
-                }
-                Err(e) => {
-                    t.decomposition = None;
-                    t.message = Some(format!("{e:#}"));
-                }
-            }
-            t.functions = basis_functions(&self.settings.teaching_basis)
-                .ok()
-                .map(|(x, a, b)| (self.settings.teaching_basis.clone(), x, a, b));
-        }
-        if let Some(m) = &t.message {
-            ui.colored_label(Color32::LIGHT_RED, m);
-        }
-        let Some(d) = &t.decomposition else {
-            return;
-        };
-        let levels = d.levels();
-        t.step = t.step.min(levels);
-        ui.horizontal(|ui| {
-            if ui
-                .add_enabled(t.step < levels, egui::Button::new("< coarser"))
-                .on_hover_text("Back one step: remove the finest detail band added")
-                .clicked()
-            {
-                t.step += 1;
-            }
-            if ui
-                .add_enabled(t.step > 0, egui::Button::new("finer >"))
-                .on_hover_text("Next step: add the detail coefficients of the next finer level")
-                .clicked()
-            {
-                t.step -= 1;
-            }
-            if ui
-                .button("restore coefficients")
-                .on_hover_text("Put back every coefficient removed by hand")
-                .clicked()
-            {
-                t.removed.iter_mut().for_each(|r| *r = false);
-            }
-            let e = d.errors(&t.removed);
-            let n_removed = t.removed.iter().filter(|r| **r).count();
-            ui.label(format!(
-                "{n_removed} removed by hand: e(L2) {:.3} %, e(L1) {:.3} %",
-                e.e_l2_percent, e.e_l1_percent
-            ));
-        });
-        ui.label(explanation(t.step, levels));
-        let x = &signal.x;
-        let approx = d.approximation(t.step, &t.removed);
-        let detail = (t.step < levels).then(|| d.detail(t.step + 1, &t.removed));
-        let h = (ui.available_height() / 2.0 - 30.0).max(120.0);
-        let pts =
-            |y: &[f64]| -> PlotPoints<'static> { x.iter().zip(y).map(|(a, b)| [*a, *b]).collect() };
-        Plot::new("teach-approx")
-            .height(h)
-            .legend(Legend::default())
-            .x_axis_label("wavelength (nm)")
-            .show(ui, |p| {
-                p.line(Line::new("signal", pts(&d.signal)).color(Color32::GRAY));
-                p.line(
-                    Line::new(
-                        format!("approximation (step {})", levels + 1 - t.step),
-                        pts(&approx),
-                    )
-                    .width(2.0),
-                );
-                if let Some(det) = &detail {
-                    p.line(
-                        Line::new("detail added", pts(det)).color(Color32::from_rgb(255, 140, 0)),
-                    );
-                }
-            });
-        ui.columns(2, |cols| {
-            let ui = &mut cols[0];
-            ui.label("Coefficients, log10 |c| (click a stem to remove or restore it)")
-                .on_hover_text("Magnitudes |c| by position in wavedec order; grey = removed by hand, hollow = not yet added at this step");
-            let removed = t.removed.clone();
-            let step = t.step;
-            let r = Plot::new("teach-coeffs")
-                .height(h - 20.0)
-                .allow_drag(false)
-                .allow_zoom(false)
-                .show(ui, |p| {
-                    let mut on = Vec::new();
-                    let mut off = Vec::new();
-                    let mut later = Vec::new();
-                    for (i, c) in d.coeffs.iter().enumerate() {
-                        let l = d.level_of(i);
-                        let pt = [i as f64, log_mag(*c)];
-                        if removed[i] {
-                            off.push(pt);
-                        } else if l != 0 && l <= step {
-                            later.push(pt);
-                        } else {
-                            on.push(pt);
-                        }
-                    }
-                    p.points(Points::new("in use", on).stems(LOG_FLOOR as f32).radius(3.0).filled(true));
-                    p.points(Points::new("not added yet", later).stems(LOG_FLOOR as f32).radius(3.0).filled(false));
-                    p.points(Points::new("removed", off).stems(LOG_FLOOR as f32).radius(3.0).color(Color32::DARK_GRAY));
-                    p.pointer_coordinate()
-                });
-            if r.response.clicked()
-                && let Some(pc) = r.inner
-            {
-                let i = pc.x.round().clamp(0.0, (t.removed.len() - 1) as f64) as usize;
-                t.removed[i] = !t.removed[i];
-            }
-            let ui = &mut cols[1];
-            if let Some((name, fx, phi, psi)) = &t.functions {
-                ui.label(format!("Scaling function φ and wavelet ψ of {name}"));
-                let pts2 = |y: &[f64]| -> PlotPoints<'static> {
-                    fx.iter().zip(y).map(|(a, b)| [*a, *b]).collect()
-                };
-                Plot::new("teach-functions")
-                    .height(h - 20.0)
-                    .legend(Legend::default())
-                    .show(ui, |p| {
-                        p.line(Line::new("φ (scaling)", pts2(phi)));
-                        p.line(Line::new("ψ (wavelet)", pts2(psi)));
-                    });
-            }
-        });
-    }
-}
-
-fn colour_bar(ui: &mut egui::Ui, cm: ColourMap, lo: f64, hi: f64, label: &str) {
-    let (rect, _) = ui.allocate_exact_size(egui::vec2(260.0, 14.0), egui::Sense::hover());
-    let n = 64;
-    for i in 0..n {
-        let t = i as f64 / (n - 1) as f64;
-        let c = cm.rgb(t);
-        let x0 = rect.left() + rect.width() * i as f32 / n as f32;
-        let x1 = rect.left() + rect.width() * (i + 1) as f32 / n as f32;
-        ui.painter().rect_filled(
-            egui::Rect::from_min_max(egui::pos2(x0, rect.top()), egui::pos2(x1, rect.bottom())),
-            0.0,
-            Color32::from_rgb(c[0], c[1], c[2]),
-        );
-    }
-    ui.horizontal(|ui| {
-        ui.label(format!("{lo:.2}"));
-        ui.add_space(70.0);
-        ui.label(label);
-        ui.add_space(70.0);
-        ui.label(format!("{hi:.2}"));
-    });
 }
 
 /// The kind an input will load as (`Input::parse`, the core's one parser); an input that
@@ -1206,7 +848,7 @@ impl eframe::App for Inspector {
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
-        self.settings.sphere = self.sphere.options().clone();
+        self.settings.sphere = self.sphere_tab.view.options().clone();
         eframe::set_value(storage, STORAGE_KEY, &self.settings);
     }
 }

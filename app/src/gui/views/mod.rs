@@ -1,14 +1,17 @@
 //! The inspector's views, one per file (the egui demo pattern): each draws from the state it
 //! is handed and returns the [`Command`](super::app::Command)s the user asked for;
 //! [`Inspector::apply`](super::app::Inspector::apply) is the one place that changes the state.
-//! The sphere, error, preview and teaching views are drawn by `app.rs` still (they hold GPU
-//! and job state).
+//! A view that shows images keeps their texture handles until it draws again.
 
 pub mod compression;
+pub mod error;
 pub mod menu;
+pub mod preview;
 pub mod quantities;
 pub mod spectrum;
+pub mod sphere;
 pub mod status;
+pub mod teaching;
 
 use std::path::Path;
 
@@ -36,4 +39,25 @@ pub(crate) const LOG_FLOOR: f64 = -8.0;
 /// log10 |c|, floored at [`LOG_FLOOR`].
 pub(crate) fn log_mag(c: f64) -> f64 {
     c.abs().max(1e-300).log10().max(LOG_FLOOR)
+}
+
+/// Shows an RGBA8 image `side` points wide, keeping its texture in `textures` (the caller
+/// clears them when it draws again).
+pub(crate) fn image(
+    ui: &mut egui::Ui,
+    textures: &mut Vec<egui::TextureHandle>,
+    name: &str,
+    rgba: &[u8],
+    size: [usize; 2],
+    side: f32,
+) {
+    let img = egui::ColorImage::from_rgba_unmultiplied(size, rgba);
+    let tex = ui
+        .ctx()
+        .load_texture(name, img, egui::TextureOptions::NEAREST);
+    ui.image((
+        tex.id(),
+        egui::vec2(side, side * size[1] as f32 / size[0] as f32),
+    ));
+    textures.push(tex);
 }

@@ -1,0 +1,85 @@
+//! The preview view: the progressive render with the compressed quantity beside the
+//! uncompressed one, their ΔE2000, and the number of passes.
+
+use super::image;
+use crate::gui::app::Command;
+use crate::gui::model::Kind;
+use crate::gui::preview::Frame;
+
+/// The preview view (the textures of the frame it shows).
+#[derive(Default)]
+pub struct PreviewTab {
+    textures: Vec<egui::TextureHandle>,
+}
+
+impl PreviewTab {
+    /// Draws the preview `frame` of a `kind` quantity (`busy`: rendering, `progress` the
+    /// fraction of `passes` done; `snapshot_mode` hides times).
+    #[allow(clippy::too_many_arguments)]
+    pub fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        kind: Option<Kind>,
+        frame: Option<&Frame>,
+        busy: bool,
+        progress: Option<f32>,
+        passes: u32,
+        snapshot_mode: bool,
+    ) -> Vec<Command> {
+        let mut cmds = Vec::new();
+        self.textures.clear();
+        if kind == Some(Kind::Phase) {
+            ui.label("No preview for a phase function yet (the interim preview shows BRDFs, luminaires and spectra).");
+            return cmds;
+        }
+        let Some(f) = frame else {
+            ui.spinner();
+            ui.label("starting the preview…");
+            return cmds;
+        };
+        ui.label(format!(
+            "{}: {} passes, {} samples per pixel, {}{}",
+            f.caption,
+            f.passes,
+            f.samples,
+            if snapshot_mode { "—".to_string() } else { format!("{:.2} s", f.secs) },
+            if busy { " (rendering…)" } else { "" }
+        ))
+        .on_hover_text("Interim preview: spectral direct lighting (the full renderer is not in the core yet); it restarts when the thresholds change");
+        if let Some(p) = progress {
+            ui.add(egui::ProgressBar::new(p).desired_width(300.0))
+                .on_hover_text("Passes done of the passes asked for");
+        }
+        let side = (ui.available_width() / 2.0 - 16.0).clamp(120.0, 420.0);
+        ui.horizontal(|ui| {
+            ui.vertical(|ui| {
+                ui.label("compressed");
+                image(ui, &mut self.textures, "preview", &f.rgba, f.size, side);
+            });
+            if let Some(r) = &f.reference {
+                ui.vertical(|ui| {
+                    ui.label("uncompressed");
+                    image(ui, &mut self.textures, "reference", r, f.size, side);
+                });
+            }
+        });
+        if let Some((mean, max)) = f.delta_e_stats {
+            ui.label(format!(
+                "ΔE2000 mean {mean:.3}, max {max:.3} (see the Error view for the map)"
+            ));
+        }
+        let mut passes = passes;
+        if ui
+            .add(
+                egui::Slider::new(&mut passes, 1..=512)
+                    .logarithmic(true)
+                    .text("passes"),
+            )
+            .on_hover_text("Passes to accumulate (one sample per pixel each)")
+            .changed()
+        {
+            cmds.push(Command::SetPreviewPasses(passes));
+        }
+        cmds
+    }
+}

@@ -1,0 +1,214 @@
+//! The teaching view: a spectrum decomposed step by step in a chosen basis (approximation
+//! and the detail each finer level adds), its coefficients (click to remove one and watch the
+//! error), and the basis's scaling function and wavelet.
+
+use egui::Color32;
+use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+
+use super::{LOG_FLOOR, log_mag};
+use crate::gui::app::Command;
+use crate::gui::model::Outcome;
+use crate::gui::teaching::{Decomposition, basis_functions, explanation};
+
+/// A basis name with its sampled scaling and wavelet functions (x, φ, ψ).
+type BasisFunctions = (String, Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// The teaching view: the decomposition shown, the step, and the coefficients removed by
+/// hand.
+pub struct TeachingTab {
+    step: usize,
+    removed: Vec<bool>,
+    key: Option<(String, String)>,
+    decomposition: Option<Decomposition>,
+    functions: Option<BasisFunctions>,
+    message: Option<String>,
+}
+
+impl Default for TeachingTab {
+    fn default() -> Self {
+        TeachingTab {
+            step: usize::MAX,
+            removed: Vec::new(),
+            key: None,
+            decomposition: None,
+            functions: None,
+            message: None,
+        }
+    }
+}
+
+impl TeachingTab {
+    /// Draws the decomposition of outcome `o`'s spectrum in `basis`.
+    pub fn ui(&mut self, ui: &mut egui::Ui, o: &Outcome, basis: &str) -> Vec<Command> {
+        let mut cmds = Vec::new();
+        let Some(signal) = o
+            .spectrum_original
+            .as_ref()
+            .or(o.spectrum_compressed.as_ref())
+            .cloned()
+        else {
+            ui.label("Teaching mode works on a spectrum: select a spectral quantity (a spectrum, an EDF or a BRDF).");
+            return cmds;
+        };
+        let t = self;
+        ui.horizontal(|ui| {
+            let mut chosen = basis.to_string();
+            egui::ComboBox::from_label("basis")
+                .selected_text(basis)
+                .show_ui(ui, |ui| {
+                    for b in waverad::wavelet::all_bases() {
+                        ui.selectable_value(&mut chosen, b.name.clone(), &b.name);
+                    }
+                })
+                .response
+                .on_hover_text(
+                    "The 1D wavelet basis to decompose the spectrum with (periodization)",
+                );
+            if chosen != basis {
+                cmds.push(Command::SetTeachingBasis(chosen));
+            }
+            ui.label(format!(
+                "signal: {} at the picked direction ({} samples)",
+                o.stats.name,
+                signal.y.len()
+            ));
+        });
+        let key = (
+            format!("{}{:?}", o.stats.name, signal.y.first()),
+            basis.to_string(),
+        );
+        if t.key.as_ref() != Some(&key) {
+            t.key = Some(key);
+            match Decomposition::new(&signal.y, basis) {
+                Ok(d) => {
+                    t.removed = vec![false; d.coeffs.len()];
+                    t.step = d.levels();
+                    t.decomposition = Some(d);
+                    t.message = None;
+                }
+                Err(e) => {
+                    t.decomposition = None;
+                    t.message = Some(format!("{e:#}"));
+                }
+            }
+            t.functions = basis_functions(basis)
+                .ok()
+                .map(|(x, a, b)| (basis.to_string(), x, a, b));
+        }
+        if let Some(m) = &t.message {
+            ui.colored_label(Color32::LIGHT_RED, m);
+        }
+        let Some(d) = &t.decomposition else {
+            return cmds;
+        };
+        let levels = d.levels();
+        t.step = t.step.min(levels);
+        ui.horizontal(|ui| {
+            if ui
+                .add_enabled(t.step < levels, egui::Button::new("< coarser"))
+                .on_hover_text("Back one step: remove the finest detail band added")
+                .clicked()
+            {
+                t.step += 1;
+            }
+            if ui
+                .add_enabled(t.step > 0, egui::Button::new("finer >"))
+                .on_hover_text("Next step: add the detail coefficients of the next finer level")
+                .clicked()
+            {
+                t.step -= 1;
+            }
+            if ui
+                .button("restore coefficients")
+                .on_hover_text("Put back every coefficient removed by hand")
+                .clicked()
+            {
+                t.removed.iter_mut().for_each(|r| *r = false);
+            }
+            let e = d.errors(&t.removed);
+            let n_removed = t.removed.iter().filter(|r| **r).count();
+            ui.label(format!(
+                "{n_removed} removed by hand: e(L2) {:.3} %, e(L1) {:.3} %",
+                e.e_l2_percent, e.e_l1_percent
+            ));
+        });
+        ui.label(explanation(t.step, levels));
+        let x = &signal.x;
+        let approx = d.approximation(t.step, &t.removed);
+        let detail = (t.step < levels).then(|| d.detail(t.step + 1, &t.removed));
+        let h = (ui.available_height() / 2.0 - 30.0).max(120.0);
+        let pts =
+            |y: &[f64]| -> PlotPoints<'static> { x.iter().zip(y).map(|(a, b)| [*a, *b]).collect() };
+        Plot::new("teach-approx")
+            .height(h)
+            .legend(Legend::default())
+            .x_axis_label("wavelength (nm)")
+            .show(ui, |p| {
+                p.line(Line::new("signal", pts(&d.signal)).color(Color32::GRAY));
+                p.line(
+                    Line::new(
+                        format!("approximation (step {})", levels + 1 - t.step),
+                        pts(&approx),
+                    )
+                    .width(2.0),
+                );
+                if let Some(det) = &detail {
+                    p.line(
+                        Line::new("detail added", pts(det)).color(Color32::from_rgb(255, 140, 0)),
+                    );
+                }
+            });
+        ui.columns(2, |cols| {
+            let ui = &mut cols[0];
+            ui.label("Coefficients, log10 |c| (click a stem to remove or restore it)")
+                .on_hover_text("Magnitudes |c| by position in wavedec order; grey = removed by hand, hollow = not yet added at this step");
+            let removed = t.removed.clone();
+            let step = t.step;
+            let r = Plot::new("teach-coeffs")
+                .height(h - 20.0)
+                .allow_drag(false)
+                .allow_zoom(false)
+                .show(ui, |p| {
+                    let mut on = Vec::new();
+                    let mut off = Vec::new();
+                    let mut later = Vec::new();
+                    for (i, c) in d.coeffs.iter().enumerate() {
+                        let l = d.level_of(i);
+                        let pt = [i as f64, log_mag(*c)];
+                        if removed[i] {
+                            off.push(pt);
+                        } else if l != 0 && l <= step {
+                            later.push(pt);
+                        } else {
+                            on.push(pt);
+                        }
+                    }
+                    p.points(Points::new("in use", on).stems(LOG_FLOOR as f32).radius(3.0).filled(true));
+                    p.points(Points::new("not added yet", later).stems(LOG_FLOOR as f32).radius(3.0).filled(false));
+                    p.points(Points::new("removed", off).stems(LOG_FLOOR as f32).radius(3.0).color(Color32::DARK_GRAY));
+                    p.pointer_coordinate()
+                });
+            if r.response.clicked()
+                && let Some(pc) = r.inner
+            {
+                let i = pc.x.round().clamp(0.0, (t.removed.len() - 1) as f64) as usize;
+                t.removed[i] = !t.removed[i];
+            }
+            let ui = &mut cols[1];
+            if let Some((name, fx, phi, psi)) = &t.functions {
+                ui.label(format!("Scaling function φ and wavelet ψ of {name}"));
+                let pts2 = |y: &[f64]| -> PlotPoints<'static> {
+                    fx.iter().zip(y).map(|(a, b)| [*a, *b]).collect()
+                };
+                Plot::new("teach-functions")
+                    .height(h - 20.0)
+                    .legend(Legend::default())
+                    .show(ui, |p| {
+                        p.line(Line::new("φ (scaling)", pts2(phi)));
+                        p.line(Line::new("ψ (wavelet)", pts2(psi)));
+                    });
+            }
+        });
+        cmds
+    }
+}
