@@ -1,0 +1,236 @@
+//! Loading an input into a built quantity: a file or specification through the core's
+//! `Input::parse` and builders, or a `.wvr` asset.
+
+use super::{GRID, Kind, Params};
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use waverad::io::Limits;
+use waverad::quantity::asset::{self, Asset};
+use waverad::quantity::directional::{
+    Compressed, Samples, Settings, Tabulated, Transformed, error_from_index, finish_exact,
+    index_for, ratio_from_index, rethreshold,
+};
+use waverad::quantity::input::Input;
+use waverad::quantity::pipeline::{CompressionTarget, build_brdf, build_phase};
+use waverad::quantity::spectrum::SpectrumKind;
+use waverad::spectrum::Spectrum;
+use waverad::spectrum::load::load_spectrum;
+use waverad::wavelet::Mode;
+use waverad::wavelet::dwt::Plan;
+use waverad::wavelet::index::{Indexable, ThresholdIndex};
+use waverad::wavelet::nested::{Compressible, ThresholdMode};
+
+/// A tabulated directional quantity with its transform.
+pub struct Table<S: Compressible> {
+    /// The table.
+    pub table: Tabulated<S>,
+    /// Its transform.
+    pub transformed: Transformed<S>,
+    /// The spectral plan (None for monochrome).
+    pub plan: Option<Arc<Plan>>,
+    /// The threshold indices, built on first use: non-adaptive (also the global mode's) and
+    /// adaptive. Every later threshold change re-thresholds from them.
+    pub indices: [std::sync::OnceLock<ThresholdIndex>; 2],
+}
+
+impl<S: Compressible + Samples + Indexable> Table<S> {
+    /// The index for `settings`' adaptivity and mode.
+    pub fn index(&self, settings: &Settings) -> &ThresholdIndex {
+        let adaptive = settings.adaptive && settings.mode == ThresholdMode::Generic;
+        self.indices[usize::from(adaptive)]
+            .get_or_init(|| index_for(&self.transformed, settings, self.plan.clone()))
+    }
+
+    /// The compression for `params` from the kept index, with the exact pass (albedo scale,
+    /// e(L1), e(L2)) done once on the result.
+    pub fn compress(&self, params: &Params) -> Compressed<S> {
+        let settings = params.settings();
+        let index = self.index(&settings);
+        let plan = self.plan.clone();
+        let mut c = match params.target() {
+            CompressionTarget::Thresholds => rethreshold(&self.table, index, &settings, plan),
+            CompressionTarget::Ratio(r) => ratio_from_index(&self.table, index, &settings, plan, r),
+            CompressionTarget::ErrorL2Percent(e) => {
+                error_from_index(&self.table, index, &settings, plan, e)
+            }
+        };
+        finish_exact(&self.table, &mut c);
+        c
+    }
+}
+
+/// The data a quantity was built from.
+pub enum Source {
+    /// A spectrum on [`GRID`].
+    Spectrum {
+        /// Emitter or reflectance.
+        kind: SpectrumKind,
+        /// Its samples.
+        spectrum: Spectrum,
+    },
+    /// A spectral directional quantity (EDF, BRDF).
+    Spectral(Table<Vec<f64>>),
+    /// A monochrome directional quantity (phase function).
+    Mono(Table<f64>),
+    /// A loaded compressed asset: no original to compare with.
+    Asset(Asset),
+}
+
+/// A loaded quantity.
+pub struct Built {
+    /// Display name.
+    pub name: String,
+    /// The input (file path or specification) it was loaded from.
+    pub input: String,
+    /// What it is.
+    pub kind: Kind,
+    /// Its data.
+    pub source: Source,
+    /// Seconds to tabulate and transform it.
+    pub build_secs: f64,
+}
+
+impl Built {
+    /// Number of initial coefficients (leaf tuples × values).
+    #[must_use]
+    pub fn size(&self) -> usize {
+        match &self.source {
+            Source::Spectrum { spectrum, .. } => spectrum.values.len(),
+            Source::Spectral(t) => {
+                t.table.leaves.len() * t.table.leaves.first().map_or(0, Vec::len)
+            }
+            Source::Mono(t) => t.table.leaves.len(),
+            Source::Asset(Asset::Spectral(c)) => c.stats.initial,
+            Source::Asset(Asset::Mono(c)) => c.stats.initial,
+            Source::Asset(Asset::Spectrum(s)) => s.grid.len,
+        }
+    }
+
+    /// The directional levels, outer first.
+    #[must_use]
+    pub fn levels(&self) -> Vec<usize> {
+        match &self.source {
+            Source::Spectrum { .. } | Source::Asset(Asset::Spectrum(_)) => vec![],
+            Source::Spectral(t) => t.table.meshes.iter().map(|m| m.level).collect(),
+            Source::Mono(t) => t.table.meshes.iter().map(|m| m.level).collect(),
+            Source::Asset(Asset::Spectral(c)) => c.meshes.iter().map(|m| m.level).collect(),
+            Source::Asset(Asset::Mono(c)) => c.meshes.iter().map(|m| m.level).collect(),
+        }
+    }
+}
+
+/// What an input string names.
+/// Loads an input with the parameters' level and basis: a file (`.ies` luminaire, `.wvr`
+/// asset, `.bsdf`/`.binary` measured BRDF, `.csv`/`.spd` spectrum) or a specification
+/// (`brdf:SPEC`, `phase:SPEC`, `cc:PATCH`, `cie:NAME`). `cancel` is checked between steps.
+///
+/// # Errors
+/// A message naming the input and what is wrong with it.
+pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
+    let t0 = Instant::now();
+    let parsed = Input::parse(input)?;
+    if let Input::Asset(path) = &parsed {
+        let (header, a) = asset::read(path, &waverad::io::Limits::for_assets())?;
+        let kind = match header.kind {
+            asset::AssetKind::Spectrum => Kind::Spectrum,
+            asset::AssetKind::Edf => Kind::Edf,
+            asset::AssetKind::Brdf => Kind::Brdf,
+            asset::AssetKind::Phase => Kind::Phase,
+            other => bail!("{input}: a {other} asset is not shown by the inspector"),
+        };
+        return Ok(Built {
+            name: file_name(input),
+            input: input.into(),
+            kind,
+            source: Source::Asset(a),
+            build_secs: t0.elapsed().as_secs_f64(),
+        });
+    }
+    let kind = Kind::of(&parsed);
+    let spec = parsed.spec();
+    let spec = spec.as_str();
+    for (space, l) in [("level", params.level)] {
+        if kind != Kind::Spectrum && !(1..=6).contains(&l) {
+            bail!("{input}: {space} {l} is outside 1..6 for a directional quantity here");
+        }
+    }
+    let basis_mode = Mode::Periodization;
+    let (name, source) = match kind {
+        Kind::Spectrum => {
+            let (name, s) = load_spectrum(spec, GRID, &Limits::default())
+                .with_context(|| format!("{input}: not a readable spectrum"))?;
+            let kind = SpectrumKind::guess(&s.values);
+            (name, Source::Spectrum { kind, spectrum: s })
+        }
+        Kind::Brdf => {
+            let b = build_brdf(
+                spec,
+                GRID,
+                params.level,
+                params.level,
+                &params.basis,
+                basis_mode,
+            )
+            .with_context(|| format!("{input}: not a BRDF"))?;
+            (
+                b.name,
+                Source::Spectral(Table {
+                    table: b.table,
+                    transformed: b.transformed,
+                    plan: Some(b.plan),
+                    indices: Default::default(),
+                }),
+            )
+        }
+        Kind::Phase => {
+            let p = waverad::phase::PhaseFunction::parse(spec)
+                .with_context(|| format!("{input}: not a phase function"))?;
+            let b = build_phase(spec.to_string(), move |mu| p.eval(mu), params.level);
+            (
+                b.name,
+                Source::Mono(Table {
+                    table: b.table,
+                    transformed: b.transformed,
+                    plan: None,
+                    indices: Default::default(),
+                }),
+            )
+        }
+        Kind::Edf => {
+            let e = waverad::quantity::edf::build_from_ies(
+                Path::new(spec),
+                "D65",
+                params.level,
+                GRID,
+                &params.basis,
+                basis_mode,
+                None,
+            )?; // The reader's errors name the file and line.
+            (
+                e.name,
+                Source::Spectral(Table {
+                    table: e.table,
+                    transformed: e.transformed,
+                    plan: Some(e.plan),
+                    indices: Default::default(),
+                }),
+            )
+        }
+    };
+    Ok(Built {
+        name,
+        input: input.into(),
+        kind,
+        source,
+        build_secs: t0.elapsed().as_secs_f64(),
+    })
+}
+
+fn file_name(input: &str) -> String {
+    Path::new(input)
+        .file_name()
+        .map_or_else(|| input.to_string(), |n| n.to_string_lossy().into_owned())
+}

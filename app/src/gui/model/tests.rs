@@ -1,0 +1,178 @@
+//! The model's tests, headless: every kind loads and compresses, targets are met, outcomes
+//! carry the core's figures.
+
+use super::load::*;
+use super::outcome::*;
+use super::*;
+use waverad::quantity::asset::{self, Asset};
+use waverad::quantity::directional::reconstruct_all;
+use waverad::quantity::pipeline::table_errors;
+
+fn small(kind: Kind) -> Params {
+    let mut p = Params::default_for(kind);
+    p.level = 2;
+    p.basis = "haar".into();
+    p
+}
+
+#[test]
+fn statistics_are_the_cores_figures() {
+    // The EDF outcome's figures are those of the core's compression, and its error is
+    // the weighted error of a full independent reconstruction.
+    let root = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/luminaires/waverad_downlight.ies"
+    );
+    let mut p = small(Kind::Edf);
+    p.level = 3;
+    let b = load(root, &p).unwrap();
+    let o = compute(&b, &p, ViewDirs::default(), None).unwrap();
+    let Packed::Spectral(c) = &o.packed else {
+        panic!("spectral")
+    };
+    let Source::Spectral(t) = &b.source else {
+        panic!("table")
+    };
+    assert_eq!(o.stats.ratio, c.stats.ratio);
+    assert!(
+        (o.stats.ratio - 16.0).abs() < 0.05 * 16.0,
+        "{}",
+        o.stats.ratio
+    );
+    let recon: Vec<f64> = reconstruct_all(c).iter().map(|v| v * c.scale).collect();
+    let e = table_errors(&t.table, &recon);
+    assert!((e.e_l2_percent - o.stats.e_l2_percent).abs() < 1e-9);
+    assert_eq!(o.stats.kept, c.stats.kept);
+    // The lobe is the candela of each triangle: the mean over the triangle of the IES
+    // candela, so its solid-angle integral is the table's luminous flux.
+    let lobe = o.lobe_original.as_ref().unwrap();
+    let flux: f64 = lobe
+        .values
+        .iter()
+        .zip(t.table.meshes[0].leaf_areas())
+        .map(|(v, a)| f64::from(*v) * a)
+        .sum();
+    let want = waverad::quantity::edf::luminous_flux_lm(&t.table, GRID);
+    assert!((flux - want).abs() < 1e-4 * want, "{flux} vs {want}");
+    // Threshold mode with the eps the search found gives the same compression back.
+    let mut q = o.params.clone();
+    q.target = TargetMode::Thresholds;
+    let o2 = compute(&b, &q, ViewDirs::default(), None).unwrap();
+    assert_eq!(o2.stats.kept, o.stats.kept);
+}
+
+#[test]
+fn spectra_brdfs_and_phase_functions_load_and_compress() {
+    for input in [
+        "cc:red",
+        "cie:D65",
+        "brdf:plastic:color=cc:red:ks=0.2:n=50",
+        "phase:hg:g=0.5",
+    ] {
+        let kind = Kind::of(&Input::parse(input).unwrap());
+        let mut p = small(kind);
+        if kind == Kind::Spectrum {
+            p.level = 0;
+            p.basis = "auto".into();
+        }
+        let b = load(input, &p).unwrap();
+        let o = compute(&b, &p, ViewDirs::default(), None).unwrap();
+        assert!(
+            o.stats.kept > 0 && o.stats.kept < o.stats.initial,
+            "{input}"
+        );
+        assert!(o.stats.e_l2_percent.is_finite(), "{input}");
+        if kind.has_incoming() {
+            let e = o.error.as_ref().unwrap();
+            assert_eq!(e.values.len(), e.domain.count(e.level));
+            assert!(e.values.iter().all(|v| v.is_finite() && *v >= 0.0));
+        }
+    }
+}
+
+#[test]
+fn a_tighter_threshold_keeps_more_and_errs_less() {
+    let p0 = small(Kind::Phase);
+    let b = load("phase:hg:g=0.7", &p0).unwrap();
+    let mut p = p0.clone();
+    p.target = TargetMode::Thresholds;
+    p.eps = vec![1e-1, 1e-1];
+    let loose = compute(&b, &p, ViewDirs::default(), None).unwrap();
+    p.eps = vec![1e-4, 1e-4];
+    let tight = compute(&b, &p, ViewDirs::default(), None).unwrap();
+    assert!(tight.stats.kept > loose.stats.kept);
+    assert!(tight.stats.e_l2_percent < loose.stats.e_l2_percent);
+}
+
+#[test]
+fn bad_inputs_name_what_is_wrong() {
+    let dir = std::env::temp_dir().join(format!("waverad-gui-model-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("broken.ies");
+    std::fs::write(&bad, "IESNA:LM-63-2002\nnot a luminaire\n").unwrap();
+    let e = load(bad.to_str().unwrap(), &small(Kind::Edf))
+        .err()
+        .unwrap();
+    assert!(format!("{e:#}").contains("broken.ies"), "{e:#}");
+    let e = load("brdf:plastic:ks=banana", &small(Kind::Brdf))
+        .err()
+        .unwrap();
+    assert!(format!("{e:#}").contains("ks"), "{e:#}");
+    let e = load("cc:nonsense-patch", &small(Kind::Spectrum))
+        .err()
+        .unwrap();
+    assert!(format!("{e:#}").contains("nonsense-patch"), "{e:#}");
+}
+
+#[test]
+fn exported_assets_read_back_with_the_same_figures() {
+    let p = small(Kind::Brdf);
+    let b = load("brdf:ggx:copper:alpha=0.3", &p).unwrap();
+    let o = compute(&b, &p, ViewDirs::default(), None).unwrap();
+    let bytes = asset_bytes(&b, &o.packed);
+    let (h, a) = asset::decode_with_header(&bytes, "mem").unwrap();
+    assert_eq!(h.stats.as_ref().unwrap().kept, o.stats.kept);
+    let Asset::Spectral(c2) = a else {
+        panic!("spectral")
+    };
+    let Packed::Spectral(c) = &o.packed else {
+        panic!("spectral")
+    };
+    // The asset's values are quantised to 1 % of the error budget's squared error (a
+    // tenth of e(L2) in norm): over random direction pairs the two differ by about that.
+    let (mut a1, mut a2) = (vec![0.0; 80], vec![0.0; 80]);
+    let (mut num, mut den) = (0.0, 0.0);
+    for d in waverad::quantity::dense::random_dirs(&c.meshes, 400, 3) {
+        c.eval_with_scratch(&d, &mut a1, &mut c.scratch());
+        c2.eval_with_scratch(&d, &mut a2, &mut c2.scratch());
+        for (x, y) in a1.iter().zip(&a2) {
+            num += (x - y).powi(2);
+            den += x * x;
+        }
+    }
+    let diff = 100.0 * (num / den).sqrt();
+    let e = o.stats.e_l2_percent;
+    assert!(
+        diff <= 0.3 * e + 1e-4,
+        "asset differs by {diff} %, e(L2) {e} %"
+    );
+}
+
+#[test]
+fn history_undoes_and_redoes_in_order() {
+    let mut h = History::default();
+    let mut p = Params::default_for(Kind::Edf);
+    let a = p.clone();
+    p.eps[0] = 0.5;
+    h.record(a.clone());
+    let b = p.clone();
+    p.eps[1] = 0.25;
+    h.record(b.clone());
+    let c = p.clone();
+    assert_eq!(h.undo(c.clone()), Some(b.clone()));
+    assert_eq!(h.undo(b.clone()), Some(a.clone()));
+    assert_eq!(h.undo(a.clone()), None);
+    assert_eq!(h.redo(a.clone()), Some(b.clone()));
+    assert_eq!(h.redo(b.clone()), Some(c.clone()));
+    assert!(!h.can_redo());
+}
