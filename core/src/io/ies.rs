@@ -73,6 +73,19 @@ pub enum IesError {
         /// The cause.
         source: std::io::Error,
     },
+    /// The file has more lines than a web within the limits can need (see [`max_lines`]).
+    #[error(
+        "{}: {lines} lines, more than the {limit} an IES file within the limits can need (raise max_samples)",
+        path.display()
+    )]
+    TooManyLines {
+        /// The file.
+        path: PathBuf,
+        /// Its line count.
+        lines: usize,
+        /// The most lines allowed.
+        limit: usize,
+    },
     /// The file is larger than [`Limits::max_file_bytes`].
     #[error("{}: file is {len} bytes, more than the limit of {limit} bytes", path.display())]
     TooLarge {
@@ -792,6 +805,39 @@ pub fn read(path: &Path, limits: &Limits) -> Result<(Ies, Vec<Lint>), IesError> 
 }
 
 /// Splits into lines at LF, CRLF or a lone CR; `(1-based line, bytes without the end)`.
+/// The most lines an IES (or tilt) file within `limits` can need: every candela value, angle
+/// and tilt pair on its own line, and room for keywords. Counted before the lines are
+/// indexed (24 bytes each), so a file of empty lines cannot take 24 times its size.
+#[must_use]
+pub fn max_lines(limits: &Limits) -> usize {
+    limits
+        .max_samples
+        .saturating_mul(4)
+        .saturating_add(limits.max_columns)
+        .saturating_add(10_000)
+}
+
+/// The lines of `bytes`, or [`IesError::TooManyLines`].
+fn lines_of<'a>(
+    bytes: &'a [u8],
+    path: &Path,
+    limits: &Limits,
+) -> Result<Vec<(usize, &'a [u8])>, IesError> {
+    let breaks = bytes
+        .iter()
+        .filter(|b| **b == b'\n' || **b == b'\r')
+        .count();
+    let limit = max_lines(limits);
+    if breaks > limit {
+        return Err(IesError::TooManyLines {
+            path: path.to_path_buf(),
+            lines: breaks,
+            limit,
+        });
+    }
+    Ok(split_lines(bytes))
+}
+
 fn split_lines(bytes: &[u8]) -> Vec<(usize, &[u8])> {
     let mut lines = Vec::new();
     let mut start = 0;
@@ -1107,7 +1153,7 @@ pub fn parse(bytes: &[u8], path: &Path, limits: &Limits) -> Result<(Ies, Vec<Lin
         });
     }
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    let lines = split_lines(bytes);
+    let lines = lines_of(bytes, path, limits)?;
     let mut lints = Vec::new();
 
     // Version line.
@@ -1236,7 +1282,7 @@ pub fn parse(bytes: &[u8], path: &Path, limits: &Limits) -> Result<(Ies, Vec<Lin
             tilt: tilt_path.clone(),
             source,
         })?;
-        let tlines = split_lines(&tbytes);
+        let tlines = lines_of(&tbytes, &tilt_path, limits)?;
         let mut tcur = Cursor::new(&tilt_path, &tlines);
         let table = tilt_table(&mut tcur, limits)?;
         if let Some(mut l) = tcur.trailing_lint(
@@ -1648,6 +1694,22 @@ fn expand_ab(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_file_of_empty_lines_is_refused_before_its_lines_are_indexed() {
+        let lim = Limits {
+            max_samples: 100,
+            max_columns: 10,
+            ..Limits::default()
+        };
+        let bytes = vec![b'\n'; max_lines(&lim) + 1];
+        let e = parse(&bytes, Path::new("blank.ies"), &lim).unwrap_err();
+        assert!(
+            matches!(e, IesError::TooManyLines { lines, .. } if lines == max_lines(&lim) + 1),
+            "{e}"
+        );
+        assert!(e.to_string().starts_with("blank.ies: "), "{e}");
+    }
     use rand::{RngExt, SeedableRng};
 
     fn parse_str(text: &str) -> Result<(Ies, Vec<Lint>), IesError> {

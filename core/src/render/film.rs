@@ -309,15 +309,29 @@ pub fn write_exr_spectral(
     write_exr_channels(path, width, height, channels)
 }
 
+/// The widest or tallest OpenEXR image read (a render's largest size).
+pub const MAX_EXR_SIDE: usize = 16_384;
+
 /// Reads an OpenEXR file's `X`, `Y`, `Z` channels (first layer): width, height, pixels.
 ///
 /// # Errors
-/// Unreadable files, missing channels.
+/// Unreadable files, missing channels, a declared size over [`MAX_EXR_SIDE`].
 pub fn read_exr_xyz(path: &Path) -> Result<(u32, u32, Vec<[f64; 3]>), ImageError> {
     let err = |message: String| ImageError::Codec {
         path: path.display().to_string(),
         message,
     };
+    // The header first: the decoder allocates the data window it declares, so a tiny file
+    // must not declare a huge one.
+    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| err(e.to_string()))?;
+    for h in meta.headers.iter() {
+        let (w, hh) = (h.layer_size.width(), h.layer_size.height());
+        if w > MAX_EXR_SIDE || hh > MAX_EXR_SIDE {
+            return Err(err(format!(
+                "the image is {w}×{hh}, larger than {MAX_EXR_SIDE}×{MAX_EXR_SIDE}"
+            )));
+        }
+    }
     let image =
         exr::prelude::read_first_flat_layer_from_file(path).map_err(|e| err(e.to_string()))?;
     let layer = &image.layer_data;
