@@ -774,17 +774,25 @@ fn plan_of(header: &Header, path: &str) -> Result<Option<Arc<Plan>>, AssetError>
     match (&header.grid, &header.spectral) {
         (Some(g), Some(s)) => {
             if g.len == 0
-                || g.len > 100_000
+                || g.len > 1 << 16
                 || g.step_nm.is_nan()
                 || g.step_nm <= 0.0
                 || !g.start_nm.is_finite()
             {
                 return Err(bad(format!("header field 'grid': invalid grid {g:?}")));
             }
-            Planner::global()
+            let plan = Planner::global()
                 .plan(&s.basis, s.mode, g.len, s.level)
-                .map(Some)
-                .map_err(|e| bad(format!("header field 'spectral': {e}")))
+                .map_err(|e| bad(format!("header field 'spectral': {e}")))?;
+            // Spectral coefficient indices are stored as 16-bit numbers.
+            if plan.coeff_len() > 1 << 16 {
+                return Err(bad(format!(
+                    "header field 'spectral': {} coefficients, more than the 65536 a spectral \
+                     index can address",
+                    plan.coeff_len()
+                )));
+            }
+            Ok(Some(plan))
         }
         (None, None) => Ok(None),
         _ => Err(bad(
