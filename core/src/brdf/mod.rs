@@ -9,6 +9,18 @@
 
 pub mod optics;
 
+/// The model names an analytic BRDF specification starts with (`NAME` or `NAME:FIELDS`).
+pub const MODELS: [&str; 8] = [
+    "lambert",
+    "lambertian",
+    "plastic",
+    "ward",
+    "ggx",
+    "velvet",
+    "retro",
+    "retroreflector",
+];
+
 use glam::DVec3;
 use std::f64::consts::PI;
 
@@ -476,6 +488,20 @@ mod tests {
             for (a, c) in x.iter().zip(&y) {
                 assert!((a - c).abs() <= 1e-12 * a.abs().max(1.0), "{spec}");
             }
+        }
+    }
+
+    #[test]
+    fn every_listed_model_is_one_the_parser_knows() {
+        let g = WavelengthGrid::VISIBLE_80;
+        for m in MODELS {
+            assert!(
+                !matches!(
+                    AnalyticBrdf::parse(m, g),
+                    Err(BrdfSpecError::UnknownModel(_))
+                ),
+                "{m}"
+            );
         }
     }
 

@@ -50,7 +50,7 @@ pub use analytic::{
 };
 pub use complex::Complex64;
 pub use mie::{MieAmplitudes, MieError, MieParticle, MieSolution, MieTable, mie_terms};
-pub use spec::PhaseSpecError;
+pub use spec::{MODELS as PHASE_MODELS, PhaseSpecError};
 pub use tabulated::{PhaseTable, PhaseTableError};
 
 /// One importance-sampled scattering direction, relative to the incident direction.
@@ -284,6 +284,23 @@ impl PhaseFunction {
 mod tests {
     use super::quad::{cone_integral, sphere_integral};
     use super::*;
+
+    #[test]
+    fn every_listed_model_is_one_the_parser_knows() {
+        for m in PHASE_MODELS {
+            assert!(
+                !matches!(
+                    PhaseFunction::parse(m),
+                    Err(PhaseSpecError::UnknownKind { .. })
+                ),
+                "{m}"
+            );
+        }
+        assert!(matches!(
+            PhaseFunction::parse("wobble"),
+            Err(PhaseSpecError::UnknownKind { .. })
+        ));
+    }
     use rand::{RngExt, SeedableRng};
     use std::path::Path;
 

@@ -264,6 +264,11 @@ pub(crate) fn validate(p: &PhaseFunction) -> Result<(), PhaseSpecError> {
 }
 
 /// See [`PhaseFunction::parse`].
+/// The model names a phase-function specification starts with (`NAME` or `NAME:FIELDS`).
+pub const MODELS: [&str; 9] = [
+    "rayleigh", "hazy", "murky", "hg", "dhg", "schlick", "cornette", "mie", "table",
+];
+
 pub(crate) fn parse(spec: &str) -> Result<PhaseFunction, PhaseSpecError> {
     let spec = spec.trim();
     if spec.is_empty() {

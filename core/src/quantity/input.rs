@@ -7,8 +7,9 @@
 //! 2. the file extension, case-insensitively: `.wvr` an asset, `.ies` a luminaire, `.bsdf`
 //!    (RGL), `.binary` / `.merl` (MERL) a measured BRDF, `.csv` / `.spd` a spectrum;
 //! 3. `cc:PATCH` and `cie:NAME`, the shipped spectra;
-//! 4. an analytic phase function (`hg:g=0.8`, `mie:…`, `table:FILE`), then an analytic BRDF
-//!    (`ggx:gold:alpha=0.2`, `plastic:…`);
+//! 4. the model name of an analytic phase function (`hg:g=0.8`, `mie:…`, `table:FILE`), then
+//!    of an analytic BRDF (`ggx:gold:alpha=0.2`, `plastic:…`); the fields are checked when the
+//!    input is built, so parsing never solves a Mie series or reads a file;
 //! 5. anything else is an [`InputError`] that lists the forms.
 
 use std::path::{Path, PathBuf};
@@ -39,7 +40,7 @@ pub enum Input {
 pub struct InputError {
     /// The input as given.
     pub input: String,
-    /// What the analytic parsers said about it.
+    /// Why no rule applies.
     pub why: String,
 }
 
@@ -112,20 +113,28 @@ impl Input {
         if s.starts_with("cc:") || s.starts_with("cie:") {
             return Ok(Input::Spectrum(s.into()));
         }
-        let phase = match crate::phase::PhaseFunction::parse(s) {
-            Ok(_) => return Ok(Input::Phase(s.into())),
-            Err(e) => e.to_string(),
-        };
-        let brdf = match crate::brdf::AnalyticBrdf::parse(
-            s,
-            crate::spectrum::WavelengthGrid::VISIBLE_80,
-        ) {
-            Ok(_) => return Ok(Input::Brdf(s.into())),
-            Err(e) => e.to_string(),
-        };
+        // By the model's name alone: a full parse would solve a Mie series or read a table
+        // file here (on the inspector's UI thread, and again when the input is built); the
+        // builder reports what is wrong with the fields.
+        let model = s
+            .split(':')
+            .next()
+            .unwrap_or_default()
+            .trim()
+            .to_ascii_lowercase();
+        if crate::phase::PHASE_MODELS.contains(&model.as_str()) {
+            return Ok(Input::Phase(s.into()));
+        }
+        if crate::brdf::MODELS.contains(&model.as_str()) {
+            return Ok(Input::Brdf(s.into()));
+        }
         Err(InputError {
             input: s.into(),
-            why: format!("as a phase function: {phase}; as a BRDF: {brdf}"),
+            why: format!(
+                "'{model}' is no phase function ({}) and no BRDF model ({})",
+                crate::phase::PHASE_MODELS.join(", "),
+                crate::brdf::MODELS.join(", ")
+            ),
         })
     }
 
