@@ -27,7 +27,7 @@ use std::ops::ControlFlow;
 use std::sync::Arc;
 
 use crate::quantity::directional::{
-    Compressed, Samples, Settings, Tabulated, Transformed, reconstruct_all,
+    Compressed, Samples, Settings, Tabulated, Transformed, leaf_samples, reconstruct_all,
 };
 use crate::quantity::pipeline::{CompressionTarget, compress_to, time_eval_us};
 use crate::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum};
@@ -354,12 +354,17 @@ pub fn directional_point<S: Compressible + Samples>(
     timing_evals: usize,
 ) -> TradeoffPoint {
     let xyz_error = xyz.and_then(|spec| {
-        let m = table.leaves.first().map_or(0, |l| l.samples().len());
+        let m = c.value_len();
         (m == spec.grid.len && m > 1).then(|| {
+            // On the grid's samples (an RGB table's coordinates expanded, DESIGN §3.3).
             let spectral = Tabulated {
                 kind: table.kind,
                 meshes: table.meshes.clone(),
-                leaves: table.leaves.iter().map(|l| l.samples().to_vec()).collect(),
+                leaves: table
+                    .leaves
+                    .iter()
+                    .map(|l| leaf_samples(l.samples(), c.plan.as_deref()).into_owned())
+                    .collect(),
             };
             let recon: Vec<f64> = reconstruct_all(c).iter().map(|v| v * c.scale).collect();
             xyz_error_percent(&spectral, &recon, spec)
@@ -373,7 +378,7 @@ pub fn directional_point<S: Compressible + Samples>(
     let basis = c
         .plan
         .as_ref()
-        .map(|p| format!(", {} {} L{}", p.basis().name, p.mode(), p.level()))
+        .map(|p| format!(", {}", p.describe()))
         .unwrap_or_default();
     TradeoffPoint {
         quantity,

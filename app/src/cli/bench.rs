@@ -605,7 +605,7 @@ mod all {
         out.push(l);
         // Against the dense f32 table of the same tabulated quantity, same run, same
         // directions.
-        let dense = DenseTable::from_table(&b.table);
+        let dense = DenseTable::from_table(&b.table, Some(&b.plan));
         let t = time_against_dense(&c, &dense, EvalWhat::Full, a.timing_evals, 3);
         out.push(Line::time_ratio(
             "brdf_eval_vs_dense",
@@ -728,7 +728,7 @@ mod all {
         );
         l.note = format!("{}, ratio {:.1}:1", e.name, c.stats.ratio);
         out.push(l);
-        let dense = DenseTable::from_table(&e.table);
+        let dense = DenseTable::from_table(&e.table, Some(&e.plan));
         let t = time_against_dense(&c, &dense, EvalWhat::Full, a.timing_evals, 3);
         out.push(Line::time_ratio(
             "edf_eval_vs_dense",
@@ -754,7 +754,7 @@ mod all {
             None,
             CompressionTarget::Ratio(a.ratio),
         );
-        let dense = DenseTable::from_table(&ph.table);
+        let dense = DenseTable::from_table(&ph.table, None);
         let t = time_against_dense(&c, &dense, EvalWhat::Full, a.timing_evals, 3);
         out.push(Line::time_ratio(
             "phase_eval_vs_dense",

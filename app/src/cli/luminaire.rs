@@ -222,16 +222,12 @@ pub fn compress_edf(
         ),
         kind: "edf".into(),
         levels: vec![level],
-        spectral_basis: Some(format!(
-            "{} {} L{}",
-            e.plan.basis().name,
-            e.plan.mode(),
-            e.plan.level()
-        )),
+        spectral_basis: Some(e.plan.describe()),
         adaptive: c.settings.adaptive,
         mode: c.settings.mode,
         eps: c.settings.eps.clone(),
         ratio: c.stats.ratio,
+        ratio_samples: None,
         kept: c.stats.kept,
         initial: c.stats.initial,
         bytes: c.stats.bytes,

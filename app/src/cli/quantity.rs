@@ -114,6 +114,10 @@ pub struct Report {
     pub mode: ThresholdMode,
     pub eps: Vec<f64>,
     pub ratio: f64,
+    /// For an RGB source (ratio counted in its own 3-dimensional spectral space): the ratio
+    /// against the same table expanded to the grid's wavelengths.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ratio_samples: Option<f64>,
     pub kept: usize,
     pub initial: usize,
     pub bytes: usize,
@@ -202,14 +206,12 @@ fn report_of<S: Compressible>(
         input: input.to_string(),
         kind: kind.to_string(),
         levels: c.meshes.iter().map(|m| m.level).collect(),
-        spectral_basis: c
-            .plan
-            .as_ref()
-            .map(|p| format!("{} {} L{}", p.basis().name, p.mode(), p.level())),
+        spectral_basis: c.plan.as_ref().map(|p| p.describe()),
         adaptive: c.settings.adaptive,
         mode: c.settings.mode,
         eps: c.settings.eps.clone(),
         ratio: c.stats.ratio,
+        ratio_samples: c.stats.ratio_samples,
         kept: c.stats.kept,
         initial: c.stats.initial,
         bytes: c.stats.bytes,
@@ -291,6 +293,12 @@ fn print_report(r: &Report) {
         "  kept        {} of {} coefficients, ratio {:.2}:1, {} bytes",
         r.kept, r.initial, r.ratio, r.bytes
     );
+    if let Some(rs) = r.ratio_samples {
+        println!(
+            "  ratio       {rs:.2}:1 against the table expanded to the grid's wavelengths (an \
+             RGB source: the table holds 3 coordinates per leaf pair)"
+        );
+    }
     println!("  e(L1)       {:.4} % (against the table)", r.e_l1_percent);
     println!("  e(L2)       {:.4} % (against the table)", r.e_l2_percent);
     if let Some(c) = r.e_l2_coeff_percent {

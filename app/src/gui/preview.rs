@@ -248,7 +248,6 @@ pub fn render(
         match (&built.source, &packed) {
             (Source::Spectral(t), Packed::Spectral(c)) if built.kind == Kind::Brdf => {
                 let c = c.clone();
-                let table = &t.table;
                 (
                     Box::new(BrdfSphere {
                         brdf: brdf_eval(c),
@@ -256,11 +255,11 @@ pub fn render(
                     }),
                     Some(Box::new(BrdfSphere {
                         brdf: move |wi: DVec3, wo: DVec3, out: &mut [f64], _s: &mut Scratch| {
+                            let table = &t.table;
                             let n_out = table.meshes[1].len();
                             match (table.meshes[0].locate(wi), table.meshes[1].locate(wo)) {
                                 (Some(a), Some(b)) => out.copy_from_slice(
-                                    table.leaves[a.index as usize * n_out + b.index as usize]
-                                        .samples(),
+                                    &t.leaf(a.index as usize * n_out + b.index as usize),
                                 ),
                                 _ => out.fill(0.0),
                             }
@@ -458,9 +457,7 @@ impl waverad::render::material::SpectralBrdf for TableBrdf {
         // The renderer looks compressed BRDFs up as [ωo, ωi] (reciprocity): the same here.
         match (table.meshes[0].locate(wo), table.meshes[1].locate(wi)) {
             (Some(a), Some(b)) => {
-                out.copy_from_slice(
-                    table.leaves[a.index as usize * n_out + b.index as usize].samples(),
-                );
+                out.copy_from_slice(&t.leaf(a.index as usize * n_out + b.index as usize));
             }
             _ => out.fill(0.0),
         }

@@ -41,6 +41,7 @@ use std::sync::Arc;
 use crate::file::Limits;
 use crate::quantity::directional::{Compressed, QuantityKind, Settings, Stats};
 use crate::spectrum::WavelengthGrid;
+use crate::spectrum::colour::SRGB_BASIS;
 use crate::wavelet::Planner;
 use crate::wavelet::dwt::{Mode, Plan};
 use crate::wavelet::nested::{Compressible, FlatTree, SparseSpectrum, SparseSphere};
@@ -218,12 +219,22 @@ fn space_descs(meshes: &[Arc<SphereMesh>], plan: &Option<Arc<Plan>>) -> Vec<Spac
         })
         .collect();
     if let Some(p) = plan {
-        out.push(SpaceDesc {
-            space: "wavelength".into(),
-            support: "samples".into(),
-            basis: p.basis().name.clone(),
-            level: p.level(),
-            mode: Some(p.mode()),
+        out.push(if p.is_fixed() {
+            SpaceDesc {
+                space: "wavelength".into(),
+                support: "atoms".into(),
+                basis: p.basis_name().into(),
+                level: 0,
+                mode: None,
+            }
+        } else {
+            SpaceDesc {
+                space: "wavelength".into(),
+                support: "samples".into(),
+                basis: p.basis_name().into(),
+                level: p.level(),
+                mode: Some(p.mode()),
+            }
         });
     }
     out
@@ -590,7 +601,7 @@ fn assemble_version(header: &Header, payload: &[u8], version: u16) -> Vec<u8> {
 
 fn spectral_basis(plan: &Option<Arc<Plan>>) -> Option<SpectralBasis> {
     plan.as_ref().map(|p| SpectralBasis {
-        basis: p.basis().name.clone(),
+        basis: p.basis_name().into(),
         mode: p.mode(),
         level: p.level(),
     })
@@ -781,9 +792,19 @@ fn plan_of(header: &Header, path: &str) -> Result<Option<Arc<Plan>>, AssetError>
             {
                 return Err(bad(format!("header field 'grid': invalid grid {g:?}")));
             }
-            let plan = Planner::global()
-                .plan(&s.basis, s.mode, g.len, s.level)
-                .map_err(|e| bad(format!("header field 'spectral': {e}")))?;
+            let plan = if s.basis == SRGB_BASIS {
+                // An RGB measurement's own spectral space (no levels, no boundary).
+                crate::spectrum::colour::srgb_plan(*g).ok_or_else(|| {
+                    bad(format!(
+                        "header field 'spectral': the '{SRGB_BASIS}' basis needs a visible \
+                         grid of 3 or more samples, not {g:?}"
+                    ))
+                })?
+            } else {
+                Planner::global()
+                    .plan(&s.basis, s.mode, g.len, s.level)
+                    .map_err(|e| bad(format!("header field 'spectral': {e}")))?
+            };
             // Spectral coefficient indices are stored as 16-bit numbers.
             if plan.coeff_len() > 1 << 16 {
                 return Err(bad(format!(

@@ -9,7 +9,8 @@ use std::time::Instant;
 
 use glam::DVec3;
 
-use super::directional::{Compressed, Samples, Tabulated};
+use super::directional::{Compressed, Samples, Tabulated, leaf_samples};
+use crate::wavelet::Plan;
 use crate::wavelet::nested::Compressible;
 use crate::wavelet::sphere::SphereMesh;
 
@@ -25,13 +26,20 @@ pub struct DenseTable {
 }
 
 impl DenseTable {
-    /// The table's values as f32.
+    /// The table's values as f32, on the samples of its spectral `plan` (an RGB table's
+    /// coordinates expanded to spectra, [`leaf_samples`]).
     #[must_use]
-    pub fn from_table<S: Compressible + Samples>(t: &Tabulated<S>) -> DenseTable {
-        let values = t.leaves.first().map_or(1, |v| v.samples().len());
+    pub fn from_table<S: Compressible + Samples>(
+        t: &Tabulated<S>,
+        plan: Option<&Plan>,
+    ) -> DenseTable {
+        let values = match plan {
+            Some(p) => p.samples(),
+            None => t.leaves.first().map_or(1, |v| v.samples().len()),
+        };
         let mut data = Vec::with_capacity(t.leaves.len() * values);
         for leaf in &t.leaves {
-            data.extend(leaf.samples().iter().map(|v| *v as f32));
+            data.extend(leaf_samples(leaf.samples(), plan).iter().map(|v| *v as f32));
         }
         DenseTable {
             meshes: t.meshes.clone(),
@@ -168,7 +176,7 @@ mod tests {
             meshes: vec![mesh.clone(), mesh],
             leaves,
         };
-        let dense = DenseTable::from_table(&t);
+        let dense = DenseTable::from_table(&t, None);
         let plan = Planner::global()
             .plan("haar", Mode::Periodization, 8, 3)
             .unwrap();

@@ -152,6 +152,11 @@ pub struct Stats {
     /// None: f32).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub quantisation_step: Option<f64>,
+    /// For a table whose leaves are coordinates in a fixed basis (an RGB source, DESIGN §3.3):
+    /// the ratio against the same table expanded to the grid's samples (leaf tuples × samples
+    /// / kept). None where the leaves are the samples.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ratio_samples: Option<f64>,
 }
 
 /// The settings of a compression.
@@ -202,7 +207,7 @@ impl<S: Compressible> Compressed<S> {
     /// Number of values per evaluation (wavelengths, or 1).
     #[must_use]
     pub fn value_len(&self) -> usize {
-        self.plan.as_ref().map_or(1, |p| p.len())
+        self.plan.as_ref().map_or(1, |p| p.samples())
     }
 
     /// Scratch for [`Compressed::eval_with_scratch`].
@@ -407,6 +412,20 @@ impl Default for SliceScratch {
     }
 }
 
+/// The samples a table leaf stands for under `plan`: the leaf itself, or a fixed basis's
+/// coordinates (an RGB measurement's) expanded to their spectrum ([`Plan::samples_of`]).
+#[must_use]
+pub fn leaf_samples<'a>(leaf: &'a [f64], plan: Option<&Plan>) -> std::borrow::Cow<'a, [f64]> {
+    match plan {
+        Some(p) if p.is_fixed() => {
+            let mut out = vec![0.0; p.samples()];
+            p.samples_of(leaf, &mut out);
+            std::borrow::Cow::Owned(out)
+        }
+        _ => std::borrow::Cow::Borrowed(leaf),
+    }
+}
+
 /// Flattens a leaf value into samples.
 pub trait Samples {
     /// The samples of the value.
@@ -485,6 +504,10 @@ fn unfinished<S: Compressible + Samples>(
     let values = table.leaves.first().map_or(1, |v| v.samples().len());
     let initial = table.leaves.len() * values;
     let ratio = initial as f64 / kept.max(1) as f64;
+    let ratio_samples = plan
+        .as_ref()
+        .filter(|p| p.is_fixed())
+        .map(|p| (table.leaves.len() * p.samples()) as f64 / kept.max(1) as f64);
     Compressed {
         kind: table.kind,
         meshes: table.meshes.clone(),
@@ -498,6 +521,7 @@ fn unfinished<S: Compressible + Samples>(
             bytes,
             ratio,
             rate_percent: 100.0 * (1.0 - 1.0 / ratio),
+            ratio_samples,
             ..Stats::default()
         },
         blocks: std::sync::OnceLock::new(),
@@ -514,7 +538,9 @@ fn finish<S: Compressible + Samples>(table: &Tabulated<S>, c: &mut Compressed<S>
     let (a_out, mut sums) = exact_pass(table, c, 1.0);
     c.scale = 1.0;
     if table.kind == QuantityKind::Brdf {
-        let a_in = max_albedo(table, |i| table.leaves[i].samples().to_vec());
+        let a_in = max_albedo(table, |i| {
+            leaf_samples(table.leaves[i].samples(), c.plan.as_deref()).into_owned()
+        });
         if a_out > a_in && a_out > 0.0 {
             c.scale = a_in / a_out;
             sums = exact_pass(table, c, c.scale).1;
@@ -577,7 +603,8 @@ fn exact_pass<S: Compressible + Samples>(
                 for o in 0..n_inner {
                     let leaf = i * n_inner + o;
                     let w = table.weight(leaf);
-                    for (k, &v) in table.leaves[leaf].samples().iter().enumerate() {
+                    let want = leaf_samples(table.leaves[leaf].samples(), c.plan.as_deref());
+                    for (k, &v) in want.iter().enumerate() {
                         sums.add(v, scale * vals[o * m + k], w);
                     }
                 }
@@ -930,7 +957,7 @@ pub fn error_map<S: Compressible + Samples>(
     };
     (0..n)
         .map(|i| {
-            let orig = table.leaves[offset + i].samples();
+            let orig = leaf_samples(table.leaves[offset + i].samples(), c.plan.as_deref());
             let r = &recon[i * m..(i + 1) * m];
             let num: f64 = orig.iter().zip(r).map(|(a, b)| (a - b).powi(2)).sum();
             let den: f64 = orig.iter().map(|a| a * a).sum();

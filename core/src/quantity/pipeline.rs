@@ -314,7 +314,7 @@ pub fn errors_against_source(
 ) -> SourceErrors {
     use crate::wavelet::compress::ErrorSums;
     use rayon::prelude::*;
-    let dense = super::dense::DenseTable::from_table(table);
+    let dense = super::dense::DenseTable::from_table(table, c.plan.as_deref());
     let dirs = super::dense::random_dirs(&table.meshes, samples, seed);
     let m = c.value_len();
     let (t, k) = dirs
@@ -429,8 +429,13 @@ pub fn finish_brdf(
 }
 
 /// Builds a measured BRDF from a file: the RGL material database `.bsdf` format or the MERL
-/// `.binary` format or a tabulated CSV ([`crate::io::brdf_csv`]) (RGB data made spectral by [`crate::spectrum::colour::srgb_basis_spectra`];
-/// negative fitted values clamped at zero).
+/// `.binary` format (RGB) or a tabulated CSV ([`crate::io::brdf_csv`], spectral).
+///
+/// An RGB measurement keeps its own 3-dimensional spectral space: the table holds the
+/// measured (r, g, b) (negative fitted values clamped at zero) and the spectral plan is the
+/// sRGB-to-spectrum basis ([`crate::spectrum::colour::srgb_plan`]), whose spectra
+/// `r·b₀ + g·b₁ + b·b₂` on `grid` are what every evaluation returns; `basis_name` and `mode`
+/// then do not apply. A spectral table gets the plan `basis_name` names.
 ///
 /// # Errors
 /// Unreadable files, unknown extensions.
@@ -443,18 +448,7 @@ pub fn build_measured_brdf(
     mode: Mode,
 ) -> Result<BuiltBrdf, PipelineError> {
     use crate::io::Limits;
-    check_brdf_table_size(level_in, level_out, grid.len)?;
-    let basis = crate::spectrum::colour::srgb_basis_spectra(grid);
-    let to_spectrum = move |rgb: [f64; 3]| -> Vec<f64> {
-        let rgb = rgb.map(|c| if c.is_finite() { c.max(0.0) } else { 0.0 });
-        (0..grid.len)
-            .map(|i| {
-                rgb[0] * basis[0].values[i]
-                    + rgb[1] * basis[1].values[i]
-                    + rgb[2] * basis[2].values[i]
-            })
-            .collect()
-    };
+    type RgbFn = Arc<dyn Fn(DVec3, DVec3) -> [f64; 3] + Send + Sync>;
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -465,19 +459,31 @@ pub fn build_measured_brdf(
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let t0 = Instant::now();
-    let to_spectrum = Arc::new(to_spectrum);
-    let source: BrdfSource = match ext.as_str() {
-        "bsdf" => {
-            let b = crate::io::rgl::RglBsdf::read(path, &Limits::default())?;
-            Arc::new(move |wi, wo| to_spectrum(b.eval_rgb(wi, wo)))
-        }
-        "binary" | "merl" => {
-            let b = crate::io::merl::MerlBrdf::read(path, &Limits::default())?;
-            Arc::new(move |wi, wo| to_spectrum(b.eval_rgb(wi, wo)))
+    let rgb: RgbFn = match ext.as_str() {
+        "bsdf" | "binary" | "merl" => {
+            check_brdf_table_size(level_in, level_out, 3)?;
+            if ext == "bsdf" {
+                let b = crate::io::rgl::RglBsdf::read(path, &Limits::default())?;
+                Arc::new(move |wi, wo| b.eval_rgb(wi, wo))
+            } else {
+                let b = crate::io::merl::MerlBrdf::read(path, &Limits::default())?;
+                Arc::new(move |wi, wo| b.eval_rgb(wi, wo))
+            }
         }
         "csv" => {
+            check_brdf_table_size(level_in, level_out, grid.len)?;
             let t = crate::io::brdf_csv::BrdfTable::read(path, &Limits::default())?;
-            Arc::new(move |wi, wo| t.eval_on(wi, wo, grid))
+            let source: BrdfSource = Arc::new(move |wi, wo| t.eval_on(wi, wo, grid));
+            let f = source.clone();
+            let table = super::sources::brdf_from_fn(
+                move |wi, wo| f(wi, wo),
+                level_in,
+                level_out,
+                Quadrature::default(),
+            );
+            let mut b = finish_brdf(name, table, t0.elapsed().as_secs_f64(), basis_name, mode)?;
+            b.source = Some(source);
+            return Ok(b);
         }
         _ => {
             return Err(PipelineError::UnknownBrdfFile {
@@ -485,16 +491,35 @@ pub fn build_measured_brdf(
             });
         }
     };
-    let f = source.clone();
+    let plan = crate::spectrum::colour::srgb_plan(grid).ok_or_else(|| {
+        crate::wavelet::PlanError::DependentAtoms(crate::spectrum::colour::SRGB_BASIS.into())
+    })?;
+    let clamp = |c: [f64; 3]| c.map(|v| if v.is_finite() { v.max(0.0) } else { 0.0 });
+    let f = rgb.clone();
     let table = super::sources::brdf_from_fn(
-        move |wi, wo| f(wi, wo),
+        move |wi, wo| clamp(f(wi, wo)).to_vec(),
         level_in,
         level_out,
         Quadrature::default(),
     );
-    let mut b = finish_brdf(name, table, t0.elapsed().as_secs_f64(), basis_name, mode)?;
-    b.source = Some(source);
-    Ok(b)
+    let tabulate_secs = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let transformed = transform(&table);
+    let p = plan.clone();
+    let source: BrdfSource = Arc::new(move |wi, wo| {
+        let mut out = vec![0.0; p.samples()];
+        p.samples_of(&clamp(rgb(wi, wo)), &mut out);
+        out
+    });
+    Ok(BuiltBrdf {
+        name,
+        table,
+        transformed,
+        plan,
+        tabulate_secs,
+        transform_secs: t1.elapsed().as_secs_f64(),
+        source: Some(source),
+    })
 }
 
 /// Builds a BRDF from a file path (measured) or an analytic specification.

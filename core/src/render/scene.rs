@@ -347,7 +347,10 @@ impl RenderScene {
                                 )
                                 .map_err(|e| err(field.clone(), e.to_string()))?;
                                 MaterialModel::Function(Arc::new(DenseBrdf {
-                                    table: crate::quantity::dense::DenseTable::from_table(&b.table),
+                                    table: crate::quantity::dense::DenseTable::from_table(
+                                        &b.table,
+                                        Some(&b.plan),
+                                    ),
                                     grid,
                                 }))
                             }

@@ -570,9 +570,50 @@ pub fn srgb_basis_spectra(grid: WavelengthGrid) -> [Spectrum; 3] {
     })
 }
 
+/// The name of the sRGB-to-spectrum basis as a spectral plan ([`srgb_plan`]) and in assets.
+pub const SRGB_BASIS: &str = "srgb";
+
+/// The spectral plan of an RGB measurement on `grid`: coordinates (r, g, b) in the atoms of
+/// [`srgb_basis_spectra`], so a measured RGB BRDF keeps its own 3-dimensional spectral space
+/// and its spectra are `r·b₀ + g·b₁ + b·b₂` exactly as before (see
+/// [`crate::wavelet::Plan::fixed`]). One plan per grid, shared. `None` where the three
+/// spectra are not independent on the grid (fewer than three samples, or a grid outside the
+/// colour-matching functions).
+#[must_use]
+pub fn srgb_plan(grid: WavelengthGrid) -> Option<std::sync::Arc<crate::wavelet::Plan>> {
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    type Key = (u64, u64, usize);
+    static PLANS: OnceLock<Mutex<HashMap<Key, Arc<crate::wavelet::Plan>>>> = OnceLock::new();
+    let key = (grid.start_nm.to_bits(), grid.step_nm.to_bits(), grid.len);
+    let plans = PLANS.get_or_init(Mutex::default);
+    if let Some(p) = plans.lock().expect("plan cache").get(&key) {
+        return Some(p.clone());
+    }
+    let atoms = srgb_basis_spectra(grid).map(|s| s.values);
+    let plan = Arc::new(crate::wavelet::Plan::fixed(SRGB_BASIS, &atoms).ok()?);
+    plans.lock().expect("plan cache").insert(key, plan.clone());
+    Some(plan)
+}
+
 #[cfg(test)]
 mod basis_tests {
     use super::*;
+
+    #[test]
+    fn srgb_plan_reconstructs_the_basis_combination() {
+        let grid = WavelengthGrid::VISIBLE_80;
+        let b = srgb_basis_spectra(grid);
+        let plan = srgb_plan(grid).unwrap();
+        assert_eq!((plan.len(), plan.samples()), (3, grid.len));
+        let rgb = [0.8, 0.15, 0.05];
+        let got = plan.synthesize(&plan.analyze(&rgb));
+        for (i, g) in got.iter().enumerate() {
+            let want: f64 = (0..3).map(|c| rgb[c] * b[c].values[i]).sum();
+            assert!((g - want).abs() < 1e-12, "{i}: {g} vs {want}");
+        }
+        assert!(std::sync::Arc::ptr_eq(&plan, &srgb_plan(grid).unwrap()));
+    }
 
     #[test]
     fn srgb_basis_round_trips_colour() {

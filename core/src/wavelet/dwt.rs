@@ -375,6 +375,22 @@ pub struct Plan {
     atoms: OnceLock<Vec<f64>>,
     /// [`Plan::atoms`] transposed, computed on first use.
     atoms_by_sample: OnceLock<Vec<f64>>,
+    /// A fixed basis in place of the wavelet transform ([`Plan::fixed`]).
+    fixed: Option<FixedBasis>,
+}
+
+/// A fixed spectral basis of `k` atoms on `samples` samples (the sRGB-to-spectrum basis of an
+/// RGB measurement, say), orthonormalised: the atoms `b_i` are `Q R` with `Q`'s rows
+/// orthonormal, so coordinates `x` in the atoms are `R x` in `Q` and the L2 error of dropped
+/// coordinates is exact in coefficient space, as for an orthonormal wavelet.
+#[derive(Debug)]
+struct FixedBasis {
+    name: String,
+    samples: usize,
+    /// `Q`, k rows of `samples` values (row j is the j-th orthonormal atom).
+    q: Vec<f64>,
+    /// `R`, k × k row-major, upper triangular: the atoms' coordinates in `Q`.
+    r: Vec<f64>,
 }
 
 /// Why a plan cannot be made.
@@ -386,6 +402,9 @@ pub enum PlanError {
     /// No basis of that name.
     #[error("unknown wavelet basis '{0}' (see `waverad bases`)")]
     UnknownBasis(String),
+    /// The atoms of a fixed basis are of different lengths or linearly dependent.
+    #[error("the atoms of basis '{0}' are not linearly independent vectors of one length")]
+    DependentAtoms(String),
     /// Too many levels.
     #[error("level {level} is too deep for {n} samples (at most {max})")]
     TooDeep {
@@ -463,7 +482,121 @@ impl Plan {
             atom_norms: OnceLock::new(),
             atoms: OnceLock::new(),
             atoms_by_sample: OnceLock::new(),
+            fixed: None,
         })
+    }
+
+    /// A plan whose coefficients are coordinates in a fixed basis of `atoms` (each of the
+    /// same number of samples) rather than wavelet coefficients: the input is `k` coordinates
+    /// (`k` = the number of atoms), the synthesis the `samples` values `Σ x_i·atom_i`. The
+    /// analysis maps the coordinates to the orthonormalised atoms (Gram–Schmidt), so the
+    /// coefficients of a plan with `k` inputs are `k` orthonormal coordinates and every error
+    /// sum of the orthonormal wavelets holds. An RGB measurement keeps its 3-dimensional
+    /// spectral space this way (DESIGN §3.3).
+    ///
+    /// # Errors
+    /// [`PlanError::Empty`] for no atoms or empty atoms, [`PlanError::DependentAtoms`] when
+    /// they differ in length or are linearly dependent.
+    pub fn fixed(name: &str, atoms: &[Vec<f64>]) -> Result<Plan, PlanError> {
+        let k = atoms.len();
+        let n = atoms.first().map_or(0, Vec::len);
+        if k == 0 || n == 0 {
+            return Err(PlanError::Empty);
+        }
+        if atoms.iter().any(|a| a.len() != n) || k > n {
+            return Err(PlanError::DependentAtoms(name.into()));
+        }
+        // Modified Gram–Schmidt: atom i = Σ_{j ≤ i} r[j][i] q_j.
+        let mut q = vec![0.0; k * n];
+        let mut r = vec![0.0; k * k];
+        let scale = atoms
+            .iter()
+            .map(|a| a.iter().map(|v| v * v).sum::<f64>().sqrt())
+            .fold(0.0, f64::max);
+        for i in 0..k {
+            let mut v = atoms[i].clone();
+            for j in 0..i {
+                let qj = &q[j * n..(j + 1) * n];
+                let d: f64 = qj.iter().zip(&v).map(|(a, b)| a * b).sum();
+                r[j * k + i] = d;
+                for (x, y) in v.iter_mut().zip(qj) {
+                    *x -= d * y;
+                }
+            }
+            let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if norm.is_nan() || norm <= 1e-12 * scale {
+                return Err(PlanError::DependentAtoms(name.into()));
+            }
+            r[i * k + i] = norm;
+            for (dst, x) in q[i * n..(i + 1) * n].iter_mut().zip(&v) {
+                *dst = x / norm;
+            }
+        }
+        let mut plan = Plan::new(
+            basis("haar").expect("haar is shipped"),
+            Mode::Periodization,
+            k,
+            0,
+        )?;
+        plan.fixed = Some(FixedBasis {
+            name: name.into(),
+            samples: n,
+            q,
+            r,
+        });
+        Ok(plan)
+    }
+
+    /// The name of the transform's basis: the wavelet's, or the fixed basis's.
+    #[must_use]
+    pub fn basis_name(&self) -> &str {
+        self.fixed.as_ref().map_or(&self.basis.name, |f| &f.name)
+    }
+
+    /// True for a plan made by [`Plan::fixed`].
+    #[must_use]
+    pub fn is_fixed(&self) -> bool {
+        self.fixed.is_some()
+    }
+
+    /// The plan in words: `db4 symmetric L3`, or `srgb (3 atoms)` for a fixed basis.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        match &self.fixed {
+            Some(f) => format!("{} ({} atoms)", f.name, self.len()),
+            None => format!("{} {} L{}", self.basis.name, self.mode, self.level),
+        }
+    }
+
+    /// The number of samples a synthesis produces: [`Plan::len`] for a wavelet transform,
+    /// the atoms' length for a fixed basis.
+    #[must_use]
+    pub fn samples(&self) -> usize {
+        self.fixed.as_ref().map_or(self.len(), |f| f.samples)
+    }
+
+    /// The samples an input of [`Plan::len`] values stands for, into `out`
+    /// ([`Plan::samples`] values): the input itself for a wavelet transform, `Σ x_i·atom_i`
+    /// for a fixed basis.
+    ///
+    /// # Panics
+    /// If a slice has the wrong length.
+    pub fn samples_of(&self, x: &[f64], out: &mut [f64]) {
+        assert_eq!(x.len(), self.len(), "signal length");
+        assert_eq!(out.len(), self.samples(), "sample count");
+        match &self.fixed {
+            None => out.copy_from_slice(x),
+            Some(f) => {
+                let k = self.len();
+                out.fill(0.0);
+                for j in 0..k {
+                    let c: f64 = (j..k).map(|i| f.r[j * k + i] * x[i]).sum();
+                    for (o, q) in out.iter_mut().zip(&f.q[j * f.samples..(j + 1) * f.samples]) {
+                        *o += c * q;
+                    }
+                }
+            }
+        }
     }
 
     /// The basis.
@@ -522,6 +655,13 @@ impl Plan {
         assert_eq!(x.len(), self.len(), "signal length");
         assert_eq!(coeffs.len(), self.coeff_len(), "coefficient length");
         assert!(scratch.len() >= self.scratch_len(), "scratch length");
+        if let Some(f) = &self.fixed {
+            let k = x.len();
+            for (j, c) in coeffs.iter_mut().enumerate() {
+                *c = (j..k).map(|i| f.r[j * k + i] * x[i]).sum();
+            }
+            return;
+        }
         let bl = self.buffer_len();
         let (cur, rest) = scratch.split_at_mut(bl);
         let (next, step) = rest.split_at_mut(bl);
@@ -546,15 +686,24 @@ impl Plan {
         coeffs[..cur_len].copy_from_slice(&cur[..cur_len]);
     }
 
-    /// Multi-level synthesis of `coeffs` into `out` (exactly [`Plan::len`] samples); allocates
-    /// nothing.
+    /// Multi-level synthesis of `coeffs` into `out` (exactly [`Plan::samples`] samples);
+    /// allocates nothing.
     ///
     /// # Panics
     /// If a slice has the wrong length.
     pub fn synthesize_with_scratch(&self, coeffs: &[f64], out: &mut [f64], scratch: &mut [f64]) {
-        assert_eq!(out.len(), self.len(), "signal length");
+        assert_eq!(out.len(), self.samples(), "signal length");
         assert_eq!(coeffs.len(), self.coeff_len(), "coefficient length");
         assert!(scratch.len() >= self.scratch_len(), "scratch length");
+        if let Some(f) = &self.fixed {
+            out.fill(0.0);
+            for (c, q) in coeffs.iter().zip(f.q.chunks_exact(f.samples)) {
+                for (o, a) in out.iter_mut().zip(q) {
+                    *o += c * a;
+                }
+            }
+            return;
+        }
         if self.level == 0 {
             out.copy_from_slice(coeffs);
             return;
@@ -599,7 +748,7 @@ impl Plan {
     /// Allocating convenience: synthesis.
     #[must_use]
     pub fn synthesize(&self, coeffs: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; self.len()];
+        let mut out = vec![0.0; self.samples()];
         let mut s = vec![0.0; self.scratch_len()];
         self.synthesize_with_scratch(coeffs, &mut out, &mut s);
         out
@@ -614,15 +763,16 @@ impl Plan {
     pub fn atom_norms(&self) -> &[f64] {
         self.atom_norms.get_or_init(|| {
             let m = self.coeff_len();
-            if self.basis.orthogonal
-                && self.mode == Mode::Periodization
-                && self.basis.family != super::basis::Family::DiscreteMeyer
+            if self.fixed.is_some()
+                || (self.basis.orthogonal
+                    && self.mode == Mode::Periodization
+                    && self.basis.family != super::basis::Family::DiscreteMeyer)
             {
                 // Orthonormal transform (PyWavelets' tables are orthonormal to ~1e-15; dmey's
                 // FIR approximation is not, so it is measured like the others).
                 return vec![1.0; m];
             }
-            let n = self.len();
+            let n = self.samples();
             let norm = |a: &[f64]| a.iter().map(|v| v * v).sum::<f64>().sqrt();
             if let Some(atoms) = self.atoms.get() {
                 return (0..m).map(|i| norm(&atoms[i * n..(i + 1) * n])).collect();
@@ -648,7 +798,7 @@ impl Plan {
     /// (what an evaluation at a few wavelengths reads). Computed once per plan.
     pub fn atoms_by_sample(&self) -> &[f64] {
         self.atoms_by_sample.get_or_init(|| {
-            let (m, n) = (self.coeff_len(), self.len());
+            let (m, n) = (self.coeff_len(), self.samples());
             let atoms = self.atoms();
             let mut t = vec![0.0; m * n];
             for i in 0..m {
@@ -665,7 +815,7 @@ impl Plan {
     pub fn atoms(&self) -> &[f64] {
         self.atoms.get_or_init(|| {
             let m = self.coeff_len();
-            let n = self.len();
+            let n = self.samples();
             let mut unit = vec![0.0; m];
             let mut out = vec![0.0; n];
             let mut scratch = vec![0.0; self.scratch_len()];
@@ -733,6 +883,48 @@ mod tests {
     use super::*;
     use crate::wavelet::basis::all_bases;
     use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn a_fixed_basis_synthesises_the_atoms_combination_from_orthonormal_coefficients() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let atoms: Vec<Vec<f64>> = (0..3)
+            .map(|_| (0..17).map(|_| rng.random_range(-1.0..2.0)).collect())
+            .collect();
+        let plan = Plan::fixed("test", &atoms).unwrap();
+        assert_eq!((plan.len(), plan.coeff_len(), plan.samples()), (3, 3, 17));
+        assert_eq!(plan.basis_name(), "test");
+        let x = [0.3, -1.2, 2.5];
+        // Naive reference: Σ x_i · atom_i.
+        let want: Vec<f64> = (0..17)
+            .map(|s| (0..3).map(|i| x[i] * atoms[i][s]).sum())
+            .collect();
+        let c = plan.analyze(&x);
+        let got = plan.synthesize(&c);
+        let mut direct = vec![0.0; 17];
+        plan.samples_of(&x, &mut direct);
+        for s in 0..17 {
+            assert!((got[s] - want[s]).abs() < 1e-12);
+            assert!((direct[s] - want[s]).abs() < 1e-12);
+        }
+        // The coefficients are orthonormal coordinates: their energy is the samples'.
+        let e_c: f64 = c.iter().map(|v| v * v).sum();
+        let e_s: f64 = want.iter().map(|v| v * v).sum();
+        assert!((e_c - e_s).abs() < 1e-10 * e_s);
+        assert!(crate::wavelet::index::plan_is_orthonormal(&plan));
+        assert!(plan.atom_norms().iter().all(|&n| (n - 1.0).abs() < 1e-12));
+    }
+
+    #[test]
+    fn a_fixed_basis_refuses_dependent_or_ragged_atoms() {
+        let a = vec![1.0, 2.0, 3.0];
+        let b: Vec<f64> = a.iter().map(|v| 2.0 * v).collect();
+        assert_eq!(
+            Plan::fixed("dep", &[a.clone(), b]).unwrap_err(),
+            PlanError::DependentAtoms("dep".into())
+        );
+        assert!(Plan::fixed("ragged", &[a, vec![1.0]]).is_err());
+        assert_eq!(Plan::fixed("none", &[]).unwrap_err(), PlanError::Empty);
+    }
 
     /// Naive reference: the analysis matrix applied column by column, built from the
     /// definition of each mode's extension (an independent re-derivation of `dwt_step`).

@@ -287,8 +287,8 @@ pub struct ThresholdIndex {
 /// costs exactly its square in squared error).
 #[must_use]
 pub fn plan_is_orthonormal(plan: &Plan) -> bool {
-    let (m, n) = (plan.coeff_len(), plan.len());
-    if m != n {
+    let (m, n) = (plan.coeff_len(), plan.samples());
+    if m > n {
         return false;
     }
     let atoms = plan.atoms();

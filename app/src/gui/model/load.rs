@@ -11,7 +11,7 @@ use waverad::io::Limits;
 use waverad::quantity::asset::{self, Asset};
 use waverad::quantity::directional::{
     Compressed, Samples, Settings, Tabulated, Transformed, error_from_index, finish_exact,
-    index_for, ratio_from_index, rethreshold,
+    index_for, leaf_samples, ratio_from_index, rethreshold,
 };
 use waverad::quantity::input::Input;
 use waverad::quantity::pipeline::{CompressionTarget, build_brdf, build_phase};
@@ -34,6 +34,14 @@ pub struct Table<S: Compressible> {
     /// The threshold indices, built on first use: non-adaptive (also the global mode's) and
     /// adaptive. Every later threshold change re-thresholds from them.
     pub indices: [std::sync::OnceLock<ThresholdIndex>; 2],
+}
+
+impl<S: Compressible + Samples> Table<S> {
+    /// The samples of leaf (tuple) `i`: its values, or an RGB table's coordinates expanded to
+    /// its spectrum ([`leaf_samples`]).
+    pub fn leaf(&self, i: usize) -> std::borrow::Cow<'_, [f64]> {
+        leaf_samples(self.table.leaves[i].samples(), self.plan.as_deref())
+    }
 }
 
 impl<S: Compressible + Samples + Indexable> Table<S> {

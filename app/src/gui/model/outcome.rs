@@ -222,12 +222,7 @@ pub fn compute(
                     bytes: <Vec<f64> as Compressible>::stored_bytes(&s.sparse),
                     e_l1_percent: st.e_l1_percent,
                     e_l2_percent: st.e_l2_percent,
-                    basis: Some(format!(
-                        "{} {} L{}",
-                        s.plan.basis().name,
-                        s.plan.mode(),
-                        s.plan.level()
-                    )),
+                    basis: Some(s.plan.describe()),
                     ..LiveStats::default()
                 },
                 params: params.clone(),
@@ -420,9 +415,8 @@ where
                 }
                 None => 0,
             };
-            let flat: Vec<f64> = t.table.leaves[offset..offset + n_inner]
-                .iter()
-                .flat_map(|v| v.samples().to_vec())
+            let flat: Vec<f64> = (offset..offset + n_inner)
+                .flat_map(|i| t.leaf(i).into_owned())
                 .collect();
             let err = error_map(&t.table, c, outer);
             (
@@ -459,7 +453,7 @@ where
     c.eval_with_scratch(&dirs, &mut at, &mut sc);
     let leaf = inner_mesh.locate(picked).map(|id| id.index as usize);
     let orig_at: Option<Vec<f64>> = match (table, orig_leaf, leaf) {
-        (Some(t), Some(off), Some(l)) => Some(t.table.leaves[off + l].samples().to_vec()),
+        (Some(t), Some(off), Some(l)) => Some(t.leaf(off + l).into_owned()),
         _ => None,
     };
     let (spectrum_original, spectrum_compressed, coefficients, xyz) = match (&c.plan, grid) {
@@ -531,10 +525,7 @@ where
             xyz_error_percent: xyz,
             analysis_secs: c.stats.analysis_secs,
             reconstruction_us,
-            basis: c
-                .plan
-                .as_ref()
-                .map(|p| format!("{} {} L{}", p.basis().name, p.mode(), p.level())),
+            basis: c.plan.as_ref().map(|p| p.describe()),
         },
         packed: Packed::from(c.clone()),
         params: used,

@@ -84,9 +84,9 @@ pub(super) fn polar_curves<S: Compressible + Samples>(
             let y = range
                 .iter()
                 .map(|a| {
-                    inner.locate(dir(a.to_radians())).map_or(0.0, |id| {
-                        scalar(t.table.leaves[offset + id.index as usize].samples())
-                    })
+                    inner
+                        .locate(dir(a.to_radians()))
+                        .map_or(0.0, |id| scalar(&t.leaf(offset + id.index as usize)))
                 })
                 .collect();
             out.push(Curve {
