@@ -5,7 +5,8 @@
 # random direction pairs), and the rendered ΔE2000 of a sphere with the asset against the same
 # sphere with the uncompressed table (the `table` scene material), same seed, same (cosine)
 # sampling, so the ΔE is the compression's and not noise of two samplers.
-# Usage: tools/rgl_assets.sh [ERROR_PERCENT] [SPP]. Needs a release build (cargo build --release).
+# Usage: tools/rgl_assets.sh [ERROR_PERCENT] [SPP] [NAME_GLOB]. Needs a release build
+# (cargo build --workspace --release).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 data="$root/../shared/data/brdf/rgl"
@@ -13,6 +14,7 @@ data="$root/../shared/data/brdf/rgl"
 W="$root/target/release/waverad"
 err="${1:-2}"
 spp="${2:-64}"
+pattern="${3:-*}"
 dir="$(mktemp -d)"
 trap 'rm -rf "$dir"' EXIT
 scene() { # material json, output
@@ -26,9 +28,9 @@ scene() { # material json, output
 "render":{"width":128,"height":96,"spp":$spp,"grid":"380:775:5","max_depth":6}}
 JSON
 }
-echo "| file | source bytes | asset bytes | asset / source | ratio | e(L1) table | e(L2) table | e(L2) asset | e(L1) src: table / asset | e(L2) src: table / asset | ΔE2000 mean (p99) |"
+echo "| file | source bytes | asset bytes | asset / source | ratio (80-λ equiv.) | e(L1) table | e(L2) table | e(L2) asset | e(L1) src: table / asset | e(L2) src: table / asset | ΔE2000 mean (p99) |"
 echo "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
-for f in "$data"/*.bsdf; do
+for f in "$data"/$pattern.bsdf; do
     n="$(basename "$f" .bsdf)"
     "$W" compress "$f" --kind brdf --level 4 --error "$err" --timing-evals 0 --source-samples 100000 \
         -o "$dir/$n.wvr" --json > "$dir/$n.json"
@@ -46,7 +48,7 @@ src = r.get("against_source") or {}
 t, c = src.get("table", {}), src.get("compressed", {})
 a = r.get("asset_errors") or {}
 print(f"| {sys.argv[3]} | {r['source_bytes']} | {r['bytes_written']} | {r['bytes_written'] / r['source_bytes']:.3f} "
-      f"| {r['ratio']:.0f}:1 | {r['e_l1_percent']:.2f} % | {r['e_l2_percent']:.2f} % | {a.get('e_l2_percent', float('nan')):.2f} % "
+      f"| {r['ratio']:.0f}:1 ({r.get('ratio_samples') or r['ratio']:.0f}:1) | {r['e_l1_percent']:.2f} % | {r['e_l2_percent']:.2f} % | {a.get('e_l2_percent', float('nan')):.2f} % "
       f"| {t.get('e_l1_percent', float('nan')):.1f} / {c.get('e_l1_percent', float('nan')):.1f} % "
       f"| {t.get('e_l2_percent', float('nan')):.1f} / {c.get('e_l2_percent', float('nan')):.1f} % "
       f"| {de.get('mean_2000', float('nan')):.3f} ({de.get('p99_2000', float('nan')):.2f}) |")

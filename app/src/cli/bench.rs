@@ -204,6 +204,10 @@ mod all {
         /// Evaluations per timing (DESIGN §3.5: at least 10⁶).
         #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_COUNT), long, default_value_t = 1_000_000)]
         timing_evals: usize,
+        /// Highest spherical-harmonics order fitted for `brdf_eval_vs_sh` (the comparison
+        /// uses the lowest order whose e(L2) reaches the wavelet form's).
+        #[arg(value_parser = crate::cli::args::usize_in(1, 24), long, default_value_t = 16)]
+        sh_order: usize,
         /// Spectra in the DWT batch.
         #[arg(value_parser = crate::cli::args::usize_in(1, 10_000_000), long, default_value_t = 100_000)]
         dwt_count: usize,
@@ -567,6 +571,63 @@ mod all {
         Ok(())
     }
 
+    /// The compressed BRDF's evaluation against a double spherical-harmonics expansion of
+    /// the same table at equal e(L2) (`brdf_eval_vs_sh`): the lowest order whose Parseval
+    /// e(L2) is within the wavelet form's, or the highest fitted when none is (then SH is
+    /// still less accurate and the ratio flatters it).
+    fn sh_line(
+        a: &AllArgs,
+        b: &waverad::quantity::pipeline::BuiltBrdf,
+        c: &waverad::quantity::directional::Compressed<Vec<f64>>,
+    ) -> Line {
+        use waverad::quantity::harmonics::{ShBrdf, time_against_sh};
+        eprintln!("fitting spherical harmonics up to order {} …", a.sh_order);
+        let t0 = Instant::now();
+        let sh = ShBrdf::fit(&b.table, Some(&b.plan), a.sh_order);
+        let fit_secs = t0.elapsed().as_secs_f64();
+        let want = c.stats.e_l2_percent;
+        let found = (0..=a.sh_order).find(|&l| sh.e_l2_percent(l) <= want);
+        let order = found.unwrap_or(a.sh_order);
+        let cut = sh.truncated(order);
+        let evals_sh = (a.timing_evals / 1000).clamp(200, 20_000);
+        let t = time_against_sh(c, &cut, a.timing_evals, evals_sh, 3);
+        let mut l = Line::measured(
+            format!(
+                "BRDF spectrum (80 λ) vs spherical harmonics at equal e(L2), {:.0}:1",
+                c.stats.ratio
+            ),
+            t.ratio,
+            "×",
+            format!(
+                "double SH order {order} ({} coefficients), same run",
+                cut.coefficients()
+            ),
+            None,
+            None,
+            Better::Lower,
+        )
+        .keyed("brdf_eval_vs_sh");
+        let curve: Vec<String> = (1..=a.sh_order)
+            .filter(|l| l % 4 == 0 || *l == a.sh_order)
+            .map(|l| format!("L{l} {:.1} %", sh.e_l2_percent(l)))
+            .collect();
+        l.note = format!(
+            "compressed {:.3} µs (e(L2) {want:.2} %), SH {:.1} µs (e(L2) {:.2} %, Parseval){}; \
+             SH e(L2) by order: {}; fit to order {} in {fit_secs:.1} s",
+            t.compressed_us,
+            t.dense_us,
+            cut.e_l2_percent(order),
+            if found.is_none() {
+                ": SH does not reach the wavelet error by this order, so the ratio flatters SH"
+            } else {
+                ""
+            },
+            curve.join(", "),
+            a.sh_order
+        );
+        l
+    }
+
     fn quantity_lines(a: &AllArgs, out: &mut Vec<Line>) -> anyhow::Result<()> {
         let grid = WavelengthGrid::VISIBLE_80;
         let rate = 100.0 * (1.0 - 1.0 / a.ratio);
@@ -627,6 +688,7 @@ mod all {
             "dense lookup",
         ));
         drop(dense);
+        out.push(sh_line(a, &b, &c));
         // Re-thresholding from a kept index: median over thresholds from 8:1 to 64:1.
         let settings = default_settings(3);
         let t_index = Instant::now();

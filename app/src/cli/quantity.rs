@@ -86,8 +86,8 @@ pub struct CompressArgs {
     /// Spectral boundary mode (with a named basis).
     #[arg(long, value_parser = crate::cli::parse_mode, default_value = "periodization")]
     mode: Mode,
-    /// Evaluations timed for eval_us.
-    #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_COUNT), long, default_value_t = 1_000_000)]
+    /// Evaluations timed for eval_us (0: no timing, eval_us is reported as NaN).
+    #[arg(value_parser = crate::cli::args::usize_in(0, crate::cli::args::MAX_COUNT), long, default_value_t = 1_000_000)]
     timing_evals: usize,
     /// Random direction pairs for the errors against the source itself (BRDFs; 0: none).
     #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_SOURCE_SAMPLES), long, default_value_t = 100_000)]

@@ -6,6 +6,7 @@ pub mod codec;
 pub mod dense;
 pub mod directional;
 pub mod edf;
+pub mod harmonics;
 pub mod input;
 pub mod pipeline;
 pub mod sources;
