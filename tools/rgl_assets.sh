@@ -28,8 +28,8 @@ scene() { # material json, output
 "render":{"width":128,"height":96,"spp":$spp,"grid":"380:775:5","max_depth":6}}
 JSON
 }
-echo "| file | source bytes | asset bytes | asset / source | ratio (80-λ equiv.) | e(L1) table | e(L2) table | e(L2) asset | e(L1) src: table / asset | e(L2) src: table / asset | ΔE2000 mean (p99) |"
-echo "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+echo "| file | source bytes | asset bytes | asset / source | ratio (80-λ equiv.) | e(L1) table | e(L2) table | e(L2) asset | e(L1) src: table / asset | e(L2) src: table / asset | ΔE2000 mean (p99) | paths/s asset / table |"
+echo "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
 for f in "$data"/$pattern.bsdf; do
     n="$(basename "$f" .bsdf)"
     "$W" compress "$f" --kind brdf --level 4 --error "$err" --timing-evals 0 --source-samples 100000 \
@@ -37,12 +37,13 @@ for f in "$data"/$pattern.bsdf; do
     cp "$f" "$dir/$n.bsdf"
     scene "{\"type\":\"asset\",\"path\":\"$n.wvr\"}" "$dir/a.json"
     scene "{\"type\":\"table\",\"path\":\"$n.bsdf\",\"level\":4}" "$dir/t.json"
-    "$W" render "$dir/t.json" --seed 1 --sampling cosine --exr "$dir/t.exr" --quiet
+    "$W" render "$dir/t.json" --seed 1 --sampling cosine --exr "$dir/t.exr" --quiet \
+        --stats-json "$dir/t_stats.json"
     "$W" render "$dir/a.json" --seed 1 --sampling cosine --exr "$dir/a.exr" --quiet \
         --reference "$dir/t.exr" --stats-json "$dir/a_stats.json"
-    python3 - "$dir/$n.json" "$dir/a_stats.json" "$n" <<'PY'
+    python3 - "$dir/$n.json" "$dir/a_stats.json" "$n" "$dir/t_stats.json" <<'PY'
 import json, sys
-r = json.load(open(sys.argv[1])); s = json.load(open(sys.argv[2]))
+r = json.load(open(sys.argv[1])); s = json.load(open(sys.argv[2])); ts = json.load(open(sys.argv[4]))
 de = s.get("reference") or {}
 src = r.get("against_source") or {}
 t, c = src.get("table", {}), src.get("compressed", {})
@@ -51,6 +52,7 @@ print(f"| {sys.argv[3]} | {r['source_bytes']} | {r['bytes_written']} | {r['bytes
       f"| {r['ratio']:.0f}:1 ({r.get('ratio_samples') or r['ratio']:.0f}:1) | {r['e_l1_percent']:.2f} % | {r['e_l2_percent']:.2f} % | {a.get('e_l2_percent', float('nan')):.2f} % "
       f"| {t.get('e_l1_percent', float('nan')):.1f} / {c.get('e_l1_percent', float('nan')):.1f} % "
       f"| {t.get('e_l2_percent', float('nan')):.1f} / {c.get('e_l2_percent', float('nan')):.1f} % "
-      f"| {de.get('mean_2000', float('nan')):.3f} ({de.get('p99_2000', float('nan')):.2f}) |")
+      f"| {de.get('mean_2000', float('nan')):.3f} ({de.get('p99_2000', float('nan')):.2f}) "
+      f"| {s['paths_per_second'] / ts['paths_per_second']:.2f} |")
 PY
 done

@@ -83,11 +83,17 @@ pub struct BsdfSample {
     pub delta: bool,
 }
 
+/// Grid samples of a hero-wavelength evaluation of a compressed BRDF (two per wavelength);
+/// more wavelengths synthesise the whole spectrum.
+const HERO_SAMPLES: usize = 8;
+
 /// Per-thread scratch for material evaluation.
 #[derive(Clone, Debug, Default)]
 pub struct MaterialScratch {
     full: Vec<f64>,
     eval: Option<EvalScratch>,
+    /// Grid samples a hero-wavelength evaluation needs (two neighbours per wavelength).
+    samples: Vec<usize>,
 }
 
 /// A lazily built sampling tree and spectral albedo per outer leaf.
@@ -279,10 +285,31 @@ impl MaterialModel {
                 lookup_any(&s.full, g, w, out);
             }
             MaterialModel::Compressed { brdf, grid, .. } => {
-                s.full.resize(grid.len, 0.0);
                 let scratch = s.eval.get_or_insert_with(|| brdf.scratch());
-                brdf.eval_with_scratch(&[wo, wi], &mut s.full, scratch);
-                lookup_any(&s.full, *grid, w, out);
+                let n = grid.len;
+                if m > HERO_SAMPLES / 2 || n < 2 {
+                    s.full.resize(n, 0.0);
+                    brdf.eval_with_scratch(&[wo, wi], &mut s.full, scratch);
+                    lookup_any(&s.full, *grid, w, out);
+                    return;
+                }
+                // Only the two grid samples each sampled wavelength interpolates, without the
+                // full synthesis (`Compressed::eval_at_with_scratch`): the values `lookup_any`
+                // reads from the whole clamped spectrum.
+                let mut frac = [0.0; HERO_SAMPLES / 2];
+                s.samples.clear();
+                for (j, t) in frac.iter_mut().enumerate().take(m) {
+                    let x =
+                        ((w.lambda[j] - grid.start_nm) / grid.step_nm).clamp(0.0, (n - 1) as f64);
+                    let i = (x.floor() as usize).min(n - 2);
+                    *t = x - i as f64;
+                    s.samples.extend([i, i + 1]);
+                }
+                s.full.resize(s.samples.len(), 0.0);
+                brdf.eval_at_with_scratch(&[wo, wi], &s.samples, &mut s.full, scratch);
+                for j in 0..m {
+                    out[j] = s.full[2 * j] * (1.0 - frac[j]) + s.full[2 * j + 1] * frac[j];
+                }
             }
             MaterialModel::Dielectric { .. } => out[..m].fill(0.0),
             MaterialModel::Function(f) => {

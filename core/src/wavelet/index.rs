@@ -283,6 +283,59 @@ pub struct ThresholdIndex {
     exact: bool,
 }
 
+/// Puts the kept entries of a group (sorted by magnitude in the index) in increasing
+/// coefficient order for the tree: a bit set over the space's coefficients when it is small
+/// (one pass and a scan of `len / 64` words instead of a sort), a sort otherwise.
+struct IndexOrder {
+    bits: Vec<u64>,
+    slot: Vec<u32>,
+    out: Vec<(u32, u32)>,
+}
+
+impl IndexOrder {
+    /// Spaces up to this many coefficients are ordered by bit set.
+    const BITSET_MAX: usize = 1 << 14;
+
+    fn new(len: usize) -> IndexOrder {
+        let small = len <= Self::BITSET_MAX;
+        IndexOrder {
+            bits: vec![0; if small { len.div_ceil(64) } else { 0 }],
+            slot: vec![0; if small { len } else { 0 }],
+            out: Vec::new(),
+        }
+    }
+
+    /// The (index, entry) pairs in increasing index (indices distinct).
+    fn sort(&mut self, items: impl Iterator<Item = (u32, u32)>) -> &[(u32, u32)] {
+        self.out.clear();
+        if self.bits.is_empty() {
+            self.out.extend(items);
+            self.out.sort_unstable_by_key(|p| p.0);
+            return &self.out;
+        }
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for (i, e) in items {
+            let w = i as usize / 64;
+            self.bits[w] |= 1 << (i % 64);
+            self.slot[i as usize] = e;
+            lo = lo.min(w);
+            hi = hi.max(w);
+        }
+        if lo == usize::MAX {
+            return &self.out;
+        }
+        for w in lo..=hi {
+            let mut bits = std::mem::take(&mut self.bits[w]);
+            while bits != 0 {
+                let i = w * 64 + bits.trailing_zeros() as usize;
+                self.out.push((i as u32, self.slot[i]));
+                bits &= bits - 1;
+            }
+        }
+        &self.out
+    }
+}
+
 /// True when the plan's synthesis atoms are orthonormal to 1e-9 (then dropping a coefficient
 /// costs exactly its square in squared error).
 #[must_use]
@@ -598,6 +651,16 @@ impl ThresholdIndex {
         (a..a + k).any(|c| self.node_nonempty(lvl + 1, c, eps))
     }
 
+    /// Emission scratch: one [`IndexOrder`] per space (the innermost's over the spectral
+    /// coefficients, or the last directional space when monochrome).
+    fn emit_scratch(&self) -> Vec<IndexOrder> {
+        let mut lens = self.space_lens.clone();
+        if self.spectral {
+            lens.push(self.weights.len());
+        }
+        lens.into_iter().map(IndexOrder::new).collect()
+    }
+
     /// Emits group `a..b` of level `lvl` as a set of directional space `lvl` (or, at the leaf
     /// level of a spectral quantity, as one leaf) into `flat`, depth first, and counts what it
     /// keeps. `buf` is reused scratch for the kept leaves.
@@ -608,22 +671,25 @@ impl ThresholdIndex {
         inv: f64,
         eps: &[f64],
         flat: &mut FlatTree,
-        buf: &mut Vec<(u32, f32)>,
+        order: &mut [IndexOrder],
     ) -> Tally {
         if lvl == self.nodes.len() {
             let k = self.leaf_prefix(a, b, inv, eps[lvl]);
             let kept_energy = (a..a + k).map(|e| self.leaf_energy(e)).sum();
-            buf.clear();
-            buf.extend((a..a + k).map(|e| (self.leaf.index_of(e), self.leaf.value[e])));
-            buf.sort_unstable_by_key(|p| p.0);
+            // The group's entries are sorted by magnitude; the tree takes them by index.
+            let sorted = order[lvl].sort((a..a + k).map(|e| (self.leaf.index_of(e), e as u32)));
             let bytes = if self.spectral {
-                flat.push_leaf(buf.iter().map(|&(i, v)| (i as u16, f64::from(v))));
+                flat.push_leaf(
+                    sorted
+                        .iter()
+                        .map(|&(i, e)| (i as u16, f64::from(self.leaf.value[e as usize]))),
+                );
                 k * SPECTRAL_COEFF_BYTES
             } else {
                 let set = flat.open_set(lvl);
-                for &(i, v) in buf.iter() {
+                for &(i, e) in sorted {
                     flat.mark(lvl, set, i);
-                    flat.push_leaf([(0, f64::from(v))]);
+                    flat.push_leaf([(0, f64::from(self.leaf.value[e as usize]))]);
                 }
                 flat.close_set(lvl, set);
                 k * SCALAR_LEAF_BYTES
@@ -636,16 +702,20 @@ impl ThresholdIndex {
         }
         let n = &self.nodes[lvl];
         let k = self.node_prefix(lvl, a, b, eps[lvl]);
-        let mut kept: Vec<usize> = (a..a + k)
-            .filter(|&e| self.node_nonempty(lvl, e, eps))
-            .collect();
-        kept.sort_unstable_by_key(|&e| n.index[e]);
+        let kept: Vec<(u32, u32)> = order[lvl]
+            .sort(
+                (a..a + k)
+                    .filter(|&e| self.node_nonempty(lvl, e, eps))
+                    .map(|e| (n.index[e], e as u32)),
+            )
+            .to_vec();
         let set = flat.open_set(lvl);
         let mut t = Tally::default();
-        for e in kept {
-            flat.mark(lvl, set, n.index[e]);
+        for (i, e) in kept {
+            let e = e as usize;
+            flat.mark(lvl, set, i);
             let range = (n.child[e] as usize, n.child[e + 1] as usize);
-            t = t + self.emit(lvl + 1, range, n.child_inv[e], eps, flat, buf);
+            t = t + self.emit(lvl + 1, range, n.child_inv[e], eps, flat, order);
             t.bytes += DIRECTIONAL_COEFF_BYTES;
         }
         flat.close_set(lvl, set);
@@ -665,9 +735,9 @@ impl ThresholdIndex {
         let mut flat = FlatTree::with_spaces(&self.space_lens);
         let t = match self.nodes.first() {
             None => {
-                let mut buf = Vec::with_capacity(256);
+                let mut order = self.emit_scratch();
                 let len = self.leaf.value.len();
-                self.emit(0, (0, len), self.root_inv, eps, &mut flat, &mut buf)
+                self.emit(0, (0, len), self.root_inv, eps, &mut flat, &mut order)
             }
             Some(n) => {
                 // The outermost set here; each kept outer coefficient's subtree in parallel,
@@ -684,11 +754,11 @@ impl ThresholdIndex {
                 let parts: Vec<(FlatTree, Tally)> = kept
                     .par_iter()
                     .map_init(
-                        || Vec::with_capacity(256),
-                        |buf, &e| {
+                        || self.emit_scratch(),
+                        |order, &e| {
                             let mut f = FlatTree::with_spaces(&self.space_lens);
                             let range = (n.child[e] as usize, n.child[e + 1] as usize);
-                            let t = self.emit(1, range, n.child_inv[e], eps, &mut f, buf);
+                            let t = self.emit(1, range, n.child_inv[e], eps, &mut f, order);
                             (f, t)
                         },
                     )
