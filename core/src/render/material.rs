@@ -547,6 +547,59 @@ mod tests {
     use crate::render::spectral::SpectralMode;
 
     #[test]
+    fn a_compressed_brdf_at_sampled_wavelengths_reads_what_the_full_spectrum_gives() {
+        use crate::quantity::pipeline::{
+            CompressionTarget, build_analytic_brdf, compress_to, default_settings,
+        };
+        use crate::render::spectral::SpectralSampler;
+        let grid = WavelengthGrid::parse("400:700:10").unwrap();
+        let b = build_analytic_brdf(
+            "ggx:gold:alpha=0.3",
+            grid,
+            2,
+            2,
+            "db2",
+            crate::wavelet::Mode::Periodization,
+        )
+        .unwrap();
+        let c = Arc::new(compress_to(
+            &b.table,
+            &b.transformed,
+            &default_settings(3),
+            Some(b.plan.clone()),
+            CompressionTarget::Ratio(8.0),
+        ));
+        let m = MaterialModel::compressed(c.clone(), grid);
+        let sampler = SpectralSampler::new(WavelengthGrid::VISIBLE_80, SpectralMode::Hero);
+        let mut w = sampler.empty();
+        let (mut s, mut es) = (MaterialScratch::default(), c.scratch());
+        let mut full = vec![0.0; grid.len];
+        let (mut got, mut want) = (vec![0.0; 8], vec![0.0; 8]);
+        let mut checked = 0;
+        for k in 0..200 {
+            let u = (k as f64 + 0.5) / 200.0;
+            sampler.sample(u, &mut w);
+            let a = (k as f64 * 0.37).sin() * 0.8;
+            let wo = DVec3::new(a, 0.2, 1.0).normalize();
+            let wi = DVec3::new(-0.3, a * 0.5, 0.9).normalize();
+            m.eval(wo, wi, &w, &mut got, &mut s);
+            // Reference: the whole clamped spectrum, then the linear interpolation.
+            c.eval_with_scratch(&[wo, wi], &mut full, &mut es);
+            lookup_any(&full, grid, &w, &mut want);
+            for j in 0..w.lambda.len() {
+                assert!(
+                    (got[j] - want[j]).abs() <= 1e-9 * want[j].abs().max(1e-9),
+                    "{j}: {} vs {}",
+                    got[j],
+                    want[j]
+                );
+                checked += usize::from(want[j] > 0.0);
+            }
+        }
+        assert!(checked > 100, "{checked} non-zero values");
+    }
+
+    #[test]
     fn frame_is_orthonormal() {
         for n in [
             DVec3::Z,
