@@ -3,7 +3,9 @@
 //! §3.5). Spherical harmonics are the classic global basis for directional functions (Westin
 //! et al. 1992 for BRDFs; Sloan et al. 2002 for precomputed transfer). A BRDF in SH,
 //!
-//!     f(ωi, ωo, λ) ≈ Σ_{k,k'} c_{k k'}(λ) Y_k(ωi) Y_k'(ωo),
+//! ```text
+//! f(ωi, ωo, λ) ≈ Σ_{k,k'} c_{k k'}(λ) Y_k(ωi) Y_k'(ωo),
+//! ```
 //!
 //! costs `K² · n_λ` multiply-adds per spectrum (K = (L+1)² harmonics of order ≤ L) however
 //! sparse the function is, where the wavelet form pays only for the coefficients on two
