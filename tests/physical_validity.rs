@@ -5,13 +5,17 @@
 
 use std::path::PathBuf;
 
-use waverad::quantity::directional::{QuantityKind, Tabulated, max_albedo, reconstruct_all};
+use waverad::quantity::directional::{
+    QuantityKind, Tabulated, leaf_samples, max_albedo, reconstruct_all,
+};
 use waverad::quantity::edf::{build_from_ies, luminous_flux_lm};
 use waverad::quantity::pipeline::{
-    CompressionTarget, build_analytic_brdf, build_phase, compress_to, default_settings,
+    CompressionTarget, build_brdf, build_phase, compress_to, default_settings,
 };
 use waverad::spectrum::WavelengthGrid;
 use waverad::wavelet::Mode;
+
+mod common;
 
 const RATIO: f64 = 20.0;
 
@@ -116,8 +120,16 @@ fn compressed_phase_function_integrates_to_one() {
 #[test]
 fn compressed_brdf_stays_reciprocal_and_within_the_albedo() {
     let grid = WavelengthGrid::parse("380:775:5").unwrap();
-    for spec in ["ggx:gold:alpha=0.2", "plastic:color=cc:red:ks=0.3:n=60"] {
-        let b = build_analytic_brdf(spec, grid, 3, 3, "auto", Mode::Periodization).unwrap();
+    let mut specs = vec![
+        "ggx:gold:alpha=0.2".to_string(),
+        "plastic:color=cc:red:ks=0.3:n=60".to_string(),
+    ];
+    // A measured RGB material, in its own 3-dimensional spectral space (DESIGN §3.3).
+    if let Some(p) = common::shared("brdf/rgl/satin_rosaline_rgb.bsdf") {
+        specs.push(p.to_str().expect("a UTF-8 path").to_string());
+    }
+    for spec in &specs {
+        let b = build_brdf(spec, grid, 3, 3, "auto", Mode::Periodization).unwrap();
         let c = compress_to(
             &b.table,
             &b.transformed,
@@ -125,10 +137,11 @@ fn compressed_brdf_stays_reciprocal_and_within_the_albedo() {
             Some(b.plan.clone()),
             CompressionTarget::Ratio(RATIO),
         );
-        let m = grid.len;
+        let m = c.value_len();
         let n = c.meshes[0].len();
         let recon: Vec<f64> = reconstruct_all(&c).iter().map(|v| v * c.scale).collect();
-        let table: Vec<f64> = b.table.leaves.iter().flatten().copied().collect();
+        let spectrum = |i: usize| leaf_samples(&b.table.leaves[i], Some(&b.plan)).into_owned();
+        let table: Vec<f64> = (0..b.table.leaves.len()).flat_map(spectrum).collect();
         let areas = c.meshes[0].leaf_areas();
         // Relative, solid-angle weighted asymmetry ‖f(i, o) − f(o, i)‖ / ‖f‖.
         let asym = |v: &[f64]| -> f64 {
@@ -147,8 +160,11 @@ fn compressed_brdf_stays_reciprocal_and_within_the_albedo() {
             100.0 * (num / den).sqrt()
         };
         let (r_c, r_t) = (asym(&recon), asym(&table));
-        let a_in = max_albedo(&b.table, |i| b.table.leaves[i].clone());
+        let a_in = max_albedo(&b.table, spectrum);
         let a_out = max_albedo(&b.table, |i| recon[i * m..(i + 1) * m].to_vec());
+        let spec = std::path::Path::new(spec)
+            .file_name()
+            .map_or(spec.clone(), |n| n.to_string_lossy().into_owned());
         println!(
             "{spec} L3x3 at {:.1}:1: reciprocity error {r_c:.3} % (table {r_t:.3} %, e(L2) {:.3} %); \
              largest albedo {a_out:.5} vs source table {a_in:.5}",
