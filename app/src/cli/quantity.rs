@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use glam::DVec3;
 use waverad::quantity::asset::{self, Asset};
-use waverad::quantity::directional::{Compressed, Settings, errors_against_table, index_for};
+use waverad::quantity::directional::{
+    Compressed, Settings, errors_against_table, index_from_table,
+};
 use waverad::quantity::pipeline::{
     BuiltBrdf, BuiltPhase, CompressionTarget, build_phase, compress_to, compress_with_index,
     errors_against_source, time_eval_us,
@@ -356,29 +358,24 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
     }
     let (report, bytes) = match a.kind {
         KindWord::Brdf => {
-            let b = build_brdf(&a.input, a.grid, level_in, a.level, &a.basis, a.mode)?;
+            let b = waverad::quantity::pipeline::tabulate_brdf(
+                &a.input, a.grid, level_in, a.level, &a.basis, a.mode,
+            )?;
             let s = Settings {
                 eps: eps_vec(&a, 3),
                 adaptive,
                 mode,
             };
-            // The index replaces the transformed table, which is dropped before the search
-            // (the peak memory is the table, the transform and the index, not more).
+            // The index is built from the table one outer coefficient at a time: the whole
+            // transform never exists beside the table (the peak memory is the table and the
+            // index). Its time, transform included, counts in analysis_secs.
             let t_index = std::time::Instant::now();
-            let index = index_for(&b.transformed, &s, Some(b.plan.clone()));
+            let index = index_from_table(&b.table, &s, Some(b.plan.clone()));
             let index_secs = t_index.elapsed().as_secs_f64();
-            drop(b.transformed);
             let mut c = compress_with_index(&b.table, &index, &s, Some(b.plan.clone()), tgt);
             drop(index);
             c.stats.analysis_secs += index_secs;
-            let mut r = report_of(
-                &a.input,
-                "brdf",
-                &c,
-                b.tabulate_secs,
-                b.transform_secs,
-                a.timing_evals,
-            );
+            let mut r = report_of(&a.input, "brdf", &c, b.tabulate_secs, 0.0, a.timing_evals);
             if let (Some(src), true) = (&b.source, a.source_samples > 0) {
                 r.against_source = Some(errors_against_source(
                     &b.table,

@@ -29,6 +29,7 @@ use crate::wavelet::nested::{
     Compressible, FlatTree, SparseSphere, ThresholdMode, compress_quantity, effective_eps,
 };
 use crate::wavelet::octa::SphericalTriangle;
+use crate::wavelet::space::CoeffSpace;
 use crate::wavelet::sphere::SphereCoeffs;
 use crate::wavelet::sphere::{PathWeight, SphereMesh};
 
@@ -635,6 +636,69 @@ pub fn index_for<S: Compressible + Indexable>(
     }
 }
 
+/// The threshold index of a two-space spectral table (a BRDF) built straight from the table,
+/// for `settings`' adaptivity and mode: each outer coefficient's inner function is formed
+/// from the table rows under its support ([`SphereMesh::analysis_weights`]) and transformed
+/// when the index asks for it, so the whole transform never exists beside the table (a
+/// level-4×4 80-λ table and its transform are 0.68 GB each). The same index as
+/// [`index_for`] of [`transform`]`(table)`, to rounding.
+///
+/// # Panics
+/// If the table does not have two directional spaces.
+#[must_use]
+pub fn index_from_table(
+    table: &Tabulated<Vec<f64>>,
+    settings: &Settings,
+    plan: Option<Arc<Plan>>,
+) -> ThresholdIndex {
+    assert_eq!(table.meshes.len(), 2, "two directional spaces");
+    let (outer, inner) = (&table.meshes[0], &table.meshes[1]);
+    let functionals = outer.analysis_weights();
+    let (n_in, m) = (inner.len(), table.leaves.first().map_or(0, Vec::len));
+    // The inner function of outer coefficient j, rows of the inner leaves.
+    let rows = |j: usize| -> Vec<Vec<f64>> {
+        let mut rows = vec![vec![0.0; m]; n_in];
+        for &(i, w) in &functionals[j] {
+            let base = i as usize * n_in;
+            for (o, r) in rows.iter_mut().enumerate() {
+                for (x, v) in r.iter_mut().zip(&table.leaves[base + o]) {
+                    *x += w * v;
+                }
+            }
+        }
+        rows
+    };
+    let areas = inner.leaf_areas();
+    // The inner transform is orthonormal in the solid-angle weighted inner product.
+    let norm = |j: usize| -> f64 {
+        rows(j)
+            .iter()
+            .zip(areas)
+            .map(|(r, a)| a * r.iter().map(|v| v * v).sum::<f64>())
+            .sum::<f64>()
+            .sqrt()
+    };
+    let coeff = |j: usize| -> std::borrow::Cow<'_, SphereCoeffs<Vec<f64>>> {
+        std::borrow::Cow::Owned(SphereCoeffs {
+            coeffs: inner.analyze_owned(rows(j)),
+            mesh: inner.clone(),
+        })
+    };
+    let (lo, hi) = table.leaves.par_iter().map(|l| l.extrema()).reduce(
+        || (f64::INFINITY, f64::NEG_INFINITY),
+        |a, b| (a.0.min(b.0), a.1.max(b.1)),
+    );
+    let adaptive = settings.adaptive && settings.mode == ThresholdMode::Generic;
+    ThresholdIndex::build_from(
+        vec![outer.len(), n_in],
+        hi - lo,
+        norm,
+        coeff,
+        adaptive,
+        plan,
+    )
+}
+
 /// A quick re-threshold: the compression at `settings`' thresholds from a kept index (built
 /// by [`index_for`] with the same adaptivity and mode), with kept, ratio, bytes and e(L2)
 /// before the clamp ([`Stats::e_l2_coeff_percent`]) but without the exact pass: no albedo
@@ -970,6 +1034,59 @@ pub fn error_map<S: Compressible + Samples>(
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod index_from_table_tests {
+    use super::*;
+    use crate::wavelet::octa::Domain;
+    use crate::wavelet::{Mode, Planner};
+
+    /// The index built from the table one outer coefficient at a time selects what the index
+    /// of the whole transform selects, for adaptive and non-adaptive thresholds.
+    #[test]
+    fn the_streamed_index_is_the_index_of_the_transform() {
+        let (mo, mi) = (
+            SphereMesh::shared(Domain::Hemisphere, 2),
+            SphereMesh::shared(Domain::Hemisphere, 3),
+        );
+        let leaves: Vec<Vec<f64>> = (0..mo.len() * mi.len())
+            .map(|t| {
+                (0..16)
+                    .map(|k| 1.0 + (((t * 31 + k * 7) % 23) as f64 * 0.13).sin() * (k as f64 * 0.1))
+                    .collect()
+            })
+            .collect();
+        let t = Tabulated {
+            kind: QuantityKind::Brdf,
+            meshes: vec![mo, mi],
+            leaves,
+        };
+        let plan = Planner::global()
+            .plan("db2", Mode::Periodization, 16, 2)
+            .unwrap();
+        let tr = transform(&t);
+        for adaptive in [false, true] {
+            let settings = Settings {
+                eps: vec![0.01, 0.02, 0.05],
+                adaptive,
+                mode: ThresholdMode::Generic,
+            };
+            let a = index_for(&tr, &settings, Some(plan.clone()));
+            let b = index_from_table(&t, &settings, Some(plan.clone()));
+            assert_eq!(a.scalars(), b.scalars());
+            for s in [0.1, 1.0, 10.0] {
+                let eps: Vec<f64> = settings.eps.iter().map(|e| e * s).collect();
+                let (x, y) = (a.select(&eps), b.select(&eps));
+                assert_eq!(
+                    (x.kept, x.bytes),
+                    (y.kept, y.bytes),
+                    "adaptive {adaptive}, ×{s}"
+                );
+                assert!((x.e_l2_percent - y.e_l2_percent).abs() < 1e-9 * (1.0 + x.e_l2_percent));
+            }
+        }
+    }
 }
 
 #[cfg(test)]

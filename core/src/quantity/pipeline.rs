@@ -353,7 +353,8 @@ pub fn errors_against_source(
 }
 
 /// Builds an analytic spectral BRDF (see [`AnalyticBrdf::parse`]) at the given levels, with
-/// the spectral basis `basis` (`auto` or a name) in `mode`.
+/// the spectral basis `basis` (`auto` or a name) in `mode`: [`tabulate_analytic_brdf`], then
+/// the generic transform.
 ///
 /// # Errors
 /// Bad specifications or bases.
@@ -365,23 +366,71 @@ pub fn build_analytic_brdf(
     basis_name: &str,
     mode: Mode,
 ) -> Result<BuiltBrdf, PipelineError> {
+    Ok(tabulate_analytic_brdf(spec, grid, level_in, level_out, basis_name, mode)?.transform())
+}
+
+/// Tabulates an analytic spectral BRDF and picks its spectral plan, without the transform.
+///
+/// # Errors
+/// Bad specifications or bases.
+pub fn tabulate_analytic_brdf(
+    spec: &str,
+    grid: WavelengthGrid,
+    level_in: usize,
+    level_out: usize,
+    basis_name: &str,
+    mode: Mode,
+) -> Result<BrdfTable, PipelineError> {
     let model = AnalyticBrdf::parse(spec, grid)?;
     check_brdf_table_size(level_in, level_out, grid.len)?;
     let t0 = Instant::now();
     let table = brdf_from_analytic(&model, level_in, level_out, Quadrature::default());
-    let mut b = finish_brdf(
-        model.name(),
+    let plan = spectral_plan(&table, basis_name, mode, None)?;
+    Ok(BrdfTable {
+        name: model.name(),
         table,
-        t0.elapsed().as_secs_f64(),
-        basis_name,
-        mode,
-    )?;
-    b.source = Some(Arc::new(move |wi, wo| {
-        let mut out = vec![0.0; grid.len];
-        model.eval(wi, wo, &mut out);
-        out
-    }));
-    Ok(b)
+        plan,
+        tabulate_secs: t0.elapsed().as_secs_f64(),
+        source: Some(Arc::new(move |wi, wo| {
+            let mut out = vec![0.0; grid.len];
+            model.eval(wi, wo, &mut out);
+            out
+        })),
+    })
+}
+
+/// A tabulated BRDF with its spectral plan, before the generic transform: what the threshold
+/// index can be built from directly ([`crate::quantity::directional::index_from_table`]),
+/// never holding the whole transform beside the table.
+pub struct BrdfTable {
+    /// The source name.
+    pub name: String,
+    /// The table.
+    pub table: Tabulated<Vec<f64>>,
+    /// The spectral plan.
+    pub plan: Arc<Plan>,
+    /// Seconds to tabulate (and pick the plan).
+    pub tabulate_secs: f64,
+    /// The source's own evaluation (see [`BuiltBrdf::source`]).
+    pub source: Option<BrdfSource>,
+}
+
+impl BrdfTable {
+    /// The table with its generic transform.
+    #[must_use]
+    pub fn transform(self) -> BuiltBrdf {
+        let t1 = Instant::now();
+        let transformed = transform(&self.table);
+        BuiltBrdf {
+            name: self.name,
+            table: self.table,
+            transformed,
+            plan: self.plan,
+            tabulate_secs: self.tabulate_secs,
+            transform_secs: t1.elapsed().as_secs_f64(),
+            source: self.source,
+        }
+    }
 }
 
 /// The spectral plan of a table's leaves: `"auto"` searches ([`best_spectral_plan`]), any
@@ -415,17 +464,14 @@ pub fn finish_brdf(
     mode: Mode,
 ) -> Result<BuiltBrdf, PipelineError> {
     let plan = spectral_plan(&table, basis_name, mode, None)?;
-    let t1 = Instant::now();
-    let transformed = transform(&table);
-    Ok(BuiltBrdf {
+    Ok(BrdfTable {
         name,
         table,
-        transformed,
         plan,
         tabulate_secs,
-        transform_secs: t1.elapsed().as_secs_f64(),
         source: None,
-    })
+    }
+    .transform())
 }
 
 /// Builds a measured BRDF from a file: the RGL material database `.bsdf` format or the MERL
@@ -447,6 +493,21 @@ pub fn build_measured_brdf(
     basis_name: &str,
     mode: Mode,
 ) -> Result<BuiltBrdf, PipelineError> {
+    Ok(tabulate_measured_brdf(path, grid, level_in, level_out, basis_name, mode)?.transform())
+}
+
+/// [`build_measured_brdf`] without the transform.
+///
+/// # Errors
+/// Unreadable files, unknown extensions.
+pub fn tabulate_measured_brdf(
+    path: &std::path::Path,
+    grid: WavelengthGrid,
+    level_in: usize,
+    level_out: usize,
+    basis_name: &str,
+    mode: Mode,
+) -> Result<BrdfTable, PipelineError> {
     use crate::io::Limits;
     type RgbFn = Arc<dyn Fn(DVec3, DVec3) -> [f64; 3] + Send + Sync>;
     let ext = path
@@ -481,9 +542,14 @@ pub fn build_measured_brdf(
                 level_out,
                 Quadrature::default(),
             );
-            let mut b = finish_brdf(name, table, t0.elapsed().as_secs_f64(), basis_name, mode)?;
-            b.source = Some(source);
-            return Ok(b);
+            let plan = spectral_plan(&table, basis_name, mode, None)?;
+            return Ok(BrdfTable {
+                name,
+                table,
+                plan,
+                tabulate_secs: t0.elapsed().as_secs_f64(),
+                source: Some(source),
+            });
         }
         _ => {
             return Err(PipelineError::UnknownBrdfFile {
@@ -502,22 +568,17 @@ pub fn build_measured_brdf(
         level_out,
         Quadrature::default(),
     );
-    let tabulate_secs = t0.elapsed().as_secs_f64();
-    let t1 = Instant::now();
-    let transformed = transform(&table);
     let p = plan.clone();
     let source: BrdfSource = Arc::new(move |wi, wo| {
         let mut out = vec![0.0; p.samples()];
         p.samples_of(&clamp(rgb(wi, wo)), &mut out);
         out
     });
-    Ok(BuiltBrdf {
+    Ok(BrdfTable {
         name,
         table,
-        transformed,
         plan,
-        tabulate_secs,
-        transform_secs: t1.elapsed().as_secs_f64(),
+        tabulate_secs: t0.elapsed().as_secs_f64(),
         source: Some(source),
     })
 }
@@ -534,13 +595,28 @@ pub fn build_brdf(
     basis_name: &str,
     mode: Mode,
 ) -> Result<BuiltBrdf, PipelineError> {
+    Ok(tabulate_brdf(input, grid, level_in, level_out, basis_name, mode)?.transform())
+}
+
+/// [`build_brdf`] without the transform.
+///
+/// # Errors
+/// See [`build_measured_brdf`] and [`build_analytic_brdf`].
+pub fn tabulate_brdf(
+    input: &str,
+    grid: WavelengthGrid,
+    level_in: usize,
+    level_out: usize,
+    basis_name: &str,
+    mode: Mode,
+) -> Result<BrdfTable, PipelineError> {
     // A measured file by its extension, else an analytic specification (the same rule as
     // `Input::parse`).
     if super::input::is_brdf_file(input) {
         let p = std::path::Path::new(input);
-        build_measured_brdf(p, grid, level_in, level_out, basis_name, mode)
+        tabulate_measured_brdf(p, grid, level_in, level_out, basis_name, mode)
     } else {
-        build_analytic_brdf(input, grid, level_in, level_out, basis_name, mode)
+        tabulate_analytic_brdf(input, grid, level_in, level_out, basis_name, mode)
     }
 }
 

@@ -367,7 +367,53 @@ impl ThresholdIndex {
         adaptive: bool,
         plan: Option<Arc<Plan>>,
     ) -> ThresholdIndex {
-        let range = q.range();
+        let mut space_lens = Vec::new();
+        q.space_lens(&mut space_lens);
+        let node_levels = space_lens.len() - usize::from(plan.is_none());
+        if node_levels == 0 {
+            // One monochrome space: the whole quantity is one group of scalars.
+            let range = q.range();
+            let weights = Vec::new();
+            let ctx = BuildCtx {
+                adaptive,
+                root_inv: 1.0 / range,
+                plan: None,
+                weights: &weights,
+            };
+            let wide = space_lens.last().is_some_and(|&l| l > 1 << 16);
+            let mut root = Part::new(0, wide);
+            q.push_group(0, ctx.root_inv, &ctx, &mut root);
+            return ThresholdIndex::finish(root, space_lens, adaptive, ctx.root_inv, weights, None);
+        }
+        ThresholdIndex::build_from(
+            space_lens,
+            q.range(),
+            |i| q.coeffs[i].norm(),
+            |i| std::borrow::Cow::Borrowed(&q.coeffs[i]),
+            adaptive,
+            plan,
+        )
+    }
+
+    /// [`ThresholdIndex::build`] from the outer coefficients one at a time, so that a large
+    /// quantity need not be transformed whole first: `space_lens` are the coefficient counts
+    /// of every directional space (outer first), `range` the quantity's range (max − min of
+    /// its values), `norm(i)` the norm of outer coefficient i and `coeff(i)` the coefficient
+    /// itself (its inner transform), asked for at most once per non-zero coefficient, a
+    /// batch at a time in parallel. The same index as `build` on the whole transform.
+    ///
+    /// # Panics
+    /// If a spectral quantity has no plan, or a monochrome one has a single space (use
+    /// [`ThresholdIndex::build`]).
+    #[must_use]
+    pub fn build_from<'a, C: Indexable + 'a>(
+        space_lens: Vec<usize>,
+        range: f64,
+        norm: impl Fn(usize) -> f64 + Sync,
+        coeff: impl Fn(usize) -> std::borrow::Cow<'a, C> + Sync,
+        adaptive: bool,
+        plan: Option<Arc<Plan>>,
+    ) -> ThresholdIndex {
         let weights: Vec<f64> = plan
             .as_ref()
             .map(|p| p.atom_norms().to_vec())
@@ -378,65 +424,82 @@ impl ThresholdIndex {
             plan: plan.as_deref(),
             weights: &weights,
         };
-        let mut space_lens = Vec::new();
-        q.space_lens(&mut space_lens);
         let wide = space_lens.last().is_some_and(|&l| l > 1 << 16) && plan.is_none();
         let spectral = plan.is_some();
         // Node levels: every directional space but the innermost when monochrome, all of them
         // when spectral.
         let node_levels = space_lens.len() - usize::from(!spectral);
+        assert!(
+            node_levels > 0,
+            "an outer space with coefficients of its own"
+        );
         let mut root = Part::new(node_levels, wide);
-        if node_levels == 0 {
-            q.push_group(0, ctx.root_inv, &ctx, &mut root);
-        } else {
-            // The root group, sorted, then each entry's subtree in parallel.
-            let mut e: Vec<(f64, u32)> = q
-                .coeffs
-                .iter()
-                .enumerate()
-                .filter_map(|(i, c)| {
-                    let n = c.norm();
-                    (n != 0.0).then_some((n * ctx.root_inv, i as u32))
+        // The root group, sorted, then each entry's subtree in parallel.
+        let norms: Vec<f64> = (0..space_lens[0]).into_par_iter().map(&norm).collect();
+        let mut e: Vec<(f64, u32)> = norms
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &n)| (n != 0.0).then_some((n * ctx.root_inv, i as u32)))
+            .collect();
+        e.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        // Subtrees are built in parallel a batch at a time and appended in order, so that at
+        // most one batch of parts (and of coefficients asked for) exists beside the growing
+        // index.
+        const BATCH: usize = 64;
+        for batch in e.chunks(BATCH) {
+            let parts: Vec<(f64, Part)> = batch
+                .par_iter()
+                .map(|&(_, i)| {
+                    let c = coeff(i as usize);
+                    let inv = child_inv(&*c, &ctx);
+                    let mut p = Part::new(node_levels, wide);
+                    c.push_group(1, inv, &ctx, &mut p);
+                    (inv, p)
                 })
                 .collect();
-            e.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-            // Subtrees are built in parallel a batch at a time and appended in order, so that
-            // at most one batch of parts exists beside the growing index.
-            const BATCH: usize = 64;
-            for batch in e.chunks(BATCH) {
-                let parts: Vec<(f64, Part)> = batch
-                    .par_iter()
-                    .map(|&(_, i)| {
-                        let c = &q.coeffs[i as usize];
-                        let inv = child_inv(c, &ctx);
-                        let mut p = Part::new(node_levels, wide);
-                        c.push_group(1, inv, &ctx, &mut p);
-                        (inv, p)
-                    })
-                    .collect();
-                for ((m, i), (inv, p)) in batch.iter().zip(parts) {
-                    let start = root.level_len(1) as u32;
-                    let n0 = &mut root.nodes[0];
-                    n0.m.push(*m);
-                    n0.index.push(*i);
-                    n0.child.push(start);
-                    n0.child_inv.push(inv);
-                    root.append(p, 1);
-                }
+            for ((m, i), (inv, p)) in batch.iter().zip(parts) {
+                let start = root.level_len(1) as u32;
+                let n0 = &mut root.nodes[0];
+                n0.m.push(*m);
+                n0.index.push(*i);
+                n0.child.push(start);
+                n0.child_inv.push(inv);
+                root.append(p, 1);
             }
         }
+        let root_inv = ctx.root_inv;
+        ThresholdIndex::finish(
+            root,
+            space_lens,
+            adaptive,
+            root_inv,
+            weights,
+            plan.as_deref(),
+        )
+    }
+
+    /// Closes every node level and computes the total energy.
+    fn finish(
+        mut root: Part,
+        space_lens: Vec<usize>,
+        adaptive: bool,
+        root_inv: f64,
+        weights: Vec<f64>,
+        plan: Option<&Plan>,
+    ) -> ThresholdIndex {
+        let node_levels = root.nodes.len();
         // Close every node level with its end sentinel.
         for lvl in 0..node_levels {
             let end = root.level_len(lvl + 1) as u32;
             root.nodes[lvl].child.push(end);
         }
-        let exact = plan.as_deref().is_none_or(plan_is_orthonormal);
+        let exact = plan.is_none_or(plan_is_orthonormal);
         let mut index = ThresholdIndex {
             nodes: root.nodes,
             leaf: root.leaf,
-            spectral,
+            spectral: plan.is_some(),
             adaptive,
-            root_inv: ctx.root_inv,
+            root_inv,
             weights,
             space_lens,
             total_energy: 0.0,

@@ -259,6 +259,33 @@ impl SphereMesh {
         out
     }
 
+    /// The analysis as linear functionals: for every coefficient j (in the layout of the
+    /// module doc) the (leaf, weight) pairs with `c_j = Σ weight · leaf value`, the leaves of
+    /// its support only (a scaling coefficient's base triangle, a wavelet's parent). The
+    /// columns of [`SphereMesh::analyze`] applied to unit leaves; `(3L + 1) · len` pairs in
+    /// all. Lets one coefficient of a large quantity be computed without the others.
+    #[must_use]
+    pub fn analysis_weights(&self) -> Vec<Vec<(u32, f64)>> {
+        let n = self.len();
+        let columns: Vec<Vec<f64>> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let mut unit = vec![0.0; n];
+                unit[i] = 1.0;
+                self.analyze_owned(unit)
+            })
+            .collect();
+        let mut out: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
+        for (i, col) in columns.iter().enumerate() {
+            for (j, &w) in col.iter().enumerate() {
+                if w != 0.0 {
+                    out[j].push((i as u32, w));
+                }
+            }
+        }
+        out
+    }
+
     /// Synthesis: the per-triangle averages at the finest level from coefficients.
     ///
     /// # Panics
@@ -514,6 +541,26 @@ mod tests {
     fn random_values(n: usize, seed: u64) -> Vec<f64> {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
         (0..n).map(|_| rng.random_range(-1.0..1.0)).collect()
+    }
+
+    #[test]
+    fn analysis_weights_give_the_coefficients_on_their_supports() {
+        for domain in [Domain::Sphere, Domain::Hemisphere] {
+            for level in 0..=3 {
+                let mesh = SphereMesh::new(domain, level);
+                let f = random_values(mesh.len(), 40 + level as u64);
+                let c = mesh.analyze(&f);
+                let w = mesh.analysis_weights();
+                let pairs: usize = w.iter().map(Vec::len).sum();
+                // At most the supports' leaves: a base triangle's for a scaling coefficient,
+                // a parent's for each of its three wavelets.
+                assert!(pairs <= (3 * level + 1) * mesh.len(), "{domain:?} L{level}");
+                for (j, wj) in w.iter().enumerate() {
+                    let got: f64 = wj.iter().map(|&(i, x)| x * f[i as usize]).sum();
+                    assert!((got - c[j]).abs() < 1e-12, "{domain:?} L{level} c{j}");
+                }
+            }
+        }
     }
 
     #[test]
