@@ -103,6 +103,34 @@ pub(crate) fn progress_bar(n: usize) -> indicatif::ProgressBar {
     b
 }
 
+/// A stage of a long command on stderr: a spinner with the stage's name and its elapsed
+/// time, ticking while the stage runs, left as `name: N.N s` when it is done
+/// ([`Stage::done`]). Hidden when stderr is not a terminal (indicatif's default), so JSON
+/// output and logs stay clean.
+pub(crate) struct Stage(indicatif::ProgressBar);
+
+impl Stage {
+    pub(crate) fn start(name: &str) -> Stage {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed_precise}")
+                .expect("template"),
+        );
+        b.set_message(name.to_string());
+        b.enable_steady_tick(std::time::Duration::from_millis(100));
+        Stage(b)
+    }
+
+    /// Ends the stage, leaving its name and time on the line.
+    pub(crate) fn done(self) {
+        let secs = self.0.elapsed().as_secs_f64();
+        self.0
+            .set_style(indicatif::ProgressStyle::with_template("✓ {msg}").expect("template"));
+        self.0
+            .finish_with_message(format!("{} ({secs:.1} s)", self.0.message()));
+    }
+}
+
 /// Provenance for an asset made from `input` (a file, whose bytes are checksummed, or an
 /// analytic specification, whose text is) by this command line.
 pub(crate) fn asset_metadata(input: &str) -> waverad::quantity::asset::Metadata {

@@ -358,9 +358,15 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
     }
     let (report, bytes) = match a.kind {
         KindWord::Brdf => {
+            use crate::cli::Stage;
+            let stage = Stage::start(&format!(
+                "tabulating {} at levels {level_in}×{} ({} wavelengths)",
+                a.input, a.level, a.grid.len
+            ));
             let b = waverad::quantity::pipeline::tabulate_brdf(
                 &a.input, a.grid, level_in, a.level, &a.basis, a.mode,
             )?;
+            stage.done();
             let s = Settings {
                 eps: eps_vec(&a, 3),
                 adaptive,
@@ -369,12 +375,20 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
             // The index is built from the table one outer coefficient at a time: the whole
             // transform never exists beside the table (the peak memory is the table and the
             // index). Its time, transform included, counts in analysis_secs.
+            let stage = Stage::start(&format!(
+                "transforming and indexing ({})",
+                b.plan.describe()
+            ));
             let t_index = std::time::Instant::now();
             let index = index_from_table(&b.table, &s, Some(b.plan.clone()));
             let index_secs = t_index.elapsed().as_secs_f64();
+            stage.done();
+            let stage = Stage::start("meeting the target and the exact pass");
             let mut c = compress_with_index(&b.table, &index, &s, Some(b.plan.clone()), tgt);
             drop(index);
             c.stats.analysis_secs += index_secs;
+            stage.done();
+            let stage = Stage::start("timing and errors against the source");
             let mut r = report_of(&a.input, "brdf", &c, b.tabulate_secs, 0.0, a.timing_evals);
             if let (Some(src), true) = (&b.source, a.source_samples > 0) {
                 r.against_source = Some(errors_against_source(
@@ -385,9 +399,12 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
                     0x5EED,
                 ));
             }
+            stage.done();
+            let stage = Stage::start("encoding and checking the asset");
             let bytes =
                 asset::encode_directional(&c, Some(a.grid), crate::cli::asset_metadata(&a.input));
             r.asset_errors = Some(written_errors(&b.table, &bytes)?);
+            stage.done();
             (r, bytes)
         }
         KindWord::Phase => {
