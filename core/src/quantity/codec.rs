@@ -165,7 +165,8 @@ impl Reader<'_> {
     #[inline]
     fn value(&mut self) -> Result<f64, String> {
         let v = match self.step {
-            Some(d) => unzigzag(get_varint(self.v, &mut self.vp)?) as f64 * d,
+            // Finite: |integer| < 2⁶³ and the step is checked small enough (`decode`).
+            Some(d) => return Ok(unzigzag(get_varint(self.v, &mut self.vp)?) as f64 * d),
             None => {
                 let b = self
                     .v
@@ -202,8 +203,9 @@ pub fn decode(
     spectral_len: Option<usize>,
     step: Option<f64>,
 ) -> Result<FlatTree, String> {
-    if step.is_some_and(|d| !(d.is_finite() && d > 0.0)) {
-        return Err("quantisation step must be a positive number".into());
+    // Every integer times the step must stay finite (so decoded values need no check).
+    if step.is_some_and(|d| !(d.is_finite() && d > 0.0 && (d * 2f64.powi(63)).is_finite())) {
+        return Err("quantisation step must be a positive number below 1e289".into());
     }
     let mut pos = 0;
     let s_len = get_varint(raw, &mut pos)?;
@@ -222,6 +224,15 @@ pub fn decode(
         step,
     };
     let mut t = FlatTree::with_spaces(lens);
+    // Every value takes at least one byte of the value stream (four as f32): room for that
+    // many, bounded by the (already bounded) payload.
+    let values = if step.is_some() {
+        r.v.len()
+    } else {
+        r.v.len() / 4
+    };
+    t.reserve_leaf_values(values);
+    t.reserve_leaves(values.min(r.s.len()));
     decode_node(&mut r, &mut t, lens, 0, spectral_len)?;
     if r.sp != r.s.len() {
         return Err(format!("structure has {} unread bytes", r.s.len() - r.sp));
@@ -246,7 +257,6 @@ fn decode_node(
     let n = r.count(len, "directional node")?;
     let set = t.open_set(depth);
     let mut it = r.indices(n, len, "directional")?;
-    let mut pairs: Vec<(u16, f64)> = Vec::new();
     while it.left > 0 {
         let i = r.next_index(&mut it)?;
         t.mark(depth, set, i);
@@ -257,14 +267,15 @@ fn decode_node(
                 Some(slen) => {
                     let k = r.count(slen, "spectrum")?;
                     let mut si = r.indices(k, slen, "spectral")?;
-                    pairs.clear();
+                    // Straight into the tree's leaf arrays: indices, then as many values.
+                    let (index, value) = t.leaf_arrays();
                     while si.left > 0 {
-                        pairs.push((r.next_index(&mut si)? as u16, 0.0));
+                        index.push(r.next_index(&mut si)? as u16);
                     }
-                    for p in &mut pairs {
-                        p.1 = r.value()?;
+                    for _ in 0..k {
+                        value.push(r.value()?);
                     }
-                    t.push_leaf(pairs.iter().copied());
+                    t.end_leaf();
                 }
                 None => {
                     let v = r.value()?;

@@ -590,6 +590,27 @@ impl FlatTree {
         self.spaces[depth].close(set);
     }
 
+    /// The leaf arrays, for a decoder that appends one leaf's indices and values directly and
+    /// then ends it with [`FlatTree::end_leaf`] (the pairs of [`FlatTree::push_leaf`], without
+    /// an iterator per leaf).
+    pub(crate) fn leaf_arrays(&mut self) -> (&mut Vec<u16>, &mut Vec<f64>) {
+        (&mut self.index, &mut self.value)
+    }
+
+    /// Ends the leaf whose pairs were appended through [`FlatTree::leaf_arrays`].
+    ///
+    /// # Panics
+    /// If the index and value arrays differ in length.
+    pub(crate) fn end_leaf(&mut self) {
+        assert_eq!(self.index.len(), self.value.len(), "one value per index");
+        self.starts.push(self.value.len() as u32);
+    }
+
+    /// Reserves room for `leaves` more leaves.
+    pub(crate) fn reserve_leaves(&mut self, leaves: usize) {
+        self.starts.reserve(leaves);
+    }
+
     /// Appends one innermost value: (spectral coefficient index, value) pairs in increasing
     /// index order, or one pair (0, value) for a monochrome quantity.
     pub fn push_leaf(&mut self, pairs: impl IntoIterator<Item = (u16, f64)>) {
