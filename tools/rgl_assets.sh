@@ -2,7 +2,7 @@
 # The compressed form of every RGL file in ../shared/data/brdf/rgl at e(L2) ≤ 2 % against its
 # level-4×4 table: source and asset bytes, e(L1)/e(L2) against the table (before and after
 # writing: the asset's values are quantised) and against the source (RGL's own evaluation at
-# random direction pairs), and the rendered ΔE2000 of a sphere with the asset against the same
+# random direction pairs, plain and weighted by cos θi·cos θo), and the rendered ΔE2000 of a sphere with the asset against the same
 # sphere with the uncompressed table (the `table` scene material), same seed, same (cosine)
 # sampling, so the ΔE is the compression's and not noise of two samplers.
 # Usage: tools/rgl_assets.sh [ERROR_PERCENT] [SPP] [NAME_GLOB]. Needs a release build
@@ -28,8 +28,8 @@ scene() { # material json, output
 "render":{"width":128,"height":96,"spp":$spp,"grid":"380:775:5","max_depth":6}}
 JSON
 }
-echo "| file | source bytes | asset bytes | asset / source | ratio (80-λ equiv.) | e(L1) table | e(L2) table | e(L2) asset | e(L1) src: table / asset | e(L2) src: table / asset | ΔE2000 mean (p99) | paths/s asset / table |"
-echo "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+echo "| file | source bytes | asset bytes | asset / source | ratio (80-λ equiv.) | e(L1) table | e(L2) table | e(L2) asset | e(L1) src: table / asset | e(L2) src: table / asset | cos-weighted e(L1) / e(L2) src: table / asset | ΔE2000 mean (p99) | paths/s asset / table |"
+echo "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
 for f in "$data"/$pattern.bsdf; do
     n="$(basename "$f" .bsdf)"
     "$W" compress "$f" --kind brdf --level 4 --error "$err" --timing-evals 0 --source-samples 100000 \
@@ -47,11 +47,14 @@ r = json.load(open(sys.argv[1])); s = json.load(open(sys.argv[2])); ts = json.lo
 de = s.get("reference") or {}
 src = r.get("against_source") or {}
 t, c = src.get("table", {}), src.get("compressed", {})
+tc, cc = src.get("table_cos", {}), src.get("compressed_cos", {})
 a = r.get("asset_errors") or {}
 print(f"| {sys.argv[3]} | {r['source_bytes']} | {r['bytes_written']} | {r['bytes_written'] / r['source_bytes']:.3f} "
       f"| {r['ratio']:.0f}:1 ({r.get('ratio_samples') or r['ratio']:.0f}:1) | {r['e_l1_percent']:.2f} % | {r['e_l2_percent']:.2f} % | {a.get('e_l2_percent', float('nan')):.2f} % "
       f"| {t.get('e_l1_percent', float('nan')):.1f} / {c.get('e_l1_percent', float('nan')):.1f} % "
       f"| {t.get('e_l2_percent', float('nan')):.1f} / {c.get('e_l2_percent', float('nan')):.1f} % "
+      f"| {tc.get('e_l1_percent', float('nan')):.1f} / {cc.get('e_l1_percent', float('nan')):.1f} %, "
+      f"{tc.get('e_l2_percent', float('nan')):.1f} / {cc.get('e_l2_percent', float('nan')):.1f} % "
       f"| {de.get('mean_2000', float('nan')):.3f} ({de.get('p99_2000', float('nan')):.2f}) "
       f"| {s['paths_per_second'] / ts['paths_per_second']:.2f} |")
 PY

@@ -328,6 +328,13 @@ fn print_report(r: &Report) {
             s.compressed.e_l2_percent,
             s.samples
         );
+        println!(
+            "  vs source   cos θi·cos θo weighted: table e(L1) {:.3} % e(L2) {:.3} %; compressed e(L1) {:.3} % e(L2) {:.3} %",
+            s.table_cos.e_l1_percent,
+            s.table_cos.e_l2_percent,
+            s.compressed_cos.e_l1_percent,
+            s.compressed_cos.e_l2_percent
+        );
     }
     println!(
         "  times       tabulate {:.3} s, transform {:.3} s, compress {:.3} s, eval {:.3} µs",

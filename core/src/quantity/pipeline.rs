@@ -300,6 +300,13 @@ pub struct SourceErrors {
     pub table: RelativeErrors,
     /// The compressed form against the source.
     pub compressed: RelativeErrors,
+    /// The table against the source with each pair weighted by cos θi · cos θo (the
+    /// projected solid angles a render integrates f over): the plain figures are dominated by
+    /// grazing pairs, where a BRDF grows like 1 / cos and a leaf average differs most from a
+    /// point value.
+    pub table_cos: RelativeErrors,
+    /// The compressed form against the source, cosine weighted likewise.
+    pub compressed_cos: RelativeErrors,
 }
 
 /// [`SourceErrors`] of `table` and `c` against `source` over `samples` seeded direction pairs
@@ -317,38 +324,41 @@ pub fn errors_against_source(
     let dense = super::dense::DenseTable::from_table(table, c.plan.as_deref());
     let dirs = super::dense::random_dirs(&table.meshes, samples, seed);
     let m = c.value_len();
-    let (t, k) = dirs
+    let sums = dirs
         .par_chunks(1024)
         .map(|chunk| {
             let mut sc = c.scratch();
             let (mut a, mut b) = (vec![0.0; m], vec![0.0; m]);
-            let (mut st, mut sk) = (ErrorSums::default(), ErrorSums::default());
+            let mut s: [ErrorSums; 4] = Default::default();
             for d in chunk {
                 let f = source(d[0], d[1]);
                 dense.eval(d, &mut a);
                 c.eval_with_scratch(d, &mut b, &mut sc);
+                let cos = d[0].z.abs() * d[1].z.abs();
                 for i in 0..m {
-                    st.add(f[i], a[i], 1.0);
-                    sk.add(f[i], b[i], 1.0);
+                    s[0].add(f[i], a[i], 1.0);
+                    s[1].add(f[i], b[i], 1.0);
+                    s[2].add(f[i], a[i], cos);
+                    s[3].add(f[i], b[i], cos);
                 }
             }
-            (st, sk)
+            s
         })
         // Summed in chunk order, so that the same call gives the same figures every run.
         .collect::<Vec<_>>()
         .into_iter()
-        .fold(
-            (ErrorSums::default(), ErrorSums::default()),
-            |(mut a, mut b), (c, d)| {
-                a.merge(&c);
-                b.merge(&d);
-                (a, b)
-            },
-        );
+        .fold(<[ErrorSums; 4]>::default(), |mut acc, s| {
+            for (a, b) in acc.iter_mut().zip(&s) {
+                a.merge(b);
+            }
+            acc
+        });
     SourceErrors {
         samples,
-        table: t.finish(),
-        compressed: k.finish(),
+        table: sums[0].finish(),
+        compressed: sums[1].finish(),
+        table_cos: sums[2].finish(),
+        compressed_cos: sums[3].finish(),
     }
 }
 
