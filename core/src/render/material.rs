@@ -156,6 +156,11 @@ pub trait SpectralBrdf: Send + Sync + std::fmt::Debug {
     fn grid(&self) -> WavelengthGrid;
     /// f(ωo, ωi) on the grid (local directions, upper hemisphere), into `out`.
     fn eval(&self, wo: DVec3, wi: DVec3, out: &mut [f64]);
+    /// The directional albedo ∫ f(ωo, ωi) cos θi dωi on the grid, if known (Russian roulette
+    /// then uses it, as for compressed BRDFs; otherwise the throughput alone).
+    fn albedo(&self, _wo: DVec3) -> Option<&[f64]> {
+        None
+    }
 }
 
 /// The lazily built per-leaf sampling data of a glossy material (opaque).
@@ -321,6 +326,19 @@ impl MaterialModel {
         }
     }
 
+    /// The lobe for sampling: built only when `sampling` uses it (a cosine-sampled material
+    /// never pays for its trees).
+    fn sampling_lobe(
+        &self,
+        wo: DVec3,
+        sampling: BsdfSampling,
+    ) -> Option<&(SamplingTree, Vec<f64>)> {
+        match sampling {
+            BsdfSampling::Wavelet => self.lobe(wo),
+            _ => None,
+        }
+    }
+
     fn lobe(&self, wo: DVec3) -> Option<&(SamplingTree, Vec<f64>)> {
         match self {
             MaterialModel::Analytic { model, cache } => {
@@ -367,7 +385,7 @@ impl MaterialModel {
         match self {
             MaterialModel::Dielectric { .. } => 0.0,
             MaterialModel::Lambertian { .. } => wi.z * std::f64::consts::FRAC_1_PI,
-            _ => match (sampling, self.lobe(wo)) {
+            _ => match (sampling, self.sampling_lobe(wo, sampling)) {
                 (BsdfSampling::Wavelet, Some((tree, _))) => tree.pdf(wi),
                 _ => wi.z * std::f64::consts::FRAC_1_PI,
             },
@@ -442,7 +460,7 @@ impl MaterialModel {
                 if wo.z <= 0.0 {
                     return None;
                 }
-                match (sampling, self.lobe(wo)) {
+                match (sampling, self.sampling_lobe(wo, sampling)) {
                     (BsdfSampling::Wavelet, Some((tree, _))) => {
                         let s = tree.sample(u)?;
                         (s.pdf > 0.0 && s.dir.z > 0.0).then_some(BsdfSample {
@@ -510,7 +528,10 @@ impl MaterialModel {
                 None => out[..m].fill(0.0),
             },
             // Unknown: roulette on the throughput alone.
-            MaterialModel::Function(_) => out[..m].fill(1.0),
+            MaterialModel::Function(f) => match f.albedo(wo) {
+                Some(a) => lookup_any(a, f.grid(), w, out),
+                None => out[..m].fill(1.0),
+            },
         }
     }
 }

@@ -346,13 +346,13 @@ impl RenderScene {
                                     crate::wavelet::Mode::Periodization,
                                 )
                                 .map_err(|e| err(field.clone(), e.to_string()))?;
-                                MaterialModel::Function(Arc::new(DenseBrdf {
-                                    table: crate::quantity::dense::DenseTable::from_table(
+                                MaterialModel::Function(Arc::new(DenseBrdf::new(
+                                    crate::quantity::dense::DenseTable::from_table(
                                         &b.table,
                                         Some(&b.plan),
                                     ),
                                     grid,
-                                }))
+                                )))
                             }
                             Material::Asset { path } => {
                                 let p = loaded.resolve(path);
@@ -751,6 +751,34 @@ impl RenderScene {
 struct DenseBrdf {
     table: crate::quantity::dense::DenseTable,
     grid: WavelengthGrid,
+    /// Per outer leaf, the spectral albedo Σ_i max(0, f)·projected solid angle of leaf i:
+    /// what a compressed BRDF's lobe gives its roulette, so both materials trace the same
+    /// paths from the same seed.
+    albedo: Vec<f64>,
+}
+
+impl DenseBrdf {
+    fn new(table: crate::quantity::dense::DenseTable, grid: WavelengthGrid) -> DenseBrdf {
+        use rayon::prelude::*;
+        let (n_in, v) = (table.meshes[1].len(), table.values);
+        let psa = &table.meshes[1].projected;
+        let mut albedo = vec![0.0; table.meshes[0].len() * v];
+        albedo
+            .par_chunks_mut(v)
+            .zip(table.data.par_chunks(n_in * v))
+            .for_each(|(a, rows)| {
+                for (row, p) in rows.chunks_exact(v).zip(psa) {
+                    for (x, f) in a.iter_mut().zip(row) {
+                        *x += f64::from(f.max(0.0)) * p;
+                    }
+                }
+            });
+        DenseBrdf {
+            table,
+            grid,
+            albedo,
+        }
+    }
 }
 
 impl super::material::SpectralBrdf for DenseBrdf {
@@ -759,6 +787,12 @@ impl super::material::SpectralBrdf for DenseBrdf {
     }
     fn eval(&self, wo: DVec3, wi: DVec3, out: &mut [f64]) {
         self.table.eval(&[wo, wi], out);
+    }
+    fn albedo(&self, wo: DVec3) -> Option<&[f64]> {
+        let m = &self.table.meshes[0];
+        let leaf = m.locate_at(wo, m.level)?;
+        let v = self.table.values;
+        Some(&self.albedo[leaf * v..(leaf + 1) * v])
     }
 }
 /// Loads an OBJ mesh referenced by a scene: triangle vertex positions (scaled, translated).
@@ -806,6 +840,65 @@ pub(crate) fn load_obj(
         }
     }
     Ok(tris)
+}
+
+#[cfg(test)]
+mod dense_brdf_tests {
+    use super::*;
+    use crate::quantity::dense::DenseTable;
+    use crate::quantity::pipeline::{
+        CompressionTarget, build_analytic_brdf, compress_to, default_settings,
+    };
+    use crate::render::spectral::{SpectralMode, SpectralSampler};
+
+    /// The table material's roulette albedo is the lossless compressed material's (its lobe's
+    /// albedo, another code path): both trace the same paths from one seed.
+    #[test]
+    fn the_table_material_has_the_compressed_materials_albedo() {
+        let grid = WavelengthGrid::parse("400:700:20").unwrap();
+        let b = build_analytic_brdf(
+            "ggx:copper:alpha=0.3",
+            grid,
+            2,
+            2,
+            "haar",
+            crate::wavelet::Mode::Periodization,
+        )
+        .unwrap();
+        let mut lossless = default_settings(3);
+        lossless.eps = vec![0.0; 3];
+        let c = compress_to(
+            &b.table,
+            &b.transformed,
+            &lossless,
+            Some(b.plan.clone()),
+            CompressionTarget::Thresholds,
+        );
+        let compressed = MaterialModel::compressed(Arc::new(c), grid);
+        let table = MaterialModel::Function(Arc::new(DenseBrdf::new(
+            DenseTable::from_table(&b.table, Some(&b.plan)),
+            grid,
+        )));
+        let sampler = SpectralSampler::new(grid, SpectralMode::Hero);
+        let mut w = sampler.empty();
+        sampler.sample(0.3, &mut w);
+        let (mut x, mut y) = (vec![0.0; 8], vec![0.0; 8]);
+        for k in 0..50 {
+            let a = k as f64 * 0.123;
+            let wo = DVec3::new(a.cos() * 0.6, a.sin() * 0.6, 0.5).normalize();
+            compressed.albedo(wo, &w, &mut x);
+            table.albedo(wo, &w, &mut y);
+            for j in 0..w.lambda.len() {
+                assert!(
+                    (x[j] - y[j]).abs() <= 1e-5 * x[j].abs().max(1e-6),
+                    "{} vs {}",
+                    x[j],
+                    y[j]
+                );
+                assert!(x[j] > 0.0);
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -54,7 +54,37 @@ pub struct BlockTree {
     index: Vec<u16>,
     /// Values.
     value: Vec<f32>,
+    /// The coarse blocks summed ahead of time (see [`Coarse`]), when they fit the budget.
+    coarse: Option<Coarse>,
 }
+
+/// The blocks of the `k` coarsest groups of every path, summed ahead of time. Those groups
+/// (a base scaling coefficient and the wavelets of the parents at levels below k − 1) are
+/// constant on each triangle ("cell") of level k − 1, so their part of an evaluation depends
+/// only on the cell of each direction: one record of partial sums per cell (pair) replaces
+/// k (or k²) blocks, and the densest ones, since coarse coefficients are the ones every
+/// threshold keeps. "Coarse levels hot in cache": the table is at most [`COARSE_BUDGET`]
+/// bytes and at most as large as the layout's values (or 256 KiB).
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Coarse {
+    /// Groups per path summed here.
+    k: usize,
+    /// Group number of the first parent at level k − 1, per space (its cell number is the
+    /// group number minus this).
+    first: Vec<usize>,
+    /// Cells (level k − 1 triangles) per space.
+    cells: Vec<usize>,
+    /// Values per record: the highest inner index kept, plus one.
+    width: usize,
+    /// Records, outer cell major.
+    values: Vec<f32>,
+}
+
+/// The coarse groups of one cell: (group number, member weights), finest first.
+type CellGroups = Vec<(usize, [f64; 3])>;
+
+/// Bytes the coarse partial sums may take.
+pub const COARSE_BUDGET: usize = 2 << 20;
 
 impl BlockTree {
     /// The block layout of a flattened compressed quantity over `meshes` (one mesh per
@@ -99,6 +129,7 @@ impl BlockTree {
             entry_start: Vec::with_capacity(items.len() + 1),
             index: Vec::with_capacity(flat.kept_scalars()),
             value: Vec::with_capacity(flat.kept_scalars()),
+            coarse: None,
         };
         t.entry_start.push(0);
         let mut next = 0usize;
@@ -115,7 +146,95 @@ impl BlockTree {
             }
         }
         t.block_start.push(t.entry_code.len() as u32);
+        t.coarse = t.coarse_sums(meshes);
         t
+    }
+
+    /// The coarse partial sums for the largest k (2 ≤ k ≤ every space's level) within the
+    /// budget, or None.
+    fn coarse_sums(&self, meshes: &[std::sync::Arc<SphereMesh>]) -> Option<Coarse> {
+        use rayon::prelude::*;
+        let width = self.index.iter().max().map_or(1, |m| *m as usize + 1);
+        let budget = COARSE_BUDGET.min((self.value.len() * 4).max(256 << 10));
+        let max_k = meshes.iter().map(|m| m.level).min()?;
+        let cells_at = |m: &SphereMesh, k: usize| m.domain.base_count() << (2 * (k - 1));
+        let k = (2..=max_k).rev().find(|&k| {
+            meshes.iter().map(|m| cells_at(m, k)).product::<usize>() * width * 4 <= budget
+        })?;
+        // The coarse groups of a direction in each cell, and the cell numbering.
+        let mut groups: Vec<Vec<CellGroups>> = Vec::new();
+        let mut first = Vec::new();
+        let mut cells = Vec::new();
+        for (s, m) in meshes.iter().enumerate() {
+            let mut path = [PathWeight {
+                index: 0,
+                weight: 0.0,
+            }; 64];
+            let per_cell: Vec<CellGroups> = super::sphere::triangles(m.domain, k - 1)
+                .iter()
+                .map(|t| {
+                    let n = m
+                        .path_weights(t.centroid(), &mut path)
+                        .expect("a cell's centroid lies in the domain");
+                    let mut g = [(0usize, [0.0f64; 3]); 16];
+                    let count = to_groups(&path[..n], self.base[s], &mut g);
+                    g[count - k..count].to_vec()
+                })
+                .collect();
+            first.push(group_of(m.wavelet_index(k - 1, 0, 0) as u32, self.base[s]).0);
+            cells.push(per_cell.len());
+            groups.push(per_cell);
+        }
+        let mut values = vec![0.0f32; cells.iter().product::<usize>() * width];
+        let n1 = self.groups.get(1).copied().unwrap_or(0);
+        values
+            .par_chunks_mut(width * cells.get(1).copied().unwrap_or(1))
+            .enumerate()
+            .for_each(|(co, row)| {
+                let mut acc = vec![0.0f64; width];
+                let inner: &[CellGroups] = match groups.get(1) {
+                    Some(g) => g,
+                    None => std::slice::from_ref(&groups[0][co]),
+                };
+                for (ci, rec) in row.chunks_exact_mut(width).enumerate() {
+                    acc.fill(0.0);
+                    if meshes.len() == 1 {
+                        for &(go, w) in &groups[0][co] {
+                            let (a, b) = (
+                                self.block_start[go] as usize,
+                                self.block_start[go + 1] as usize,
+                            );
+                            self.add_block(a, b, |c| w[c as usize], &mut acc);
+                        }
+                    } else {
+                        for &(go, wo) in &groups[0][co] {
+                            for &(gi, wi) in &inner[ci] {
+                                let kk = go * n1 + gi;
+                                let (a, b) = (
+                                    self.block_start[kk] as usize,
+                                    self.block_start[kk + 1] as usize,
+                                );
+                                self.add_block(
+                                    a,
+                                    b,
+                                    |c| wo[(c / 3) as usize] * wi[(c % 3) as usize],
+                                    &mut acc,
+                                );
+                            }
+                        }
+                    }
+                    for (r, v) in rec.iter_mut().zip(&acc) {
+                        *r = *v as f32;
+                    }
+                }
+            });
+        Some(Coarse {
+            k,
+            first,
+            cells,
+            width,
+            values,
+        })
     }
 
     /// Bytes of the layout's arrays.
@@ -126,6 +245,35 @@ impl BlockTree {
             + self.entry_start.len() * 4
             + self.index.len() * 2
             + self.value.len() * 4
+            + self.coarse.as_ref().map_or(0, |c| c.values.len() * 4)
+    }
+
+    /// Adds `scale` times the coarse record of the cells the paths' groups `g` fall in to
+    /// `acc`; returns how many groups per path it covered (0: none, the blocks do it all).
+    #[inline]
+    fn add_coarse(
+        &self,
+        scale: f64,
+        g: &[[(usize, [f64; 3]); 16]; 2],
+        counts: [usize; 2],
+        acc: &mut [f64],
+    ) -> usize {
+        let Some(c) = &self.coarse else {
+            return 0;
+        };
+        let mut rec = 0usize;
+        for s in 0..self.groups.len() {
+            if counts[s] <= c.k {
+                return 0;
+            }
+            // The level k − 1 parent of the path: its group number gives the cell.
+            rec = rec * c.cells[s] + (g[s][counts[s] - 1 - c.k].0 - c.first[s]);
+        }
+        let values = &c.values[rec * c.width..(rec + 1) * c.width];
+        for (a, v) in acc.iter_mut().zip(values) {
+            *a += scale * f64::from(*v);
+        }
+        c.k
     }
 
     /// Adds entry range `a..b` of one block to `acc`, member weights from `w`.
@@ -157,8 +305,10 @@ impl BlockTree {
         for (s, p) in paths.iter().enumerate().take(self.groups.len()) {
             counts[s] = to_groups(p, self.base[s], &mut g[s]);
         }
+        let skip = self.add_coarse(scale, &g, counts, acc);
         if self.groups.len() == 1 {
-            for &(go, w) in &g[0][..counts[0]] {
+            // The coarsest `skip` groups are the last ones of the path.
+            for &(go, w) in &g[0][..counts[0] - skip] {
                 let (a, b) = (
                     self.block_start[go] as usize,
                     self.block_start[go + 1] as usize,
@@ -168,9 +318,16 @@ impl BlockTree {
             return;
         }
         let n1 = self.groups[1];
-        for &(go, wo) in &g[0][..counts[0]] {
+        let (fine0, fine1) = (counts[0] - skip, counts[1] - skip);
+        for (p, &(go, wo)) in g[0][..counts[0]].iter().enumerate() {
             let row = go * n1;
-            for &(gi, wi) in &g[1][..counts[1]] {
+            // A coarse outer group meets only the fine inner groups here.
+            let inner = if p < fine0 {
+                &g[1][..counts[1]]
+            } else {
+                &g[1][..fine1]
+            };
+            for &(gi, wi) in inner {
                 let k = row + gi;
                 let (a, b) = (
                     self.block_start[k] as usize,
@@ -264,6 +421,8 @@ mod tests {
             .unwrap();
             let flat = FlatTree::new::<Q>(&s);
             let blocks = BlockTree::new(&flat, &[hemi.clone(), hemi.clone()]);
+            // The coarse partial sums are in use (level 3: the 3 coarsest groups per path).
+            assert_eq!(blocks.coarse.as_ref().map(|c| c.k), Some(3));
             let mut p = [[PathWeight {
                 index: 0,
                 weight: 0.0,
@@ -296,6 +455,7 @@ mod tests {
         let s = compress_quantity(&q1, &[0.01], false, ThresholdMode::Generic, None).unwrap();
         let flat = FlatTree::new::<SphereCoeffs<f64>>(&s);
         let blocks = BlockTree::new(&flat, std::slice::from_ref(&sphere));
+        assert_eq!(blocks.coarse.as_ref().map(|c| c.k), Some(2));
         let mut p = [PathWeight {
             index: 0,
             weight: 0.0,
