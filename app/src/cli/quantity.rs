@@ -92,7 +92,7 @@ pub struct CompressArgs {
     #[arg(value_parser = crate::cli::args::usize_in(0, crate::cli::args::MAX_COUNT), long, default_value_t = 1_000_000)]
     timing_evals: usize,
     /// Random direction pairs for the errors against the source itself (BRDFs; 0: none).
-    #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_SOURCE_SAMPLES), long, default_value_t = 100_000)]
+    #[arg(value_parser = crate::cli::args::usize_in(0, crate::cli::args::MAX_SOURCE_SAMPLES), long, default_value_t = 100_000)]
     source_samples: usize,
     /// Output asset (.wvr).
     #[arg(short = 'o', long)]

@@ -319,27 +319,42 @@ impl BlockTree {
         }
         let n1 = self.groups[1];
         let (fine0, fine1) = (counts[0] - skip, counts[1] - skip);
-        for (p, &(go, wo)) in g[0][..counts[0]].iter().enumerate() {
+        // Two passes per batch of blocks: first every block's entry range (independent
+        // loads of scattered block starts, so their cache misses overlap), then the sums.
+        const BATCH: usize = 16;
+        let mut todo = [(0u32, 0u32, 0u8, 0u8); BATCH];
+        let mut n = 0;
+        let flush = |todo: &[(u32, u32, u8, u8)], acc: &mut [f64]| {
+            for &(a, b, p, q) in todo {
+                let (wo, wi) = (g[0][p as usize].1, g[1][q as usize].1);
+                let wo = [scale * wo[0], scale * wo[1], scale * wo[2]];
+                self.add_block(
+                    a as usize,
+                    b as usize,
+                    |c| wo[(c / 3) as usize] * wi[(c % 3) as usize],
+                    acc,
+                );
+            }
+        };
+        for (p, &(go, _)) in g[0][..counts[0]].iter().enumerate() {
             let row = go * n1;
             // A coarse outer group meets only the fine inner groups here.
-            let inner = if p < fine0 {
-                &g[1][..counts[1]]
-            } else {
-                &g[1][..fine1]
-            };
-            for &(gi, wi) in inner {
+            let inner = if p < fine0 { counts[1] } else { fine1 };
+            for (q, &(gi, _)) in g[1][..inner].iter().enumerate() {
                 let k = row + gi;
-                let (a, b) = (
-                    self.block_start[k] as usize,
-                    self.block_start[k + 1] as usize,
-                );
+                let (a, b) = (self.block_start[k], self.block_start[k + 1]);
                 if a == b {
                     continue;
                 }
-                let wo = [scale * wo[0], scale * wo[1], scale * wo[2]];
-                self.add_block(a, b, |c| wo[(c / 3) as usize] * wi[(c % 3) as usize], acc);
+                todo[n] = (a, b, p as u8, q as u8);
+                n += 1;
+                if n == BATCH {
+                    flush(&todo, acc);
+                    n = 0;
+                }
             }
         }
+        flush(&todo[..n], acc);
     }
 }
 
