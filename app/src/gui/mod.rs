@@ -59,30 +59,53 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 }
 
 /// Times what a threshold change costs (compression, statistics, lobe, error map, polar
-/// curves and the spectrum at the picked direction: one background job) for the bundled
-/// luminaire's EDF at level 4 and an analytic BRDF at levels 4 × 4, over several thresholds.
+/// curves and the spectrum at the picked direction: one background job) over 20 thresholds,
+/// for the four kinds the inspector shows at level 4: the bundled luminaire's EDF, the
+/// default analytic BRDF, a measured RGL BRDF (when `../shared/data` is there) and a
+/// monochrome phase function.
 fn measure_latency() -> anyhow::Result<()> {
     use model::{Kind, Params, TargetMode, ViewDirs, compute, load};
-    let cases = [
+    let rgl = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../shared/data/brdf/rgl/cc_ibiza_sunset_rgb.bsdf"
+    );
+    let mut cases = vec![
         (
-            "EDF level 4 (assets/luminaires/waverad_downlight.ies, D65, 80 wavelengths)",
+            "EDF level 4 (assets/luminaires/waverad_downlight.ies, D65, 80 wavelengths)"
+                .to_string(),
             concat!(
                 env!("CARGO_MANIFEST_DIR"),
                 "/../assets/luminaires/waverad_downlight.ies"
-            ),
+            )
+            .to_string(),
             Kind::Edf,
         ),
         (
-            "BRDF levels 4×4 (plastic:color=cc:red:ks=0.2:n=100, 80 wavelengths)",
-            "brdf:plastic:color=cc:red:ks=0.2:n=100",
+            "BRDF levels 4×4 (plastic:color=cc:red:ks=0.2:n=100, 80 wavelengths)".to_string(),
+            "brdf:plastic:color=cc:red:ks=0.2:n=100".to_string(),
             Kind::Brdf,
         ),
     ];
+    if std::path::Path::new(rgl).is_file() {
+        cases.push((
+            "BRDF levels 4×4 (cc_ibiza_sunset_rgb.bsdf, RGL, RGB: 3 coordinates per pair)"
+                .to_string(),
+            rgl.to_string(),
+            Kind::Brdf,
+        ));
+    } else {
+        println!("(skipped the RGL BRDF: {rgl} is absent)");
+    }
+    cases.push((
+        "phase function level 4 × 4 (hg:g=0.8, monochrome, sphere × sphere)".to_string(),
+        "phase:hg:g=0.8".to_string(),
+        Kind::Phase,
+    ));
     for (label, input, kind) in cases {
         let mut p = Params::default_for(kind);
         p.level = 4;
         let t0 = std::time::Instant::now();
-        let b = load(input, &p)?;
+        let b = load(&input, &p)?;
         println!("{label}");
         println!(
             "  build (tabulate, transform, basis search): {:.2} s",
@@ -92,14 +115,16 @@ fn measure_latency() -> anyhow::Result<()> {
         p.target = TargetMode::Thresholds;
         let base = first.params.eps.clone();
         let mut times = Vec::new();
-        for (i, f) in [0.5, 0.7, 1.0, 1.4, 2.0, 3.0].iter().enumerate() {
+        // 20 thresholds from ×0.5 to ×3 of the first compression's, geometrically.
+        for i in 0..20 {
+            let f = 0.5 * 6f64.powf(i as f64 / 19.0);
             p.eps = base.iter().map(|e| e * f).collect();
             let t = std::time::Instant::now();
             let o = compute(&b, &p, ViewDirs::default(), None)?;
             let secs = t.elapsed().as_secs_f64();
             times.push(secs);
             println!(
-                "  change {}: eps ×{f}: {:.1} ms (compression {:.1} ms, reconstruction timing {} evals), ratio {:.1}:1, e(L2) {:.3} %",
+                "  change {}: eps ×{f:.2}: {:.1} ms (compression {:.1} ms, reconstruction timing {} evals), ratio {:.1}:1, e(L2) {:.3} %",
                 i + 1,
                 secs * 1e3,
                 o.stats.analysis_secs * 1e3,
@@ -109,9 +134,12 @@ fn measure_latency() -> anyhow::Result<()> {
             );
         }
         times.sort_by(f64::total_cmp);
+        // Nearest rank: the 19th of 20.
+        let p95 = times[((0.95 * times.len() as f64).ceil() as usize).clamp(1, times.len()) - 1];
         println!(
-            "  threshold change -> lobe + statistics: median {:.1} ms, max {:.1} ms",
-            times[times.len() / 2] * 1e3,
+            "  threshold change -> lobe + statistics: median {:.1} ms, p95 {:.1} ms, max {:.1} ms",
+            0.5 * (times[times.len() / 2 - 1] + times[times.len() / 2]) * 1e3,
+            p95 * 1e3,
             times[times.len() - 1] * 1e3
         );
     }

@@ -599,6 +599,26 @@ impl Plan {
         }
     }
 
+    /// The coefficients of `x`, given as [`Plan::samples`] samples (a spectrum as evaluated):
+    /// [`Plan::analyze`] for a wavelet transform; for a fixed basis the orthogonal projection
+    /// onto its orthonormalised atoms, `Qᵀ x` (exact for a spectrum in their span, the
+    /// least-squares coordinates otherwise).
+    ///
+    /// # Panics
+    /// If `x` does not have [`Plan::samples`] values.
+    #[must_use]
+    pub fn analyze_samples(&self, x: &[f64]) -> Vec<f64> {
+        match &self.fixed {
+            None => self.analyze(x),
+            Some(f) => {
+                assert_eq!(x.len(), f.samples, "sample count");
+                f.q.chunks_exact(f.samples)
+                    .map(|q| q.iter().zip(x).map(|(a, b)| a * b).sum())
+                    .collect()
+            }
+        }
+    }
+
     /// The basis.
     #[must_use]
     pub fn basis(&self) -> &Arc<Basis> {
@@ -900,6 +920,10 @@ mod tests {
             .collect();
         let c = plan.analyze(&x);
         let got = plan.synthesize(&c);
+        // From the samples back to the coefficients (the projection onto the atoms).
+        for (a, b) in plan.analyze_samples(&got).iter().zip(&c) {
+            assert!((a - b).abs() < 1e-12);
+        }
         let mut direct = vec![0.0; 17];
         plan.samples_of(&x, &mut direct);
         for s in 0..17 {

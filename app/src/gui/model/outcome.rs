@@ -471,8 +471,9 @@ where
             let coefficients = orig_at
                 .as_ref()
                 .map(|o| {
-                    let co = plan.analyze(o);
-                    let recon_c = plan.analyze(&at);
+                    // From the spectra (an RGB quantity's are projected on its basis).
+                    let co = plan.analyze_samples(o);
+                    let recon_c = plan.analyze_samples(&at);
                     let layout = plan.layout();
                     co.iter()
                         .enumerate()
