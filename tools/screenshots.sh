@@ -68,7 +68,7 @@ click "${tab_spectrum[@]}" 2; shot spectrum
 click "${tab_preview[@]}" 15; shot preview
 click "${tab_error[@]}" 3; shot error
 click "${tab_teaching[@]}" 2; click 391 98 1; shot teaching
-# The luminaire (second in the list): sphere view, then drag its directions threshold up.
+# The luminaire (second in the list): sphere view, then drag its target ratio up.
 click "${tab_sphere[@]}" 1; click 100 123 4; shot luminaire
-drag 1110 "${SLIDER_Y:-177}" 1116 "${SLIDER_Y:-177}"; sleep 4; shot threshold
+drag 1053 "${SLIDER_Y:-102}" 1080 "${SLIDER_Y:-102}"; sleep 4; shot threshold
 echo "log:"; cat "$run/app.log"

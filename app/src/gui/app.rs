@@ -9,10 +9,10 @@ use egui::Color32;
 use glam::DVec3;
 
 use super::export::{self, What};
-use super::jobs::Slot;
+use super::jobs::{Priority, Slot};
 use super::model::{
-    Built, DEFAULT_INPUTS, History, Kind, Lobe, Outcome, Params, TargetMode, ViewDirs, compute,
-    load,
+    Built, DEFAULT_INPUTS, History, Kind, Lobe, Outcome, Params, TargetMode, ViewDirs,
+    compute_live, load, refine,
 };
 use super::preview::{self, Frame};
 use super::sphere::{ColourMap, Colouring, Compare, Shape, SphereData, SphereOptions, SphereView};
@@ -90,6 +90,8 @@ pub struct Persisted {
     pub preview_passes: u32,
     /// The sphere view's display options.
     pub sphere: SphereOptions,
+    /// Whether the central view fills the window (the side panels hidden).
+    pub maximised: bool,
 }
 
 impl Default for Persisted {
@@ -101,6 +103,7 @@ impl Default for Persisted {
             heatmap: ColourMap::Magma,
             preview_passes: 64,
             sphere: SphereOptions::default(),
+            maximised: false,
         }
     }
 }
@@ -110,6 +113,8 @@ impl Default for Persisted {
 pub enum Command {
     /// Open a file or specification.
     Open(String),
+    /// Maximise the central view (hide the side panels), or restore them.
+    ToggleMaximise,
     /// Select a quantity.
     Select(usize),
     /// Close a quantity.
@@ -170,6 +175,8 @@ pub struct Item {
     pub error: Option<String>,
     load: Slot<Built>,
     job: Slot<Outcome>,
+    /// The exact pass of the last live outcome (background; cancelled by the next change).
+    refine: Slot<Outcome>,
     /// Whether the sphere widget needs new data.
     sphere_dirty: bool,
 }
@@ -184,21 +191,25 @@ impl Item {
     /// Whether a job of this item runs.
     #[must_use]
     pub fn busy(&self) -> bool {
-        self.load.busy() || self.job.busy()
+        self.load.busy() || self.job.busy() || self.refine.busy()
     }
 
-    /// What the item's job does (`loading` or `compressing`) and for how many seconds.
+    /// What the item's job does (`loading`, `compressing` or `refining`: the exact pass in
+    /// the background) and for how many seconds.
     #[must_use]
     pub fn job_state(&self) -> (&'static str, f64) {
         let what = if self.load.busy() {
             "loading"
-        } else {
+        } else if self.job.busy() {
             "compressing"
+        } else {
+            "refining"
         };
         let secs = self
             .load
             .progress()
             .or(self.job.progress())
+            .or(self.refine.progress())
             .map_or(0.0, |p| p.1);
         (what, secs)
     }
@@ -265,7 +276,7 @@ impl Inspector {
             snapshot_mode: false,
             commands: Vec::new(),
             ctx: cc.egui_ctx.clone(),
-            preview: Slot::new("preview", Some(cc.egui_ctx.clone())),
+            preview: Slot::background("preview", Priority::Preview, Some(cc.egui_ctx.clone())),
             preview_rx: None,
             preview_frame: None,
             preview_key: None,
@@ -345,6 +356,7 @@ impl Inspector {
             error: None,
             load: Slot::new("load", Some(self.ctx.clone())),
             job: Slot::new("compress", Some(self.ctx.clone())),
+            refine: Slot::background("refine", Priority::Refine, Some(self.ctx.clone())),
             sphere_dirty: true,
         };
         start_load(&mut item);
@@ -494,6 +506,7 @@ impl Inspector {
                 });
             }
             Command::Tab(t) => self.settings.tab = t,
+            Command::ToggleMaximise => self.settings.maximised = !self.settings.maximised,
             Command::RecordUndo(origin) => {
                 if let Some(it) = self.items.get_mut(self.selected) {
                     it.history.record(origin);
@@ -528,6 +541,25 @@ impl Inspector {
                     }
                 }
             }
+            // A refined outcome replaces the live one it finishes (a newer change cancels
+            // the refinement, so one that lands belongs to the shown parameters and view).
+            if let Some(Ok(o)) = it.refine.poll()
+                && it
+                    .outcome
+                    .as_ref()
+                    .is_some_and(|cur| cur.params_in == o.params_in && !cur.refined)
+            {
+                let st = &o.stats;
+                if st.reconstruction_us.is_finite() && st.e_l2_percent.is_finite() {
+                    it.curve
+                        .push([st.reconstruction_us, st.e_l2_percent, st.ratio]);
+                }
+                it.outcome = Some(Arc::new(o));
+                it.sphere_dirty = true;
+                if idx == self.selected {
+                    self.preview_key = None;
+                }
+            }
             if let Some(r) = it.job.poll() {
                 match r {
                     Ok(o) => {
@@ -540,7 +572,17 @@ impl Inspector {
                             it.curve
                                 .push([st.reconstruction_us, st.e_l2_percent, st.ratio]);
                         }
-                        it.outcome = Some(Arc::new(o));
+                        let o = Arc::new(o);
+                        if !o.refined
+                            && let Some(b) = it.built.clone()
+                        {
+                            let (live, view) = (o.clone(), it.view);
+                            it.refine.request(move |ctx| {
+                                let r = refine(&b, &live, view)?;
+                                if ctx.cancelled() { None } else { Some(Ok(r)) }
+                            });
+                        }
+                        it.outcome = Some(o);
                         it.error = None;
                         it.sphere_dirty = true;
                         if idx == self.selected {
@@ -588,7 +630,7 @@ impl Inspector {
         }
         self.preview_key = Some(key);
         self.preview_frame = None;
-        if !matches!(b.kind, Kind::Brdf | Kind::Edf | Kind::Spectrum) {
+        if !preview::has_preview(b.kind) {
             self.preview.cancel();
             return;
         }
@@ -658,6 +700,26 @@ impl Inspector {
                     self.commands.push(Command::Tab(t));
                 }
             }
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                let (label, tip) = if self.settings.maximised {
+                    (
+                        "Restore panels",
+                        "Show the quantity list and the compression panel again (F11)",
+                    )
+                } else {
+                    (
+                        "Maximise",
+                        "Let this view fill the window, hiding the side panels (F11)",
+                    )
+                };
+                if ui
+                    .selectable_label(self.settings.maximised, label)
+                    .on_hover_text(tip)
+                    .clicked()
+                {
+                    self.commands.push(Command::ToggleMaximise);
+                }
+            });
         });
         ui.separator();
         let outcome = self.item().and_then(|i| i.outcome.clone());
@@ -700,7 +762,7 @@ impl Inspector {
 
 /// The kind an input will load as (`Input::parse`, the core's one parser); an input that
 /// does not parse gets a spectrum's defaults, and loading it reports why.
-fn guess_kind(input: &str) -> Kind {
+pub(crate) fn guess_kind(input: &str) -> Kind {
     waverad::quantity::input::Input::parse(input).map_or(Kind::Spectrum, |i| Kind::of(&i))
 }
 
@@ -718,11 +780,12 @@ fn start_compute(it: &mut Item) {
         return;
     };
     let (p, v, prev) = (it.params.clone(), it.view, it.outcome.clone());
+    it.refine.cancel();
     it.job.request(move |ctx| {
         if ctx.cancelled() {
             return None;
         }
-        let r = compute(&b, &p, v, prev.as_deref());
+        let r = compute_live(&b, &p, v, prev.as_deref());
         if ctx.cancelled() { None } else { Some(r) }
     });
 }
@@ -773,6 +836,12 @@ impl eframe::App for Inspector {
         } else if undo {
             self.commands.push(Command::Undo);
         }
+        if ui
+            .ctx()
+            .input_mut(|i| i.consume_key(egui::Modifiers::NONE, egui::Key::F11))
+        {
+            self.commands.push(Command::ToggleMaximise);
+        }
         // Ctrl+1..5 switch the view, Ctrl+Up / Ctrl+Down select the previous / next quantity.
         let keys = [
             egui::Key::Num1,
@@ -821,24 +890,26 @@ impl eframe::App for Inspector {
             let c = self.status_line.ui(ui, &self.items, &self.messages);
             self.commands.extend(c);
         });
-        egui::Panel::left("assets")
-            .resizable(true)
-            .default_size(230.0)
-            .show(ui, |ui| {
-                let c = self
-                    .quantity_list
-                    .ui(ui, &self.items, self.selected, self.snapshot_mode);
-                self.commands.extend(c);
-            });
-        egui::Panel::right("compression")
-            .resizable(true)
-            .default_size(330.0)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| {
-                    let c = self.compression_panel.ui(ui, selected, self.snapshot_mode);
+        if !self.settings.maximised {
+            egui::Panel::left("assets")
+                .resizable(true)
+                .default_size(230.0)
+                .show(ui, |ui| {
+                    let c =
+                        self.quantity_list
+                            .ui(ui, &self.items, self.selected, self.snapshot_mode);
                     self.commands.extend(c);
                 });
-            });
+            egui::Panel::right("compression")
+                .resizable(true)
+                .default_size(330.0)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| {
+                        let c = self.compression_panel.ui(ui, selected, self.snapshot_mode);
+                        self.commands.extend(c);
+                    });
+                });
+        }
         egui::CentralPanel::default().show(ui, |ui| self.central(ui));
         self.apply_commands();
         if self.busy() || self.preview.busy() {

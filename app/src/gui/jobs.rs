@@ -3,11 +3,60 @@
 //! request; a request made while a job runs cancels it and waits as the pending one (a newer
 //! request replaces an older pending one), so rapid slider moves never pile up threads and
 //! the last request always runs. The UI thread only polls.
+//!
+//! Background slots ([`Slot::background`]: the exact pass, the preview) run at a lower
+//! scheduling priority, their parallel work on a pool of their own per [`Priority`]
+//! ([`background_pool`]), so the live path of a threshold change keeps the cores on rayon's
+//! global pool, and the exact pass lands before the preview takes the rest.
 
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError, channel};
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
+
+/// How a background job yields to the live path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Priority {
+    /// Figures the panel waits for (the exact pass): Linux niceness 5.
+    Refine,
+    /// Work that runs as long as it is shown (the progressive preview): niceness 15.
+    Preview,
+}
+
+impl Priority {
+    fn nice(self) -> i32 {
+        match self {
+            Priority::Refine => 5,
+            Priority::Preview => 15,
+        }
+    }
+}
+
+/// Lowers the calling thread's scheduling priority to `p`'s niceness (Linux `setpriority`
+/// on the thread; elsewhere nothing). A failure leaves it as it was.
+pub fn lower_priority(p: Priority) {
+    #[cfg(target_os = "linux")]
+    {
+        let _ = rustix::process::setpriority_process(Some(rustix::thread::gettid()), p.nice());
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = p;
+}
+
+/// The thread pool of `p`'s background jobs, its threads at that priority; None when no
+/// pool could be started (the jobs then use rayon's global pool).
+pub fn background_pool(p: Priority) -> Option<&'static rayon::ThreadPool> {
+    static POOLS: [OnceLock<Option<rayon::ThreadPool>>; 2] = [OnceLock::new(), OnceLock::new()];
+    POOLS[p as usize]
+        .get_or_init(|| {
+            rayon::ThreadPoolBuilder::new()
+                .thread_name(move |i| format!("waverad-{p:?}-{i}").to_lowercase())
+                .start_handler(move |_| lower_priority(p))
+                .build()
+                .ok()
+        })
+        .as_ref()
+}
 
 /// What a running job sees: its cancel flag and its progress counter.
 #[derive(Clone)]
@@ -44,6 +93,7 @@ pub struct Slot<T> {
     running: Option<Running<T>>,
     pending: Option<Work<T>>,
     repaint: Option<egui::Context>,
+    background: Option<Priority>,
     /// Seconds the last finished job took.
     pub last_secs: f64,
 }
@@ -58,7 +108,18 @@ impl<T: Send + 'static> Slot<T> {
             running: None,
             pending: None,
             repaint,
+            background: None,
             last_secs: 0.0,
+        }
+    }
+
+    /// [`Slot::new`] for background work: its jobs run at priority `p`, their parallel work
+    /// on its [`background_pool`].
+    #[must_use]
+    pub fn background(name: &'static str, p: Priority, repaint: Option<egui::Context>) -> Slot<T> {
+        Slot {
+            background: Some(p),
+            ..Slot::new(name, repaint)
         }
     }
 
@@ -93,10 +154,17 @@ impl<T: Send + 'static> Slot<T> {
         };
         let c2 = ctx.clone();
         let repaint = self.repaint.clone();
+        let background = self.background;
         let spawned = std::thread::Builder::new()
             .name(format!("waverad-{}", self.name))
             .spawn(move || {
-                let r = work(&c2);
+                let r = match background.and_then(|p| Some((p, background_pool(p)?))) {
+                    Some((p, pool)) => {
+                        lower_priority(p);
+                        pool.install(|| work(&c2))
+                    }
+                    None => work(&c2),
+                };
                 let _ = tx.send(r);
                 if let Some(ctx) = repaint {
                     ctx.request_repaint();
@@ -205,6 +273,22 @@ mod tests {
         // The first ran (and was cancelled), the middle ones were replaced while pending.
         assert_eq!(started.load(Ordering::SeqCst), 2);
         assert!(!slot.busy());
+    }
+
+    #[test]
+    fn background_jobs_run_their_parallel_work_on_the_background_pool() {
+        use rayon::prelude::*;
+        let mut slot: Slot<(bool, u64)> = Slot::background("test", Priority::Refine, None);
+        slot.request(|_| {
+            // The work runs inside the pool's `install`: on one of its threads.
+            let inside = background_pool(Priority::Refine)
+                .is_some_and(|p| p.current_thread_index().is_some());
+            let sum = (0..1000u64).into_par_iter().sum();
+            Some(Ok((inside, sum)))
+        });
+        let (inside, sum) = slot.wait().unwrap().unwrap();
+        assert!(inside);
+        assert_eq!(sum, 499_500);
     }
 
     #[test]

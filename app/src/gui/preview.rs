@@ -213,6 +213,12 @@ fn to_rgba(xyz: &[[f64; 3]], n: f64, exposure: f64) -> Vec<u8> {
     out
 }
 
+/// Whether a kind has a preview.
+#[must_use]
+pub fn has_preview(kind: Kind) -> bool {
+    matches!(kind, Kind::Brdf | Kind::Edf | Kind::Spectrum)
+}
+
 /// Renders progressive passes of the selected quantity's preview, sending each accumulated
 /// frame, until `max_passes` or cancellation. Returns None when cancelled, or an error for
 /// a quantity without a preview.

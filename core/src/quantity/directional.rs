@@ -413,6 +413,23 @@ impl Default for SliceScratch {
     }
 }
 
+/// [`leaf_samples`] into a caller's buffer, for loops over many leaves: a fixed basis's
+/// spectrum is written to `buf` (reused), anything else is the leaf itself.
+pub fn leaf_samples_into<'a>(
+    leaf: &'a [f64],
+    plan: Option<&Plan>,
+    buf: &'a mut Vec<f64>,
+) -> &'a [f64] {
+    match plan {
+        Some(p) if p.is_fixed() => {
+            buf.resize(p.samples(), 0.0);
+            p.samples_of(leaf, buf);
+            buf
+        }
+        _ => leaf,
+    }
+}
+
 /// The samples a table leaf stands for under `plan`: the leaf itself, or a fixed basis's
 /// coordinates (an RGB measurement's) expanded to their spectrum ([`Plan::samples_of`]).
 #[must_use]
@@ -487,7 +504,7 @@ pub fn compress_table<S: Compressible + Samples>(
         }
     };
     let mut c = unfinished(table, root, kept, bytes, settings, plan);
-    finish(table, &mut c);
+    finish(table, &mut c, None);
     c.stats.analysis_secs = t0.elapsed().as_secs_f64();
     c
 }
@@ -535,13 +552,15 @@ fn unfinished<S: Compressible + Samples>(
 /// table are computed. Parallel over the outer leaves, one inner slice at a time (nothing of
 /// the table's size is allocated); a second pass recomputes the errors only when the albedo
 /// scale is below 1.
-fn finish<S: Compressible + Samples>(table: &Tabulated<S>, c: &mut Compressed<S>) {
+fn finish<S: Compressible + Samples>(
+    table: &Tabulated<S>,
+    c: &mut Compressed<S>,
+    table_albedo: Option<f64>,
+) {
     let (a_out, mut sums) = exact_pass(table, c, 1.0);
     c.scale = 1.0;
     if table.kind == QuantityKind::Brdf {
-        let a_in = max_albedo(table, |i| {
-            leaf_samples(table.leaves[i].samples(), c.plan.as_deref()).into_owned()
-        });
+        let a_in = table_albedo.unwrap_or_else(|| max_table_albedo(table, c.plan.as_deref()));
         if a_out > a_in && a_out > 0.0 {
             c.scale = a_in / a_out;
             sums = exact_pass(table, c, c.scale).1;
@@ -589,8 +608,8 @@ fn exact_pass<S: Compressible + Samples>(
         .par_iter()
         .enumerate()
         .map_init(
-            || (SliceScratch::default(), vec![0.0; n_inner * m]),
-            |(sc, vals), (i, dir)| {
+            || (SliceScratch::default(), vec![0.0; n_inner * m], Vec::new()),
+            |(sc, vals, buf), (i, dir)| {
                 c.slice_into(*dir, 1.0, sc, vals);
                 let mut albedo = 0.0f64;
                 if brdf {
@@ -604,7 +623,8 @@ fn exact_pass<S: Compressible + Samples>(
                 for o in 0..n_inner {
                     let leaf = i * n_inner + o;
                     let w = table.weight(leaf);
-                    let want = leaf_samples(table.leaves[leaf].samples(), c.plan.as_deref());
+                    let want =
+                        leaf_samples_into(table.leaves[leaf].samples(), c.plan.as_deref(), buf);
                     for (k, &v) in want.iter().enumerate() {
                         sums.add(v, scale * vals[o * m + k], w);
                     }
@@ -726,10 +746,32 @@ pub fn rethreshold<S: Compressible + Samples>(
 /// The exact pass of a [`rethreshold`] result: the albedo scale and e(L1), e(L2) against the
 /// table, after the clamp at zero.
 pub fn finish_exact<S: Compressible + Samples>(table: &Tabulated<S>, c: &mut Compressed<S>) {
+    finish_exact_with(table, c, None);
+}
+
+/// [`finish_exact`] given the table's [`max_table_albedo`] (a caller that finishes many
+/// compressions of one BRDF table computes it once); None computes it.
+pub fn finish_exact_with<S: Compressible + Samples>(
+    table: &Tabulated<S>,
+    c: &mut Compressed<S>,
+    table_albedo: Option<f64>,
+) {
     let t0 = Instant::now();
     c.scale = 1.0;
-    finish(table, c);
+    finish(table, c, table_albedo);
     c.stats.analysis_secs += t0.elapsed().as_secs_f64();
+}
+
+/// The largest directional albedo of a BRDF table ([`max_albedo`] of its leaves' samples,
+/// an RGB table's expanded by `plan`): the bound the albedo scale keeps a compression within.
+#[must_use]
+pub fn max_table_albedo<S: Compressible + Samples>(
+    table: &Tabulated<S>,
+    plan: Option<&Plan>,
+) -> f64 {
+    max_albedo(table, |i| {
+        leaf_samples(table.leaves[i].samples(), plan).into_owned()
+    })
 }
 
 /// The largest directional albedo Σ_o max(0, f)·projected solid angle over outer leaves and

@@ -192,10 +192,6 @@ impl BlockTree {
             .enumerate()
             .for_each(|(co, row)| {
                 let mut acc = vec![0.0f64; width];
-                let inner: &[CellGroups] = match groups.get(1) {
-                    Some(g) => g,
-                    None => std::slice::from_ref(&groups[0][co]),
-                };
                 for (ci, rec) in row.chunks_exact_mut(width).enumerate() {
                     acc.fill(0.0);
                     if meshes.len() == 1 {
@@ -208,7 +204,7 @@ impl BlockTree {
                         }
                     } else {
                         for &(go, wo) in &groups[0][co] {
-                            for &(gi, wi) in &inner[ci] {
+                            for &(gi, wi) in &groups[1][ci] {
                                 let kk = go * n1 + gi;
                                 let (a, b) = (
                                     self.block_start[kk] as usize,

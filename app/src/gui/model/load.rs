@@ -10,11 +10,13 @@ use anyhow::{Context, bail};
 use waverad::io::Limits;
 use waverad::quantity::asset::{self, Asset};
 use waverad::quantity::directional::{
-    Compressed, Samples, Settings, Tabulated, Transformed, error_from_index, finish_exact,
-    index_for, leaf_samples, ratio_from_index, rethreshold,
+    Compressed, QuantityKind, Samples, Settings, Tabulated, Transformed, error_from_index,
+    finish_exact_with, index_for, index_from_table, leaf_samples, max_table_albedo,
+    ratio_from_index, rethreshold,
 };
 use waverad::quantity::input::Input;
-use waverad::quantity::pipeline::{CompressionTarget, build_brdf, build_phase};
+
+use waverad::quantity::pipeline::{CompressionTarget, build_phase, tabulate_brdf};
 use waverad::quantity::spectrum::SpectrumKind;
 use waverad::spectrum::Spectrum;
 use waverad::spectrum::load::load_spectrum;
@@ -23,17 +25,33 @@ use waverad::wavelet::dwt::Plan;
 use waverad::wavelet::index::{Indexable, ThresholdIndex};
 use waverad::wavelet::nested::{Compressible, ThresholdMode};
 
-/// A tabulated directional quantity with its transform.
+/// What a table's threshold indices are built from.
+pub enum IndexFrom<S: Compressible> {
+    /// The whole generic transform, kept beside the table (small quantities: an EDF, a
+    /// monochrome phase function).
+    Transform(Transformed<S>),
+    /// The table itself, one outer coefficient at a time
+    /// ([`waverad::quantity::directional::index_from_table`]): a level-4×4 80-λ BRDF's
+    /// transform would be another 0.68 GB beside its table.
+    Table(IndexBuilder<S>),
+}
+
+/// Builds a threshold index straight from a table.
+pub type IndexBuilder<S> = fn(&Tabulated<S>, &Settings, Option<Arc<Plan>>) -> ThresholdIndex;
+
+/// A tabulated directional quantity and what its threshold indices come from.
 pub struct Table<S: Compressible> {
     /// The table.
     pub table: Tabulated<S>,
-    /// Its transform.
-    pub transformed: Transformed<S>,
+    /// The transform, or the builder that reads the table.
+    pub index_from: IndexFrom<S>,
     /// The spectral plan (None for monochrome).
     pub plan: Option<Arc<Plan>>,
     /// The threshold indices, built on first use: non-adaptive (also the global mode's) and
     /// adaptive. Every later threshold change re-thresholds from them.
     pub indices: [std::sync::OnceLock<ThresholdIndex>; 2],
+    /// A BRDF table's largest albedo, computed on the first exact pass.
+    pub albedo: std::sync::OnceLock<f64>,
 }
 
 impl<S: Compressible + Samples> Table<S> {
@@ -48,13 +66,16 @@ impl<S: Compressible + Samples + Indexable> Table<S> {
     /// The index for `settings`' adaptivity and mode.
     pub fn index(&self, settings: &Settings) -> &ThresholdIndex {
         let adaptive = settings.adaptive && settings.mode == ThresholdMode::Generic;
-        self.indices[usize::from(adaptive)]
-            .get_or_init(|| index_for(&self.transformed, settings, self.plan.clone()))
+        self.indices[usize::from(adaptive)].get_or_init(|| match &self.index_from {
+            IndexFrom::Transform(t) => index_for(t, settings, self.plan.clone()),
+            IndexFrom::Table(build) => build(&self.table, settings, self.plan.clone()),
+        })
     }
 
-    /// The compression for `params` from the kept index, with the exact pass (albedo scale,
-    /// e(L1), e(L2)) done once on the result.
-    pub fn compress(&self, params: &Params) -> Compressed<S> {
+    /// The compression for `params` re-thresholded from the kept index, without the exact
+    /// pass: its e(L2) is the index's coefficient-domain figure, its e(L1) is not known yet
+    /// and its albedo scale is 1 ([`Table::refine`] finishes it).
+    pub fn compress_live(&self, params: &Params) -> Compressed<S> {
         let settings = params.settings();
         let index = self.index(&settings);
         let plan = self.plan.clone();
@@ -65,8 +86,19 @@ impl<S: Compressible + Samples + Indexable> Table<S> {
                 error_from_index(&self.table, index, &settings, plan, e)
             }
         };
-        finish_exact(&self.table, &mut c);
+        c.stats.e_l1_percent = f64::NAN;
+        c.stats.e_l2_percent = c.stats.e_l2_coeff_percent.unwrap_or(f64::NAN);
         c
+    }
+
+    /// The exact pass of a live compression (albedo scale, e(L1), e(L2) after the clamp).
+    pub fn refine(&self, c: &mut Compressed<S>) {
+        let albedo = (self.table.kind == QuantityKind::Brdf).then(|| {
+            *self
+                .albedo
+                .get_or_init(|| max_table_albedo(&self.table, self.plan.as_deref()))
+        });
+        finish_exact_with(&self.table, c, albedo);
     }
 }
 
@@ -174,7 +206,7 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
             (name, Source::Spectrum { kind, spectrum: s })
         }
         Kind::Brdf => {
-            let b = build_brdf(
+            let b = tabulate_brdf(
                 spec,
                 GRID,
                 params.level,
@@ -187,9 +219,10 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
                 b.name,
                 Source::Spectral(Table {
                     table: b.table,
-                    transformed: b.transformed,
+                    index_from: IndexFrom::Table(index_from_table),
                     plan: Some(b.plan),
                     indices: Default::default(),
+                    albedo: Default::default(),
                 }),
             )
         }
@@ -201,9 +234,10 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
                 b.name,
                 Source::Mono(Table {
                     table: b.table,
-                    transformed: b.transformed,
+                    index_from: IndexFrom::Transform(b.transformed),
                     plan: None,
                     indices: Default::default(),
+                    albedo: Default::default(),
                 }),
             )
         }
@@ -221,9 +255,10 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
                 e.name,
                 Source::Spectral(Table {
                     table: e.table,
-                    transformed: e.transformed,
+                    index_from: IndexFrom::Transform(e.transformed),
                     plan: Some(e.plan),
                     indices: Default::default(),
+                    albedo: Default::default(),
                 }),
             )
         }

@@ -125,12 +125,14 @@ pub struct Params {
 }
 
 impl Params {
-    /// The defaults for a kind: ratio 16:1, adaptive, generic, automatic basis.
+    /// The defaults for a kind, the command line's (`waverad compress`): ratio 16:1,
+    /// non-adaptive, generic thresholds, automatic basis, level 4 for directional spaces
+    /// (the paper's resolution). [`Params::reasons`] says why for each.
     #[must_use]
     pub fn default_for(kind: Kind) -> Params {
         Params {
             eps: vec![1e-2; kind.spaces().len()],
-            adaptive: true,
+            adaptive: false,
             global: false,
             target: TargetMode::Ratio,
             ratio: 16.0,
@@ -138,10 +140,36 @@ impl Params {
             basis: "auto".into(),
             level: match kind {
                 Kind::Spectrum => 0,
-                Kind::Edf => 4,
-                Kind::Brdf | Kind::Phase => 3,
+                Kind::Edf | Kind::Brdf | Kind::Phase => 4,
             },
         }
+    }
+
+    /// One line per default saying why it is the default, for the compression panel.
+    #[must_use]
+    pub fn reasons() -> [(&'static str, &'static str); 5] {
+        [
+            (
+                "ratio 16:1",
+                "a target ratio gives comparable sizes across quantities; 16:1 keeps e(L2) of the bundled data within a few percent",
+            ),
+            (
+                "adaptive off",
+                "`waverad report brdf` and `report phase` compare both: non-adaptive thresholds gave 2-10x lower e(L2) at the same ratio",
+            ),
+            (
+                "generic",
+                "per-space relative thresholds: a space's details are kept or dropped by their own scale, not the whole tree's",
+            ),
+            (
+                "basis auto",
+                "the 1D basis with the lowest e(L2) at the target, searched over the shipped bases (Spectrum view shows its choice)",
+            ),
+            (
+                "level 4",
+                "the paper's resolution: 1024 directions per hemisphere, 2048 per sphere (a 4×4 80-λ BRDF is 84 M values)",
+            ),
+        ]
     }
 
     /// Whether changing from `self` to `other` needs the quantity rebuilt (level or basis).

@@ -141,6 +141,10 @@ pub struct Outcome {
     pub picked: Option<DVec3>,
     /// Seconds the whole job took (compression and view data).
     pub job_secs: f64,
+    /// Whether the exact pass is done: e(L1), e(L2) after the clamp, the albedo scale and
+    /// the reconstruction time ([`refine`]). A live outcome ([`compute_live`]) shows the
+    /// index's e(L2) and marks the rest as refining.
+    pub refined: bool,
 }
 
 /// The view state the outcome depends on.
@@ -172,8 +176,9 @@ pub(super) fn v_weights(grid: WavelengthGrid) -> Vec<f64> {
 /// Number of random evaluations timed for the reconstruction time shown live.
 pub const LIVE_TIMING_EVALS: usize = 20_000;
 
-/// Compresses `built` with `params` (or reuses `previous` when only the view changed) and
-/// computes the view data at `view`.
+/// Compresses `built` with `params` (or reuses `previous` when only the view changed),
+/// computes the view data at `view` and finishes the exact pass: [`compute_live`] then
+/// [`refine`], in one call.
 ///
 /// # Errors
 /// Bad basis names and similar parameter errors.
@@ -184,28 +189,60 @@ pub fn compute(
     previous: Option<&Outcome>,
 ) -> anyhow::Result<Outcome> {
     let t0 = Instant::now();
+    let live = compute_live(built, params, view, previous)?;
+    let mut out = refine(built, &live, view).unwrap_or(live);
+    out.job_secs = t0.elapsed().as_secs_f64();
+    Ok(out)
+}
+
+/// What a threshold change shows at once: the directional quantity re-thresholded from its
+/// kept index (no exact pass, no timing: see [`Outcome::refined`]), with the lobes, polar
+/// curves, spectrum at the picked direction, error map and kept / ratio / bytes / e(L2) at
+/// `view`. Reuses `previous`'s compression when only the view changed. Spectra and assets
+/// come back refined (their exact figures cost nothing).
+///
+/// # Errors
+/// Bad basis names and similar parameter errors.
+pub fn compute_live(
+    built: &Built,
+    params: &Params,
+    view: ViewDirs,
+    previous: Option<&Outcome>,
+) -> anyhow::Result<Outcome> {
+    let t0 = Instant::now();
     let reuse = previous.filter(|p| p.params_in == *params || p.params == *params);
+    let refined = reuse.is_some_and(|p| p.refined);
     let mut out = match &built.source {
         Source::Spectrum { kind, spectrum } => spectrum_outcome(built, *kind, spectrum, params)?,
         Source::Spectral(t) => {
             let c = match reuse.map(|p| &p.packed) {
                 Some(Packed::Spectral(c)) => c.clone(),
-                _ => Arc::new(t.compress(params)),
+                _ => Arc::new(t.compress_live(params)),
             };
-            directional_outcome(built, Some(t), &c, params, view, reuse)
+            let mut o = directional_outcome(built, Some(t), &c, params, view, reuse, refined);
+            o.refined = refined;
+            o
         }
         Source::Mono(t) => {
             let c = match reuse.map(|p| &p.packed) {
                 Some(Packed::Mono(c)) => c.clone(),
-                _ => Arc::new(t.compress(params)),
+                _ => Arc::new(t.compress_live(params)),
             };
-            directional_outcome(built, Some(t), &c, params, view, reuse)
+            let mut o = directional_outcome(built, Some(t), &c, params, view, reuse, refined);
+            o.refined = refined;
+            o
         }
-        Source::Asset(Asset::Spectral(c)) => {
-            directional_outcome::<Vec<f64>>(built, None, &Arc::new(c.clone()), params, view, None)
-        }
+        Source::Asset(Asset::Spectral(c)) => directional_outcome::<Vec<f64>>(
+            built,
+            None,
+            &Arc::new(c.clone()),
+            params,
+            view,
+            None,
+            true,
+        ),
         Source::Asset(Asset::Mono(c)) => {
-            directional_outcome::<f64>(built, None, &Arc::new(c.clone()), params, view, None)
+            directional_outcome::<f64>(built, None, &Arc::new(c.clone()), params, view, None, true)
         }
         Source::Asset(Asset::Spectrum(s)) => {
             let recon = s.reconstruct();
@@ -241,12 +278,42 @@ pub fn compute(
                 polar: Vec::new(),
                 picked: None,
                 job_secs: 0.0,
+                refined: true,
             }
         }
     };
     out.params_in = params.clone();
     out.job_secs = t0.elapsed().as_secs_f64();
     Ok(out)
+}
+
+/// The exact pass of a live outcome, for the background: the albedo scale, e(L1) and e(L2)
+/// after the clamp against the table, the reconstruction time, and the view data at `view`
+/// from the finished compression. None when `live` is refined already.
+#[must_use]
+pub fn refine(built: &Built, live: &Outcome, view: ViewDirs) -> Option<Outcome> {
+    if live.refined {
+        return None;
+    }
+    let t0 = Instant::now();
+    let p = &live.params_in;
+    let mut out = match (&built.source, &live.packed) {
+        (Source::Spectral(t), Packed::Spectral(c)) => {
+            let mut c = (**c).clone();
+            t.refine(&mut c);
+            directional_outcome(built, Some(t), &Arc::new(c), p, view, None, true)
+        }
+        (Source::Mono(t), Packed::Mono(c)) => {
+            let mut c = (**c).clone();
+            t.refine(&mut c);
+            directional_outcome(built, Some(t), &Arc::new(c), p, view, None, true)
+        }
+        _ => return None,
+    };
+    out.params_in = p.clone();
+    out.refined = true;
+    out.job_secs = t0.elapsed().as_secs_f64();
+    Some(out)
 }
 
 fn spectrum_outcome(
@@ -339,6 +406,7 @@ fn spectrum_outcome(
         polar: Vec::new(),
         picked: None,
         job_secs: 0.0,
+        refined: true,
     })
 }
 
@@ -368,6 +436,7 @@ fn directional_outcome<S: Compressible + Samples>(
     params: &Params,
     view: ViewDirs,
     reuse: Option<&Outcome>,
+    timed: bool,
 ) -> Outcome
 where
     Packed: From<Arc<Compressed<S>>>,
@@ -443,15 +512,14 @@ where
     } else {
         DVec3::new(picked.x, picked.y, picked.z.abs())
     };
-    let dirs: Vec<DVec3> = if two {
-        vec![view.incoming, picked]
-    } else {
-        vec![picked]
-    };
-    let mut sc = c.scratch();
-    let mut at = vec![0.0; m];
-    c.eval_with_scratch(&dirs, &mut at, &mut sc);
+    // The reconstruction there is the slice's leaf value (the representation is piecewise
+    // constant on the finest triangles: `Compressed::eval` gives the same), which needs no
+    // evaluation layout built on the live path.
     let leaf = inner_mesh.locate(picked).map(|id| id.index as usize);
+    let at: Vec<f64> = match leaf {
+        Some(l) => recon[l * m..(l + 1) * m].to_vec(),
+        None => vec![0.0; m],
+    };
     let orig_at: Option<Vec<f64>> = match (table, orig_leaf, leaf) {
         (Some(t), Some(off), Some(l)) => Some(t.leaf(off + l).into_owned()),
         _ => None,
@@ -508,7 +576,8 @@ where
     let polar = polar_curves(built.kind, table, c, view.incoming);
     let reconstruction_us = match reuse {
         Some(p) => p.stats.reconstruction_us,
-        None => time_eval_us(c, LIVE_TIMING_EVALS),
+        None if timed => time_eval_us(c, LIVE_TIMING_EVALS),
+        None => f64::NAN,
     };
     let mut used = params.clone();
     used.eps = c.settings.eps.clone();
@@ -541,6 +610,7 @@ where
         polar,
         picked: Some(picked),
         job_secs: 0.0,
+        refined: true,
     }
 }
 

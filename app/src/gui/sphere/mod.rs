@@ -578,36 +578,30 @@ impl SphereView {
             ui.label("No directional data to show.");
             return response;
         }
+        // The views fill what is left of the panel; the polar plot sits beside them in a
+        // split whose divider can be dragged (below them when the panel is narrow).
         let side_polar = self.options.polar && width >= 640.0;
-        let polar_w = if side_polar {
-            (width * 0.38).min(400.0)
-        } else {
-            0.0
-        };
-        let view_w = width - polar_w;
         let bar_h = 46.0;
-        let view_h = (ui.available_height() - bar_h - 8.0)
-            .min(view_w * 0.8)
-            .max(180.0);
-        ui.horizontal_top(|ui| {
-            ui.vertical(|ui| {
-                ui.set_width(view_w - 8.0);
-                self.views(ui, egui::vec2(view_w - 8.0, view_h), &mut response);
-                let (scale, label, unit) = self.colour_scale();
-                let (bar, _) =
-                    ui.allocate_exact_size(egui::vec2(view_w - 8.0, bar_h), egui::Sense::hover());
-                colour::colour_bar(ui, bar, self.options.map, &scale, &label, &unit);
-            });
-            if side_polar {
-                ui.vertical(|ui| {
-                    ui.set_max_width(polar_w);
-                    self.polar(ui);
-                });
-            }
-        });
-        if self.options.polar && !side_polar {
-            self.polar(ui);
+        if side_polar {
+            egui::Panel::right(("sphere_polar_split", self.instance))
+                .resizable(true)
+                .default_size((width * 0.38).min(480.0))
+                .size_range(200.0..=(width * 0.7))
+                .show(ui, |ui| self.polar(ui));
+        } else if self.options.polar {
+            egui::Panel::bottom(("sphere_polar_below", self.instance))
+                .resizable(true)
+                .default_size(ui.available_height() * 0.4)
+                .show(ui, |ui| self.polar(ui));
         }
+        let view_w = ui.available_width();
+        let view_h = (ui.available_height() - bar_h - 8.0).max(180.0);
+        ui.vertical(|ui| {
+            self.views(ui, egui::vec2(view_w, view_h), &mut response);
+            let (scale, label, unit) = self.colour_scale();
+            let (bar, _) = ui.allocate_exact_size(egui::vec2(view_w, bar_h), egui::Sense::hover());
+            colour::colour_bar(ui, bar, self.options.map, &scale, &label, &unit);
+        });
         response
     }
 

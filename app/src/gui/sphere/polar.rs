@@ -104,7 +104,7 @@ pub fn polar_plot_with(ui: &mut egui::Ui, id: &str, curves: &[PolarCurve], zero:
         egui::Color32::from_rgb(44, 160, 44),
         egui::Color32::from_rgb(214, 39, 40),
     ];
-    let side = ui.available_width().clamp(160.0, 420.0);
+    let side = ui.available_width().min(ui.available_height()).max(160.0);
     Plot::new(id)
         .width(side)
         .height(side)

@@ -13,6 +13,8 @@ use crate::gui::model::{Kind, Outcome, Params, Source, TargetMode};
 #[derive(Default)]
 pub struct CompressionPanel {
     drag_origin: Option<Params>,
+    /// Whether the enlarged error-against-run-time plot is open.
+    pub tradeoff_open: bool,
 }
 
 impl CompressionPanel {
@@ -161,6 +163,18 @@ impl CompressionPanel {
         if is_asset {
             ui.label(RichText::new("A loaded asset: its compression is fixed.").weak());
         }
+        egui::CollapsingHeader::new("Why these defaults")
+            .id_salt("defaults")
+            .show(ui, |ui| {
+                for (what, why) in Params::reasons() {
+                    ui.label(RichText::new(format!("{what}: {why}")).small());
+                }
+                ui.label(
+                    RichText::new("The same defaults as `waverad compress`.")
+                        .small()
+                        .weak(),
+                );
+            });
         if changed && p != it.params {
             if dragging && self.drag_origin.is_none() {
                 self.drag_origin = Some(it.params.clone());
@@ -201,8 +215,24 @@ impl CompressionPanel {
             Some(o) => {
                 stats_grid(ui, o, snapshot_mode);
                 // Timings differ from run to run: snapshots leave the curve out.
-                if !snapshot_mode {
-                    tradeoff_plot(ui, &it.curve);
+                if !snapshot_mode && tradeoff_plot(ui, &it.curve, false) {
+                    self.tradeoff_open = true;
+                }
+                if self.tradeoff_open {
+                    let mut open = true;
+                    egui::Window::new("Error against run time")
+                        .open(&mut open)
+                        .default_size([760.0, 500.0])
+                        .resizable(true)
+                        .show(ui.ctx(), |ui| {
+                            ui.label(format!(
+                                "{}: {} settings tried; the line is the Pareto front (lowest e(L2) for its time)",
+                                o.stats.name,
+                                it.curve.len()
+                            ));
+                            tradeoff_plot(ui, &it.curve, true);
+                        });
+                    self.tradeoff_open = open;
                 }
             }
             None => {
@@ -219,13 +249,17 @@ impl CompressionPanel {
 /// e(L2) against reconstruction time for every setting tried on this quantity, with the
 /// Pareto front ([`waverad::tradeoff::pareto_front`], as `waverad report time` draws it) and
 /// the current setting.
-fn tradeoff_plot(ui: &mut egui::Ui, curve: &[[f64; 3]]) {
+/// The error-against-run-time plot of `curve`: a thumbnail in the panel (returns whether it
+/// was clicked, to enlarge it) or, `large`, the whole window's plot with axes to read.
+fn tradeoff_plot(ui: &mut egui::Ui, curve: &[[f64; 3]], large: bool) -> bool {
     if curve.is_empty() {
-        return;
+        return false;
     }
-    ui.separator();
-    ui.label("Error against run time")
-        .on_hover_text("e(L2) against the time to reconstruct one spectrum, for every setting tried on this quantity; the line is the Pareto front (waverad report time draws the same)");
+    if !large {
+        ui.separator();
+        ui.label("Error against run time (click to enlarge)")
+            .on_hover_text("e(L2) against the time to reconstruct one spectrum, for every setting tried on this quantity; the line is the Pareto front (waverad report time draws the same)");
+    }
     let xy: Vec<[f64; 2]> = curve.iter().map(|p| [p[0], p[1]]).collect();
     let mut front: Vec<[f64; 2]> = waverad::tradeoff::pareto_front(&xy)
         .into_iter()
@@ -233,11 +267,22 @@ fn tradeoff_plot(ui: &mut egui::Ui, curve: &[[f64; 3]]) {
         .collect();
     front.sort_by(|a, b| a[0].total_cmp(&b[0]));
     let last = *xy.last().expect("not empty");
-    Plot::new("tradeoff")
-        .height(125.0)
-        .legend(Legend::default())
-        .x_axis_label("µs per spectrum")
-        .y_axis_label("e(L2) %")
+    let plot = if large {
+        Plot::new("tradeoff_large")
+            .height(ui.available_height().max(240.0))
+            .x_axis_label("reconstruction time per spectrum (µs, random directions)")
+            .y_axis_label("e(L2) (%)")
+    } else {
+        Plot::new("tradeoff")
+            .height(125.0)
+            .allow_drag(false)
+            .allow_zoom(false)
+            .allow_scroll(false)
+            .allow_boxed_zoom(false)
+            .x_axis_label("µs per spectrum")
+            .y_axis_label("e(L2) %")
+    };
+    plot.legend(Legend::default())
         .show(ui, |p| {
             p.points(
                 Points::new("settings tried", PlotPoints::from(xy.clone()))
@@ -250,7 +295,9 @@ fn tradeoff_plot(ui: &mut egui::Ui, curve: &[[f64; 3]]) {
                     .radius(4.5)
                     .color(Color32::from_rgb(250, 200, 40)),
             );
-        });
+        })
+        .response
+        .clicked()
 }
 
 fn stats_grid(ui: &mut egui::Ui, o: &Outcome, hide_times: bool) {
@@ -265,17 +312,39 @@ fn stats_grid(ui: &mut egui::Ui, o: &Outcome, hide_times: bool) {
         row("kept", format!("{} of {}", s.kept, s.initial), "Kept innermost coefficients of the initial count");
         row("ratio", format!("{:.2}:1", s.ratio), "Compression ratio initial / kept");
         row("bytes", format!("{}", s.bytes), "Bytes of the stored sparse form");
-        row("e(L1)", format!("{:.4} %", s.e_l1_percent), "Relative L1 error, solid-angle weighted");
-        row("e(L2)", format!("{:.4} %", s.e_l2_percent), "Relative L2 error, solid-angle weighted");
+        // A live outcome's exact figures come from the background pass (`Outcome::refined`).
+        let refining = !o.refined;
+        row(
+            "e(L1)",
+            if refining { "refining…".into() } else { format!("{:.4} %", s.e_l1_percent) },
+            "Relative L1 error, solid-angle weighted (exact pass: refines in the background after a change)",
+        );
+        row(
+            "e(L2)",
+            if refining {
+                format!("≈ {:.4} % (refining)", s.e_l2_percent)
+            } else {
+                format!("{:.4} %", s.e_l2_percent)
+            },
+            "Relative L2 error, solid-angle weighted; while refining, the threshold index's figure from the dropped coefficients (Parseval, before the clamp at zero)",
+        );
         row(
             "XYZ error",
-            s.xyz_error_percent.map_or("—".into(), |v| format!("{v:.4} %")),
+            match s.xyz_error_percent {
+                None => "—".into(),
+                Some(v) if refining => format!("{v:.4} % (refining)"),
+                Some(v) => format!("{v:.4} %"),
+            },
             "Relative CIE XYZ error of the spectrum (at the picked direction for directional quantities)",
         );
         row("analysis", time(format!("{:.1} ms", s.analysis_secs * 1e3)), "Time of the compression: thresholding, target search, validity pass");
         row(
             "reconstruction",
-            time(format!("{:.2} µs", s.reconstruction_us)),
+            if refining && !hide_times {
+                "refining…".into()
+            } else {
+                time(format!("{:.2} µs", s.reconstruction_us))
+            },
             "Mean time to reconstruct one spectrum (or value) at a random direction (pair)",
         );
         row("job", time(format!("{:.1} ms", o.job_secs * 1e3)), "Time of the whole background job: compression and view data");

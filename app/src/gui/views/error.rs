@@ -43,9 +43,10 @@ impl ErrorTab {
                 let max = e.values.iter().fold(0.0f32, |m, v| m.max(*v));
                 let mean = e.values.iter().sum::<f32>() / e.values.len().max(1) as f32;
                 ui.label(format!(
-                    "|f~ - f| / |f| over the values of each triangle: mean {:.3} %, max {:.3} %",
+                    "|f~ - f| / |f| over the values of each triangle: mean {:.3} %, max {:.3} %{}",
                     100.0 * mean,
-                    100.0 * max
+                    100.0 * max,
+                    if o.refined { "" } else { " (refining: before the albedo scale)" }
                 ))
                 .on_hover_text("Computed by the core's error_map; for a BRDF at the current incoming direction");
                 ui.allocate_ui(egui::vec2(avail.x, avail.y * 0.55), |ui| {

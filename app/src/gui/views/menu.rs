@@ -97,6 +97,15 @@ impl MenuBar {
                     ui.close();
                 }
             }
+            ui.separator();
+            if ui
+                .button("Maximise / restore the view (F11)")
+                .on_hover_text("Hide or show the quantity list and the compression panel")
+                .clicked()
+            {
+                cmds.push(Command::ToggleMaximise);
+                ui.close();
+            }
         });
     });
         cmds
