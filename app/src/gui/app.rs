@@ -92,6 +92,8 @@ pub struct Persisted {
     pub sphere: SphereOptions,
     /// Whether the central view fills the window (the side panels hidden).
     pub maximised: bool,
+    /// The CIE illuminant a spectrum's swatches are seen under.
+    pub preview_illuminant: String,
 }
 
 impl Default for Persisted {
@@ -104,6 +106,7 @@ impl Default for Persisted {
             preview_passes: 64,
             sphere: SphereOptions::default(),
             maximised: false,
+            preview_illuminant: "D65".into(),
         }
     }
 }
@@ -115,6 +118,8 @@ pub enum Command {
     Open(String),
     /// Maximise the central view (hide the side panels), or restore them.
     ToggleMaximise,
+    /// The illuminant of a spectrum's swatches.
+    SetPreviewIlluminant(String),
     /// Select a quantity.
     Select(usize),
     /// Close a quantity.
@@ -315,7 +320,14 @@ impl Inspector {
         app
     }
 
-    /// Queues a command (what a panel does; tests use it for the file dialogs' results).
+    /// Whether the enlarged error-against-run-time plot is open (tests).
+    #[cfg(test)]
+    #[must_use]
+    pub fn compression_open_tradeoff(&self) -> bool {
+        self.compression_panel.tradeoff_open
+    }
+
+    /// Queues a command (as a panel would; tests).
     #[cfg(test)]
     pub fn send(&mut self, c: Command) {
         self.commands.push(c);
@@ -507,6 +519,10 @@ impl Inspector {
             }
             Command::Tab(t) => self.settings.tab = t,
             Command::ToggleMaximise => self.settings.maximised = !self.settings.maximised,
+            Command::SetPreviewIlluminant(n) => {
+                self.settings.preview_illuminant = n;
+                self.preview_key = None;
+            }
             Command::RecordUndo(origin) => {
                 if let Some(it) = self.items.get_mut(self.selected) {
                     it.history.record(origin);
@@ -638,8 +654,9 @@ impl Inspector {
         self.preview_rx = Some(rx);
         let (b, p) = (b.clone(), o.packed.clone());
         let passes = self.settings.preview_passes.max(1);
+        let illuminant = self.settings.preview_illuminant.clone();
         self.preview
-            .request(move |ctx| preview::render(b, p, passes, ctx, &tx));
+            .request(move |ctx| preview::render(b, p, passes, &illuminant, ctx, &tx));
     }
 
     fn update_sphere(&mut self) {
@@ -752,6 +769,7 @@ impl Inspector {
                 self.preview.busy(),
                 self.preview.progress().map(|p| p.0),
                 self.settings.preview_passes,
+                &self.settings.preview_illuminant,
                 self.snapshot_mode,
             ),
             Tab::Teaching => self.teaching_tab.ui(ui, &o, &self.settings.teaching_basis),

@@ -1,20 +1,21 @@
-//! The preview: progressive spectral renders of the selected quantity, twice (with the
-//! compressed quantity and with its uncompressed table), and the per-pixel ΔE2000 between the
-//! two.
+//! The preview: progressive renders of the selected quantity, twice (with the compressed
+//! quantity and with the uncompressed one), and the per-pixel ΔE2000 between the two.
 //!
 //! - A BRDF with its table: the path tracer of `waverad::render` ([`path_preview`]), a sphere
-//!   of the material on a floor under a D65 area light.
-//! - Otherwise spectral direct lighting (below), the preview this view had before the
-//!   renderer existed; EDFs and spectra still use it.
-//!
-//! - A BRDF asset (no table) or a spectrum: a sphere seen orthographically along −z, lit by a distant disc
-//!   light (D65, 8° angular radius) from the upper left. Each sample picks a direction in
-//!   the disc and a position in the pixel; radiance `L(λ) = f(ωi, ωo, λ) cos θi E(λ)`, with
-//!   the BRDF evaluated from the compressed form (or the table's piecewise-constant leaf).
-//!   A reflectance spectrum is a Lambertian sphere (f = ρ/π); an emitter spectrum lights a
-//!   white Lambertian sphere.
-//! - An EDF: the floor of a room seen from above (8 m × 8 m, the luminaire 2.5 m above its
-//!   centre, nadir = −z), Lambertian with albedo 0.5: `L(λ) = ρ/π · I_e(ω, λ) cos θ / d²`.
+//!   of the material on a floor under a D65 area light (`render::preview::material_sphere`).
+//! - An EDF with its table: the path tracer in `render::preview::luminaire_room`, the
+//!   luminaire lighting a 4 × 4 × 3 m room; the reference keeps every coefficient (the
+//!   table exactly, `Table::lossless`).
+//! - A spectrum: swatches, original and compressed, under a chosen CIE illuminant
+//!   ([`SWATCH_ILLUMINANTS`]; an emitter as its own colour), exact in one pass.
+//! - A phase function: none yet (a medium lit by a beam needs the media issue's compressed
+//!   phase functions in the renderer); the view says so.
+//! - Assets (no table, no reference): spectral direct lighting, the preview this view had
+//!   before the renderer existed. A BRDF asset is a sphere seen orthographically along −z,
+//!   lit by a distant disc light (D65, 8° angular radius) from the upper left: radiance
+//!   `L(λ) = f(ωi, ωo, λ) cos θi E(λ)` from the compressed form. An EDF asset lights the
+//!   floor of a room seen from above (8 m × 8 m, the luminaire 2.5 m above its centre, nadir
+//!   = −z), Lambertian with albedo 0.5: `L(λ) = ρ/π · I_e(ω, λ) cos θ / d²`.
 //!
 //! Colour: CIE 1931 XYZ on the grid, XYZ → linear sRGB, a fixed exposure (automatic for the
 //! floor from the reference's 99th-percentile luminance), sRGB encoding, clipping. ΔE2000
@@ -26,11 +27,13 @@ use std::time::Instant;
 
 use glam::DVec3;
 use rand::RngExt;
-use waverad::quantity::directional::{Compressed, Samples};
+use waverad::quantity::directional::Compressed;
 use waverad::quantity::spectrum::SpectrumKind;
+use waverad::spectrum::Spectrum;
 use waverad::spectrum::cie::{ObserverKind, illuminant, observer};
 use waverad::spectrum::colour::{
-    Xyz, delta_e_2000, srgb_encode, white_point, xyz_to_lab, xyz_to_linear_srgb,
+    Xyz, delta_e_2000, emission_to_xyz, reflectance_to_xyz, srgb_encode, white_point, xyz_to_lab,
+    xyz_to_linear_srgb,
 };
 
 use super::jobs::JobCtx;
@@ -219,6 +222,80 @@ pub fn has_preview(kind: Kind) -> bool {
     matches!(kind, Kind::Brdf | Kind::Edf | Kind::Spectrum)
 }
 
+/// The illuminants a spectrum's swatches can be seen under.
+pub const SWATCH_ILLUMINANTS: [&str; 4] = ["D65", "D50", "A", "F2"];
+
+/// An sRGB8 patch `SIDE` × `SIDE` of one colour (linear sRGB, clipped).
+fn patch(rgb: [f64; 3]) -> Vec<u8> {
+    let px = [
+        (srgb_encode(rgb[0].clamp(0.0, 1.0)) * 255.0).round() as u8,
+        (srgb_encode(rgb[1].clamp(0.0, 1.0)) * 255.0).round() as u8,
+        (srgb_encode(rgb[2].clamp(0.0, 1.0)) * 255.0).round() as u8,
+        255,
+    ];
+    px.repeat(SIDE * SIDE)
+}
+
+/// The swatches of a spectrum, original and compressed: a reflectance under `illuminant`
+/// (CIE 1931 2°, white Y = 1, unadapted XYZ → linear sRGB at 0.9 of the white), an emitter
+/// as its own colour (Y normalised to the original's). ΔE2000 against the illuminant's white
+/// (an emitter's own); exact in one pass.
+fn swatches(
+    kind: SpectrumKind,
+    original: &Spectrum,
+    compressed: &Spectrum,
+    illuminant_name: &str,
+) -> anyhow::Result<Frame> {
+    let obs = ObserverKind::Cie1931TwoDegree;
+    let (xo, xc, white, caption) = match kind {
+        SpectrumKind::Reflectance => {
+            let e = illuminant(illuminant_name).ok_or_else(|| {
+                anyhow::anyhow!("no CIE illuminant '{illuminant_name}' is shipped")
+            })?;
+            (
+                reflectance_to_xyz(original, e, obs),
+                reflectance_to_xyz(compressed, e, obs),
+                white_point(e, obs),
+                format!("swatches of this reflectance under CIE {illuminant_name} (unadapted)"),
+            )
+        }
+        SpectrumKind::Emitter => {
+            let xo = emission_to_xyz(original, obs);
+            (
+                xo,
+                emission_to_xyz(compressed, obs),
+                xo,
+                "swatches of this emitter's colour (Y of the original = 1)".into(),
+            )
+        }
+    };
+    let norm = |x: Xyz| {
+        let k = if white.y > 0.0 { 1.0 / white.y } else { 1.0 };
+        Xyz {
+            x: x.x * k,
+            y: x.y * k,
+            z: x.z * k,
+        }
+    };
+    let (xo, xc, w1) = (norm(xo), norm(xc), norm(white));
+    let de = delta_e_2000(xyz_to_lab(xc, w1), xyz_to_lab(xo, w1));
+    let show = |x: Xyz| {
+        let rgb = xyz_to_linear_srgb([x.x, x.y, x.z]);
+        patch([0.9 * rgb[0], 0.9 * rgb[1], 0.9 * rgb[2]])
+    };
+    Ok(Frame {
+        size: [SIDE, SIDE],
+        rgba: show(xc),
+        reference: Some(show(xo)),
+        delta_e: Some(vec![de as f32; SIDE * SIDE]),
+        delta_e_stats: Some((de, de)),
+        passes: 1,
+        samples: 1,
+        secs: 0.0,
+        caption,
+    })
+}
+
 /// Renders progressive passes of the selected quantity's preview, sending each accumulated
 /// frame, until `max_passes` or cancellation. Returns None when cancelled, or an error for
 /// a quantity without a preview.
@@ -226,19 +303,77 @@ pub fn render(
     built: Arc<Built>,
     packed: Packed,
     max_passes: u32,
+    illuminant_name: &str,
     ctx: &JobCtx,
     frames: &Sender<Frame>,
 ) -> Option<anyhow::Result<()>> {
-    // BRDFs with their table: the path tracer of waverad::render on both forms.
-    if built.kind == Kind::Brdf
-        && let (Source::Spectral(_), Packed::Spectral(c)) = (&built.source, &packed)
-    {
-        return path_preview(built.clone(), c.clone(), max_passes, ctx, frames);
+    use waverad::render::preview::{luminaire_room, material_sphere};
+    use waverad::render::{BsdfSampling, MaterialModel, RenderOptions};
+    let side = SIDE as u32;
+    match (&built.source, &packed) {
+        // BRDFs with their table: the path tracer of waverad::render on both forms, cosine
+        // sampling for both (the noise is shared, so the ΔE map shows the compression).
+        (Source::Spectral(_), Packed::Spectral(c)) if built.kind == Kind::Brdf => {
+            let scenes =
+                material_sphere(MaterialModel::compressed(c.clone(), GRID), GRID, side, side)
+                    .and_then(|a| {
+                        material_sphere(
+                            MaterialModel::Function(Arc::new(TableBrdf(built.clone()))),
+                            GRID,
+                            side,
+                            side,
+                        )
+                        .map(|b| (a, b))
+                    });
+            let options = RenderOptions {
+                bsdf_sampling: BsdfSampling::Cosine,
+                ..RenderOptions::default()
+            };
+            return match scenes {
+                Ok((a, b)) => path_preview(
+                    a,
+                    b,
+                    options,
+                    "path traced (waverad::render): a sphere on a floor under a D65 area light",
+                    max_passes,
+                    ctx,
+                    frames,
+                ),
+                Err(e) => Some(Err(e.into())),
+            };
+        }
+        // Luminaires with their table: the room of `render::preview::luminaire_room`, lit by
+        // the compressed EDF and by all its coefficients (the table exactly).
+        (Source::Spectral(t), Packed::Spectral(c)) if built.kind == Kind::Edf => {
+            let full = Arc::new(t.lossless());
+            let scenes = luminaire_room(c.clone(), GRID, GRID, side, side)
+                .and_then(|a| luminaire_room(full, GRID, GRID, side, side).map(|b| (a, b)));
+            return match scenes {
+                Ok((a, b)) => path_preview(
+                    a,
+                    b,
+                    RenderOptions::default(),
+                    "path traced (waverad::render): the luminaire lighting a 4 × 4 × 3 m room",
+                    max_passes,
+                    ctx,
+                    frames,
+                ),
+                Err(e) => Some(Err(e.into())),
+            };
+        }
+        (Source::Spectrum { kind, spectrum }, Packed::Spectrum(cs)) => {
+            let recon = Spectrum::new(spectrum.grid, cs.reconstruct());
+            let r = swatches(*kind, spectrum, &recon, illuminant_name);
+            return Some(r.map(|f| {
+                ctx.set_progress(1.0);
+                let _ = frames.send(f);
+            }));
+        }
+        _ => {}
     }
     let t0 = Instant::now();
     let w = xyz_weights();
     let light = d65_on_grid();
-    let m = GRID.len;
     let white = white_point(
         illuminant("D65").expect("shipped"),
         ObserverKind::Cie1931TwoDegree,
@@ -252,50 +387,6 @@ pub fn render(
     type Boxed<'a> = Box<dyn Shade + 'a>;
     let (compressed, reference, caption, floor): (Boxed<'_>, Option<Boxed<'_>>, String, bool) =
         match (&built.source, &packed) {
-            (Source::Spectral(t), Packed::Spectral(c)) if built.kind == Kind::Brdf => {
-                let c = c.clone();
-                (
-                    Box::new(BrdfSphere {
-                        brdf: brdf_eval(c),
-                        light: light.clone(),
-                    }),
-                    Some(Box::new(BrdfSphere {
-                        brdf: move |wi: DVec3, wo: DVec3, out: &mut [f64], _s: &mut Scratch| {
-                            let table = &t.table;
-                            let n_out = table.meshes[1].len();
-                            match (table.meshes[0].locate(wi), table.meshes[1].locate(wo)) {
-                                (Some(a), Some(b)) => out.copy_from_slice(
-                                    &t.leaf(a.index as usize * n_out + b.index as usize),
-                                ),
-                                _ => out.fill(0.0),
-                            }
-                        },
-                        light: light.clone(),
-                    })),
-                    "a sphere under a D65 disc light".into(),
-                    false,
-                )
-            }
-            (Source::Spectral(t), Packed::Spectral(c)) if built.kind == Kind::Edf => {
-                let c = c.clone();
-                let table = &t.table;
-                (
-                    Box::new(Floor { edf: edf_eval(c) }),
-                    Some(Box::new(Floor {
-                        edf: move |d: DVec3, out: &mut [f64], _s: &mut Scratch| match table.meshes
-                            [0]
-                        .locate(d)
-                        {
-                            Some(id) => {
-                                out.copy_from_slice(table.leaves[id.index as usize].samples())
-                            }
-                            None => out.fill(0.0),
-                        },
-                    })),
-                    "the floor of a room, luminaire 2.5 m above".into(),
-                    true,
-                )
-            }
             (Source::Asset(_), Packed::Spectral(c)) if built.kind == Kind::Brdf => (
                 Box::new(BrdfSphere {
                     brdf: brdf_eval(c.clone()),
@@ -313,48 +404,6 @@ pub fn render(
                 "the floor of a room (asset only: no reference)".into(),
                 true,
             ),
-            (Source::Spectrum { kind, spectrum }, Packed::Spectrum(cs)) => {
-                let recon = cs.reconstruct();
-                let orig = spectrum.values.clone();
-                let k = *kind;
-                let make = move |s: Vec<f64>| {
-                    let light = light.clone();
-                    move |_wi: DVec3, _wo: DVec3, out: &mut [f64], _sc: &mut Scratch| {
-                        for i in 0..out.len() {
-                            out[i] = match k {
-                                SpectrumKind::Reflectance => s[i] / std::f64::consts::PI * light[i],
-                                // The light is the emitter (its Y normalised), the sphere white.
-                                SpectrumKind::Emitter => s[i] / std::f64::consts::PI,
-                            };
-                        }
-                    }
-                };
-                let norm = if k == SpectrumKind::Emitter {
-                    let y: f64 = orig.iter().zip(&w[1]).map(|(a, b)| a * b).sum();
-                    if y > 0.0 { 1.0 / y } else { 1.0 }
-                } else {
-                    1.0
-                };
-                let ones = vec![norm; m];
-                (
-                    Box::new(BrdfSphere {
-                        brdf: make(recon),
-                        light: ones.clone(),
-                    }),
-                    Some(Box::new(BrdfSphere {
-                        brdf: make(orig),
-                        light: ones,
-                    })),
-                    match k {
-                        SpectrumKind::Reflectance => {
-                            "a Lambertian sphere of this reflectance under D65"
-                        }
-                        SpectrumKind::Emitter => "a white Lambertian sphere lit by this emitter",
-                    }
-                    .into(),
-                    false,
-                )
-            }
             _ => {
                 return Some(Err(anyhow::anyhow!(
                     "no preview for a {} (the preview shows BRDFs, luminaires and spectra)",
@@ -470,44 +519,23 @@ impl waverad::render::material::SpectralBrdf for TableBrdf {
     }
 }
 
-/// The progressive path-traced preview of a BRDF (`waverad::render`): a sphere of the
-/// compressed BRDF and one of its uncompressed table on a floor under a D65 area light, one
-/// sample per pixel per pass with the same seed (cosine BRDF sampling for both, so that the
-/// noise is shared and the ΔE map shows the compression), exposure from the reference's
-/// 99th-percentile luminance.
+/// A progressive path-traced preview (`waverad::render`): scene `a` with the compressed
+/// quantity and `b` with the uncompressed one, one sample per pixel per pass with the same
+/// seed, exposure from the reference's 99th-percentile luminance, and the ΔE2000 map between
+/// them after every pass.
 fn path_preview(
-    built: Arc<Built>,
-    c: Arc<Compressed<Vec<f64>>>,
+    a: waverad::render::RenderScene,
+    b: waverad::render::RenderScene,
+    options: waverad::render::RenderOptions,
+    caption: &str,
     max_passes: u32,
     ctx: &JobCtx,
     frames: &Sender<Frame>,
 ) -> Option<anyhow::Result<()>> {
-    use waverad::render::{
-        BsdfSampling, MaterialModel, RenderOptions, Renderer, ToneMap, ToneOperator, image_delta_e,
-        preview::material_sphere,
-    };
+    use waverad::render::{Renderer, ToneMap, ToneOperator, image_delta_e};
     let t0 = Instant::now();
-    let side = SIDE as u32;
-    let scenes =
-        material_sphere(MaterialModel::compressed(c, GRID), GRID, side, side).and_then(|a| {
-            material_sphere(
-                MaterialModel::Function(Arc::new(TableBrdf(built))),
-                GRID,
-                side,
-                side,
-            )
-            .map(|b| (a, b))
-        });
-    let (sa, sb) = match scenes {
-        Ok(s) => s,
-        Err(e) => return Some(Err(e.into())),
-    };
-    let options = RenderOptions {
-        bsdf_sampling: BsdfSampling::Cosine,
-        ..RenderOptions::default()
-    };
-    let mut ra = Renderer::new(Arc::new(sa), options.clone());
-    let mut rb = Renderer::new(Arc::new(sb), options);
+    let mut ra = Renderer::new(Arc::new(a), options.clone());
+    let mut rb = Renderer::new(Arc::new(b), options);
     let cancel = std::sync::atomic::AtomicBool::new(false);
     let mut tone = ToneMap {
         exposure_ev: 0.0,
@@ -542,8 +570,7 @@ fn path_preview(
             passes: pass + 1,
             samples: pass + 1,
             secs: t0.elapsed().as_secs_f64(),
-            caption: "path traced (waverad::render): a sphere on a floor under a D65 area light"
-                .into(),
+            caption: caption.into(),
         };
         if frames.send(f).is_err() {
             return None;
@@ -584,7 +611,7 @@ mod tests {
             let (tx, rx) = std::sync::mpsc::channel();
             let mut slot = super::super::jobs::Slot::<()>::new("t", None);
             let (b2, pk) = (b.clone(), o.packed.clone());
-            slot.request(move |ctx| render(b2, pk, 2, ctx, &tx));
+            slot.request(move |ctx| render(b2, pk, 2, "D65", ctx, &tx));
             slot.wait().unwrap().unwrap();
             rx.try_iter().last().unwrap()
         };

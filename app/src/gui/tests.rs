@@ -236,3 +236,82 @@ fn an_exported_asset_reimports_with_the_same_statistics() {
     assert_eq!(o.stats.kept, before.kept);
     assert!((o.stats.e_l2_percent - before.e_l2_percent).abs() < 1e-9);
 }
+
+#[test]
+fn maximise_hides_the_side_panels_and_f11_restores_them() {
+    let mut h = harness(vec![asset("assets/luminaires/waverad_downlight.ies")]);
+    assert!(h.query_by_label("Compression").is_some());
+    h.get_by_role_and_label(Role::Button, "Maximise").click();
+    h.step();
+    h.step();
+    assert!(h.state().settings.maximised);
+    assert!(h.query_by_label("Compression").is_none(), "panel hidden");
+    assert!(h.query_by_label("Quantities").is_none(), "list hidden");
+    // The lobes are still there, wider.
+    h.get_by_label_contains("original");
+    h.key_press(egui::Key::F11);
+    h.step();
+    h.step();
+    assert!(!h.state().settings.maximised);
+    h.get_by_label("Compression");
+}
+
+#[test]
+fn clicking_the_error_against_run_time_plot_enlarges_it() {
+    let mut h = harness(vec![asset("assets/luminaires/waverad_downlight.ies")]);
+    // The plot draws timings, which snapshots leave out: shown here.
+    h.state_mut().snapshot_mode = false;
+    h.step();
+    let label = h
+        .get_by_label_contains("Error against run time (click to enlarge)")
+        .rect();
+    // The plot lies just below its label.
+    let at = egui::pos2(label.center().x, label.bottom() + 60.0);
+    h.drag_at(at);
+    h.step();
+    h.drop_at(at);
+    h.step();
+    h.step();
+    assert!(h.state().compression_open_tradeoff());
+    h.get_by_label_contains("settings tried; the line is the Pareto front");
+}
+
+#[test]
+fn previews_render_a_luminaire_room_and_spectrum_swatches_under_a_chosen_illuminant() {
+    let mut h = harness(vec![
+        asset("assets/luminaires/waverad_downlight.ies"),
+        PathBuf::from("cc:red"),
+        PathBuf::from("phase:hg:g=0.8"),
+    ]);
+    h.get_by_label_contains("waverad_downlight.ies").click();
+    h.get_by_role_and_label(Role::Button, "Preview").click();
+    settle(&mut h);
+    let f = h.state().preview_frame.clone().expect("a frame");
+    assert!(
+        f.caption.contains("lighting a 4 × 4 × 3 m room"),
+        "{}",
+        f.caption
+    );
+    assert!(f.reference.is_some() && f.delta_e_stats.is_some());
+    test_gpu::snapshot(&mut h, "gui_preview_luminaire");
+    // A reflectance: swatches under D65, then under A as the user picks it.
+    h.get_by_label_contains("ColorChecker red").click();
+    settle(&mut h);
+    let f = h.state().preview_frame.clone().expect("a frame");
+    assert!(f.caption.contains("under CIE D65"), "{}", f.caption);
+    let de65 = f.delta_e_stats.unwrap().0;
+    h.get_by_role_and_label(Role::Button, "A").click();
+    settle(&mut h);
+    let f = h.state().preview_frame.clone().expect("a frame");
+    assert!(f.caption.contains("under CIE A"), "{}", f.caption);
+    assert_eq!(h.state().settings.preview_illuminant, "A");
+    assert!(
+        f.delta_e_stats.unwrap().0 != de65,
+        "the illuminant changes the colours"
+    );
+    test_gpu::snapshot(&mut h, "gui_preview_swatches");
+    // A phase function says what is missing.
+    h.get_by_label_contains("hg:g=0.8").click();
+    settle(&mut h);
+    h.get_by_label_contains("No preview for a phase function yet");
+}

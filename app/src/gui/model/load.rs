@@ -91,6 +91,23 @@ impl<S: Compressible + Samples + Indexable> Table<S> {
         c
     }
 
+    /// Every non-zero coefficient kept (the table exactly, to rounding): the preview's
+    /// uncompressed reference for a quantity the renderer takes in compressed form.
+    pub fn lossless(&self) -> Compressed<S> {
+        let spaces = self.table.meshes.len() + usize::from(self.plan.is_some());
+        let settings = Settings {
+            eps: vec![0.0; spaces],
+            adaptive: false,
+            mode: ThresholdMode::Generic,
+        };
+        rethreshold(
+            &self.table,
+            self.index(&settings),
+            &settings,
+            self.plan.clone(),
+        )
+    }
+
     /// The exact pass of a live compression (albedo scale, e(L1), e(L2) after the clamp).
     pub fn refine(&self, c: &mut Compressed<S>) {
         let albedo = (self.table.kind == QuantityKind::Brdf).then(|| {

@@ -213,3 +213,75 @@ fn history_undoes_and_redoes_in_order() {
     assert_eq!(h.redo(b.clone()), Some(c.clone()));
     assert!(!h.can_redo());
 }
+
+#[test]
+fn a_live_outcome_refines_to_the_full_computation() {
+    // A live BRDF outcome carries the index's e(L2) and no e(L1) or timing; its refinement
+    // is the one-call computation, figure for figure, and the table's exact error.
+    let mut p = small(Kind::Brdf);
+    p.ratio = 24.0;
+    let b = load("brdf:plastic:color=cc:red:ks=0.2:n=20", &p).unwrap();
+    let view = ViewDirs::default();
+    let live = compute_live(&b, &p, view, None).unwrap();
+    assert!(!live.refined);
+    assert!(live.stats.e_l1_percent.is_nan());
+    assert!(live.stats.reconstruction_us.is_nan());
+    assert!(live.stats.e_l2_percent.is_finite());
+    let refined = refine(&b, &live, view).expect("a live outcome refines");
+    assert!(refined.refined);
+    assert!(refine(&b, &refined, view).is_none(), "refined once");
+    let full = compute(&b, &p, view, None).unwrap();
+    assert_eq!(refined.stats.kept, full.stats.kept);
+    assert_eq!(refined.stats.e_l1_percent, full.stats.e_l1_percent);
+    assert_eq!(refined.stats.e_l2_percent, full.stats.e_l2_percent);
+    assert_eq!(
+        refined.stats.xyz_error_percent,
+        full.stats.xyz_error_percent
+    );
+    assert_eq!(refined.lobe_compressed, full.lobe_compressed);
+    let (Packed::Spectral(c), Source::Spectral(t)) = (&refined.packed, &b.source) else {
+        panic!("spectral")
+    };
+    let recon: Vec<f64> = reconstruct_all(c).iter().map(|v| v * c.scale).collect();
+    let e = table_errors(&t.table, &recon);
+    assert!((e.e_l2_percent - refined.stats.e_l2_percent).abs() < 1e-9);
+    assert!((e.e_l1_percent - refined.stats.e_l1_percent).abs() < 1e-9);
+    // The live figure is the coefficient-domain one, before the clamp and albedo scale: near
+    // the exact figure for this smooth BRDF, not equal to it.
+    assert!(
+        (live.stats.e_l2_percent - refined.stats.e_l2_percent).abs()
+            < 0.25 * refined.stats.e_l2_percent + 0.05,
+        "{} vs {}",
+        live.stats.e_l2_percent,
+        refined.stats.e_l2_percent
+    );
+    // The spectrum at the picked direction is the compressed form's evaluation there (to the
+    // f32 rounding of the evaluation layout's values).
+    let Some(picked) = live.picked else {
+        panic!("a picked direction")
+    };
+    let mut at = vec![0.0; GRID.len];
+    c.eval_with_scratch(&[view.incoming, picked], &mut at, &mut c.scratch());
+    let shown = &refined.spectrum_compressed.as_ref().unwrap().y;
+    for (a, b) in at.iter().zip(shown) {
+        assert!((a - b).abs() <= 1e-6 * (1.0 + a.abs()), "{a} vs {b}");
+    }
+}
+
+#[test]
+fn the_lossless_reference_is_the_table() {
+    let root = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/luminaires/waverad_downlight.ies"
+    );
+    let b = load(root, &small(Kind::Edf)).unwrap();
+    let Source::Spectral(t) = &b.source else {
+        panic!("table")
+    };
+    let c = t.lossless();
+    let recon = reconstruct_all(&c);
+    let e = table_errors(&t.table, &recon);
+    // Every coefficient kept, stored as f32: the table to f32 rounding (a threshold of 0
+    // that dropped anything would show here as a visible error).
+    assert!(e.e_l2_percent < 1e-4, "{}", e.e_l2_percent);
+}

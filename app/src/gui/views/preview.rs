@@ -4,7 +4,7 @@
 use super::image;
 use crate::gui::app::Command;
 use crate::gui::model::Kind;
-use crate::gui::preview::Frame;
+use crate::gui::preview::{Frame, SWATCH_ILLUMINANTS};
 
 /// The preview view (the textures of the frame it shows).
 #[derive(Default)]
@@ -24,13 +24,29 @@ impl PreviewTab {
         busy: bool,
         progress: Option<f32>,
         passes: u32,
+        illuminant: &str,
         snapshot_mode: bool,
     ) -> Vec<Command> {
         let mut cmds = Vec::new();
         self.textures.clear();
         if kind == Some(Kind::Phase) {
-            ui.label("No preview for a phase function yet (the interim preview shows BRDFs, luminaires and spectra).");
+            ui.label("No preview for a phase function yet: a medium lit by a narrow beam needs compressed phase functions in the renderer's media (the media issue). The Sphere view shows the lobe.");
             return cmds;
+        }
+        if kind == Some(Kind::Spectrum) {
+            ui.horizontal(|ui| {
+                ui.label("illuminant");
+                for name in SWATCH_ILLUMINANTS {
+                    if ui
+                        .selectable_label(illuminant == name, name)
+                        .on_hover_text(format!("See a reflectance's swatches under CIE {name}"))
+                        .clicked()
+                        && illuminant != name
+                    {
+                        cmds.push(Command::SetPreviewIlluminant(name.to_string()));
+                    }
+                }
+            });
         }
         let Some(f) = frame else {
             ui.spinner();
@@ -45,7 +61,7 @@ impl PreviewTab {
             if snapshot_mode { "—".to_string() } else { format!("{:.2} s", f.secs) },
             if busy { " (rendering…)" } else { "" }
         ))
-        .on_hover_text("Interim preview: spectral direct lighting (the full renderer is not in the core yet); it restarts when the thresholds change");
+        .on_hover_text("The compressed quantity beside the uncompressed one; it restarts when the thresholds change (and again when the exact pass lands)");
         if let Some(p) = progress {
             ui.add(egui::ProgressBar::new(p).desired_width(300.0))
                 .on_hover_text("Passes done of the passes asked for");
@@ -58,7 +74,11 @@ impl PreviewTab {
             });
             if let Some(r) = &f.reference {
                 ui.vertical(|ui| {
-                    ui.label("uncompressed");
+                    ui.label(if kind == Some(Kind::Spectrum) {
+                        "original"
+                    } else {
+                        "uncompressed"
+                    });
                     image(ui, &mut self.textures, "reference", r, f.size, side);
                 });
             }
@@ -69,14 +89,15 @@ impl PreviewTab {
             ));
         }
         let mut passes = passes;
-        if ui
-            .add(
-                egui::Slider::new(&mut passes, 1..=512)
-                    .logarithmic(true)
-                    .text("passes"),
-            )
-            .on_hover_text("Passes to accumulate (one sample per pixel each)")
-            .changed()
+        if kind != Some(Kind::Spectrum)
+            && ui
+                .add(
+                    egui::Slider::new(&mut passes, 1..=512)
+                        .logarithmic(true)
+                        .text("passes"),
+                )
+                .on_hover_text("Passes to accumulate (one sample per pixel each)")
+                .changed()
         {
             cmds.push(Command::SetPreviewPasses(passes));
         }
