@@ -118,6 +118,10 @@ pub enum Command {
     Open(String),
     /// Maximise the central view (hide the side panels), or restore them.
     ToggleMaximise,
+    /// Pin the selected quantity's current setting as "A" for A/B comparison.
+    Pin,
+    /// Drop the pinned setting.
+    Unpin,
     /// The illuminant of a spectrum's swatches.
     SetPreviewIlluminant(String),
     /// Select a quantity.
@@ -179,7 +183,9 @@ pub struct Item {
     /// An error (load or compression) to show.
     pub error: Option<String>,
     load: Slot<Built>,
-    job: Slot<Outcome>,
+    job: Slot<(Outcome, Option<Outcome>)>,
+    /// The pinned setting "A" for A/B comparison (its view data follows the view).
+    pub pinned: Option<Arc<Outcome>>,
     /// The exact pass of the last live outcome (background; cancelled by the next change).
     refine: Slot<Outcome>,
     /// Whether the sphere widget needs new data.
@@ -238,7 +244,7 @@ pub struct Inspector {
     preview_rx: Option<Receiver<Frame>>,
     /// The last preview frame.
     pub preview_frame: Option<Frame>,
-    preview_key: Option<(usize, usize)>,
+    preview_key: Option<(usize, usize, usize)>,
     dialogs: (Sender<Command>, Receiver<Command>),
     menu_bar: MenuBar,
     quantity_list: QuantityList,
@@ -369,6 +375,7 @@ impl Inspector {
             load: Slot::new("load", Some(self.ctx.clone())),
             job: Slot::new("compress", Some(self.ctx.clone())),
             refine: Slot::background("refine", Priority::Refine, Some(self.ctx.clone())),
+            pinned: None,
             sphere_dirty: true,
         };
         start_load(&mut item);
@@ -519,6 +526,16 @@ impl Inspector {
             }
             Command::Tab(t) => self.settings.tab = t,
             Command::ToggleMaximise => self.settings.maximised = !self.settings.maximised,
+            Command::Pin | Command::Unpin => {
+                if let Some(it) = self.items.get_mut(self.selected) {
+                    it.pinned = match c {
+                        Command::Pin => it.outcome.clone(),
+                        _ => None,
+                    };
+                    it.sphere_dirty = true;
+                    self.preview_key = None;
+                }
+            }
             Command::SetPreviewIlluminant(n) => {
                 self.settings.preview_illuminant = n;
                 self.preview_key = None;
@@ -570,7 +587,16 @@ impl Inspector {
                     it.curve
                         .push([st.reconstruction_us, st.e_l2_percent, st.ratio]);
                 }
-                it.outcome = Some(Arc::new(o));
+                let o = Arc::new(o);
+                // A setting pinned before its exact pass landed gets the exact figures too.
+                if it
+                    .pinned
+                    .as_ref()
+                    .is_some_and(|a| !a.refined && a.params_in == o.params_in)
+                {
+                    it.pinned = Some(o.clone());
+                }
+                it.outcome = Some(o);
                 it.sphere_dirty = true;
                 if idx == self.selected {
                     self.preview_key = None;
@@ -578,7 +604,10 @@ impl Inspector {
             }
             if let Some(r) = it.job.poll() {
                 match r {
-                    Ok(o) => {
+                    Ok((o, pinned)) => {
+                        if let Some(p) = pinned {
+                            it.pinned = Some(Arc::new(p));
+                        }
                         // Show the thresholds the target search found; no undo step.
                         if it.params.target != TargetMode::Thresholds && o.params_in == it.params {
                             it.params.eps = o.params.eps.clone();
@@ -640,7 +669,11 @@ impl Inspector {
         let (Some(b), Some(o)) = (&it.built, &it.outcome) else {
             return;
         };
-        let key = (self.selected, Arc::as_ptr(o) as usize);
+        let key = (
+            self.selected,
+            Arc::as_ptr(o) as usize,
+            it.pinned.as_ref().map_or(0, |a| Arc::as_ptr(a) as usize),
+        );
         if self.preview_key == Some(key) {
             return;
         }
@@ -653,10 +686,11 @@ impl Inspector {
         let (tx, rx) = channel();
         self.preview_rx = Some(rx);
         let (b, p) = (b.clone(), o.packed.clone());
+        let against = it.pinned.as_ref().map(|a| a.packed.clone());
         let passes = self.settings.preview_passes.max(1);
         let illuminant = self.settings.preview_illuminant.clone();
         self.preview
-            .request(move |ctx| preview::render(b, p, passes, &illuminant, ctx, &tx));
+            .request(move |ctx| preview::render(b, p, against, passes, &illuminant, ctx, &tx));
     }
 
     fn update_sphere(&mut self) {
@@ -685,12 +719,39 @@ impl Inspector {
             label: "relative error per triangle".into(),
             unit: String::new(),
         });
-        match (&o.lobe_original, &o.lobe_compressed) {
-            (Some(a), b) => self.sphere_tab.view.set_data(data(a), b.as_ref().map(data)),
-            (None, Some(b)) => self.sphere_tab.view.set_data(data(b), None),
-            _ => {}
+        // A/B: the pinned setting's lobe beside the current one, and their relative
+        // difference per triangle in place of the error.
+        let pinned = it.pinned.as_ref().and_then(|p| p.lobe_compressed.as_ref());
+        match (pinned, &o.lobe_compressed) {
+            (Some(a), Some(b)) if a.values.len() == b.values.len() => {
+                self.sphere_tab
+                    .view
+                    .set_captions("A (pinned)", "B (current)");
+                self.sphere_tab.view.set_data(data(a), Some(data(b)));
+                let max = a.values.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+                self.sphere_tab.view.set_error(Some(SphereData {
+                    domain: b.domain,
+                    level: b.level,
+                    values: a
+                        .values
+                        .iter()
+                        .zip(&b.values)
+                        .map(|(x, y)| if max > 0.0 { (y - x).abs() / max } else { 0.0 })
+                        .collect(),
+                    label: "|B − A| per triangle, relative to max |A|".into(),
+                    unit: String::new(),
+                }));
+            }
+            _ => {
+                self.sphere_tab.view.set_captions("original", "compressed");
+                match (&o.lobe_original, &o.lobe_compressed) {
+                    (Some(a), b) => self.sphere_tab.view.set_data(data(a), b.as_ref().map(data)),
+                    (None, Some(b)) => self.sphere_tab.view.set_data(data(b), None),
+                    _ => {}
+                }
+                self.sphere_tab.view.set_error(err.clone());
+            }
         }
-        self.sphere_tab.view.set_error(err.clone());
         match (&o.lobe_original, &o.lobe_compressed) {
             (Some(a), b) => self.error_tab.view.set_data(data(a), b.as_ref().map(data)),
             (None, Some(b)) => self.error_tab.view.set_data(data(b), None),
@@ -798,12 +859,24 @@ fn start_compute(it: &mut Item) {
         return;
     };
     let (p, v, prev) = (it.params.clone(), it.view, it.outcome.clone());
+    let pinned = it.pinned.clone();
     it.refine.cancel();
     it.job.request(move |ctx| {
         if ctx.cancelled() {
             return None;
         }
-        let r = compute_live(&b, &p, v, prev.as_deref());
+        let r = compute_live(&b, &p, v, prev.as_deref()).map(|o| {
+            // The pinned setting's view data at the same view (its compression is reused).
+            let a = pinned.and_then(|a| {
+                compute_live(&b, &a.params_in.clone(), v, Some(a.as_ref()))
+                    .ok()
+                    .map(|mut n| {
+                        n.refined = a.refined;
+                        n
+                    })
+            });
+            (o, a)
+        });
         if ctx.cancelled() { None } else { Some(r) }
     });
 }

@@ -133,7 +133,8 @@ pub fn measure() -> anyhow::Result<()> {
         let previewed = preview::has_preview(b.kind);
         if previewed {
             let (pb, pp) = (b.clone(), first.packed.clone());
-            preview_slot.request(move |ctx| preview::render(pb, pp, 100_000, "D65", ctx, &tx));
+            preview_slot
+                .request(move |ctx| preview::render(pb, pp, None, 100_000, "D65", ctx, &tx));
         } else {
             println!("  (no preview runs for this kind)");
         }

@@ -63,6 +63,9 @@ pub struct Frame {
     pub secs: f64,
     /// What is shown.
     pub caption: String,
+    /// Whether it compares the current setting with the pinned one (A/B) rather than the
+    /// compressed quantity with the uncompressed one.
+    pub ab: bool,
 }
 
 /// A scene function: spectral radiance samples for one pixel sample into `out`.
@@ -293,6 +296,7 @@ fn swatches(
         samples: 1,
         secs: 0.0,
         caption,
+        ab: false,
     })
 }
 
@@ -302,6 +306,7 @@ fn swatches(
 pub fn render(
     built: Arc<Built>,
     packed: Packed,
+    against: Option<Packed>,
     max_passes: u32,
     illuminant_name: &str,
     ctx: &JobCtx,
@@ -310,6 +315,17 @@ pub fn render(
     use waverad::render::preview::{luminaire_room, material_sphere};
     use waverad::render::{BsdfSampling, MaterialModel, RenderOptions};
     let side = SIDE as u32;
+    if let Some(a) = against {
+        return render_ab(
+            &built,
+            &packed,
+            &a,
+            max_passes,
+            illuminant_name,
+            ctx,
+            frames,
+        );
+    }
     match (&built.source, &packed) {
         // BRDFs with their table: the path tracer of waverad::render on both forms, cosine
         // sampling for both (the noise is shared, so the ΔE map shows the compression).
@@ -479,6 +495,7 @@ pub fn render(
             samples: pass + 1,
             secs: t0.elapsed().as_secs_f64(),
             caption: caption.clone(),
+            ab: false,
         };
         if frames.send(f).is_err() {
             return None;
@@ -516,6 +533,97 @@ impl waverad::render::material::SpectralBrdf for TableBrdf {
             }
             _ => out.fill(0.0),
         }
+    }
+}
+
+/// The end of an A/B preview's caption.
+const AB_TAG: &str = " — B (current) against A (pinned)";
+
+/// The A/B preview: the current compression `b` rendered beside the pinned one `a` (the
+/// same scenes as the plain preview, both compressed), the ΔE2000 map between them.
+fn render_ab(
+    built: &Built,
+    b: &Packed,
+    a: &Packed,
+    max_passes: u32,
+    illuminant_name: &str,
+    ctx: &JobCtx,
+    frames: &Sender<Frame>,
+) -> Option<anyhow::Result<()>> {
+    use waverad::render::preview::{luminaire_room, material_sphere};
+    use waverad::render::{BsdfSampling, MaterialModel, RenderOptions};
+    let side = SIDE as u32;
+    let tag = AB_TAG;
+    match (built.kind, b, a) {
+        (Kind::Brdf, Packed::Spectral(cb), Packed::Spectral(ca)) => {
+            let scenes = material_sphere(
+                MaterialModel::compressed(cb.clone(), GRID),
+                GRID,
+                side,
+                side,
+            )
+            .and_then(|x| {
+                material_sphere(
+                    MaterialModel::compressed(ca.clone(), GRID),
+                    GRID,
+                    side,
+                    side,
+                )
+                .map(|y| (x, y))
+            });
+            let options = RenderOptions {
+                bsdf_sampling: BsdfSampling::Cosine,
+                ..RenderOptions::default()
+            };
+            match scenes {
+                Ok((x, y)) => path_preview(
+                    x,
+                    y,
+                    options,
+                    &format!("path traced: a sphere on a floor under a D65 area light{tag}"),
+                    max_passes,
+                    ctx,
+                    frames,
+                ),
+                Err(e) => Some(Err(e.into())),
+            }
+        }
+        (Kind::Edf, Packed::Spectral(cb), Packed::Spectral(ca)) => {
+            let scenes = luminaire_room(cb.clone(), GRID, GRID, side, side)
+                .and_then(|x| luminaire_room(ca.clone(), GRID, GRID, side, side).map(|y| (x, y)));
+            match scenes {
+                Ok((x, y)) => path_preview(
+                    x,
+                    y,
+                    RenderOptions::default(),
+                    &format!("path traced: the luminaire lighting a 4 × 4 × 3 m room{tag}"),
+                    max_passes,
+                    ctx,
+                    frames,
+                ),
+                Err(e) => Some(Err(e.into())),
+            }
+        }
+        (Kind::Spectrum, Packed::Spectrum(sb), Packed::Spectrum(sa)) => {
+            let kind = match &built.source {
+                Source::Spectrum { kind, .. } => *kind,
+                _ => SpectrumKind::Reflectance,
+            };
+            let (rb, ra) = (
+                Spectrum::new(sb.grid, sb.reconstruct()),
+                Spectrum::new(sa.grid, sa.reconstruct()),
+            );
+            Some(swatches(kind, &ra, &rb, illuminant_name).map(|mut f| {
+                f.caption.push_str(tag);
+                f.ab = true;
+                ctx.set_progress(1.0);
+                let _ = frames.send(f);
+            }))
+        }
+        _ => Some(Err(anyhow::anyhow!(
+            "no A/B preview for a {}",
+            built.kind.label()
+        ))),
     }
 }
 
@@ -571,6 +679,7 @@ fn path_preview(
             samples: pass + 1,
             secs: t0.elapsed().as_secs_f64(),
             caption: caption.into(),
+            ab: caption.ends_with(AB_TAG),
         };
         if frames.send(f).is_err() {
             return None;
@@ -611,7 +720,7 @@ mod tests {
             let (tx, rx) = std::sync::mpsc::channel();
             let mut slot = super::super::jobs::Slot::<()>::new("t", None);
             let (b2, pk) = (b.clone(), o.packed.clone());
-            slot.request(move |ctx| render(b2, pk, 2, "D65", ctx, &tx));
+            slot.request(move |ctx| render(b2, pk, None, 2, "D65", ctx, &tx));
             slot.wait().unwrap().unwrap();
             rx.try_iter().last().unwrap()
         };

@@ -315,3 +315,44 @@ fn previews_render_a_luminaire_room_and_spectrum_swatches_under_a_chosen_illumin
     settle(&mut h);
     h.get_by_label_contains("No preview for a phase function yet");
 }
+
+#[test]
+fn a_pinned_setting_compares_side_by_side_with_the_current_one() {
+    let mut h = harness(vec![asset("assets/luminaires/waverad_downlight.ies")]);
+    h.get_by_role_and_label(Role::Button, "Pin as A").click();
+    settle(&mut h);
+    let a_kept = h.state().items[0].pinned.as_ref().expect("pinned").stats.kept;
+    // A new setting B: a higher target ratio, as the ratio field would set it.
+    let mut p = h.state().items[0].params.clone();
+    p.ratio = 64.0;
+    h.state_mut().send(Command::SetParams {
+        params: p,
+        record: true,
+    });
+    settle(&mut h);
+    let s = h.state();
+    let (a, b) = (
+        s.items[0].pinned.as_ref().unwrap(),
+        s.items[0].outcome.as_ref().unwrap(),
+    );
+    assert_eq!(a.stats.kept, a_kept, "A stays as pinned");
+    assert!(b.stats.kept < a_kept, "{} vs {a_kept}", b.stats.kept);
+    assert!(a.refined && b.refined);
+    // Both columns of statistics, both lobes.
+    // (The grid's header and the polar plot's legend.)
+    assert!(h.query_all_by_label("A (pinned)").count() >= 1);
+    assert!(h.query_all_by_label("B (current)").count() >= 1);
+    h.get_by_label_contains(&format!("{a_kept} of"));
+    h.get_by_label_contains(&format!("{} of", b.stats.kept));
+    test_gpu::snapshot(&mut h, "gui_ab_sphere");
+    // The preview renders B against A, with the ΔE2000 between them.
+    h.get_by_role_and_label(Role::Button, "Preview").click();
+    settle(&mut h);
+    let f = h.state().preview_frame.clone().expect("a frame");
+    assert!(f.ab, "{}", f.caption);
+    assert!(f.delta_e_stats.unwrap().0 > 0.0, "A and B differ");
+    h.get_by_role_and_label(Role::Button, "Unpin A").click();
+    settle(&mut h);
+    assert!(h.state().items[0].pinned.is_none());
+    assert!(!h.state().preview_frame.clone().expect("a frame").ab);
+}

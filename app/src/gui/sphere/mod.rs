@@ -219,6 +219,8 @@ enum Which {
 /// its GPU resources. See the module documentation.
 pub struct SphereView {
     gpu: Option<gpu::Gpu>,
+    /// The captions of the two data sets (`original`, `compressed`; A/B when pinned).
+    captions: [String; 2],
     original: Option<SphereData>,
     compressed: Option<SphereData>,
     error: Option<SphereData>,
@@ -273,6 +275,7 @@ impl SphereView {
     pub fn new(render_state: Option<&eframe::egui_wgpu::RenderState>) -> Self {
         SphereView {
             gpu: render_state.map(gpu::Gpu::new),
+            captions: ["original".into(), "compressed".into()],
             original: None,
             compressed: None,
             error: None,
@@ -290,6 +293,11 @@ impl SphereView {
                 NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
             },
         }
+    }
+
+    /// Sets the captions of the two data sets (the views and the polar plot's legend).
+    pub fn set_captions(&mut self, first: &str, second: &str) {
+        self.captions = [first.into(), second.into()];
     }
 
     /// Sets the data shown: the original and, if any, its compressed reconstruction (same
@@ -611,12 +619,12 @@ impl SphereView {
         if let Some(o) = &self.original
             && check(o).is_ok()
         {
-            curves.push(plane_curve(o, plane, "original"));
+            curves.push(plane_curve(o, plane, &self.captions[0]));
         }
         if let Some(c) = &self.compressed
             && check(c).is_ok()
         {
-            curves.push(plane_curve(c, plane, "compressed"));
+            curves.push(plane_curve(c, plane, &self.captions[1]));
         }
         let unit = self
             .original
@@ -914,8 +922,8 @@ impl SphereView {
         }
         // Overlays: caption, gizmo handle, picked direction.
         let caption = match (which, self.compressed.is_some()) {
-            (Which::Original, _) | (Which::Compressed, false) => "original",
-            (Which::Compressed, true) => "compressed",
+            (Which::Original, _) | (Which::Compressed, false) => self.captions[0].as_str(),
+            (Which::Compressed, true) => self.captions[1].as_str(),
         };
         let text = visuals.text_color();
         painter.text(

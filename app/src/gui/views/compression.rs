@@ -204,6 +204,21 @@ impl CompressionPanel {
             {
                 cmds.push(Command::Redo);
             }
+            if it.pinned.is_some() {
+                if ui
+                    .button("Unpin A")
+                    .on_hover_text("Stop comparing with the pinned setting")
+                    .clicked()
+                {
+                    cmds.push(Command::Unpin);
+                }
+            } else if ui
+                .add_enabled(it.outcome.is_some(), egui::Button::new("Pin as A"))
+                .on_hover_text("Keep this setting as A: change the thresholds and compare the new setting B with it (lobes, statistics, preview and the ΔE2000 map between them)")
+                .clicked()
+            {
+                cmds.push(Command::Pin);
+            }
             if it.busy() {
                 ui.spinner()
                     .on_hover_text("A compression runs in the background");
@@ -213,7 +228,7 @@ impl CompressionPanel {
         ui.label("Statistics");
         match &it.outcome {
             Some(o) => {
-                stats_grid(ui, o, snapshot_mode);
+                stats_grid(ui, o, it.pinned.as_deref(), snapshot_mode);
                 // Timings differ from run to run: snapshots leave the curve out.
                 if !snapshot_mode && tradeoff_plot(ui, &it.curve, false) {
                     self.tradeoff_open = true;
@@ -300,26 +315,65 @@ fn tradeoff_plot(ui: &mut egui::Ui, curve: &[[f64; 3]], large: bool) -> bool {
         .clicked()
 }
 
-fn stats_grid(ui: &mut egui::Ui, o: &Outcome, hide_times: bool) {
+/// The statistics of outcome `o`, with a column for the pinned setting `a` (A/B) when there
+/// is one; `hide_times` leaves the run-dependent times out.
+fn stats_grid(ui: &mut egui::Ui, o: &Outcome, a: Option<&Outcome>, hide_times: bool) {
+    let cols = if a.is_some() { 3 } else { 2 };
+    egui::Grid::new("stats")
+        .num_columns(cols)
+        .striped(true)
+        .show(ui, |ui| {
+            if a.is_some() {
+                ui.label("");
+                ui.label(RichText::new("B (current)").strong());
+                ui.label(RichText::new("A (pinned)").strong());
+                ui.end_row();
+            }
+            let rows_b = stat_rows(o, hide_times);
+            let rows_a = a.map(|a| stat_rows(a, hide_times));
+            for (k, (key, value, tip)) in rows_b.into_iter().enumerate() {
+                ui.label(key).on_hover_text(tip);
+                ui.label(value).on_hover_text(tip);
+                if let Some(ra) = &rows_a {
+                    ui.label(ra.get(k).map_or(String::new(), |r| r.1.clone()));
+                }
+                ui.end_row();
+            }
+        });
+}
+
+/// The rows of the statistics grid: (name, value, tooltip), every figure from the core.
+fn stat_rows(o: &Outcome, hide_times: bool) -> Vec<(&'static str, String, &'static str)> {
     let s = &o.stats;
     let time = |v: String| if hide_times { "—".to_string() } else { v };
-    egui::Grid::new("stats").num_columns(2).striped(true).show(ui, |ui| {
-        let mut row = |k: &str, v: String, tip: &str| {
-            ui.label(k).on_hover_text(tip);
-            ui.label(v).on_hover_text(tip);
-            ui.end_row();
-        };
-        row("kept", format!("{} of {}", s.kept, s.initial), "Kept innermost coefficients of the initial count");
-        row("ratio", format!("{:.2}:1", s.ratio), "Compression ratio initial / kept");
-        row("bytes", format!("{}", s.bytes), "Bytes of the stored sparse form");
-        // A live outcome's exact figures come from the background pass (`Outcome::refined`).
-        let refining = !o.refined;
-        row(
+    // A live outcome's exact figures come from the background pass (`Outcome::refined`).
+    let refining = !o.refined;
+    let mut rows = vec![
+        (
+            "kept",
+            format!("{} of {}", s.kept, s.initial),
+            "Kept innermost coefficients of the initial count",
+        ),
+        (
+            "ratio",
+            format!("{:.2}:1", s.ratio),
+            "Compression ratio initial / kept",
+        ),
+        (
+            "bytes",
+            format!("{}", s.bytes),
+            "Bytes of the stored sparse form",
+        ),
+        (
             "e(L1)",
-            if refining { "refining…".into() } else { format!("{:.4} %", s.e_l1_percent) },
+            if refining {
+                "refining…".into()
+            } else {
+                format!("{:.4} %", s.e_l1_percent)
+            },
             "Relative L1 error, solid-angle weighted (exact pass: refines in the background after a change)",
-        );
-        row(
+        ),
+        (
             "e(L2)",
             if refining {
                 format!("≈ {:.4} % (refining)", s.e_l2_percent)
@@ -327,8 +381,8 @@ fn stats_grid(ui: &mut egui::Ui, o: &Outcome, hide_times: bool) {
                 format!("{:.4} %", s.e_l2_percent)
             },
             "Relative L2 error, solid-angle weighted; while refining, the threshold index's figure from the dropped coefficients (Parseval, before the clamp at zero)",
-        );
-        row(
+        ),
+        (
             "XYZ error",
             match s.xyz_error_percent {
                 None => "—".into(),
@@ -336,9 +390,13 @@ fn stats_grid(ui: &mut egui::Ui, o: &Outcome, hide_times: bool) {
                 Some(v) => format!("{v:.4} %"),
             },
             "Relative CIE XYZ error of the spectrum (at the picked direction for directional quantities)",
-        );
-        row("analysis", time(format!("{:.1} ms", s.analysis_secs * 1e3)), "Time of the compression: thresholding, target search, validity pass");
-        row(
+        ),
+        (
+            "analysis",
+            time(format!("{:.1} ms", s.analysis_secs * 1e3)),
+            "Time of the compression: thresholding, target search, validity pass",
+        ),
+        (
             "reconstruction",
             if refining && !hide_times {
                 "refining…".into()
@@ -346,15 +404,28 @@ fn stats_grid(ui: &mut egui::Ui, o: &Outcome, hide_times: bool) {
                 time(format!("{:.2} µs", s.reconstruction_us))
             },
             "Mean time to reconstruct one spectrum (or value) at a random direction (pair)",
-        );
-        row("job", time(format!("{:.1} ms", o.job_secs * 1e3)), "Time of the whole background job: compression and view data");
-        if let Some(b) = &s.basis {
-            row("basis", b.clone(), "The 1D basis of the wavelength space, its boundary mode and level");
-        }
-        row(
-            "thresholds",
-            s.eps.iter().map(|e| format!("{e:.2e}")).collect::<Vec<_>>().join(", "),
-            "The relative thresholds used, outer space first",
-        );
-    });
+        ),
+        (
+            "job",
+            time(format!("{:.1} ms", o.job_secs * 1e3)),
+            "Time of the whole background job: compression and view data",
+        ),
+    ];
+    if let Some(b) = &s.basis {
+        rows.push((
+            "basis",
+            b.clone(),
+            "The 1D basis of the wavelength space, its boundary mode and level",
+        ));
+    }
+    rows.push((
+        "thresholds",
+        s.eps
+            .iter()
+            .map(|e| format!("{e:.2e}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        "The relative thresholds used, outer space first",
+    ));
+    rows
 }

@@ -69,12 +69,14 @@ impl PreviewTab {
         let side = (ui.available_width() / 2.0 - 16.0).clamp(120.0, 420.0);
         ui.horizontal(|ui| {
             ui.vertical(|ui| {
-                ui.label("compressed");
+                ui.label(if f.ab { "B (current)" } else { "compressed" });
                 image(ui, &mut self.textures, "preview", &f.rgba, f.size, side);
             });
             if let Some(r) = &f.reference {
                 ui.vertical(|ui| {
-                    ui.label(if kind == Some(Kind::Spectrum) {
+                    ui.label(if f.ab {
+                        "A (pinned)"
+                    } else if kind == Some(Kind::Spectrum) {
                         "original"
                     } else {
                         "uncompressed"
