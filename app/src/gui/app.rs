@@ -11,7 +11,7 @@ use glam::DVec3;
 use super::export::{self, What};
 use super::jobs::{Priority, Slot};
 use super::model::{
-    Built, DEFAULT_INPUTS, History, Kind, Lobe, Outcome, Params, TargetMode, ViewDirs,
+    Built, DEFAULT_INPUTS, History, JobEstimate, Kind, Lobe, Outcome, Params, TargetMode, ViewDirs,
     compute_live, load, refine,
 };
 use super::preview::{self, Frame};
@@ -118,6 +118,10 @@ pub enum Command {
     Open(String),
     /// Maximise the central view (hide the side panels), or restore them.
     ToggleMaximise,
+    /// Ask before a large rebuild (the parameters it would use and its estimate).
+    AskLarge(Params, JobEstimate),
+    /// Cancel every running job (loads, compressions, refinements, the preview).
+    CancelJobs,
     /// Pin the selected quantity's current setting as "A" for A/B comparison.
     Pin,
     /// Drop the pinned setting.
@@ -245,6 +249,8 @@ pub struct Inspector {
     /// The last preview frame.
     pub preview_frame: Option<Frame>,
     preview_key: Option<(usize, usize, usize)>,
+    /// A large rebuild waiting for the user's answer.
+    large_job: Option<(Params, JobEstimate)>,
     dialogs: (Sender<Command>, Receiver<Command>),
     menu_bar: MenuBar,
     quantity_list: QuantityList,
@@ -291,6 +297,7 @@ impl Inspector {
             preview_rx: None,
             preview_frame: None,
             preview_key: None,
+            large_job: None,
             dialogs: channel(),
             menu_bar: MenuBar,
             quantity_list: QuantityList,
@@ -526,6 +533,21 @@ impl Inspector {
             }
             Command::Tab(t) => self.settings.tab = t,
             Command::ToggleMaximise => self.settings.maximised = !self.settings.maximised,
+            Command::AskLarge(p, e) => self.large_job = Some((p, e)),
+            Command::CancelJobs => {
+                for it in &mut self.items {
+                    let loading = it.load.busy() && it.built.is_none();
+                    it.load.cancel();
+                    it.job.cancel();
+                    it.refine.cancel();
+                    if loading {
+                        it.error = Some("cancelled before it loaded".into());
+                    }
+                }
+                self.preview.cancel();
+                self.messages
+                    .push(("cancelled the running jobs".into(), false));
+            }
             Command::Pin | Command::Unpin => {
                 if let Some(it) = self.items.get_mut(self.selected) {
                     it.pinned = match c {
@@ -691,6 +713,40 @@ impl Inspector {
         let illuminant = self.settings.preview_illuminant.clone();
         self.preview
             .request(move |ctx| preview::render(b, p, against, passes, &illuminant, ctx, &tx));
+    }
+
+    /// The question before a large rebuild: its estimated size and time, build or keep.
+    fn large_job_dialog(&mut self, ctx: &egui::Context) {
+        let Some((p, e)) = self.large_job.clone() else {
+            return;
+        };
+        let current = self.item().map_or(0, |i| i.params.level);
+        egui::Window::new("A large rebuild")
+            .collapsible(false)
+            .resizable(false)
+            .anchor(egui::Align2::CENTER_CENTER, [0.0, 0.0])
+            .show(ctx, |ui| {
+                ui.label(format!(
+                    "Level {} holds {:.2} G values: about {:.1} GB of memory for the table, and about {:.0} s to tabulate (scaled from this quantity's build at level {current}); the first threshold index takes longer.",
+                    p.level,
+                    e.values as f64 / 1e9,
+                    e.bytes as f64 / 1e9,
+                    e.secs
+                ));
+                ui.label("It can be cancelled from the status bar while it runs.");
+                ui.horizontal(|ui| {
+                    if ui.button(format!("Build level {}", p.level)).clicked() {
+                        self.large_job = None;
+                        self.commands.push(Command::SetParams {
+                            params: p.clone(),
+                            record: true,
+                        });
+                    }
+                    if ui.button(format!("Keep level {current}")).clicked() {
+                        self.large_job = None;
+                    }
+                });
+            });
     }
 
     fn update_sphere(&mut self) {
@@ -1002,6 +1058,7 @@ impl eframe::App for Inspector {
                 });
         }
         egui::CentralPanel::default().show(ui, |ui| self.central(ui));
+        self.large_job_dialog(ui.ctx());
         self.apply_commands();
         if self.busy() || self.preview.busy() {
             ui.ctx()

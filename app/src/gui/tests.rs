@@ -321,7 +321,12 @@ fn a_pinned_setting_compares_side_by_side_with_the_current_one() {
     let mut h = harness(vec![asset("assets/luminaires/waverad_downlight.ies")]);
     h.get_by_role_and_label(Role::Button, "Pin as A").click();
     settle(&mut h);
-    let a_kept = h.state().items[0].pinned.as_ref().expect("pinned").stats.kept;
+    let a_kept = h.state().items[0]
+        .pinned
+        .as_ref()
+        .expect("pinned")
+        .stats
+        .kept;
     // A new setting B: a higher target ratio, as the ratio field would set it.
     let mut p = h.state().items[0].params.clone();
     p.ratio = 64.0;
@@ -355,4 +360,34 @@ fn a_pinned_setting_compares_side_by_side_with_the_current_one() {
     settle(&mut h);
     assert!(h.state().items[0].pinned.is_none());
     assert!(!h.state().preview_frame.clone().expect("a frame").ab);
+}
+
+#[test]
+fn a_large_rebuild_asks_first_and_jobs_can_be_cancelled() {
+    let mut h = harness(vec![PathBuf::from("phase:hg:g=0.5")]);
+    let b = h.state().items[0].built.clone().unwrap();
+    let mut p = h.state().items[0].params.clone();
+    p.level = 6;
+    let e = b.estimate(6).unwrap();
+    assert!(e.bytes > super::model::LARGE_JOB_BYTES, "{e:?}");
+    h.state_mut().send(Command::AskLarge(p, e));
+    h.step();
+    h.step();
+    h.get_by_label_contains("Level 6 holds");
+    let level = h.state().items[0].params.level;
+    h.get_by_role_and_label(Role::Button, &format!("Keep level {level}"))
+        .click();
+    h.step();
+    h.step();
+    assert!(h.query_by_label_contains("Level 6 holds").is_none());
+    assert_eq!(h.state().items[0].params.level, level, "nothing rebuilt");
+    // A load cancelled from the status bar: the entry says so, and nothing runs.
+    h.state_mut()
+        .send(Command::Open("brdf:plastic:color=cc:red:ks=0.2:n=20".into()));
+    h.step();
+    h.get_by_role_and_label(Role::Button, "Cancel").click();
+    settle(&mut h);
+    let it = h.state().items.last().unwrap();
+    assert_eq!(it.error.as_deref(), Some("cancelled before it loaded"));
+    assert!(!h.state().busy());
 }

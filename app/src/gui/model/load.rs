@@ -179,6 +179,55 @@ impl Built {
     }
 }
 
+/// What rebuilding a quantity at another level will take, estimated from its current build.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JobEstimate {
+    /// Table values (leaf tuples × values per tuple).
+    pub values: u64,
+    /// Bytes of the table (and of the transform kept beside it, where one is).
+    pub bytes: u64,
+    /// Seconds to tabulate, scaled from the current build.
+    pub secs: f64,
+}
+
+impl Built {
+    /// The estimate for rebuilding at directional `level` (None for a spectrum or an
+    /// asset): the table grows 4× per level and space; a leaf holds its values (f64) and a
+    /// vector header (24 bytes); the time scales with the values.
+    #[must_use]
+    pub fn estimate(&self, level: usize) -> Option<JobEstimate> {
+        let (leaves, per_leaf, spaces, current, keeps_transform) = match &self.source {
+            Source::Spectral(t) => (
+                t.table.leaves.len() as f64,
+                t.table.leaves.first().map_or(0, Vec::len) as f64,
+                t.table.meshes.len() as i32,
+                t.table.meshes[0].level as i32,
+                matches!(t.index_from, IndexFrom::Transform(_)),
+            ),
+            Source::Mono(t) => (
+                t.table.leaves.len() as f64,
+                1.0,
+                t.table.meshes.len() as i32,
+                t.table.meshes[0].level as i32,
+                matches!(t.index_from, IndexFrom::Transform(_)),
+            ),
+            _ => return None,
+        };
+        let factor = 4f64.powi(spaces * (level as i32 - current));
+        let (leaves, values) = (leaves * factor, leaves * factor * per_leaf);
+        let leaf_bytes = if per_leaf > 1.0 { 24.0 } else { 0.0 };
+        let bytes = (values * 8.0 + leaves * leaf_bytes) * if keeps_transform { 2.0 } else { 1.0 };
+        Some(JobEstimate {
+            values: values as u64,
+            bytes: bytes as u64,
+            secs: self.build_secs * factor,
+        })
+    }
+}
+
+/// Rebuilds above this many bytes ask first.
+pub const LARGE_JOB_BYTES: u64 = 2 << 30;
+
 /// What an input string names.
 /// Loads an input with the parameters' level and basis: a file (`.ies` luminaire, `.wvr`
 /// asset, `.bsdf`/`.binary` measured BRDF, `.csv`/`.spd` spectrum) or a specification

@@ -285,3 +285,16 @@ fn the_lossless_reference_is_the_table() {
     // that dropped anything would show here as a visible error).
     assert!(e.e_l2_percent < 1e-4, "{}", e.e_l2_percent);
 }
+
+#[test]
+fn a_level_5_brdf_is_estimated_at_its_size() {
+    // From a level-2×2 build: 4096 × 4096 leaves of 80 values at level 5×5.
+    let b = load("brdf:plastic:color=cc:red:ks=0.2:n=20", &small(Kind::Brdf)).unwrap();
+    let e = b.estimate(5).expect("a directional quantity");
+    let leaves = 4096u64 * 4096;
+    assert_eq!(e.values, leaves * 80);
+    assert_eq!(e.bytes, leaves * 80 * 8 + leaves * 24);
+    assert!(e.bytes > LARGE_JOB_BYTES);
+    assert!(b.estimate(2).unwrap().bytes < LARGE_JOB_BYTES);
+    assert!(e.secs >= b.build_secs);
+}

@@ -6,7 +6,7 @@ use egui::{Color32, RichText};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 
 use crate::gui::app::{Command, Item};
-use crate::gui::model::{Kind, Outcome, Params, Source, TargetMode};
+use crate::gui::model::{Kind, LARGE_JOB_BYTES, Outcome, Params, Source, TargetMode};
 
 /// The compression panel; it remembers the parameters a slider drag started from, which
 /// become one undo step when the drag ends.
@@ -146,9 +146,9 @@ impl CompressionPanel {
             let (lo, hi, tip) = if kind == Kind::Spectrum {
                 (0, 6, "Decomposition level of the 1D transform (0 = the basis's deepest; with 'auto' the search chooses)")
             } else if kind == Kind::Edf {
-                (1, 5, "Subdivision level of the sphere (8·4^L triangles); changing it rebuilds the quantity")
+                (1, 6, "Subdivision level of the sphere (8·4^L triangles); changing it rebuilds the quantity (a large rebuild asks first)")
             } else {
-                (1, 4, "Subdivision level of both directional spaces; changing it rebuilds the quantity (level 4 BRDFs take a while)")
+                (1, 5, "Subdivision level of both directional spaces; changing it rebuilds the quantity (a large rebuild, such as level 5×5, asks first)")
             };
             let r = ui
                 .add(egui::Slider::new(&mut p.level, lo..=hi).text("level"))
@@ -175,6 +175,15 @@ impl CompressionPanel {
                         .weak(),
                 );
             });
+        // A rebuild that will be large asks first, with its estimate.
+        if changed
+            && p.level != it.params.level
+            && let Some(e) = it.built.as_ref().and_then(|b| b.estimate(p.level))
+            && e.bytes > LARGE_JOB_BYTES
+        {
+            cmds.push(Command::AskLarge(p, e));
+            return cmds;
+        }
         if changed && p != it.params {
             if dragging && self.drag_origin.is_none() {
                 self.drag_origin = Some(it.params.clone());

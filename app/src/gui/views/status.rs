@@ -30,6 +30,13 @@ impl StatusLine {
             if !jobs.is_empty() {
                 ui.spinner();
                 ui.label(jobs.join(", "));
+                if ui
+                    .small_button("Cancel")
+                    .on_hover_text("Cancel the running jobs (a step in progress finishes and its result is dropped)")
+                    .clicked()
+                {
+                    cmds.push(Command::CancelJobs);
+                }
                 ui.separator();
             }
             if let Some((m, err)) = messages.last() {
