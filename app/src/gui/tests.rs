@@ -382,8 +382,9 @@ fn a_large_rebuild_asks_first_and_jobs_can_be_cancelled() {
     assert!(h.query_by_label_contains("Level 6 holds").is_none());
     assert_eq!(h.state().items[0].params.level, level, "nothing rebuilt");
     // A load cancelled from the status bar: the entry says so, and nothing runs.
-    h.state_mut()
-        .send(Command::Open("brdf:plastic:color=cc:red:ks=0.2:n=20".into()));
+    h.state_mut().send(Command::Open(
+        "brdf:plastic:color=cc:red:ks=0.2:n=20".into(),
+    ));
     h.step();
     h.get_by_role_and_label(Role::Button, "Cancel").click();
     settle(&mut h);
