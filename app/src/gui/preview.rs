@@ -312,9 +312,7 @@ pub fn render(
     ctx: &JobCtx,
     frames: &Sender<Frame>,
 ) -> Option<anyhow::Result<()>> {
-    use waverad::render::preview::{luminaire_room, material_sphere};
-    use waverad::render::{BsdfSampling, MaterialModel, RenderOptions};
-    let side = SIDE as u32;
+    use waverad::render::MaterialModel;
     if let Some(a) = against {
         return render_ab(
             &built,
@@ -327,55 +325,29 @@ pub fn render(
         );
     }
     match (&built.source, &packed) {
-        // BRDFs with their table: the path tracer of waverad::render on both forms, cosine
+        // BRDFs with their table: the compressed material beside the table's, cosine
         // sampling for both (the noise is shared, so the ΔE map shows the compression).
         (Source::Spectral(_), Packed::Spectral(c)) if built.kind == Kind::Brdf => {
-            let scenes =
-                material_sphere(MaterialModel::compressed(c.clone(), GRID), GRID, side, side)
-                    .and_then(|a| {
-                        material_sphere(
-                            MaterialModel::Function(Arc::new(TableBrdf(built.clone()))),
-                            GRID,
-                            side,
-                            side,
-                        )
-                        .map(|b| (a, b))
-                    });
-            let options = RenderOptions {
-                bsdf_sampling: BsdfSampling::Cosine,
-                ..RenderOptions::default()
-            };
-            return match scenes {
-                Ok((a, b)) => path_preview(
-                    a,
-                    b,
-                    options,
-                    "path traced (waverad::render): a sphere on a floor under a D65 area light",
-                    max_passes,
-                    ctx,
-                    frames,
-                ),
-                Err(e) => Some(Err(e.into())),
-            };
+            return render_pair(
+                Shown::Material(MaterialModel::compressed(c.clone(), GRID)),
+                Shown::Material(MaterialModel::Function(Arc::new(TableBrdf(built.clone())))),
+                "",
+                max_passes,
+                ctx,
+                frames,
+            );
         }
-        // Luminaires with their table: the room of `render::preview::luminaire_room`, lit by
-        // the compressed EDF and by all its coefficients (the table exactly).
+        // Luminaires with their table: lit by the compressed EDF and by all its coefficients
+        // (the table exactly).
         (Source::Spectral(t), Packed::Spectral(c)) if built.kind == Kind::Edf => {
-            let full = Arc::new(t.lossless());
-            let scenes = luminaire_room(c.clone(), GRID, GRID, side, side)
-                .and_then(|a| luminaire_room(full, GRID, GRID, side, side).map(|b| (a, b)));
-            return match scenes {
-                Ok((a, b)) => path_preview(
-                    a,
-                    b,
-                    RenderOptions::default(),
-                    "path traced (waverad::render): the luminaire lighting a 4 × 4 × 3 m room",
-                    max_passes,
-                    ctx,
-                    frames,
-                ),
-                Err(e) => Some(Err(e.into())),
-            };
+            return render_pair(
+                Shown::Luminaire(c.clone()),
+                Shown::Luminaire(Arc::new(t.lossless())),
+                "",
+                max_passes,
+                ctx,
+                frames,
+            );
         }
         (Source::Spectrum { kind, spectrum }, Packed::Spectrum(cs)) => {
             let recon = Spectrum::new(spectrum.grid, cs.reconstruct());
@@ -550,60 +522,25 @@ fn render_ab(
     ctx: &JobCtx,
     frames: &Sender<Frame>,
 ) -> Option<anyhow::Result<()>> {
-    use waverad::render::preview::{luminaire_room, material_sphere};
-    use waverad::render::{BsdfSampling, MaterialModel, RenderOptions};
-    let side = SIDE as u32;
+    use waverad::render::MaterialModel;
     let tag = AB_TAG;
     match (built.kind, b, a) {
-        (Kind::Brdf, Packed::Spectral(cb), Packed::Spectral(ca)) => {
-            let scenes = material_sphere(
-                MaterialModel::compressed(cb.clone(), GRID),
-                GRID,
-                side,
-                side,
-            )
-            .and_then(|x| {
-                material_sphere(
-                    MaterialModel::compressed(ca.clone(), GRID),
-                    GRID,
-                    side,
-                    side,
-                )
-                .map(|y| (x, y))
-            });
-            let options = RenderOptions {
-                bsdf_sampling: BsdfSampling::Cosine,
-                ..RenderOptions::default()
-            };
-            match scenes {
-                Ok((x, y)) => path_preview(
-                    x,
-                    y,
-                    options,
-                    &format!("path traced: a sphere on a floor under a D65 area light{tag}"),
-                    max_passes,
-                    ctx,
-                    frames,
-                ),
-                Err(e) => Some(Err(e.into())),
-            }
-        }
-        (Kind::Edf, Packed::Spectral(cb), Packed::Spectral(ca)) => {
-            let scenes = luminaire_room(cb.clone(), GRID, GRID, side, side)
-                .and_then(|x| luminaire_room(ca.clone(), GRID, GRID, side, side).map(|y| (x, y)));
-            match scenes {
-                Ok((x, y)) => path_preview(
-                    x,
-                    y,
-                    RenderOptions::default(),
-                    &format!("path traced: the luminaire lighting a 4 × 4 × 3 m room{tag}"),
-                    max_passes,
-                    ctx,
-                    frames,
-                ),
-                Err(e) => Some(Err(e.into())),
-            }
-        }
+        (Kind::Brdf, Packed::Spectral(cb), Packed::Spectral(ca)) => render_pair(
+            Shown::Material(MaterialModel::compressed(cb.clone(), GRID)),
+            Shown::Material(MaterialModel::compressed(ca.clone(), GRID)),
+            tag,
+            max_passes,
+            ctx,
+            frames,
+        ),
+        (Kind::Edf, Packed::Spectral(cb), Packed::Spectral(ca)) => render_pair(
+            Shown::Luminaire(cb.clone()),
+            Shown::Luminaire(ca.clone()),
+            tag,
+            max_passes,
+            ctx,
+            frames,
+        ),
         (Kind::Spectrum, Packed::Spectrum(sb), Packed::Spectrum(sa)) => {
             let kind = match &built.source {
                 Source::Spectrum { kind, .. } => *kind,
@@ -624,6 +561,59 @@ fn render_ab(
             "no A/B preview for a {}",
             built.kind.label()
         ))),
+    }
+}
+
+/// One form of the quantity in a path-traced preview scene.
+enum Shown {
+    /// A BRDF as the material of `render::preview::material_sphere`.
+    Material(waverad::render::MaterialModel),
+    /// A luminaire's EDF in `render::preview::luminaire_room`.
+    Luminaire(Arc<Compressed<Vec<f64>>>),
+}
+
+/// Path-traces `first` beside `second` in the scene their kind is shown in
+/// ([`path_preview`]); `suffix` ends the caption.
+fn render_pair(
+    first: Shown,
+    second: Shown,
+    suffix: &str,
+    max_passes: u32,
+    ctx: &JobCtx,
+    frames: &Sender<Frame>,
+) -> Option<anyhow::Result<()>> {
+    use waverad::render::preview::{luminaire_room, material_sphere};
+    use waverad::render::{BsdfSampling, RenderOptions};
+    let side = SIDE as u32;
+    let (options, what) = match &first {
+        // Cosine sampling for both materials: the noise is shared.
+        Shown::Material(_) => (
+            RenderOptions {
+                bsdf_sampling: BsdfSampling::Cosine,
+                ..RenderOptions::default()
+            },
+            "a sphere on a floor under a D65 area light",
+        ),
+        Shown::Luminaire(_) => (
+            RenderOptions::default(),
+            "the luminaire lighting a 4 × 4 × 3 m room",
+        ),
+    };
+    let scene = |s: Shown| match s {
+        Shown::Material(m) => material_sphere(m, GRID, side, side),
+        Shown::Luminaire(c) => luminaire_room(c, GRID, GRID, side, side),
+    };
+    match scene(first).and_then(|a| scene(second).map(|b| (a, b))) {
+        Ok((a, b)) => path_preview(
+            a,
+            b,
+            options,
+            &format!("path traced (waverad::render): {what}{suffix}"),
+            max_passes,
+            ctx,
+            frames,
+        ),
+        Err(e) => Some(Err(e.into())),
     }
 }
 
