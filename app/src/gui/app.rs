@@ -309,7 +309,7 @@ impl Inspector {
             },
             error_tab: ErrorTab::new(SphereView::new(rs)),
             preview_tab: PreviewTab::default(),
-            teaching_tab: TeachingTab::default(),
+            teaching_tab: TeachingTab::new(SphereView::new(rs)),
         };
         *app.sphere_tab.view.options_mut() = app.settings.sphere.clone();
         let e = app.error_tab.view.options_mut();

@@ -141,9 +141,153 @@ pub fn explanation(k: usize, levels: usize) -> String {
     }
 }
 
+/// The octahedral multiresolution of a lobe (one value per finest triangle, mesh order, whose
+/// triangle `i` at a level has children `4i..4i+4` at the next): per level `k = 0..=L` the
+/// approximation, the area-weighted mean over each level-`k` triangle (the projection on
+/// piecewise constants, the space the sphere's Haar-type scaling functions span, orthogonal
+/// in the solid-angle inner product), and the energy of the detail level `k` adds.
+pub struct SphereLevels {
+    /// `approx[k]`: one value per level-`k` triangle.
+    pub approx: Vec<Vec<f64>>,
+    /// `energy[0]`: Σ area·approx₀²; `energy[k]`: Σ area·(approx_k − approx_{k−1})² over the
+    /// level-`k` triangles. They sum to Σ area·value² (Parseval).
+    pub energy: Vec<f64>,
+}
+
+impl SphereLevels {
+    /// The levels of `values` with the finest triangles' solid angles `areas`.
+    ///
+    /// # Panics
+    /// If the lengths differ or are not a base count times a power of 4.
+    #[must_use]
+    pub fn new(values: &[f64], areas: &[f64], base: usize) -> SphereLevels {
+        assert_eq!(values.len(), areas.len());
+        let mut level = 0;
+        while base << (2 * level) < values.len() {
+            level += 1;
+        }
+        assert_eq!(base << (2 * level), values.len(), "a full octahedral level");
+        let mut approx = vec![values.to_vec()];
+        let mut area = vec![areas.to_vec()];
+        for _ in 0..level {
+            let (v, a) = (
+                approx.last().expect("a level"),
+                area.last().expect("a level"),
+            );
+            let parent_a: Vec<f64> = a.chunks_exact(4).map(|c| c.iter().sum()).collect();
+            let parent_v: Vec<f64> = v
+                .chunks_exact(4)
+                .zip(a.chunks_exact(4))
+                .zip(&parent_a)
+                .map(|((vs, as_), pa)| vs.iter().zip(as_).map(|(x, w)| x * w).sum::<f64>() / pa)
+                .collect();
+            approx.push(parent_v);
+            area.push(parent_a);
+        }
+        approx.reverse();
+        area.reverse();
+        let mut energy = vec![approx[0].iter().zip(&area[0]).map(|(v, a)| a * v * v).sum()];
+        for k in 1..=level {
+            energy.push(
+                approx[k]
+                    .iter()
+                    .zip(&area[k])
+                    .enumerate()
+                    .map(|(i, (v, a))| a * (v - approx[k - 1][i / 4]).powi(2))
+                    .sum(),
+            );
+        }
+        SphereLevels { approx, energy }
+    }
+
+    /// The deepest level.
+    #[must_use]
+    pub fn levels(&self) -> usize {
+        self.approx.len() - 1
+    }
+
+    /// The detail level `k ≥ 1` adds, per level-`k` triangle (`approx_k − approx_{k−1}`).
+    #[must_use]
+    pub fn detail(&self, k: usize) -> Vec<f64> {
+        self.approx[k]
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v - self.approx[k - 1][i / 4])
+            .collect()
+    }
+}
+
+/// The explanation of level `k` of `levels` on the sphere.
+#[must_use]
+pub fn sphere_explanation(k: usize, levels: usize) -> String {
+    if k == 0 {
+        "Level 0: the octahedron's faces. Each value is the mean of the lobe over one face \
+         (weighted by solid angle): the coarsest approximation, like the constant term of a \
+         Fourier series, but one per face instead of one for the whole sphere."
+            .into()
+    } else if k == levels {
+        format!(
+            "Level {k} of {levels}: the finest triangles, the lobe itself. Every level split each \
+             triangle into four and added a detail: the difference between the children's means \
+             and their parent's. Compression drops the details that are small, where the lobe is \
+             smooth, and keeps them where it changes: a Fourier series cannot, because each of \
+             its terms spans the whole sphere."
+        )
+    } else {
+        format!(
+            "Level {k} of {levels}: each triangle of level {} is split into four. The detail added \
+             here is how much each child's mean differs from its parent's; it averages to zero \
+             over the parent, like a wavelet ψ, and is local: it only changes the lobe inside \
+             that parent.",
+            k - 1
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sphere_levels_are_area_means_and_their_energies_sum_to_the_lobes() {
+        use waverad::wavelet::octa::Domain;
+        use waverad::wavelet::sphere::SphereMesh;
+        let mesh = SphereMesh::new(Domain::Sphere, 3);
+        let areas = mesh.leaf_areas().to_vec();
+        // A seeded lobe with structure at every scale.
+        let mut x = 0x9e37_79b9_u64;
+        let values: Vec<f64> = (0..areas.len())
+            .map(|i| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                1.0 + (i as f64 * 0.37).sin() + (x % 1000) as f64 / 1000.0
+            })
+            .collect();
+        let l = SphereLevels::new(&values, &areas, 8);
+        assert_eq!(l.levels(), 3);
+        assert_eq!(l.approx[3], values);
+        // Level 0 by brute force: each octant's solid-angle weighted mean of its 64 leaves.
+        for (f, want) in l.approx[0].iter().enumerate() {
+            let (mut s, mut a) = (0.0, 0.0);
+            for j in f * 64..(f + 1) * 64 {
+                s += values[j] * areas[j];
+                a += areas[j];
+            }
+            assert!((s / a - want).abs() < 1e-12, "{f}");
+        }
+        // Parseval: the level energies sum to the lobe's.
+        let total: f64 = values.iter().zip(&areas).map(|(v, a)| a * v * v).sum();
+        let sum: f64 = l.energy.iter().sum();
+        assert!((sum - total).abs() < 1e-9 * total, "{sum} vs {total}");
+        // A detail averages to zero over its parent.
+        let d = l.detail(2);
+        let a2: Vec<f64> = areas.chunks_exact(4).map(|c| c.iter().sum()).collect();
+        for p in 0..d.len() / 4 {
+            let m: f64 = (0..4).map(|c| d[4 * p + c] * a2[4 * p + c]).sum();
+            assert!(m.abs() < 1e-12, "{m}");
+        }
+    }
 
     fn signal() -> Vec<f64> {
         (0..80)

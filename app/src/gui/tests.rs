@@ -392,3 +392,33 @@ fn a_large_rebuild_asks_first_and_jobs_can_be_cancelled() {
     assert_eq!(it.error.as_deref(), Some("cancelled before it loaded"));
     assert!(!h.state().busy());
 }
+
+#[test]
+fn teaching_steps_through_the_octahedral_levels_of_a_lobe() {
+    let mut h = harness(vec![asset("assets/luminaires/waverad_downlight.ies")]);
+    h.get_by_role_and_label(Role::Button, "Teaching").click();
+    settle(&mut h);
+    h.get_by_label("Sphere (octahedral levels)").click();
+    h.step();
+    h.step();
+    h.get_by_label_contains("Level 0: the octahedron's faces");
+    h.get_by_label_contains("level 4:");
+    // The level slider of the teaching view (the compression panel has one too): to the end.
+    let slider = h
+        .get_all_by_role_and_label(Role::Slider, "level")
+        .map(|n| n.rect())
+        .find(|r| r.left() < 900.0)
+        .expect("the teaching level slider");
+    h.drag_at(egui::pos2(slider.left() + 4.0, slider.center().y));
+    h.step();
+    h.hover_at(egui::pos2(slider.right() - 2.0, slider.center().y));
+    h.step();
+    h.drop_at(egui::pos2(slider.right() - 2.0, slider.center().y));
+    h.step();
+    h.step();
+    h.get_by_label_contains("Level 4 of 4: the finest triangles");
+    h.get_by_label("detail added").click();
+    h.step();
+    h.step();
+    test_gpu::snapshot(&mut h, "gui_teaching_sphere");
+}

@@ -8,7 +8,11 @@ use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 use super::{LOG_FLOOR, log_mag};
 use crate::gui::app::Command;
 use crate::gui::model::Outcome;
-use crate::gui::teaching::{Decomposition, basis_functions, explanation};
+use crate::gui::sphere::{SphereData, SphereView};
+use crate::gui::teaching::{
+    Decomposition, SphereLevels, basis_functions, explanation, sphere_explanation,
+};
+use waverad::wavelet::sphere::SphereMesh;
 
 /// A basis name with its sampled scaling and wavelet functions (x, φ, ψ).
 type BasisFunctions = (String, Vec<f64>, Vec<f64>, Vec<f64>);
@@ -16,6 +20,10 @@ type BasisFunctions = (String, Vec<f64>, Vec<f64>, Vec<f64>);
 /// The teaching view: the decomposition shown, the step, and the coefficients removed by
 /// hand.
 pub struct TeachingTab {
+    /// Whether the sphere's octahedral levels are shown instead of the 1D transform.
+    pub on_sphere: bool,
+    /// The sphere levels' state.
+    sphere: SphereTeaching,
     step: usize,
     removed: Vec<bool>,
     key: Option<(String, String)>,
@@ -24,9 +32,36 @@ pub struct TeachingTab {
     message: Option<String>,
 }
 
+/// The octahedral levels of the selected lobe on a sphere widget.
+struct SphereTeaching {
+    view: Option<SphereView>,
+    level: usize,
+    detail: bool,
+    key: Option<(usize, usize, bool)>,
+    levels: Option<(usize, SphereLevels)>,
+}
+
+impl TeachingTab {
+    /// The view, with a sphere widget for the octahedral levels.
+    #[must_use]
+    pub fn new(view: SphereView) -> TeachingTab {
+        let mut t = TeachingTab::default();
+        t.sphere.view = Some(view);
+        t
+    }
+}
+
 impl Default for TeachingTab {
     fn default() -> Self {
         TeachingTab {
+            on_sphere: false,
+            sphere: SphereTeaching {
+                view: None,
+                level: 0,
+                detail: false,
+                key: None,
+                levels: None,
+            },
             step: usize::MAX,
             removed: Vec::new(),
             key: None,
@@ -41,6 +76,18 @@ impl TeachingTab {
     /// Draws the decomposition of outcome `o`'s spectrum in `basis`.
     pub fn ui(&mut self, ui: &mut egui::Ui, o: &Outcome, basis: &str) -> Vec<Command> {
         let mut cmds = Vec::new();
+        ui.horizontal(|ui| {
+            ui.selectable_value(&mut self.on_sphere, false, "Spectrum (1D)")
+                .on_hover_text("The wavelength space: a spectrum decomposed level by level");
+            ui.selectable_value(&mut self.on_sphere, true, "Sphere (octahedral levels)")
+                .on_hover_text(
+                    "The directional space: the lobe on the octahedron's triangles, level by level",
+                );
+        });
+        if self.on_sphere {
+            self.sphere_ui(ui, o);
+            return cmds;
+        }
         let Some(signal) = o
             .spectrum_original
             .as_ref()
@@ -210,5 +257,119 @@ impl TeachingTab {
             }
         });
         cmds
+    }
+}
+
+impl TeachingTab {
+    /// The sphere levels of outcome `o`'s lobe: a level slider, approximation or detail on
+    /// the sphere widget, the energy per level, and the explanation.
+    fn sphere_ui(&mut self, ui: &mut egui::Ui, o: &Outcome) {
+        let Some(lobe) = o.lobe_original.as_ref().or(o.lobe_compressed.as_ref()) else {
+            ui.label("A spectrum has no directions: select an EDF, a BRDF or a phase function.");
+            return;
+        };
+        let t = &mut self.sphere;
+        let key = std::ptr::from_ref(lobe) as usize;
+        if t.levels.as_ref().map(|l| l.0) != Some(key) {
+            let mesh = SphereMesh::new(lobe.domain, lobe.level);
+            let values: Vec<f64> = lobe.values.iter().map(|v| f64::from(*v)).collect();
+            let l = SphereLevels::new(&values, mesh.leaf_areas(), lobe.domain.base_count());
+            t.level = t.level.min(l.levels());
+            t.levels = Some((key, l));
+            t.key = None;
+        }
+        let Some((_, l)) = &t.levels else {
+            return;
+        };
+        let levels = l.levels();
+        ui.horizontal(|ui| {
+            ui.add(egui::Slider::new(&mut t.level, 0..=levels).text("level"))
+                .on_hover_text("The octahedral subdivision level shown: 0 is the octahedron's faces");
+            ui.selectable_value(&mut t.detail, false, "approximation")
+                .on_hover_text("The lobe averaged over each triangle of this level");
+            ui.add_enabled_ui(t.level > 0, |ui| {
+                ui.selectable_value(&mut t.detail, true, "detail added")
+                    .on_hover_text("What this level adds to the one before: each child's mean minus its parent's");
+            });
+            ui.label(format!("{} ({})", o.lobe_label.0, o.stats.name));
+        });
+        if t.level == 0 {
+            t.detail = false;
+        }
+        ui.label(sphere_explanation(t.level, levels));
+        let show = (key, t.level, t.detail);
+        if t.key != Some(show)
+            && let Some(view) = &mut t.view
+        {
+            t.key = Some(show);
+            let values = if t.detail {
+                l.detail(t.level)
+            } else {
+                l.approx[t.level].clone()
+            };
+            view.set_captions(
+                &format!(
+                    "level {} {}",
+                    t.level,
+                    if t.detail { "detail" } else { "approximation" }
+                ),
+                "",
+            );
+            view.set_data(
+                SphereData {
+                    domain: lobe.domain,
+                    level: t.level,
+                    values: values.iter().map(|v| *v as f32).collect(),
+                    label: format!(
+                        "{} at level {}{}",
+                        o.lobe_label.0,
+                        t.level,
+                        if t.detail { " (detail)" } else { "" }
+                    ),
+                    unit: o.lobe_label.1.clone(),
+                },
+                None,
+            );
+            view.set_error(None);
+        }
+        let total: f64 = l.energy.iter().sum();
+        let h = ui.available_height();
+        ui.horizontal_top(|ui| {
+            ui.vertical(|ui| {
+                ui.set_width(ui.available_width() * 0.62);
+                ui.set_height(h);
+                if let Some(view) = &mut t.view {
+                    let _ = view.ui(ui);
+                }
+            });
+            ui.vertical(|ui| {
+                ui.label("Energy per level (share of Σ area·value²)")
+                    .on_hover_text("Level 0: the coarse approximation's energy; level k: the energy of the detail it adds. They sum to the lobe's energy (Parseval: the levels are orthogonal).");
+                let pts: Vec<[f64; 2]> = l
+                    .energy
+                    .iter()
+                    .enumerate()
+                    .map(|(k, e)| [k as f64, if total > 0.0 { 100.0 * e / total } else { 0.0 }])
+                    .collect();
+                Plot::new("sphere_energy")
+                    .height(220.0)
+                    .x_axis_label("level")
+                    .y_axis_label("% of the energy")
+                    .show(ui, |p| {
+                        for q in &pts {
+                            p.line(Line::new("", PlotPoints::from(vec![[q[0], 0.0], *q])).color(Color32::GRAY));
+                        }
+                        p.points(Points::new("energy", PlotPoints::from(pts.clone())).radius(4.0));
+                        p.points(
+                            Points::new("shown", PlotPoints::from(vec![pts[t.level]]))
+                                .radius(6.0)
+                                .color(Color32::from_rgb(250, 200, 40)),
+                        );
+                    });
+                for (k, q) in pts.iter().enumerate() {
+                    ui.label(format!("level {k}: {:.3} %", q[1]));
+                }
+            });
+        });
     }
 }
