@@ -923,14 +923,7 @@ fn start_compute(it: &mut Item) {
         }
         let r = compute_live(&b, &p, v, prev.as_deref()).map(|o| {
             // The pinned setting's view data at the same view (its compression is reused).
-            let a = pinned.and_then(|a| {
-                compute_live(&b, &a.params_in.clone(), v, Some(a.as_ref()))
-                    .ok()
-                    .map(|mut n| {
-                        n.refined = a.refined;
-                        n
-                    })
-            });
+            let a = pinned.and_then(|a| compute_live(&b, &a.params_in, v, Some(&a)).ok());
             (o, a)
         });
         if ctx.cancelled() { None } else { Some(r) }

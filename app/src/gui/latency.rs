@@ -117,7 +117,8 @@ pub fn measure() -> anyhow::Result<()> {
         );
         let view = ViewDirs::default();
         // The drag's thresholds centre on a lossy setting for every kind (at the default
-        // 16:1 the default plastic BRDF is lossless: its table has 36 zeros per non-zero).
+        // 16:1 the default plastic BRDF is lossless: about one coefficient in 36 of its table is
+        // non-zero).
         p.ratio = BASE_RATIO;
         let t1 = Instant::now();
         let first = compute(&b, &p, view, None)?;
@@ -149,7 +150,6 @@ pub fn measure() -> anyhow::Result<()> {
         p.target = TargetMode::Thresholds;
         let base = first.params.eps.clone();
         let mut times = Vec::new();
-        let mut last = None;
         for i in 0..20 {
             let f = 0.5 * 6f64.powf(f64::from(i) / 19.0);
             p.eps = base.iter().map(|e| e * f).collect();
@@ -165,8 +165,7 @@ pub fn measure() -> anyhow::Result<()> {
                 o.stats.ratio,
                 o.stats.e_l2_percent
             );
-            request_refine(&mut refine_slot, o.clone());
-            last = Some(o);
+            request_refine(&mut refine_slot, o);
         }
         let (med, p95, max) = summary(&mut times);
         println!(
@@ -199,7 +198,6 @@ pub fn measure() -> anyhow::Result<()> {
                 );
             }
         }
-        drop(last);
         if lands.is_empty() {
             println!("  exact pass: nothing to refine (exact at once)");
         } else {

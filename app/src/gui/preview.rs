@@ -342,7 +342,7 @@ pub fn render(
         (Source::Spectral(t), Packed::Spectral(c)) if built.kind == Kind::Edf => {
             return render_pair(
                 Shown::Luminaire(c.clone()),
-                Shown::Luminaire(Arc::new(t.lossless())),
+                Shown::Luminaire(t.lossless()),
                 "",
                 max_passes,
                 ctx,

@@ -52,6 +52,8 @@ pub struct Table<S: Compressible> {
     pub indices: [std::sync::OnceLock<ThresholdIndex>; 2],
     /// A BRDF table's largest albedo, computed on the first exact pass.
     pub albedo: std::sync::OnceLock<f64>,
+    /// Every coefficient kept ([`Table::lossless`]), built on first use.
+    pub lossless: std::sync::OnceLock<Arc<Compressed<S>>>,
 }
 
 impl<S: Compressible + Samples> Table<S> {
@@ -92,20 +94,25 @@ impl<S: Compressible + Samples + Indexable> Table<S> {
     }
 
     /// Every non-zero coefficient kept (the table exactly, to rounding): the preview's
-    /// uncompressed reference for a quantity the renderer takes in compressed form.
-    pub fn lossless(&self) -> Compressed<S> {
-        let spaces = self.table.meshes.len() + usize::from(self.plan.is_some());
-        let settings = Settings {
-            eps: vec![0.0; spaces],
-            adaptive: false,
-            mode: ThresholdMode::Generic,
-        };
-        rethreshold(
-            &self.table,
-            self.index(&settings),
-            &settings,
-            self.plan.clone(),
-        )
+    /// uncompressed reference for a quantity the renderer takes in compressed form. Built
+    /// once per table (every preview restart uses it).
+    pub fn lossless(&self) -> Arc<Compressed<S>> {
+        self.lossless
+            .get_or_init(|| {
+                let spaces = self.table.meshes.len() + usize::from(self.plan.is_some());
+                let settings = Settings {
+                    eps: vec![0.0; spaces],
+                    adaptive: false,
+                    mode: ThresholdMode::Generic,
+                };
+                Arc::new(rethreshold(
+                    &self.table,
+                    self.index(&settings),
+                    &settings,
+                    self.plan.clone(),
+                ))
+            })
+            .clone()
     }
 
     /// The exact pass of a live compression (albedo scale, e(L1), e(L2) after the clamp).
@@ -289,6 +296,7 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
                     plan: Some(b.plan),
                     indices: Default::default(),
                     albedo: Default::default(),
+                    lossless: Default::default(),
                 }),
             )
         }
@@ -304,6 +312,7 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
                     plan: None,
                     indices: Default::default(),
                     albedo: Default::default(),
+                    lossless: Default::default(),
                 }),
             )
         }
@@ -325,6 +334,7 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
                     plan: Some(e.plan),
                     indices: Default::default(),
                     albedo: Default::default(),
+                    lossless: Default::default(),
                 }),
             )
         }

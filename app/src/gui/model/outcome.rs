@@ -219,18 +219,14 @@ pub fn compute_live(
                 Some(Packed::Spectral(c)) => c.clone(),
                 _ => Arc::new(t.compress_live(params)),
             };
-            let mut o = directional_outcome(built, Some(t), &c, params, view, reuse, refined);
-            o.refined = refined;
-            o
+            directional_outcome(built, Some(t), &c, params, view, reuse, refined)
         }
         Source::Mono(t) => {
             let c = match reuse.map(|p| &p.packed) {
                 Some(Packed::Mono(c)) => c.clone(),
                 _ => Arc::new(t.compress_live(params)),
             };
-            let mut o = directional_outcome(built, Some(t), &c, params, view, reuse, refined);
-            o.refined = refined;
-            o
+            directional_outcome(built, Some(t), &c, params, view, reuse, refined)
         }
         Source::Asset(Asset::Spectral(c)) => directional_outcome::<Vec<f64>>(
             built,
@@ -311,7 +307,6 @@ pub fn refine(built: &Built, live: &Outcome, view: ViewDirs) -> Option<Outcome> 
         _ => return None,
     };
     out.params_in = p.clone();
-    out.refined = true;
     out.job_secs = t0.elapsed().as_secs_f64();
     Some(out)
 }
@@ -436,7 +431,7 @@ fn directional_outcome<S: Compressible + Samples>(
     params: &Params,
     view: ViewDirs,
     reuse: Option<&Outcome>,
-    timed: bool,
+    refined: bool,
 ) -> Outcome
 where
     Packed: From<Arc<Compressed<S>>>,
@@ -576,7 +571,7 @@ where
     let polar = polar_curves(built.kind, table, c, view.incoming);
     let reconstruction_us = match reuse {
         Some(p) => p.stats.reconstruction_us,
-        None if timed => time_eval_us(c, LIVE_TIMING_EVALS),
+        None if refined => time_eval_us(c, LIVE_TIMING_EVALS),
         None => f64::NAN,
     };
     let mut used = params.clone();
@@ -610,7 +605,7 @@ where
         polar,
         picked: Some(picked),
         job_secs: 0.0,
-        refined: true,
+        refined,
     }
 }
 

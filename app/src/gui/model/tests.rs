@@ -279,7 +279,7 @@ fn the_lossless_reference_is_the_table() {
         panic!("table")
     };
     let c = t.lossless();
-    let recon = reconstruct_all(&c);
+    let recon = reconstruct_all(&*c);
     let e = table_errors(&t.table, &recon);
     // Every coefficient kept, stored as f32: the table to f32 rounding (a threshold of 0
     // that dropped anything would show here as a visible error).

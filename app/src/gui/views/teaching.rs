@@ -12,6 +12,7 @@ use crate::gui::sphere::{SphereData, SphereView};
 use crate::gui::teaching::{
     Decomposition, SphereLevels, basis_functions, explanation, sphere_explanation,
 };
+use waverad::wavelet::octa::Domain;
 use waverad::wavelet::sphere::SphereMesh;
 
 /// A basis name with its sampled scaling and wavelet functions (x, φ, ψ).
@@ -39,6 +40,9 @@ struct SphereTeaching {
     detail: bool,
     key: Option<(usize, usize, bool)>,
     levels: Option<(usize, SphereLevels)>,
+    /// The finest triangles' solid angles, per (domain, level): a new outcome of the same
+    /// quantity reuses them.
+    areas: Option<((Domain, usize), Vec<f64>)>,
 }
 
 impl TeachingTab {
@@ -61,6 +65,7 @@ impl Default for TeachingTab {
                 detail: false,
                 key: None,
                 levels: None,
+                areas: None,
             },
             step: usize::MAX,
             removed: Vec::new(),
@@ -271,9 +276,14 @@ impl TeachingTab {
         let t = &mut self.sphere;
         let key = std::ptr::from_ref(lobe) as usize;
         if t.levels.as_ref().map(|l| l.0) != Some(key) {
-            let mesh = SphereMesh::new(lobe.domain, lobe.level);
+            let at = (lobe.domain, lobe.level);
+            if t.areas.as_ref().map(|a| a.0) != Some(at) {
+                let mesh = SphereMesh::new(lobe.domain, lobe.level);
+                t.areas = Some((at, mesh.leaf_areas().to_vec()));
+            }
+            let areas = &t.areas.as_ref().expect("just set").1;
             let values: Vec<f64> = lobe.values.iter().map(|v| f64::from(*v)).collect();
-            let l = SphereLevels::new(&values, mesh.leaf_areas(), lobe.domain.base_count());
+            let l = SphereLevels::new(&values, areas, lobe.domain.base_count());
             t.level = t.level.min(l.levels());
             t.levels = Some((key, l));
             t.key = None;
