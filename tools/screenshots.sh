@@ -67,7 +67,10 @@ shot main
 click "${tab_spectrum[@]}" 2; shot spectrum
 click "${tab_preview[@]}" 15; shot preview
 click "${tab_error[@]}" 3; shot error
-click "${tab_teaching[@]}" 2; click 391 98 1; shot teaching
+click "${tab_teaching[@]}" 2; click 391 121 1; shot teaching
+# Teaching on the sphere: the lobe's octahedral levels, dragged to level 2.
+click 470 75 2; drag 292 98 336 98; sleep 1; shot teaching_sphere
+click 330 75 1
 # The luminaire (second in the list): sphere view, then drag its target ratio up.
 click "${tab_sphere[@]}" 1; click 100 123 4; shot luminaire
 drag 1053 "${SLIDER_Y:-102}" 1080 "${SLIDER_Y:-102}"; sleep 4; shot threshold
