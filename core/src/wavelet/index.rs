@@ -266,6 +266,23 @@ impl std::ops::Add for Tally {
     }
 }
 
+/// One entry of a [`ThresholdIndex`], as a reader walks the nesting from the outer space in
+/// (the teaching view's nested picks).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IndexEntry {
+    /// The coefficient's index in its space: the directional layout
+    /// ([`crate::wavelet::sphere`]), or wavedec order for a spectral coefficient.
+    pub index: u32,
+    /// The entry's position in its level: the handle that [`ThresholdIndex::entries`]
+    /// descends with.
+    pub at: usize,
+    /// The squared contribution of every innermost scalar below it (its own, for a scalar):
+    /// the squared L2 error of dropping it, exact when [`ThresholdIndex::exact`].
+    pub energy: f64,
+    /// The value of an innermost scalar (None for an entry with entries below it).
+    pub value: Option<f64>,
+}
+
 /// A quantity's analysis sorted for thresholding (see the module documentation).
 #[derive(Clone, Debug)]
 pub struct ThresholdIndex {
@@ -703,6 +720,78 @@ impl ThresholdIndex {
         self.exact
     }
 
+    /// The squared norm of the whole analysis (every innermost scalar's contribution).
+    #[must_use]
+    pub fn total_energy(&self) -> f64 {
+        self.total_energy
+    }
+
+    /// The innermost scalars below entries `a..b` of level `lvl`: a contiguous range, since
+    /// each level stores its groups in their parents' order.
+    fn leaf_range(&self, lvl: usize, (mut a, mut b): (usize, usize)) -> (usize, usize) {
+        for n in &self.nodes[lvl.min(self.nodes.len())..] {
+            (a, b) = (n.child[a] as usize, n.child[b] as usize);
+        }
+        (a, b)
+    }
+
+    /// The entries of level `lvl` (0 = the outermost space; [`ThresholdIndex::depth`] − 1
+    /// = the innermost scalars) that belong to entry `parent` of level `lvl − 1`, or the whole
+    /// outermost group when `parent` is None; sorted by decreasing relative magnitude, each
+    /// with the energy below it. O(scalars below the group).
+    ///
+    /// # Panics
+    /// If `lvl` is not below [`ThresholdIndex::depth`], `parent` is None for `lvl > 0` or
+    /// names no entry of level `lvl − 1`.
+    #[must_use]
+    pub fn entries(&self, lvl: usize, parent: Option<usize>) -> Vec<IndexEntry> {
+        assert!(
+            lvl < self.depth(),
+            "level {lvl} of a {}-level index",
+            self.depth()
+        );
+        let (a, b) = match (lvl, parent) {
+            (0, None) => (0, self.level_len(0)),
+            (l, Some(p)) if l > 0 => {
+                let n = &self.nodes[l - 1];
+                (n.child[p] as usize, n.child[p + 1] as usize)
+            }
+            _ => panic!(
+                "an entry of level {lvl} needs a parent of level {}",
+                lvl.wrapping_sub(1)
+            ),
+        };
+        if lvl == self.nodes.len() {
+            return (a..b)
+                .map(|e| IndexEntry {
+                    index: self.leaf.index_of(e),
+                    at: e,
+                    energy: self.leaf_energy(e),
+                    value: Some(f64::from(self.leaf.value[e])),
+                })
+                .collect();
+        }
+        let n = &self.nodes[lvl];
+        (a..b)
+            .map(|e| {
+                let (la, lb) = self.leaf_range(lvl, (e, e + 1));
+                IndexEntry {
+                    index: n.index[e],
+                    at: e,
+                    energy: (la..lb).map(|x| self.leaf_energy(x)).sum(),
+                    value: None,
+                }
+            })
+            .collect()
+    }
+
+    /// Entries of level `lvl` (a node level, or the innermost scalars).
+    fn level_len(&self, lvl: usize) -> usize {
+        self.nodes
+            .get(lvl)
+            .map_or(self.leaf.value.len(), |n| n.index.len())
+    }
+
     /// True when entry `e` of node level `lvl` keeps at least one scalar under `eps`.
     fn node_nonempty(&self, lvl: usize, e: usize, eps: &[f64]) -> bool {
         let n = &self.nodes[lvl];
@@ -1075,6 +1164,74 @@ mod tests {
         let s = index.scale_for_error(&base, 1.0);
         let e = index.e_l2_percent(&index.walk(&[s, s, s], true));
         assert!(e <= 1.0 && e > 0.9, "{e}");
+    }
+
+    #[test]
+    fn entries_walk_the_nested_transform() {
+        let (q, leaves) = spectral2(2, 16, 7);
+        let plan = Planner::global()
+            .plan("db2", Mode::Periodization, 16, 2)
+            .unwrap();
+        let mesh = q.mesh.clone();
+        for adaptive in [false, true] {
+            let index = ThresholdIndex::build(&q, adaptive, Some(plan.clone()));
+            let outer = index.entries(0, None);
+            // Every non-zero outer coefficient, once.
+            let nonzero = q.coeffs.iter().filter(|c| c.norm() != 0.0).count();
+            assert_eq!(outer.len(), nonzero);
+            let total: f64 = outer.iter().map(|e| e.energy).sum();
+            assert!((total - index.total_energy()).abs() <= 1e-12 * total);
+            for o in outer.iter().take(6) {
+                // The energy below an outer coefficient is its inner function's squared norm
+                // (the transform is orthonormal), up to the f32 storage.
+                let want = q.coeffs[o.index as usize].norm().powi(2);
+                assert!(
+                    (o.energy - want).abs() <= 1e-5 * want,
+                    "{} vs {want}",
+                    o.energy
+                );
+                let inner = index.entries(1, Some(o.at));
+                let sum: f64 = inner.iter().map(|e| e.energy).sum();
+                assert!((sum - o.energy).abs() <= 1e-12 * o.energy);
+                for i in inner.iter().take(4) {
+                    // The innermost scalars are the spectral analysis of the inner
+                    // coefficient's samples.
+                    let samples = &q.coeffs[o.index as usize].coeffs[i.index as usize];
+                    let want = plan.analyze(samples);
+                    let scalars = index.entries(2, Some(i.at));
+                    assert_eq!(scalars.len(), want.iter().filter(|c| **c != 0.0).count());
+                    for s in &scalars {
+                        let w = want[s.index as usize];
+                        let v = s.value.expect("a scalar");
+                        assert!((v - w).abs() <= 1e-6 * w.abs().max(1e-3), "{v} vs {w}");
+                        assert!((s.energy - w * w).abs() <= 1e-5 * w * w + 1e-12);
+                    }
+                }
+            }
+            // Dropping an outer coefficient costs its energy: the direct e(L2) of the
+            // selection without it agrees with √(energy / total).
+            let o = outer[outer.len() / 2];
+            let mut dropped = q.clone();
+            for c in &mut dropped.coeffs[o.index as usize].coeffs {
+                c.iter_mut().for_each(|x| *x = 0.0);
+            }
+            let areas = mesh.leaf_areas();
+            let (mut num, mut den) = (0.0, 0.0);
+            for (i, row) in mesh.synthesize(&dropped.coeffs).iter().enumerate() {
+                for (k, r) in mesh.synthesize(&row.coeffs).iter().enumerate() {
+                    let a = areas[i] * areas[k];
+                    let l = &leaves[i * mesh.len() + k];
+                    num += a * r.iter().zip(l).map(|(x, y)| (x - y).powi(2)).sum::<f64>();
+                    den += a * l.iter().map(|y| y * y).sum::<f64>();
+                }
+            }
+            let direct = 100.0 * (num / den).sqrt();
+            let want = 100.0 * (o.energy / index.total_energy()).sqrt();
+            assert!(
+                (direct - want).abs() <= 1e-3 * want + 1e-4,
+                "{direct} vs {want}"
+            );
+        }
     }
 
     #[test]

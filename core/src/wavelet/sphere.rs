@@ -187,7 +187,9 @@ impl SphereMesh {
         &self.areas[self.level]
     }
 
-    fn parents_before(&self, level: usize) -> usize {
+    /// Number of parents (triangles that have children) on the levels before `level`.
+    #[must_use]
+    pub fn parents_before(&self, level: usize) -> usize {
         self.domain.base_count() * ((1usize << (2 * level)) - 1) / 3
     }
 

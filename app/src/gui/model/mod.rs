@@ -178,7 +178,7 @@ impl Params {
         self.level != other.level || self.basis != other.basis
     }
 
-    fn settings(&self) -> Settings {
+    pub(crate) fn settings(&self) -> Settings {
         Settings {
             eps: self.eps.clone(),
             adaptive: self.adaptive,

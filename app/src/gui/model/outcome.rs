@@ -424,6 +424,51 @@ pub fn default_pick(kind: Kind, incoming: DVec3) -> DVec3 {
     }
 }
 
+/// The scalar a lobe view shows per value set: candela for an EDF, the V-weighted mean for a
+/// BRDF, the value for a monochrome quantity. Linear in the values.
+pub struct LobeScalar {
+    /// V(λ)Δλ on [`GRID`] (None: monochrome).
+    weights: Option<Vec<f64>>,
+    kind: Kind,
+    vsum: f64,
+}
+
+impl LobeScalar {
+    /// The scalar of `kind`, spectral on [`GRID`] or monochrome.
+    #[must_use]
+    pub fn new(kind: Kind, spectral: bool) -> LobeScalar {
+        let weights = spectral.then(|| v_weights(GRID));
+        let vsum = weights.as_ref().map_or(1.0, |w| w.iter().sum());
+        LobeScalar {
+            weights,
+            kind,
+            vsum,
+        }
+    }
+
+    /// The scalar of one value set (a spectrum on [`GRID`], or a single value).
+    #[must_use]
+    pub fn of(&self, vals: &[f64]) -> f64 {
+        match (&self.weights, self.kind) {
+            (Some(w), Kind::Edf) => {
+                KM_LM_PER_W * vals.iter().zip(w).map(|(a, b)| a * b).sum::<f64>()
+            }
+            (Some(w), _) => vals.iter().zip(w).map(|(a, b)| a * b).sum::<f64>() / self.vsum,
+            (None, _) => vals[0],
+        }
+    }
+
+    /// The label and unit of the lobe values.
+    #[must_use]
+    pub fn label(&self) -> (&'static str, &'static str) {
+        match self.kind {
+            Kind::Edf => ("luminous intensity", "cd"),
+            Kind::Brdf => ("BRDF (luminance-weighted)", "1/sr"),
+            _ => ("phase function", "1/sr"),
+        }
+    }
+}
+
 fn directional_outcome<S: Compressible + Samples>(
     built: &Built,
     table: Option<&Table<S>>,
@@ -441,28 +486,12 @@ where
     let inner_mesh = c.meshes.last().expect("a mesh").clone();
     let m = c.value_len();
     let grid = c.plan.as_ref().map(|_| GRID);
-    // Scalar per value set: candela for an EDF, the V-weighted mean for a BRDF, the value
-    // for a monochrome quantity.
-    let vw = grid.map(v_weights);
-    let vsum: f64 = vw.as_ref().map_or(1.0, |w| w.iter().sum());
-    let scalar = |vals: &[f64]| -> f64 {
-        match (&vw, built.kind) {
-            (Some(w), Kind::Edf) => {
-                KM_LM_PER_W * vals.iter().zip(w).map(|(a, b)| a * b).sum::<f64>()
-            }
-            (Some(w), _) => vals.iter().zip(w).map(|(a, b)| a * b).sum::<f64>() / vsum,
-            (None, _) => vals[0],
-        }
-    };
-    let (label, unit) = match built.kind {
-        Kind::Edf => ("luminous intensity", "cd"),
-        Kind::Brdf => ("BRDF (luminance-weighted)", "1/sr"),
-        _ => ("phase function", "1/sr"),
-    };
+    let scalar = LobeScalar::new(built.kind, grid.is_some());
+    let (label, unit) = scalar.label();
     let lobe_of = |vals: &[f64]| Lobe {
         domain: inner_mesh.domain,
         level: inner_mesh.level,
-        values: vals.chunks_exact(m).map(|v| scalar(v) as f32).collect(),
+        values: vals.chunks_exact(m).map(|v| scalar.of(v) as f32).collect(),
     };
     // Same compression and incoming direction: the view data did not change.
     let recon = c.slice(outer);
