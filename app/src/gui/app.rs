@@ -260,7 +260,7 @@ pub struct Inspector {
     sphere_tab: SphereTab,
     error_tab: ErrorTab,
     preview_tab: PreviewTab,
-    teaching_tab: TeachingTab,
+    pub(crate) teaching_tab: TeachingTab,
 }
 
 /// Resolves a bundled input relative to the working directory, else to the source tree.
@@ -889,7 +889,13 @@ impl Inspector {
                 &self.settings.preview_illuminant,
                 self.snapshot_mode,
             ),
-            Tab::Teaching => self.teaching_tab.ui(ui, &o, &self.settings.teaching_basis),
+            Tab::Teaching => self.teaching_tab.ui(
+                ui,
+                &o,
+                item.and_then(|i| i.built.as_ref()),
+                item.map_or(DVec3::Z, |i| i.view.incoming),
+                &self.settings.teaching_basis,
+            ),
         };
         self.commands.extend(c);
     }

@@ -327,10 +327,16 @@ impl Nesting {
         }
     }
 
-    /// The quantity.
+    /// The lobe's space (the innermost directional one).
     #[must_use]
-    pub fn built(&self) -> &Arc<Built> {
-        &self.built
+    pub fn lobe_mesh(&self) -> &SphereMesh {
+        self.meshes().last().expect("a mesh")
+    }
+
+    /// Whether the quantity has an outer directional space (a BRDF, a phase function).
+    #[must_use]
+    pub fn has_outer(&self) -> bool {
+        self.meshes().len() == 2
     }
 
     /// Number of levels (spaces), outer first.
@@ -371,6 +377,19 @@ impl Nesting {
         self.picked.truncate(lvl);
         self.picked.push(e);
         self.pick_largest_from(lvl + 1);
+    }
+
+    /// Picks the largest outer coefficient whose support contains `incoming` (so that
+    /// removing it changes the lobe shown there), when there is an outer space.
+    pub fn pick_on_path(&mut self, incoming: DVec3) {
+        if let Some(e) = self
+            .root
+            .iter()
+            .copied()
+            .find(|e| self.on_path(e.index, incoming))
+        {
+            self.pick(0, e);
+        }
     }
 
     fn pick_largest_from(&mut self, lvl: usize) {
@@ -692,18 +711,25 @@ impl Nesting {
         Some(self.synthesize(&acc))
     }
 
-    /// The spectrum that the picked lobe-space coefficient carries: the synthesis of its
-    /// wavelet spectrum (spectral quantities only), on the plan's samples.
+    /// The spectrum that the picked lobe-space coefficient carries, on the plan's samples:
+    /// the synthesis of its wavelet spectrum, and of what is left of it after the removals
+    /// (spectral quantities only).
     #[must_use]
-    pub fn picked_spectrum(&self) -> Option<Vec<f64>> {
+    pub fn picked_spectrum(&self) -> Option<(Vec<f64>, Vec<f64>)> {
         let plan = self.plan()?;
         let lvl = self.meshes().len();
         self.picked.get(lvl - 1)?;
-        let mut c = vec![0.0; plan.coeff_len()];
+        let above = self.removed_above(lvl);
+        let mut all = vec![0.0; plan.coeff_len()];
+        let mut left = all.clone();
         for e in self.entries(lvl) {
-            c[e.index as usize] = e.value.unwrap_or(0.0);
+            let v = e.value.unwrap_or(0.0);
+            all[e.index as usize] = v;
+            if !above && !self.is_removed(lvl, e) {
+                left[e.index as usize] = v;
+            }
         }
-        Some(plan.synthesize(&c))
+        Some((plan.synthesize(&all), plan.synthesize(&left)))
     }
 }
 
@@ -860,7 +886,8 @@ mod tests {
         let f = n.inner_function().unwrap();
         assert_eq!(f.len(), t.table.meshes[1].len());
         let k = n.picked[1];
-        let spec = n.picked_spectrum().unwrap();
+        let (spec, left) = n.picked_spectrum().unwrap();
+        assert_eq!(spec, left, "nothing removed below C now");
         let want = &transform2(&t.table).coeffs[c.index as usize].coeffs[k.index as usize];
         for (g, w) in spec.iter().zip(want) {
             assert!((g - w).abs() <= 1e-5 * w.abs().max(1e-3), "{g} vs {w}");

@@ -422,3 +422,92 @@ fn teaching_steps_through_the_octahedral_levels_of_a_lobe() {
     h.step();
     test_gpu::snapshot(&mut h, "gui_teaching_sphere");
 }
+
+/// The button of the nesting view's column `col` (0 = outermost) whose label contains `prefix`: the columns' buttons share labels, so they are told apart by position.
+#[track_caller]
+fn column_button<'a>(
+    h: &'a Harness<'static, Inspector>,
+    prefix: &'a str,
+    col: usize,
+) -> egui_kittest::Node<'a> {
+    let by = egui_kittest::kittest::By::new()
+        .role(Role::Button)
+        .label_contains(prefix);
+    let mut b: Vec<_> = h.get_all(by).filter(|n| n.rect().left() < 1000.0).collect();
+    b.sort_by(|x, y| x.rect().left().total_cmp(&y.rect().left()));
+    b.into_iter().nth(col).expect("a button in that column")
+}
+
+#[test]
+fn teaching_nests_outer_inner_and_spectral_coefficients_and_removes_them_by_hand() {
+    let mut h = harness(vec![PathBuf::from(
+        "brdf:plastic:color=cc:red:ks=0.2:n=100",
+    )]);
+    h.get_by_role_and_label(Role::Button, "Teaching").click();
+    settle(&mut h);
+    h.get_by_label("Nesting (generic transform)").click();
+    h.step();
+    h.step();
+    // One column per space, outer first, each with the picked coefficient.
+    h.get_by_label_contains("incoming: 1024 coefficients");
+    h.get_by_label_contains("outgoing: ");
+    h.get_by_label_contains("wavelength: ");
+    h.get_by_label_contains("0 removed by hand");
+    let fig = |h: &Harness<'static, Inspector>| h.state().teaching_tab.nesting_figures().unwrap();
+    assert_eq!(fig(&h), (0.0, 0.0));
+    // Remove the largest outer coefficient: the BRDF's error and the lobe change.
+    column_button(&h, "remove #", 0).click();
+    h.step();
+    h.step();
+    h.get_by_label_contains("1 removed by hand");
+    let (e1, c1) = fig(&h);
+    assert!(e1 > 0.0 && c1 > 0.0, "{e1} {c1}");
+    column_button(&h, "restore #", 0);
+    // Its inner coefficients are gone with it.
+    assert_eq!(
+        h.get_all_by_label_contains("(gone with a removed coefficient to the left)")
+            .count(),
+        2
+    );
+    column_button(&h, "restore #", 0).click();
+    h.step();
+    h.step();
+    // One level in: the next smaller outgoing coefficient, removed whole.
+    column_button(&h, ">", 1).click();
+    h.step();
+    h.step();
+    column_button(&h, "remove #", 1).click();
+    h.step();
+    h.step();
+    h.get_by_label_contains("1 removed by hand");
+    let (e2, _) = fig(&h);
+    assert!(e2 > 0.0 && e2 < e1, "{e2} vs {e1}");
+    // And one spectral coefficient of the same outer coefficient's largest inner one.
+    column_button(&h, "<", 1).click();
+    h.step();
+    h.step();
+    column_button(&h, "remove #", 2).click();
+    h.step();
+    h.step();
+    h.get_by_label_contains("2 removed by hand");
+    let (e3, _) = fig(&h);
+    assert!(e3 > e2, "{e3} vs {e2}");
+    h.get_by_label("spectrum").click();
+    h.step();
+    h.step();
+    h.get_by_label("with the removals");
+    h.get_by_label("coefficients").click();
+    h.step();
+    h.get_by_label("the picked outer coefficient's inner function")
+        .click();
+    h.step();
+    h.get_by_label("the lobe: as tabulated | with the removals")
+        .click();
+    h.step();
+    h.step();
+    test_gpu::snapshot(&mut h, "gui_teaching_nesting");
+    h.get_by_label("restore all").click();
+    h.step();
+    h.step();
+    assert_eq!(fig(&h).0, 0.0);
+}

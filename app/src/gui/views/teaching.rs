@@ -5,26 +5,45 @@
 use egui::Color32;
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 
+use std::sync::Arc;
+
+use glam::DVec3;
+
 use super::{LOG_FLOOR, log_mag};
 use crate::gui::app::Command;
-use crate::gui::model::Outcome;
+use crate::gui::model::{Built, Outcome};
 use crate::gui::sphere::{SphereData, SphereView};
 use crate::gui::teaching::{
-    Decomposition, SphereLevels, basis_functions, explanation, sphere_explanation,
+    Decomposition, Nesting, SphereLevels, basis_functions, explanation, nesting_explanation,
+    sphere_explanation,
 };
+use waverad::wavelet::index::IndexEntry;
 use waverad::wavelet::octa::Domain;
 use waverad::wavelet::sphere::SphereMesh;
 
 /// A basis name with its sampled scaling and wavelet functions (x, φ, ψ).
 type BasisFunctions = (String, Vec<f64>, Vec<f64>, Vec<f64>);
 
+/// What the teaching view shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TeachMode {
+    /// The 1D transform of a spectrum.
+    Spectrum,
+    /// The octahedral levels of a lobe.
+    Sphere,
+    /// The generic transform's nesting: outer, inner and spectral coefficients.
+    Nesting,
+}
+
 /// The teaching view: the decomposition shown, the step, and the coefficients removed by
 /// hand.
 pub struct TeachingTab {
-    /// Whether the sphere's octahedral levels are shown instead of the 1D transform.
-    pub on_sphere: bool,
+    /// What is shown.
+    pub mode: TeachMode,
     /// The sphere levels' state.
     sphere: SphereTeaching,
+    /// The nesting's state.
+    nesting: NestingTeaching,
     step: usize,
     removed: Vec<bool>,
     key: Option<(String, String)>,
@@ -45,6 +64,23 @@ struct SphereTeaching {
     areas: Option<((Domain, usize), Vec<f64>)>,
 }
 
+/// The nesting of the selected quantity, with what it shows.
+#[derive(Default)]
+struct NestingTeaching {
+    model: Option<Nesting>,
+    /// (quantity, adaptive) the model was built for.
+    key: Option<(usize, bool)>,
+    /// Show the picked outer coefficient's inner function instead of the lobes.
+    show_inner: bool,
+    /// Show the spectral column's picked spectrum instead of its coefficients.
+    show_spectrum: bool,
+    /// Bumped on every pick or removal: the sphere data and figures follow it.
+    version: u64,
+    shown: Option<(u64, [u64; 3], bool)>,
+    /// (version, incoming) → (e(L2) %, lobe change %).
+    figures: Option<((u64, [u64; 3]), (f64, f64))>,
+}
+
 impl TeachingTab {
     /// The view, with a sphere widget for the octahedral levels.
     #[must_use]
@@ -58,7 +94,8 @@ impl TeachingTab {
 impl Default for TeachingTab {
     fn default() -> Self {
         TeachingTab {
-            on_sphere: false,
+            mode: TeachMode::Spectrum,
+            nesting: NestingTeaching::default(),
             sphere: SphereTeaching {
                 view: None,
                 level: 0,
@@ -78,20 +115,45 @@ impl Default for TeachingTab {
 }
 
 impl TeachingTab {
-    /// Draws the decomposition of outcome `o`'s spectrum in `basis`.
-    pub fn ui(&mut self, ui: &mut egui::Ui, o: &Outcome, basis: &str) -> Vec<Command> {
+    /// Draws the teaching view of outcome `o` (of quantity `built`, at incoming direction
+    /// `incoming`); the 1D decomposition uses `basis`.
+    pub fn ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        o: &Outcome,
+        built: Option<&Arc<Built>>,
+        incoming: DVec3,
+        basis: &str,
+    ) -> Vec<Command> {
         let mut cmds = Vec::new();
+        let before = self.mode;
         ui.horizontal(|ui| {
-            ui.selectable_value(&mut self.on_sphere, false, "Spectrum (1D)")
+            ui.selectable_value(&mut self.mode, TeachMode::Spectrum, "Spectrum (1D)")
                 .on_hover_text("The wavelength space: a spectrum decomposed level by level");
-            ui.selectable_value(&mut self.on_sphere, true, "Sphere (octahedral levels)")
+            ui.selectable_value(&mut self.mode, TeachMode::Sphere, "Sphere (octahedral levels)")
                 .on_hover_text(
                     "The directional space: the lobe on the octahedron's triangles, level by level",
                 );
+            ui.selectable_value(&mut self.mode, TeachMode::Nesting, "Nesting (generic transform)")
+                .on_hover_text(
+                    "How the spaces nest: outer coefficients whose values are inner spheres of coefficients, whose values are wavelet spectra",
+                );
         });
-        if self.on_sphere {
-            self.sphere_ui(ui, o);
-            return cmds;
+        if self.mode != before {
+            // The sphere widget is shared: whichever mode shows next sets its data again.
+            self.sphere.key = None;
+            self.nesting.shown = None;
+        }
+        match self.mode {
+            TeachMode::Sphere => {
+                self.sphere_ui(ui, o);
+                return cmds;
+            }
+            TeachMode::Nesting => {
+                self.nesting_ui(ui, o, built, incoming, &mut cmds);
+                return cmds;
+            }
+            TeachMode::Spectrum => {}
         }
         let Some(signal) = o
             .spectrum_original
@@ -382,4 +444,324 @@ impl TeachingTab {
             });
         });
     }
+}
+
+impl TeachingTab {
+    /// The nesting's last figures: (e(L2) of the whole quantity, change of the lobe shown),
+    /// percent.
+    #[cfg(test)]
+    #[must_use]
+    pub fn nesting_figures(&self) -> Option<(f64, f64)> {
+        self.nesting.figures.map(|f| f.1)
+    }
+}
+
+/// The bits of a direction, for keys.
+fn dir_key(d: DVec3) -> [u64; 3] {
+    [d.x.to_bits(), d.y.to_bits(), d.z.to_bits()]
+}
+
+impl TeachingTab {
+    /// The nesting of the generic transform: one column per space (outer first) with its
+    /// coefficients, a pick and a removal in each, and the lobe at the incoming direction
+    /// as tabulated and with the removals.
+    fn nesting_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        o: &Outcome,
+        built: Option<&Arc<Built>>,
+        incoming: DVec3,
+        cmds: &mut Vec<Command>,
+    ) {
+        let t = &mut self.nesting;
+        let Some(built) = built else {
+            ui.label("Loading…");
+            return;
+        };
+        let key = (Arc::as_ptr(built) as usize, o.params.adaptive);
+        if t.key != Some(key) {
+            t.key = Some(key);
+            t.model = Nesting::new(built.clone(), &o.params);
+            if let Some(n) = &mut t.model {
+                n.pick_on_path(incoming);
+            }
+            t.version += 1;
+        }
+        let Some(n) = &mut t.model else {
+            ui.label(
+                "A spectrum has one space: its nesting is the 1D view. Select an EDF, a BRDF or a phase function (a loaded asset keeps no full analysis).",
+            );
+            return;
+        };
+        ui.add(egui::Label::new(nesting_explanation(built.kind)).wrap());
+        let dk = dir_key(incoming);
+        let figures = match t.figures {
+            Some((k, f)) if k == (t.version, dk) => f,
+            _ => {
+                let change = n.lobes(incoming).map_or(0.0, |l| l.change_percent);
+                let f = (n.e_l2_percent(), change);
+                t.figures = Some(((t.version, dk), f));
+                f
+            }
+        };
+        ui.horizontal_wrapped(|ui| {
+            ui.label(format!(
+                "{} removed by hand: e(L2) of the whole {} {:.3} % (exact, before the clamp at zero); the lobe shown changes by {:.3} %",
+                n.removed_count(),
+                built.kind.label(),
+                figures.0,
+                figures.1
+            ));
+            if ui
+                .add_enabled(n.removed_count() > 0, egui::Button::new("restore all"))
+                .on_hover_text("Put back every coefficient removed by hand")
+                .clicked()
+            {
+                n.restore_all();
+                t.version += 1;
+            }
+        });
+        let depth = n.depth();
+        let mut changed = false;
+        let spectrum = &mut t.show_spectrum;
+        ui.columns(depth, |cols| {
+            for (lvl, ui) in cols.iter_mut().enumerate() {
+                changed |= nesting_column(ui, n, lvl, incoming, spectrum);
+            }
+        });
+        if changed {
+            t.version += 1;
+        }
+        // The lobes, or the picked outer coefficient's inner function.
+        if n.has_outer() {
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut t.show_inner, false, "the lobe: as tabulated | with the removals");
+                ui.selectable_value(&mut t.show_inner, true, "the picked outer coefficient's inner function")
+                    .on_hover_text("What the outer wavelet multiplies: its inner sphere of coefficients synthesised over the outgoing direction");
+            });
+        } else {
+            t.show_inner = false;
+        }
+        let show = (t.version, dk, t.show_inner);
+        if t.shown != Some(show)
+            && let Some(view) = &mut self.sphere.view
+        {
+            t.shown = Some(show);
+            let mesh = n.lobe_mesh();
+            let data = |values: &[f64], label: String| SphereData {
+                domain: mesh.domain,
+                level: mesh.level,
+                values: values.iter().map(|v| *v as f32).collect(),
+                label,
+                unit: o.lobe_label.1.clone(),
+            };
+            if t.show_inner {
+                if let Some(f) = n.inner_function() {
+                    let what = n
+                        .picked
+                        .first()
+                        .map_or(String::new(), |e| n.describe(0, e.index));
+                    view.set_captions(&format!("inner function of {what}"), "");
+                    view.set_data(data(&f, format!("inner function of outer {what}")), None);
+                }
+            } else if let Some(l) = n.lobes(incoming) {
+                view.set_captions(
+                    "as tabulated",
+                    &format!("with {} removed", n.removed_count()),
+                );
+                view.set_data(
+                    data(&l.original, o.lobe_label.0.clone()),
+                    Some(data(
+                        &l.removed,
+                        format!("{} with the removals", o.lobe_label.0),
+                    )),
+                );
+            }
+            view.set_error(None);
+            view.set_incoming(built.kind.has_incoming().then_some(incoming));
+        }
+        if let Some(view) = &mut self.sphere.view {
+            let r = view.ui(ui);
+            if let Some(d) = r.incoming_changed {
+                cmds.push(Command::SetIncoming(d));
+            }
+        }
+    }
+}
+
+/// One space's column of the nesting: its coefficients as stems (log10 of the L2 norm each
+/// carries; click one to pick it), the picked one's description, and buttons to step
+/// through them by size and to remove or restore it. Returns whether a pick or a removal
+/// changed.
+fn nesting_column(
+    ui: &mut egui::Ui,
+    n: &mut Nesting,
+    lvl: usize,
+    incoming: DVec3,
+    spectrum: &mut bool,
+) -> bool {
+    let entries = n.entries(lvl);
+    let name = n.space_name(lvl);
+    let mut changed = false;
+    ui.label(format!("{name}: {} coefficients", entries.len()))
+        .on_hover_text(if lvl == 0 {
+            "The outermost space's coefficients: log10 of the L2 norm each carries (everything below it)"
+        } else {
+            "The coefficients of the entry picked in the column to the left"
+        });
+    if entries.is_empty() {
+        ui.label("Pick a coefficient in the column to the left.");
+        return false;
+    }
+    let picked = n.picked.get(lvl).copied();
+    let above = n.removed_above(lvl);
+    let (mut on, mut off, mut sel) = (Vec::new(), Vec::new(), Vec::new());
+    for e in &entries {
+        let pt = [f64::from(e.index), log_mag(e.energy.sqrt())];
+        if Some(e.at) == picked.map(|p| p.at) {
+            sel.push(pt);
+        }
+        if above || n.is_removed(lvl, *e) {
+            off.push(pt);
+        } else {
+            on.push(pt);
+        }
+    }
+    let spectral = n.is_spectral(lvl);
+    if spectral {
+        ui.horizontal(|ui| {
+            ui.selectable_value(spectrum, false, "coefficients");
+            ui.selectable_value(spectrum, true, "spectrum")
+                .on_hover_text("The picked directional coefficient's wavelet spectrum synthesised: as analysed, and with the coefficients removed here");
+        });
+    }
+    let show_spectrum = spectral && *spectrum;
+    if show_spectrum && let Some((all, left)) = n.picked_spectrum() {
+        let x = waverad::spectrum::WavelengthGrid::VISIBLE_80.wavelengths();
+        let pts =
+            |y: &[f64]| -> PlotPoints<'static> { x.iter().zip(y).map(|(a, b)| [*a, *b]).collect() };
+        Plot::new(("nesting_spectrum", lvl))
+            .height(110.0)
+            .legend(Legend::default())
+            .x_axis_label("wavelength (nm)")
+            .show(ui, |p| {
+                p.line(Line::new("as analysed", pts(&all)).color(Color32::GRAY));
+                p.line(Line::new("with the removals", pts(&left)).width(2.0));
+            });
+    }
+    let r = (!show_spectrum).then(|| {
+        Plot::new(("nesting_column", lvl))
+            .height(110.0)
+            .allow_drag(false)
+            .allow_zoom(false)
+            .allow_scroll(false)
+            .x_axis_label("coefficient")
+            .show(ui, |p| {
+                p.points(
+                    Points::new("kept", on)
+                        .stems(LOG_FLOOR as f32)
+                        .radius(2.0)
+                        .filled(true),
+                );
+                p.points(
+                    Points::new("removed", off)
+                        .stems(LOG_FLOOR as f32)
+                        .radius(2.0)
+                        .color(Color32::DARK_GRAY),
+                );
+                p.points(
+                    Points::new("picked", sel)
+                        .radius(5.0)
+                        .color(Color32::from_rgb(250, 200, 40)),
+                );
+                p.pointer_coordinate()
+            })
+    });
+    if let Some(r) = r
+        && r.response.clicked()
+        && let Some(pc) = r.inner
+        && let Some(e) = entries
+            .iter()
+            .min_by(|a, b| {
+                (f64::from(a.index) - pc.x)
+                    .abs()
+                    .total_cmp(&(f64::from(b.index) - pc.x).abs())
+            })
+            .copied()
+    {
+        n.pick(lvl, e);
+        changed = true;
+    }
+    let Some(p) = n.picked.get(lvl).copied() else {
+        return changed;
+    };
+    let rank = entries.iter().position(|e| e.at == p.at).unwrap_or(0);
+    let total: f64 = entries.iter().map(|e| e.energy).sum();
+    let mut text = format!(
+        "{}; rank {} of {}, {:.2} % of the column's energy",
+        n.describe(lvl, p.index),
+        rank + 1,
+        entries.len(),
+        if total > 0.0 {
+            100.0 * p.energy / total
+        } else {
+            0.0
+        }
+    );
+    if let Some(v) = p.value {
+        text.push_str(&format!(", value {v:.4e}"));
+    }
+    if lvl == 0 && n.has_outer() && !n.on_path(p.index, incoming) {
+        text.push_str(
+            ". Its support does not contain the incoming direction: removing it leaves the lobe shown unchanged, not the quantity",
+        );
+    }
+    ui.add(egui::Label::new(text).wrap());
+    ui.horizontal_wrapped(|ui| {
+        let step = |ui: &mut egui::Ui, label: &str, hover: &str, to: Option<IndexEntry>| {
+            ui.add_enabled(to.is_some(), egui::Button::new(label))
+                .on_hover_text(hover)
+                .clicked()
+                .then_some(to)
+                .flatten()
+        };
+        let larger = rank.checked_sub(1).map(|r| entries[r]);
+        let smaller = entries.get(rank + 1).copied();
+        let up = step(
+            ui,
+            "<",
+            "Pick the next larger coefficient of this column",
+            larger,
+        );
+        let down = step(
+            ui,
+            ">",
+            "Pick the next smaller coefficient of this column",
+            smaller,
+        );
+        if let Some(e) = up.or(down) {
+            n.pick(lvl, e);
+            changed = true;
+        }
+        let p = n.picked[lvl];
+        let removed = n.is_removed(lvl, p);
+        let label = if removed {
+            format!("restore #{}", p.index)
+        } else {
+            format!("remove #{}", p.index)
+        };
+        if ui
+            .add_enabled(!above, egui::Button::new(label))
+            .on_hover_text("Take this coefficient out (and everything below it), or put it back")
+            .clicked()
+        {
+            n.toggle(lvl, p);
+            changed = true;
+        }
+    });
+    if above {
+        ui.label("(gone with a removed coefficient to the left)");
+    }
+
+    changed
 }
