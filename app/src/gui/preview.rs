@@ -8,8 +8,12 @@
 //!   table exactly, `Table::lossless`).
 //! - A spectrum: swatches, original and compressed, under a chosen CIE illuminant
 //!   ([`SWATCH_ILLUMINANTS`]; an emitter as its own colour), exact in one pass.
-//! - A phase function: none yet (a medium lit by a beam needs the media issue's compressed
-//!   phase functions in the renderer); the view says so.
+//! - A phase function with its table: single scattering of a pencil beam in a thin
+//!   homogeneous medium, seen from the side so that scattering angles run from 30°
+//!   (forward) to 150° (backward) across the image ([`Beam`]), with the compressed phase
+//!   function beside the uncompressed table. Not the path tracer: its media take compressed
+//!   phase functions with the media issue. Reinhard's curve on the luminance keeps both
+//!   sides visible; the ΔE2000 map is taken on the displayed values.
 //! - Assets (no table, no reference): spectral direct lighting, the preview this view had
 //!   before the renderer existed. A BRDF asset is a sphere seen orthographically along −z,
 //!   lit by a distant disc light (D65, 8° angular radius) from the upper left: radiance
@@ -167,6 +171,88 @@ impl<F: Fn(DVec3, &mut [f64], &mut Scratch) + Sync> Shade for Floor<F> {
     }
 }
 
+/// A phase function in a homogeneous medium lit by a pencil beam, seen from the side by a
+/// pinhole camera, in single scattering (see [`BEAM`] for the geometry).
+struct Beam<F: Fn(DVec3, DVec3, &mut Scratch) -> f64 + Sync> {
+    /// p(ωi, ωo) with ωi the beam's direction of travel and ωo the scattered light's
+    /// (p depends on ωi·ωo for an isotropic medium: forward scattering at ωo = ωi).
+    phase: F,
+    light: Vec<f64>,
+}
+
+/// The beam preview's geometry and medium: the beam runs along +x through the origin from
+/// x = `x0` with radius `radius` (m) and irradiance 1 (times D65); the camera sits
+/// `distance` m away along −y looking +y, with a 120° field of view, so the beam spans
+/// scattering angles from 30° (forward, left) to 150° (backward, right).
+struct BeamGeometry {
+    x0: f64,
+    radius: f64,
+    distance: f64,
+    tan_half_fov: f64,
+    sigma_s: f64,
+    sigma_a: f64,
+}
+
+/// See [`BeamGeometry`].
+const BEAM: BeamGeometry = BeamGeometry {
+    x0: -3.0,
+    radius: 0.12,
+    distance: 1.0,
+    tan_half_fov: 1.732_050_807_568_877_2,
+    sigma_s: 0.2,
+    sigma_a: 0.05,
+};
+
+impl<F: Fn(DVec3, DVec3, &mut Scratch) -> f64 + Sync> Shade for Beam<F> {
+    fn radiance(&self, px: [f64; 2], u: [f64; 2], out: &mut [f64], s: &mut Scratch) -> bool {
+        let g = &BEAM;
+        let c = DVec3::new(0.0, -g.distance, 0.0);
+        let v = DVec3::new(px[0] * g.tan_half_fov, 1.0, px[1] * g.tan_half_fov).normalize();
+        // The camera ray's stretch inside the beam's cylinder y² + z² ≤ r².
+        let a = v.y * v.y + v.z * v.z;
+        let b = c.y * v.y;
+        let disc = b * b - a * (c.y * c.y - g.radius * g.radius);
+        out.fill(0.0);
+        if disc <= 0.0 {
+            return true;
+        }
+        let (t0, t1) = ((-b - disc.sqrt()) / a, (-b + disc.sqrt()) / a);
+        // One point of that stretch per sample (uniform, so the estimate is its length times
+        // the integrand): single scattering of the beam towards the camera.
+        let t = t0 + u[0] * (t1 - t0);
+        let p = c + t * v;
+        if p.x < g.x0 {
+            return true;
+        }
+        let sigma_t = g.sigma_s + g.sigma_a;
+        let attenuation = (-sigma_t * ((p.x - g.x0) + t)).exp();
+        let f = (self.phase)(DVec3::X, -v, s) * g.sigma_s * attenuation * (t1 - t0);
+        for (o, e) in out.iter_mut().zip(&self.light) {
+            *o = f * e;
+        }
+        true
+    }
+}
+
+/// The uncompressed phase table at (ωi, ωo): its leaf, piecewise constant.
+fn phase_table(t: &super::model::Table<f64>, wi: DVec3, wo: DVec3) -> f64 {
+    let m = &t.table.meshes;
+    match (m[0].locate(wi), m[1].locate(wo)) {
+        (Some(a), Some(b)) => t.table.leaves[a.index as usize * m[1].len() + b.index as usize],
+        _ => 0.0,
+    }
+}
+
+/// The compressed phase function at (ωi, ωo).
+fn phase_eval(c: Arc<Compressed<f64>>) -> impl Fn(DVec3, DVec3, &mut Scratch) -> f64 + Sync {
+    move |wi, wo, s| {
+        let sc = s.spectral.get_or_insert_with(|| c.scratch());
+        let mut out = [0.0];
+        c.eval_with_scratch(&[wi, wo], &mut out, sc);
+        out[0]
+    }
+}
+
 /// Accumulates `samples` samples per pixel of a scene into XYZ sums.
 fn accumulate(
     scene: &dyn Shade,
@@ -203,14 +289,33 @@ fn accumulate(
     );
 }
 
-fn to_rgba(xyz: &[[f64; 3]], n: f64, exposure: f64) -> Vec<u8> {
+/// How a direct preview is exposed.
+#[derive(Clone, Copy, PartialEq)]
+enum Exposure {
+    /// A fixed exposure (π · 0.8), clipped.
+    Fixed,
+    /// The reference's 99th-percentile luminance at 0.9, clipped.
+    Clip99,
+    /// The reference's median lit luminance at 0.1, then Reinhard's x / (1 + x) on the
+    /// luminance (for the beam, whose forward and backward sides differ a hundredfold).
+    Reinhard,
+}
+
+/// sRGB8 of the XYZ sums `xyz` over `n` samples at `exposure` (Reinhard-compressed on the
+/// luminance when `reinhard`).
+fn to_rgba(xyz: &[[f64; 3]], n: f64, exposure: f64, reinhard: bool) -> Vec<u8> {
     let mut out = Vec::with_capacity(xyz.len() * 4);
     for p in xyz {
         if p[0] < 0.0 {
             out.extend_from_slice(&[38, 38, 42, 255]);
             continue;
         }
-        let rgb = xyz_to_linear_srgb(p.map(|c| c / n * exposure));
+        let mut e = p.map(|c| c / n * exposure);
+        if reinhard {
+            let k = 1.0 / (1.0 + e[1].max(0.0));
+            e = e.map(|c| c * k);
+        }
+        let rgb = xyz_to_linear_srgb(e);
         for c in rgb {
             out.push((srgb_encode(c.clamp(0.0, 1.0)) * 255.0).round() as u8);
         }
@@ -222,7 +327,7 @@ fn to_rgba(xyz: &[[f64; 3]], n: f64, exposure: f64) -> Vec<u8> {
 /// Whether a kind has a preview.
 #[must_use]
 pub fn has_preview(kind: Kind) -> bool {
-    matches!(kind, Kind::Brdf | Kind::Edf | Kind::Spectrum)
+    matches!(kind, Kind::Brdf | Kind::Edf | Kind::Spectrum | Kind::Phase)
 }
 
 /// The illuminants a spectrum's swatches can be seen under.
@@ -359,9 +464,89 @@ pub fn render(
         }
         _ => {}
     }
+    let light = d65_on_grid();
+    let beam_caption = "single scattering of a pencil beam in a homogeneous medium (σs 0.2 /m, σa 0.05 /m), seen from the side: forward scattering at 30° on the left to backward at 150° on the right";
+    // The two scenes: compressed and reference.
+    let (compressed, reference, caption, exposure): (
+        Boxed<'_>,
+        Option<Boxed<'_>>,
+        String,
+        Exposure,
+    ) = match (&built.source, &packed) {
+        (Source::Asset(_), Packed::Spectral(c)) if built.kind == Kind::Brdf => (
+            Box::new(BrdfSphere {
+                brdf: brdf_eval(c.clone()),
+                light: light.clone(),
+            }),
+            None,
+            "a sphere under a D65 disc light (asset only: no reference)".into(),
+            Exposure::Fixed,
+        ),
+        (Source::Asset(_), Packed::Spectral(c)) if built.kind == Kind::Edf => (
+            Box::new(Floor {
+                edf: edf_eval(c.clone()),
+            }),
+            None,
+            "the floor of a room (asset only: no reference)".into(),
+            Exposure::Clip99,
+        ),
+        (Source::Mono(t), Packed::Mono(c)) if built.kind == Kind::Phase => (
+            Box::new(Beam {
+                phase: phase_eval(c.clone()),
+                light: light.clone(),
+            }),
+            Some(Box::new(Beam {
+                phase: move |wi, wo, _: &mut Scratch| phase_table(t, wi, wo),
+                light: light.clone(),
+            })),
+            beam_caption.into(),
+            Exposure::Reinhard,
+        ),
+        (Source::Asset(_), Packed::Mono(c)) if built.kind == Kind::Phase => (
+            Box::new(Beam {
+                phase: phase_eval(c.clone()),
+                light: light.clone(),
+            }),
+            None,
+            format!("{beam_caption} (asset only: no reference)"),
+            Exposure::Reinhard,
+        ),
+        _ => {
+            return Some(Err(anyhow::anyhow!(
+                "no preview for a {} (the preview shows BRDFs, luminaires, phase functions and spectra)",
+                built.kind.label()
+            )));
+        }
+    };
+    direct_preview(
+        compressed.as_ref(),
+        reference.as_deref(),
+        &caption,
+        exposure,
+        max_passes,
+        ctx,
+        frames,
+    )
+}
+
+/// A boxed scene function.
+type Boxed<'a> = Box<dyn Shade + 'a>;
+
+/// A progressive preview by the scene functions of this module (direct lighting, single
+/// scattering): `compressed` beside `reference`, one jittered sample per pixel per pass with
+/// the same streams, and the ΔE2000 map between them after every pass; the exposure is set
+/// after the first pass as `exposure` says.
+fn direct_preview(
+    compressed: &dyn Shade,
+    reference: Option<&dyn Shade>,
+    caption: &str,
+    exposure_mode: Exposure,
+    max_passes: u32,
+    ctx: &JobCtx,
+    frames: &Sender<Frame>,
+) -> Option<anyhow::Result<()>> {
     let t0 = Instant::now();
     let w = xyz_weights();
-    let light = d65_on_grid();
     let white = white_point(
         illuminant("D65").expect("shipped"),
         ObserverKind::Cie1931TwoDegree,
@@ -371,34 +556,6 @@ pub fn render(
         y: white.y / 100.0,
         z: white.z / 100.0,
     };
-    // The two scenes: compressed and reference.
-    type Boxed<'a> = Box<dyn Shade + 'a>;
-    let (compressed, reference, caption, floor): (Boxed<'_>, Option<Boxed<'_>>, String, bool) =
-        match (&built.source, &packed) {
-            (Source::Asset(_), Packed::Spectral(c)) if built.kind == Kind::Brdf => (
-                Box::new(BrdfSphere {
-                    brdf: brdf_eval(c.clone()),
-                    light: light.clone(),
-                }),
-                None,
-                "a sphere under a D65 disc light (asset only: no reference)".into(),
-                false,
-            ),
-            (Source::Asset(_), Packed::Spectral(c)) if built.kind == Kind::Edf => (
-                Box::new(Floor {
-                    edf: edf_eval(c.clone()),
-                }),
-                None,
-                "the floor of a room (asset only: no reference)".into(),
-                true,
-            ),
-            _ => {
-                return Some(Err(anyhow::anyhow!(
-                    "no preview for a {} (the preview shows BRDFs, luminaires and spectra)",
-                    built.kind.label()
-                )));
-            }
-        };
     let n = SIDE * SIDE;
     let mut acc_c = vec![[0.0; 3]; n];
     let mut acc_r = vec![[0.0; 3]; n];
@@ -407,23 +564,31 @@ pub fn render(
         if ctx.cancelled() {
             return None;
         }
-        accumulate(compressed.as_ref(), pass, &mut acc_c, &w, true);
-        if let Some(r) = &reference {
-            accumulate(r.as_ref(), pass, &mut acc_r, &w, true);
+        accumulate(compressed, pass, &mut acc_c, &w, true);
+        if let Some(r) = reference {
+            accumulate(r, pass, &mut acc_r, &w, true);
         }
         if ctx.cancelled() {
             return None;
         }
         let k = f64::from(pass + 1);
-        if pass == 0 && floor {
-            // Exposure from the reference (or the render) 99th-percentile luminance.
+        if pass == 0 && exposure_mode != Exposure::Fixed {
+            // Exposure from the reference's (or the render's) luminance.
             let src = if reference.is_some() { &acc_r } else { &acc_c };
             let mut ys: Vec<f64> = src.iter().filter(|p| p[0] >= 0.0).map(|p| p[1]).collect();
             ys.sort_by(f64::total_cmp);
             let y99 = ys.get(ys.len() * 99 / 100).copied().unwrap_or(1.0);
-            exposure = if y99 > 0.0 { 0.9 / y99 } else { 1.0 };
+            exposure = if exposure_mode == Exposure::Reinhard {
+                let lit: Vec<f64> = ys.iter().copied().filter(|y| *y > 0.0).collect();
+                lit.get(lit.len() / 2).map_or(1.0, |m| 0.1 / m)
+            } else if y99 > 0.0 {
+                0.9 / y99
+            } else {
+                1.0
+            };
         }
-        let rgba = to_rgba(&acc_c, k, exposure);
+        let reinhard = exposure_mode == Exposure::Reinhard;
+        let rgba = to_rgba(&acc_c, k, exposure, reinhard);
         let (reference_rgba, delta_e, stats) = if reference.is_some() {
             let de: Vec<f32> = acc_c
                 .iter()
@@ -432,8 +597,13 @@ pub fn render(
                     if a[0] < 0.0 || b[0] < 0.0 {
                         return 0.0;
                     }
+                    // In the displayed values: after the exposure (and the Reinhard
+                    // curve, which keeps them at or below the white).
                     let lab = |p: &[f64; 3]| {
-                        let s = exposure / k;
+                        let mut s = exposure / k;
+                        if reinhard {
+                            s /= 1.0 + (p[1] * s).max(0.0);
+                        }
                         xyz_to_lab(
                             Xyz {
                                 x: p[0] * s,
@@ -449,7 +619,7 @@ pub fn render(
             let mean = de.iter().map(|v| f64::from(*v)).sum::<f64>() / de.len() as f64;
             let max = de.iter().fold(0.0f64, |m, v| m.max(f64::from(*v)));
             (
-                Some(to_rgba(&acc_r, k, exposure)),
+                Some(to_rgba(&acc_r, k, exposure, reinhard)),
                 Some(de),
                 Some((mean, max)),
             )
@@ -466,8 +636,8 @@ pub fn render(
             passes: pass + 1,
             samples: pass + 1,
             secs: t0.elapsed().as_secs_f64(),
-            caption: caption.clone(),
-            ab: false,
+            caption: caption.into(),
+            ab: caption.ends_with(AB_TAG),
         };
         if frames.send(f).is_err() {
             return None;
@@ -541,6 +711,28 @@ fn render_ab(
             ctx,
             frames,
         ),
+        (Kind::Phase, Packed::Mono(cb), Packed::Mono(ca)) => {
+            let light = d65_on_grid();
+            let (sb, sa) = (
+                Beam {
+                    phase: phase_eval(cb.clone()),
+                    light: light.clone(),
+                },
+                Beam {
+                    phase: phase_eval(ca.clone()),
+                    light,
+                },
+            );
+            direct_preview(
+                &sb,
+                Some(&sa),
+                &format!("single scattering of a pencil beam in a homogeneous medium{tag}"),
+                Exposure::Reinhard,
+                max_passes,
+                ctx,
+                frames,
+            )
+        }
         (Kind::Spectrum, Packed::Spectrum(sb), Packed::Spectrum(sa)) => {
             let kind = match &built.source {
                 Source::Spectrum { kind, .. } => *kind,
@@ -734,6 +926,58 @@ mod tests {
         lossy.ratio = 400.0;
         let g = run(&lossy);
         assert!(g.delta_e_stats.unwrap().0 > 0.01, "{:?}", g.delta_e_stats);
+    }
+
+    #[test]
+    fn the_beam_integrates_single_scattering_in_closed_form() {
+        // Through the middle pixel the camera ray crosses the beam at x = 0 along +y, where
+        // the scattering angle is 90° throughout: L = σs p(0) e^{-σt·3}
+        // (e^{-σt(d - r)} - e^{-σt(d + r)}) / σt for an isotropic phase.
+        let g = &BEAM;
+        let iso = 1.0 / (4.0 * std::f64::consts::PI);
+        let beam = Beam {
+            phase: move |_: DVec3, _: DVec3, _: &mut Scratch| iso,
+            light: vec![1.0],
+        };
+        let mut s = Scratch { spectral: None };
+        let n = 20_000;
+        let mut out = [0.0];
+        let mut sum = 0.0;
+        for i in 0..n {
+            let u = (f64::from(i) + 0.5) / f64::from(n);
+            assert!(beam.radiance([0.0, 0.0], [u, 0.5], &mut out, &mut s));
+            sum += out[0];
+        }
+        let st = g.sigma_s + g.sigma_a;
+        let want = g.sigma_s
+            * iso
+            * (-st * (-g.x0)).exp()
+            * ((-st * (g.distance - g.radius)).exp() - (-st * (g.distance + g.radius)).exp())
+            / st;
+        let got = sum / f64::from(n);
+        assert!((got - want).abs() < 1e-6 * want, "{got} vs {want}");
+        // Off the beam, nothing.
+        beam.radiance([0.0, 0.9], [0.5, 0.5], &mut out, &mut s);
+        assert_eq!(out[0], 0.0);
+    }
+
+    #[test]
+    fn a_lossless_phase_function_previews_as_its_table() {
+        let mut p = Params::default_for(Kind::Phase);
+        p.level = 2;
+        p.target = super::super::model::TargetMode::Thresholds;
+        p.eps = vec![0.0; 2];
+        let b = Arc::new(load("phase:hg:g=0.7", &p).unwrap());
+        let o = compute(&b, &p, ViewDirs::default(), None).unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let mut slot = super::super::jobs::Slot::<()>::new("t", None);
+        let (b2, pk) = (b.clone(), o.packed.clone());
+        slot.request(move |ctx| render(b2, pk, None, 2, "D65", ctx, &tx));
+        slot.wait().unwrap().unwrap();
+        let f = rx.try_iter().last().unwrap();
+        assert!(f.caption.contains("pencil beam"));
+        assert!(f.delta_e_stats.unwrap().1 < 1e-3, "{:?}", f.delta_e_stats);
+        assert!(f.rgba.chunks(4).any(|p| p[0] > 100));
     }
 
     #[test]

@@ -277,7 +277,7 @@ fn clicking_the_error_against_run_time_plot_enlarges_it() {
 }
 
 #[test]
-fn previews_render_a_luminaire_room_and_spectrum_swatches_under_a_chosen_illuminant() {
+fn previews_render_a_luminaire_room_spectrum_swatches_and_a_beam_in_a_medium() {
     let mut h = harness(vec![
         asset("assets/luminaires/waverad_downlight.ies"),
         PathBuf::from("cc:red"),
@@ -310,10 +310,24 @@ fn previews_render_a_luminaire_room_and_spectrum_swatches_under_a_chosen_illumin
         "the illuminant changes the colours"
     );
     test_gpu::snapshot(&mut h, "gui_preview_swatches");
-    // A phase function says what is missing.
+    // A phase function: a pencil beam in a medium, compressed beside the table, with the
+    // forward side brighter than the backward one (HG g = 0.8).
     h.get_by_label_contains("hg:g=0.8").click();
     settle(&mut h);
-    h.get_by_label_contains("No preview for a phase function yet");
+    let f = h.state().preview_frame.clone().expect("a frame");
+    assert!(f.caption.contains("pencil beam"), "{}", f.caption);
+    assert!(f.reference.is_some() && f.delta_e_stats.is_some());
+    let row = f.size[1] / 2;
+    let lum = |x: usize| -> u32 {
+        let i = 4 * (row * f.size[0] + x);
+        f.reference.as_ref().unwrap()[i..i + 3]
+            .iter()
+            .map(|v| u32::from(*v))
+            .sum()
+    };
+    let (left, right) = (lum(f.size[0] / 8), lum(f.size[0] * 7 / 8));
+    assert!(left > right, "forward {left} vs backward {right}");
+    test_gpu::snapshot(&mut h, "gui_preview_phase");
 }
 
 #[test]

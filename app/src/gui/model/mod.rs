@@ -16,7 +16,7 @@ mod polar;
 mod tests;
 
 pub use history::History;
-pub use load::{Built, JobEstimate, LARGE_JOB_BYTES, Source, load};
+pub use load::{Built, JobEstimate, LARGE_JOB_BYTES, Source, Table, load};
 pub use outcome::*;
 
 use waverad::quantity::directional::Settings;

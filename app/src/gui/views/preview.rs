@@ -30,8 +30,7 @@ impl PreviewTab {
         let mut cmds = Vec::new();
         self.textures.clear();
         if kind == Some(Kind::Phase) {
-            ui.label("No preview for a phase function yet: a medium lit by a narrow beam needs compressed phase functions in the renderer's media (the media issue). The Sphere view shows the lobe.");
-            return cmds;
+            ui.label("A phase function is previewed in single scattering (a pencil beam through a thin medium), compressed beside the uncompressed table; the path tracer's media take compressed phase functions with the media issue.");
         }
         if kind == Some(Kind::Spectrum) {
             ui.horizontal(|ui| {
