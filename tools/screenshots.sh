@@ -70,8 +70,12 @@ click "${tab_error[@]}" 3; shot error
 click "${tab_teaching[@]}" 2; click 391 121 1; shot teaching
 # Teaching on the sphere: the lobe's octahedral levels, dragged to level 2.
 click 470 75 2; drag 292 98 336 98; sleep 1; shot teaching_sphere
-click 330 75 1
+# The nesting: remove the picked incoming coefficient, then look one level in.
+click 655 75 3; click 390 398 2; shot teaching_nesting
+click 390 398 1; click 330 75 1
 # The luminaire (second in the list): sphere view, then drag its target ratio up.
 click "${tab_sphere[@]}" 1; click 100 123 4; shot luminaire
 drag 1053 "${SLIDER_Y:-102}" 1080 "${SLIDER_Y:-102}"; sleep 4; shot threshold
+# The phase function (third in the list): its beam preview.
+click "${tab_preview[@]}" 1; click 100 181 15; shot preview_phase
 echo "log:"; cat "$run/app.log"
