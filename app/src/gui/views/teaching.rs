@@ -64,6 +64,10 @@ struct SphereTeaching {
     areas: Option<((Domain, usize), Vec<f64>)>,
 }
 
+/// What the nesting's figures depend on: the picks and removals (a version) and the incoming
+/// direction's bits.
+type NestingKey = (u64, [u64; 3]);
+
 /// The nesting of the selected quantity, with what it shows.
 #[derive(Default)]
 struct NestingTeaching {
@@ -77,8 +81,8 @@ struct NestingTeaching {
     /// Bumped on every pick or removal: the sphere data and figures follow it.
     version: u64,
     shown: Option<(u64, [u64; 3], bool)>,
-    /// (version, incoming) → (e(L2) %, lobe change %).
-    figures: Option<((u64, [u64; 3]), (f64, f64))>,
+    /// The figures and the (version, incoming) they are for.
+    figures: Option<(NestingKey, (f64, f64))>,
 }
 
 impl TeachingTab {
