@@ -474,8 +474,9 @@ impl Nesting {
             Some(plan) => {
                 let n_dir = self.meshes().len();
                 let width = plan.coeff_len();
-                let mut rows: std::collections::HashMap<Vec<u32>, Vec<f64>> =
-                    std::collections::HashMap::new();
+                // Ordered, so that the sum (and the figure shown) is the same on every run.
+                let mut rows: std::collections::BTreeMap<Vec<u32>, Vec<f64>> =
+                    std::collections::BTreeMap::new();
                 for r in self.maximal_removals() {
                     self.scalars_of(r, &mut |idx, v| {
                         rows.entry(idx[..n_dir].to_vec())
@@ -887,7 +888,10 @@ mod tests {
         assert_eq!(f.len(), t.table.meshes[1].len());
         let k = n.picked[1];
         let (spec, left) = n.picked_spectrum().unwrap();
-        assert_eq!(spec, left, "nothing removed below C now");
+        assert!(
+            left.iter().all(|v| *v == 0.0),
+            "C is removed: nothing of its spectra is left"
+        );
         let want = &transform2(&t.table).coeffs[c.index as usize].coeffs[k.index as usize];
         for (g, w) in spec.iter().zip(want) {
             assert!((g - w).abs() <= 1e-5 * w.abs().max(1e-3), "{g} vs {w}");
