@@ -17,7 +17,9 @@ use std::time::Instant;
 /// How a background job yields to the live path.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Priority {
-    /// Figures the panel waits for (the exact pass): Linux niceness 5.
+    /// Figures the panel waits for (the exact pass): Linux niceness 8 (the live path keeps
+    /// about 85 % of a core it shares with it, and the refinement about 80 % against the
+    /// preview).
     Refine,
     /// Work that runs as long as it is shown (the progressive preview): niceness 15.
     Preview,
@@ -26,7 +28,7 @@ pub enum Priority {
 impl Priority {
     fn nice(self) -> i32 {
         match self {
-            Priority::Refine => 5,
+            Priority::Refine => 8,
             Priority::Preview => 15,
         }
     }

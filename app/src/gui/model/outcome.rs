@@ -597,7 +597,7 @@ where
         }
         _ => (None, None, Vec::new(), None),
     };
-    let polar = polar_curves(built.kind, table, c, view.incoming);
+    let polar = polar_curves(built.kind, table, c, &recon, view.incoming);
     let reconstruction_us = match reuse {
         Some(p) => p.stats.reconstruction_us,
         None if refined => time_eval_us(c, LIVE_TIMING_EVALS),

@@ -12,11 +12,13 @@ use waverad::wavelet::nested::Compressible;
 /// Polar curves: the C0–C180 and C90–C270 planes of an EDF (angle from nadir, negative on
 /// the C180/C270 side, as photometric tools draw them), the incidence plane of a BRDF or a
 /// phase function (signed angle from the normal / the forward direction), each for the
-/// original table (when present) and the reconstruction, 1° steps.
+/// original table (when present) and the reconstruction `recon` (the compressed form's slice
+/// at `incoming`, [`Compressed::slice`]), 1° steps.
 pub(super) fn polar_curves<S: Compressible + Samples>(
     kind: Kind,
     table: Option<&Table<S>>,
     c: &Compressed<S>,
+    recon: &[f64],
     incoming: DVec3,
 ) -> Vec<Curve> {
     let m = c.value_len();
@@ -66,8 +68,7 @@ pub(super) fn polar_curves<S: Compressible + Samples>(
         _ => (-180..=180).map(f64::from).collect(),
     };
     let two = c.meshes.len() == 2;
-    let mut sc = c.scratch();
-    let mut buf = vec![0.0; m];
+    let lobe_mesh = c.meshes.last().expect("a mesh");
     let mut out = Vec::new();
     for (name, dir) in &planes {
         if let Some(t) = table {
@@ -95,13 +96,16 @@ pub(super) fn polar_curves<S: Compressible + Samples>(
                 y,
             });
         }
+        // The compressed form is piecewise constant on the finest triangles, so its value at
+        // a direction is the slice's leaf there (what `Compressed::eval` gives, without the
+        // evaluation layout that the live path does not build).
         let y = range
             .iter()
             .map(|a| {
-                let d = dir(a.to_radians());
-                let dirs = if two { vec![incoming, d] } else { vec![d] };
-                c.eval_with_scratch(&dirs, &mut buf, &mut sc);
-                scalar(&buf)
+                lobe_mesh.locate(dir(a.to_radians())).map_or(0.0, |id| {
+                    let l = id.index as usize;
+                    scalar(&recon[l * m..(l + 1) * m])
+                })
             })
             .collect();
         out.push(Curve {
