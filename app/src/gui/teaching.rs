@@ -901,6 +901,56 @@ mod tests {
     }
 
     #[test]
+    fn a_phase_function_nests_two_spheres_of_scalars() {
+        use crate::gui::model::load;
+        use waverad::quantity::directional::transform2;
+        let mut p = Params::default_for(Kind::Phase);
+        p.level = 2;
+        let b = Arc::new(load("phase:hg:g=0.6", &p).unwrap());
+        let mut n = Nesting::new(b.clone(), &p).unwrap();
+        assert_eq!(n.depth(), 2);
+        assert!(n.has_outer() && !n.is_spectral(1));
+        let incoming = DVec3::new(0.2, -0.4, 0.8).normalize();
+        n.pick_on_path(incoming);
+        let a = n.picked[0];
+        assert!(n.on_path(a.index, incoming));
+        let inner = n.entries(1);
+        assert!(inner.iter().all(|e| e.value.is_some()), "scalars");
+        let k = inner[2];
+        n.toggle(1, k);
+        assert!(n.picked_spectrum().is_none());
+        // Brute force: that scalar zeroed in the full transform, everything synthesised.
+        let Source::Mono(t) = &b.source else { panic!() };
+        let mut tr = transform2(&t.table);
+        tr.coeffs[a.index as usize].coeffs[k.index as usize] = 0.0;
+        let (outer, inner_mesh) = (&t.table.meshes[0], &t.table.meshes[1]);
+        let rows = outer.synthesize(&tr.coeffs);
+        let at = outer.locate(incoming).unwrap().index as usize;
+        let want = inner_mesh.synthesize(&rows[at].coeffs);
+        let got = n.lobes(incoming).unwrap();
+        let top = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (g, w) in got.removed.iter().zip(&want) {
+            assert!((g - w).abs() <= 1e-5 * top, "{g} vs {w}");
+        }
+        // Monochrome Haar is orthonormal: the error is the scalar's own magnitude.
+        let (mut num, mut den) = (0.0, 0.0);
+        for (i, row) in rows.iter().enumerate() {
+            for (o, v) in inner_mesh.synthesize(&row.coeffs).iter().enumerate() {
+                let l = t.table.leaves[i * inner_mesh.len() + o];
+                let w = outer.leaf_areas()[i] * inner_mesh.leaf_areas()[o];
+                num += w * (v - l).powi(2);
+                den += w * l * l;
+            }
+        }
+        let e = 100.0 * (num / den).sqrt();
+        assert!(
+            (n.e_l2_percent() - e).abs() <= 1e-4 * e,
+            "{} vs {e}",
+            n.e_l2_percent()
+        );
+    }
+
+    #[test]
     fn an_edf_nests_directions_and_wavelengths() {
         use crate::gui::model::load;
         use waverad::quantity::directional::transform1;
