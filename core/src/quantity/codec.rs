@@ -161,26 +161,6 @@ impl Reader<'_> {
         it.left -= 1;
         Ok(i as u32)
     }
-
-    #[inline]
-    fn value(&mut self) -> Result<f64, String> {
-        let v = match self.step {
-            // Finite: |integer| < 2⁶³ and the step is checked small enough (`decode`).
-            Some(d) => return Ok(unzigzag(get_varint(self.v, &mut self.vp)?) as f64 * d),
-            None => {
-                let b = self
-                    .v
-                    .get(self.vp..self.vp + 4)
-                    .ok_or_else(|| format!("value stream ends at byte {}", self.vp))?;
-                self.vp += 4;
-                f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            }
-        };
-        if !v.is_finite() {
-            return Err(format!("non-finite value before byte {}", self.vp));
-        }
-        Ok(v)
-    }
 }
 
 struct IndexIter {
@@ -233,10 +213,14 @@ pub fn decode(
     };
     t.reserve_leaf_values(values);
     t.reserve_leaves(values.min(r.s.len()));
-    decode_node(&mut r, &mut t, lens, 0, spectral_len)?;
+    // The structure first (indices only), then every value in one pass: the value stream
+    // holds them in structure order.
+    decode_node(&mut r, &mut t, lens, 0, spectral_len, values)?;
     if r.sp != r.s.len() {
         return Err(format!("structure has {} unread bytes", r.s.len() - r.sp));
     }
+    let n = t.stored_indices();
+    decode_values(&mut r, t.values_mut(), n)?;
     if r.vp != r.v.len() {
         return Err(format!(
             "value stream has {} unread bytes",
@@ -246,12 +230,46 @@ pub fn decode(
     Ok(t)
 }
 
+/// Reads `n` values from the value stream into `out` (emptied first).
+fn decode_values(r: &mut Reader<'_>, out: &mut Vec<f64>, n: usize) -> Result<(), String> {
+    out.clear();
+    match r.step {
+        // Finite: |integer| < 2⁶³ and the step is checked small enough (`decode`).
+        Some(d) => {
+            for _ in 0..n {
+                out.push(unzigzag(get_varint(r.v, &mut r.vp)?) as f64 * d);
+            }
+        }
+        None => {
+            let bytes = r.v.get(r.vp..r.vp + 4 * n).ok_or_else(|| {
+                format!("value stream holds fewer than the {n} values the structure declares")
+            })?;
+            for b in bytes.chunks_exact(4) {
+                let v = f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+                if !v.is_finite() {
+                    return Err(format!(
+                        "non-finite value in the value stream near byte {}",
+                        r.vp
+                    ));
+                }
+                out.push(v);
+            }
+            r.vp += 4 * n;
+        }
+    }
+    Ok(())
+}
+
+/// Decodes the structure of a directional node (indices only; the values follow in
+/// [`decode_values`]), with at most `max_scalars` innermost scalars in all (the value stream
+/// bounds them).
 fn decode_node(
     r: &mut Reader<'_>,
     t: &mut FlatTree,
     lens: &[usize],
     depth: usize,
     spectral_len: Option<usize>,
+    max_scalars: usize,
 ) -> Result<(), String> {
     let len = lens[depth];
     let n = r.count(len, "directional node")?;
@@ -261,26 +279,28 @@ fn decode_node(
         let i = r.next_index(&mut it)?;
         t.mark(depth, set, i);
         if depth + 1 < lens.len() {
-            decode_node(r, t, lens, depth + 1, spectral_len)?;
+            decode_node(r, t, lens, depth + 1, spectral_len, max_scalars)?;
         } else {
             match spectral_len {
                 Some(slen) => {
                     let k = r.count(slen, "spectrum")?;
                     let mut si = r.indices(k, slen, "spectral")?;
-                    // Straight into the tree's leaf arrays: indices, then as many values.
-                    let (index, value) = t.leaf_arrays();
+                    // Straight into the tree's index array; the values come later.
+                    let index = t.leaf_indices();
                     while si.left > 0 {
                         index.push(r.next_index(&mut si)? as u16);
                     }
-                    for _ in 0..k {
-                        value.push(r.value()?);
-                    }
-                    t.end_leaf();
+                    t.end_leaf_indices();
                 }
                 None => {
-                    let v = r.value()?;
-                    t.push_leaf([(0, v)]);
+                    t.leaf_indices().push(0);
+                    t.end_leaf_indices();
                 }
+            }
+            if t.stored_indices() > max_scalars {
+                return Err(format!(
+                    "structure declares more than the {max_scalars} values the value stream can hold"
+                ));
             }
         }
     }

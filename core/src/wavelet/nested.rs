@@ -590,20 +590,28 @@ impl FlatTree {
         self.spaces[depth].close(set);
     }
 
-    /// The leaf arrays, for a decoder that appends one leaf's indices and values directly and
-    /// then ends it with [`FlatTree::end_leaf`] (the pairs of [`FlatTree::push_leaf`], without
-    /// an iterator per leaf).
-    pub(crate) fn leaf_arrays(&mut self) -> (&mut Vec<u16>, &mut Vec<f64>) {
-        (&mut self.index, &mut self.value)
+    /// The leaf index array, for a decoder that appends one leaf's indices directly and then
+    /// ends it with [`FlatTree::end_leaf_indices`] (no iterator per leaf).
+    pub(crate) fn leaf_indices(&mut self) -> &mut Vec<u16> {
+        &mut self.index
     }
 
-    /// Ends the leaf whose pairs were appended through [`FlatTree::leaf_arrays`].
-    ///
-    /// # Panics
-    /// If the index and value arrays differ in length.
-    pub(crate) fn end_leaf(&mut self) {
-        assert_eq!(self.index.len(), self.value.len(), "one value per index");
-        self.starts.push(self.value.len() as u32);
+    /// Ends a leaf whose indices were appended through [`FlatTree::leaf_indices`] and whose
+    /// values come later ([`FlatTree::values_mut`]): a decoder that reads the structure
+    /// first and every value afterwards in one pass.
+    pub(crate) fn end_leaf_indices(&mut self) {
+        self.starts.push(self.index.len() as u32);
+    }
+
+    /// The value array, for a decoder that fills it after the structure
+    /// ([`FlatTree::end_leaf_indices`]): resized to one value per stored index.
+    pub(crate) fn values_mut(&mut self) -> &mut Vec<f64> {
+        &mut self.value
+    }
+
+    /// Number of stored (index, value) pairs, counted by their indices.
+    pub(crate) fn stored_indices(&self) -> usize {
+        self.index.len()
     }
 
     /// Reserves room for `leaves` more leaves.
