@@ -29,15 +29,21 @@ pub fn put_varint(out: &mut Vec<u8>, mut v: u64) {
 ///
 /// # Errors
 /// Truncated or over-long varints.
-#[inline]
+#[inline(always)]
 pub fn get_varint(bytes: &[u8], pos: &mut usize) -> Result<u64, String> {
-    // One byte: most gaps, counts and small quantised values.
+    // One byte: most gaps, counts and small quantised values (inlined at every call).
     if let Some(&b) = bytes.get(*pos)
         && b < 0x80
     {
         *pos += 1;
         return Ok(u64::from(b));
     }
+    get_varint_long(bytes, pos)
+}
+
+/// [`get_varint`] past its one-byte case.
+#[inline(never)]
+fn get_varint_long(bytes: &[u8], pos: &mut usize) -> Result<u64, String> {
     let mut v = 0u64;
     for shift in (0..70).step_by(7) {
         let Some(&b) = bytes.get(*pos) else {
@@ -120,13 +126,10 @@ fn encode_node(
     }
 }
 
-/// Reading state over the two streams.
+/// Reading state over the structure stream.
 struct Reader<'a> {
     s: &'a [u8],
     sp: usize,
-    v: &'a [u8],
-    vp: usize,
-    step: Option<f64>,
 }
 
 impl Reader<'_> {
@@ -199,65 +202,66 @@ pub fn decode(
     let mut r = Reader {
         s: &raw[pos..s_end],
         sp: 0,
-        v: &raw[s_end..],
-        vp: 0,
-        step,
     };
-    let mut t = FlatTree::with_spaces(lens);
+    let v = &raw[s_end..];
     // Every value takes at least one byte of the value stream (four as f32): room for that
     // many, bounded by the (already bounded) payload.
-    let values = if step.is_some() {
-        r.v.len()
-    } else {
-        r.v.len() / 4
-    };
-    t.reserve_leaf_values(values);
-    t.reserve_leaves(values.min(r.s.len()));
-    // The structure first (indices only), then every value in one pass: the value stream
-    // holds them in structure order.
-    decode_node(&mut r, &mut t, lens, 0, spectral_len, values)?;
-    if r.sp != r.s.len() {
-        return Err(format!("structure has {} unread bytes", r.s.len() - r.sp));
-    }
+    let max_values = if step.is_some() { v.len() } else { v.len() / 4 };
+    // The structure (indices only) and the value stream (every value, in structure order)
+    // are independent: both are read at once, on two threads where there are two.
+    let (tree, values) = rayon::join(
+        || -> Result<FlatTree, String> {
+            let mut t = FlatTree::with_spaces(lens);
+            t.reserve_leaves(max_values.min(r.s.len()));
+            t.leaf_indices().reserve(max_values);
+            decode_node(&mut r, &mut t, lens, 0, spectral_len, max_values)?;
+            if r.sp != r.s.len() {
+                return Err(format!("structure has {} unread bytes", r.s.len() - r.sp));
+            }
+            Ok(t)
+        },
+        || decode_values(v, step, max_values),
+    );
+    let (mut t, values) = (tree?, values?);
     let n = t.stored_indices();
-    decode_values(&mut r, t.values_mut(), n)?;
-    if r.vp != r.v.len() {
+    if values.len() != n {
         return Err(format!(
-            "value stream has {} unread bytes",
-            r.v.len() - r.vp
+            "value stream holds {} values, the structure declares {n}",
+            values.len()
         ));
     }
+    *t.values_mut() = values;
     Ok(t)
 }
 
-/// Reads `n` values from the value stream into `out` (emptied first).
-fn decode_values(r: &mut Reader<'_>, out: &mut Vec<f64>, n: usize) -> Result<(), String> {
-    out.clear();
-    match r.step {
+/// Reads every value of the value stream `v` (quantised with `step`, or f32), at most `max`.
+fn decode_values(v: &[u8], step: Option<f64>, max: usize) -> Result<Vec<f64>, String> {
+    let mut out = Vec::with_capacity(max);
+    match step {
         // Finite: |integer| < 2⁶³ and the step is checked small enough (`decode`).
         Some(d) => {
-            for _ in 0..n {
-                out.push(unzigzag(get_varint(r.v, &mut r.vp)?) as f64 * d);
+            let mut pos = 0;
+            while pos < v.len() {
+                out.push(unzigzag(get_varint(v, &mut pos)?) as f64 * d);
             }
         }
         None => {
-            let bytes = r.v.get(r.vp..r.vp + 4 * n).ok_or_else(|| {
-                format!("value stream holds fewer than the {n} values the structure declares")
-            })?;
-            for b in bytes.chunks_exact(4) {
-                let v = f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]));
-                if !v.is_finite() {
-                    return Err(format!(
-                        "non-finite value in the value stream near byte {}",
-                        r.vp
-                    ));
-                }
-                out.push(v);
+            if v.len() % 4 != 0 {
+                return Err(format!(
+                    "value stream of {} bytes is not a whole number of f32 values",
+                    v.len()
+                ));
             }
-            r.vp += 4 * n;
+            for (i, b) in v.chunks_exact(4).enumerate() {
+                let x = f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+                if !x.is_finite() {
+                    return Err(format!("non-finite value {i} in the value stream"));
+                }
+                out.push(x);
+            }
         }
     }
-    Ok(())
+    Ok(out)
 }
 
 /// Decodes the structure of a directional node (indices only; the values follow in
