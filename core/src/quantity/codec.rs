@@ -246,7 +246,7 @@ fn decode_values(v: &[u8], step: Option<f64>, max: usize) -> Result<Vec<f64>, St
             }
         }
         None => {
-            if v.len() % 4 != 0 {
+            if !v.len().is_multiple_of(4) {
                 return Err(format!(
                     "value stream of {} bytes is not a whole number of f32 values",
                     v.len()
