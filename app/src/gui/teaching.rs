@@ -765,6 +765,7 @@ pub fn nesting_explanation(kind: Kind) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use waverad::quantity::directional::leaf_samples;
     use waverad::wavelet::sphere::SphereCoeffs;
 
     /// The lobe at `incoming` of a full reconstruction of the transform `tr` (brute force:
@@ -783,9 +784,12 @@ mod tests {
         let at = outer.locate(incoming).unwrap().index as usize;
         let (mut num, mut den) = (0.0, 0.0);
         let mut lobe = Vec::new();
+        // An RGB table's leaves are coordinates: compared as the spectra they stand for.
+        let plan = t.plan.as_deref();
         for (i, row) in rows.iter().enumerate() {
             for (o, v) in inner.synthesize(&row.coeffs).iter().enumerate() {
-                let l = &t.table.leaves[i * inner.len() + o];
+                let v = &*leaf_samples(v, plan);
+                let l = &*leaf_samples(&t.table.leaves[i * inner.len() + o], plan);
                 let a = outer.leaf_areas()[i] * inner.leaf_areas()[o];
                 num += a * v.iter().zip(l).map(|(x, y)| (x - y).powi(2)).sum::<f64>();
                 den += a * l.iter().map(|y| y * y).sum::<f64>();
@@ -898,6 +902,58 @@ mod tests {
         }
         assert!(n.describe(0, c.index).contains("wavelet"));
         assert!(n.describe(2, 0).contains("approximation"));
+    }
+
+    #[test]
+    fn an_rgb_brdf_nests_its_three_coordinates() {
+        use crate::gui::model::load;
+        use waverad::quantity::directional::transform2;
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../shared/data/brdf/rgl/satin_rosaline_rgb.bsdf"
+        );
+        if !std::path::Path::new(path).is_file() {
+            let ci = std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "false");
+            let data = concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../shared/data/MANIFEST.tsv"
+            );
+            assert!(
+                !(ci && std::path::Path::new(data).is_file()),
+                "{path} is absent, but CI is set and ../shared/data is present"
+            );
+            crate::gui::test_gpu::skip(&format!("{path} is absent"));
+            return;
+        }
+        let mut p = Params::default_for(Kind::Brdf);
+        p.level = 2;
+        let b = Arc::new(load(path, &p).unwrap());
+        let mut n = Nesting::new(b.clone(), &p).unwrap();
+        assert_eq!(n.depth(), 3);
+        let incoming = DVec3::new(0.3, 0.2, 0.9).normalize();
+        n.pick_on_path(incoming);
+        let a = n.picked[0];
+        assert!(n.entries(2).len() <= 3, "three coordinates");
+        assert!(n.describe(2, 0).contains("coordinate 0"));
+        n.toggle(0, a);
+        let Source::Spectral(t) = &b.source else {
+            panic!()
+        };
+        let mut tr = transform2(&t.table);
+        for v in &mut tr.coeffs[a.index as usize].coeffs {
+            v.iter_mut().for_each(|x| *x = 0.0);
+        }
+        let (want, e) = reconstruct_lobe(&b, &tr, incoming);
+        let got = n.lobes(incoming).unwrap();
+        let top = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (g, w) in got.removed.iter().zip(&want) {
+            assert!((g - w).abs() <= 1e-5 * top, "{g} vs {w}");
+        }
+        assert!(
+            (n.e_l2_percent() - e).abs() <= 1e-4 * e,
+            "{} vs {e}",
+            n.e_l2_percent()
+        );
     }
 
     #[test]
