@@ -18,8 +18,8 @@ use std::time::Instant;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Priority {
     /// Figures the panel waits for (the exact pass): Linux niceness 8 (the live path keeps
-    /// about 85 % of a core it shares with it, and the refinement about 80 % against the
-    /// preview).
+    /// about 83 % of a core it shares with it, and the refinement about 86 % against the
+    /// preview: the scheduler's weights for niceness 0, 8 and 15 are 1024, 215 and 36).
     Refine,
     /// Work that runs as long as it is shown (the progressive preview): niceness 15.
     Preview,

@@ -490,27 +490,29 @@ pub fn render(
             "the floor of a room (asset only: no reference)".into(),
             Exposure::Clip99,
         ),
-        (Source::Mono(t), Packed::Mono(c)) if built.kind == Kind::Phase => (
-            Box::new(Beam {
-                phase: phase_eval(c.clone()),
-                light: light.clone(),
-            }),
-            Some(Box::new(Beam {
-                phase: move |wi, wo, _: &mut Scratch| phase_table(t, wi, wo),
-                light: light.clone(),
-            })),
-            beam_caption.into(),
-            Exposure::Reinhard,
-        ),
-        (Source::Asset(_), Packed::Mono(c)) if built.kind == Kind::Phase => (
-            Box::new(Beam {
-                phase: phase_eval(c.clone()),
-                light: light.clone(),
-            }),
-            None,
-            format!("{beam_caption} (asset only: no reference)"),
-            Exposure::Reinhard,
-        ),
+        // A phase function: beside its table when there is one (a loaded asset has none).
+        (source, Packed::Mono(c)) if built.kind == Kind::Phase => {
+            let reference: Option<Boxed<'_>> = match source {
+                Source::Mono(t) => Some(Box::new(Beam {
+                    phase: move |wi, wo, _: &mut Scratch| phase_table(t, wi, wo),
+                    light: light.clone(),
+                })),
+                _ => None,
+            };
+            let caption = match reference {
+                Some(_) => beam_caption.to_string(),
+                None => format!("{beam_caption} (asset only: no reference)"),
+            };
+            (
+                Box::new(Beam {
+                    phase: phase_eval(c.clone()),
+                    light: light.clone(),
+                }),
+                reference,
+                caption,
+                Exposure::Reinhard,
+            )
+        }
         _ => {
             return Some(Err(anyhow::anyhow!(
                 "no preview for a {} (the preview shows BRDFs, luminaires, phase functions and spectra)",

@@ -428,7 +428,8 @@ impl Nesting {
         self.removed.contains(&path)
     }
 
-    /// Whether entry `e` of level `lvl` is gone with an entry above it.
+    /// Whether the entries of level `lvl` are gone with a removed entry above them (one of
+    /// the picked entries of the levels before).
     #[must_use]
     pub fn removed_above(&self, lvl: usize) -> bool {
         let above = &self.picked[..lvl.min(self.picked.len())];
@@ -801,6 +802,16 @@ mod tests {
         (lobe, 100.0 * (num / den).sqrt())
     }
 
+    /// Every value of `got` within 1e-5 of `want`'s largest (the index stores f32 values).
+    #[track_caller]
+    fn assert_lobes_agree(got: &[f64], want: &[f64]) {
+        assert_eq!(got.len(), want.len());
+        let top = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() <= 1e-5 * top, "{g} vs {w}");
+        }
+    }
+
     #[test]
     fn removals_at_every_depth_change_the_lobe_as_a_full_reconstruction_does() {
         use crate::gui::model::load;
@@ -862,10 +873,7 @@ mod tests {
         cc[k2.index as usize] = plan.synthesize(&sc);
         let (want, e) = reconstruct_lobe(&b, &tr, incoming);
         let got = n.lobes(incoming).unwrap();
-        let top = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        for (g, w) in got.removed.iter().zip(&want) {
-            assert!((g - w).abs() <= 1e-5 * top, "{g} vs {w}");
-        }
+        assert_lobes_agree(&got.removed, &want);
         assert!(got.change_percent > 0.0);
         assert!(
             (n.e_l2_percent() - e).abs() <= 1e-5 * e,
@@ -908,26 +916,13 @@ mod tests {
     fn an_rgb_brdf_nests_its_three_coordinates() {
         use crate::gui::model::load;
         use waverad::quantity::directional::transform2;
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../shared/data/brdf/rgl/satin_rosaline_rgb.bsdf"
-        );
-        if !std::path::Path::new(path).is_file() {
-            let ci = std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "false");
-            let data = concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../../shared/data/MANIFEST.tsv"
-            );
-            assert!(
-                !(ci && std::path::Path::new(data).is_file()),
-                "{path} is absent, but CI is set and ../shared/data is present"
-            );
-            crate::gui::test_gpu::skip(&format!("{path} is absent"));
+        let Some(path) = crate::gui::test_gpu::shared_data("brdf/rgl/satin_rosaline_rgb.bsdf")
+        else {
             return;
-        }
+        };
         let mut p = Params::default_for(Kind::Brdf);
         p.level = 2;
-        let b = Arc::new(load(path, &p).unwrap());
+        let b = Arc::new(load(&path.to_string_lossy(), &p).unwrap());
         let mut n = Nesting::new(b.clone(), &p).unwrap();
         assert_eq!(n.depth(), 3);
         let incoming = DVec3::new(0.3, 0.2, 0.9).normalize();
@@ -945,10 +940,7 @@ mod tests {
         }
         let (want, e) = reconstruct_lobe(&b, &tr, incoming);
         let got = n.lobes(incoming).unwrap();
-        let top = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        for (g, w) in got.removed.iter().zip(&want) {
-            assert!((g - w).abs() <= 1e-5 * top, "{g} vs {w}");
-        }
+        assert_lobes_agree(&got.removed, &want);
         assert!(
             (n.e_l2_percent() - e).abs() <= 1e-4 * e,
             "{} vs {e}",
@@ -984,10 +976,7 @@ mod tests {
         let at = outer.locate(incoming).unwrap().index as usize;
         let want = inner_mesh.synthesize(&rows[at].coeffs);
         let got = n.lobes(incoming).unwrap();
-        let top = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        for (g, w) in got.removed.iter().zip(&want) {
-            assert!((g - w).abs() <= 1e-5 * top, "{g} vs {w}");
-        }
+        assert_lobes_agree(&got.removed, &want);
         // Monochrome Haar is orthonormal: the error is the scalar's own magnitude.
         let (mut num, mut den) = (0.0, 0.0);
         for (i, row) in rows.iter().enumerate() {
@@ -1045,10 +1034,7 @@ mod tests {
             .map(|v| scalar.of(v))
             .collect();
         let got = n.lobes(DVec3::Z).unwrap();
-        let top = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        for (g, w) in got.removed.iter().zip(&want) {
-            assert!((g - w).abs() <= 1e-5 * top, "{g} vs {w}");
-        }
+        assert_lobes_agree(&got.removed, &want);
         assert!(n.inner_function().is_none());
     }
 

@@ -1,10 +1,12 @@
-//! What the GUI tests need from the machine: a wgpu adapter for snapshots, found once.
+//! What the GUI tests need from the machine: a wgpu adapter for snapshots, found once, and
+//! the third-party data beside the checkout (`../shared/data`).
 //!
 //! On a machine without one (no Vulkan driver, no GL), the interaction tests still run on
 //! egui_kittest's renderer-less harness, and each snapshot reports `SKIPPED` with the reason
 //! (see `tests/common/skip.rs` for how `.ci/run` counts it). Snapshot tolerances live in
 //! `kittest.toml` at the repository root, so that any conformant rasteriser passes.
 
+use std::path::PathBuf;
 use std::sync::OnceLock;
 
 use egui_kittest::{Harness, HarnessBuilder};
@@ -48,4 +50,23 @@ pub(crate) fn snapshot<S>(h: &mut Harness<'_, S>, name: &str) {
         Ok(()) => h.snapshot(name),
         Err(why) => skip(&format!("snapshot {name}: no wgpu adapter ({why})")),
     }
+}
+
+/// `../shared/data/<rel>` beside the checkout, or None after reporting the skip when it is
+/// absent. With `CI` set and `../shared/data` present (its MANIFEST.tsv), a missing file is a
+/// failure instead: CI has the data (as `tests/common`'s `shared` for the integration tests).
+pub(crate) fn shared_data(rel: &str) -> Option<PathBuf> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data");
+    let p = root.join(rel);
+    if p.is_file() {
+        return Some(p);
+    }
+    let ci = std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "false");
+    assert!(
+        !(ci && root.join("MANIFEST.tsv").is_file()),
+        "{} is absent, but CI is set and ../shared/data is present",
+        p.display()
+    );
+    skip(&format!("{} is absent", p.display()));
+    None
 }

@@ -95,25 +95,11 @@ fn spectra_brdfs_and_phase_functions_load_and_compress() {
 /// projected spectra on the basis).
 #[test]
 fn an_rgl_brdf_loads_and_compresses_in_its_rgb_space() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/data/brdf/rgl/satin_rosaline_rgb.bsdf"
-    );
-    if !std::path::Path::new(path).is_file() {
-        let ci = std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "false");
-        let data = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../shared/data/MANIFEST.tsv"
-        );
-        assert!(
-            !(ci && std::path::Path::new(data).is_file()),
-            "{path} is absent, but CI is set and ../shared/data is present"
-        );
-        crate::gui::test_gpu::skip(&format!("{path} is absent"));
+    let Some(path) = crate::gui::test_gpu::shared_data("brdf/rgl/satin_rosaline_rgb.bsdf") else {
         return;
-    }
+    };
     let p = small(Kind::Brdf);
-    let b = load(path, &p).unwrap();
+    let b = load(&path.to_string_lossy(), &p).unwrap();
     let o = compute(&b, &p, ViewDirs::default(), None).unwrap();
     assert!(o.stats.kept > 0 && o.stats.kept < o.stats.initial);
     let original = o.spectrum_original.as_ref().expect("the table's spectrum");

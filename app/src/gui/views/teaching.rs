@@ -11,11 +11,11 @@ use glam::DVec3;
 
 use super::{LOG_FLOOR, log_mag};
 use crate::gui::app::Command;
-use crate::gui::model::{Built, Outcome};
+use crate::gui::model::{Built, GRID, Outcome};
 use crate::gui::sphere::{SphereData, SphereView};
 use crate::gui::teaching::{
-    Decomposition, Nesting, SphereLevels, basis_functions, explanation, nesting_explanation,
-    sphere_explanation,
+    Decomposition, NestedLobes, Nesting, SphereLevels, basis_functions, explanation,
+    nesting_explanation, sphere_explanation,
 };
 use waverad::wavelet::index::IndexEntry;
 use waverad::wavelet::octa::Domain;
@@ -81,8 +81,24 @@ struct NestingTeaching {
     /// Bumped on every pick or removal: the sphere data and figures follow it.
     version: u64,
     shown: Option<(u64, [u64; 3], bool)>,
-    /// The figures and the (version, incoming) they are for.
-    figures: Option<(NestingKey, (f64, f64))>,
+    /// The e(L2) with the removals and the lobes, for the (version, incoming) they are for:
+    /// computed once for the figures and the sphere widget.
+    computed: Option<(NestingKey, f64, Option<NestedLobes>)>,
+}
+
+/// The e(L2) with the removals and the lobes of `n` at `incoming` for `key`, computed when
+/// the key changed.
+fn computed<'a>(
+    cache: &'a mut Option<(NestingKey, f64, Option<NestedLobes>)>,
+    key: NestingKey,
+    n: &Nesting,
+    incoming: DVec3,
+) -> (f64, Option<&'a NestedLobes>) {
+    if cache.as_ref().map(|c| c.0) != Some(key) {
+        *cache = Some((key, n.e_l2_percent(), n.lobes(incoming)));
+    }
+    let c = cache.as_ref().expect("just set");
+    (c.1, c.2.as_ref())
 }
 
 impl TeachingTab {
@@ -456,7 +472,10 @@ impl TeachingTab {
     #[cfg(test)]
     #[must_use]
     pub fn nesting_figures(&self) -> Option<(f64, f64)> {
-        self.nesting.figures.map(|f| f.1)
+        self.nesting
+            .computed
+            .as_ref()
+            .map(|c| (c.1, c.2.as_ref().map_or(0.0, |l| l.change_percent)))
     }
 }
 
@@ -499,14 +518,9 @@ impl TeachingTab {
         };
         ui.add(egui::Label::new(nesting_explanation(built.kind)).wrap());
         let dk = dir_key(incoming);
-        let figures = match t.figures {
-            Some((k, f)) if k == (t.version, dk) => f,
-            _ => {
-                let change = n.lobes(incoming).map_or(0.0, |l| l.change_percent);
-                let f = (n.e_l2_percent(), change);
-                t.figures = Some(((t.version, dk), f));
-                f
-            }
+        let figures = {
+            let (e, lobes) = computed(&mut t.computed, (t.version, dk), n, incoming);
+            (e, lobes.map_or(0.0, |l| l.change_percent))
         };
         ui.horizontal_wrapped(|ui| {
             ui.label(format!(
@@ -568,7 +582,7 @@ impl TeachingTab {
                     view.set_captions(&format!("inner function of {what}"), "");
                     view.set_data(data(&f, format!("inner function of outer {what}")), None);
                 }
-            } else if let Some(l) = n.lobes(incoming) {
+            } else if let (_, Some(l)) = computed(&mut t.computed, (t.version, dk), n, incoming) {
                 view.set_captions(
                     "as tabulated",
                     &format!("with {} removed", n.removed_count()),
@@ -641,7 +655,7 @@ fn nesting_column(
     }
     let show_spectrum = spectral && *spectrum;
     if show_spectrum && let Some((all, left)) = n.picked_spectrum() {
-        let x = waverad::spectrum::WavelengthGrid::VISIBLE_80.wavelengths();
+        let x = GRID.wavelengths();
         let pts =
             |y: &[f64]| -> PlotPoints<'static> { x.iter().zip(y).map(|(a, b)| [*a, *b]).collect() };
         Plot::new(("nesting_spectrum", lvl))
