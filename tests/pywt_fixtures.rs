@@ -83,3 +83,146 @@ fn wavedec_matches_pywavelets() {
     assert_eq!(checked, 106 * 3 * 8);
     eprintln!("wavedec fixture: {checked} cases, worst relative difference {worst:e}");
 }
+
+#[test]
+fn every_mode_matches_pywavelets_to_the_deepest_shrinking_level() {
+    // tools/export_pywt_modes.py: all nine PyWavelets modes, one basis per family, decomposed
+    // to the last level that still shrinks the approximation (past dwt_max_level), and a
+    // reconstruction from the approximation and coarsest detail only.
+    let fx = fixture("pywt_wavedec_modes.json");
+    let planner = Planner::new();
+    let mut modes_seen = std::collections::BTreeSet::new();
+    let mut checked = 0;
+    for case in fx["cases"].as_array().unwrap() {
+        let name = case["basis"].as_str().unwrap();
+        let mode_name = case["mode"].as_str().unwrap();
+        let mode = Mode::parse(mode_name).unwrap_or_else(|| panic!("mode {mode_name}"));
+        assert_eq!(mode.name(), mode_name);
+        modes_seen.insert(mode_name.to_string());
+        let n = case["n"].as_u64().unwrap() as usize;
+        let level = case["level"].as_u64().unwrap() as usize;
+        let b = basis(name).unwrap();
+        assert_eq!(
+            mode.shrinking_levels(n, b.filter_len()).max(1),
+            level,
+            "{name} {mode} n={n}: deepest shrinking level"
+        );
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                let i = i as f64;
+                (0.37 * i).sin() + 0.01 * i.powf(1.5) + (0.01 * i * i).cos()
+            })
+            .collect();
+        let plan = planner.plan(name, mode, n, level).unwrap();
+        let lens: Vec<usize> = case["lens"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap() as usize)
+            .collect();
+        assert_eq!(
+            plan.layout().band_lens,
+            lens,
+            "{name} {mode} n={n} L={level}"
+        );
+        let got = plan.analyze(&x);
+        let want = floats(&case["coeffs"]);
+        let scale = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+            assert!(
+                (g - w).abs() <= 1e-10 * scale,
+                "{name} {mode} n={n} L={level} coefficient {i}: {g} vs {w}"
+            );
+        }
+        let mut coarse = got.clone();
+        let keep = lens[0] + lens[1];
+        coarse[keep..].iter_mut().for_each(|v| *v = 0.0);
+        let rec = plan.synthesize(&coarse);
+        for (i, (g, w)) in rec.iter().zip(floats(&case["coarse_rec"])).enumerate() {
+            assert!(
+                (g - w).abs() <= 1e-10 * scale,
+                "{name} {mode} n={n} L={level} coarse reconstruction {i}: {g} vs {w}"
+            );
+        }
+        let back = plan.synthesize(&got);
+        assert!(
+            x.iter()
+                .zip(&back)
+                .all(|(a, b)| (a - b).abs() <= 1e-9 * scale)
+        );
+        checked += 1;
+    }
+    assert_eq!(
+        modes_seen.len(),
+        Mode::ALL.len(),
+        "every mode of pywt.Modes.modes"
+    );
+    assert_eq!(checked, 610);
+}
+
+#[test]
+fn wavelet_packets_match_pywavelets() {
+    // pywt.WaveletPacket leaves of pre-order trees, and the reconstruction from the leaves with
+    // the second leaf zeroed (tools/export_pywt_modes.py).
+    let fx = fixture("pywt_wavedec_modes.json");
+    let planner = Planner::new();
+    let mut checked = 0;
+    for case in fx["packets"].as_array().unwrap() {
+        let name = case["basis"].as_str().unwrap();
+        let mode = Mode::parse(case["mode"].as_str().unwrap()).unwrap();
+        let n = case["n"].as_u64().unwrap() as usize;
+        let code = case["code"].as_str().unwrap();
+        let paths: Vec<&str> = case["paths"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p.as_str().unwrap())
+            .collect();
+        let depth = paths.iter().map(|p| p.len()).max().unwrap();
+        let plan = planner
+            .plan(&format!("wp:{name}:{code}"), mode, n, depth)
+            .unwrap();
+        assert_eq!(plan.layout().band_lens.len(), paths.len());
+        // The all-low-pass leaf is level 0; every other leaf reports its depth.
+        for (band, p) in paths.iter().enumerate() {
+            let want = if p.chars().all(|c| c == 'a') {
+                0
+            } else {
+                p.len()
+            };
+            assert_eq!(plan.layout().band_levels[band], want, "{name} {code} {p}");
+        }
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                let i = i as f64;
+                (0.37 * i).sin() + 0.01 * i.powf(1.5) + (0.01 * i * i).cos()
+            })
+            .collect();
+        let got = plan.analyze(&x);
+        let want = floats(&case["coeffs"]);
+        assert_eq!(got.len(), want.len(), "{name} {mode} {code} n={n}");
+        let scale = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+            assert!(
+                (g - w).abs() <= 1e-10 * scale,
+                "{name} {mode} {code} n={n} coefficient {i}: {g} vs {w}"
+            );
+        }
+        let mut dropped = got.clone();
+        let lay = plan.layout();
+        dropped[lay.starts[1]..lay.starts[1] + lay.band_lens[1]].fill(0.0);
+        let rec = plan.synthesize(&dropped);
+        for (i, (g, w)) in rec
+            .iter()
+            .zip(floats(&case["rec_without_second"]))
+            .enumerate()
+        {
+            assert!(
+                (g - w).abs() <= 1e-10 * scale,
+                "{name} {mode} {code} n={n} reconstruction {i}: {g} vs {w}"
+            );
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 4 * 5 * 2 * 4);
+}

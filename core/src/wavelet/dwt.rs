@@ -11,7 +11,11 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use super::basis::{Basis, basis};
 
-/// How the signal is extended past its ends.
+/// How the signal is extended past its ends: PyWavelets' nine modes (`pywt.Modes.modes`),
+/// with its names and coefficient conventions. Every mode but [`Mode::Periodization`] is
+/// expansive (⌊(n+F−1)/2⌋ coefficients per band) and differs only in the analysis'
+/// extension; their synthesis is one and the same "valid" up-sampling convolution, exact for
+/// any extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
@@ -19,15 +23,38 @@ pub enum Mode {
     /// signal is first padded by repeating its last sample). With an orthogonal basis the
     /// transform is orthonormal.
     Periodization,
-    /// Half-sample symmetric extension (`x[-1] = x[0]`), ⌊(n+F−1)/2⌋ coefficients per band.
+    /// Half-sample symmetric extension (`… x1 x0 | x0 x1 … xn−1 | xn−1 xn−2 …`).
     Symmetric,
-    /// Zero padding, ⌊(n+F−1)/2⌋ coefficients per band.
+    /// Zero padding.
     Zero,
+    /// The edge samples repeated (`… x0 x0 | x0 … xn−1 | xn−1 xn−1 …`).
+    Constant,
+    /// Periodic with period n (`… xn−1 | x0 … xn−1 | x0 …`), expansive unlike periodization.
+    Periodic,
+    /// First-derivative extrapolation from the two edge samples (constant for n = 1).
+    Smooth,
+    /// Whole-sample symmetric extension (`… x2 x1 | x0 x1 … xn−1 | xn−2 …`).
+    Reflect,
+    /// Half-sample antisymmetric extension (`… −x1 −x0 | x0 … xn−1 | −xn−1 …`).
+    Antisymmetric,
+    /// Whole-sample antisymmetric extension: the signal turned 180° about each end sample
+    /// (`x−k = 2x0 − xk`), continued with the edge offset at every further period.
+    Antireflect,
 }
 
 impl Mode {
-    /// Every mode, for searches.
-    pub const ALL: [Mode; 3] = [Mode::Periodization, Mode::Symmetric, Mode::Zero];
+    /// Every mode, for searches, in `pywt.Modes.modes` order but periodization first.
+    pub const ALL: [Mode; 9] = [
+        Mode::Periodization,
+        Mode::Symmetric,
+        Mode::Zero,
+        Mode::Constant,
+        Mode::Periodic,
+        Mode::Smooth,
+        Mode::Reflect,
+        Mode::Antisymmetric,
+        Mode::Antireflect,
+    ];
 
     /// The PyWavelets name of the mode.
     #[must_use]
@@ -36,18 +63,29 @@ impl Mode {
             Mode::Periodization => "periodization",
             Mode::Symmetric => "symmetric",
             Mode::Zero => "zero",
+            Mode::Constant => "constant",
+            Mode::Periodic => "periodic",
+            Mode::Smooth => "smooth",
+            Mode::Reflect => "reflect",
+            Mode::Antisymmetric => "antisymmetric",
+            Mode::Antireflect => "antireflect",
         }
     }
 
-    /// Parses a PyWavelets mode name (`periodization`/`per`, `symmetric`/`sym`, `zero`/`zpd`).
+    /// Parses a PyWavelets mode name or its old short form (`per`, `sym`, `zpd`, `cpd`,
+    /// `ppd`, `sp1`).
     #[must_use]
     pub fn parse(s: &str) -> Option<Mode> {
-        match s {
-            "periodization" | "per" => Some(Mode::Periodization),
-            "symmetric" | "sym" => Some(Mode::Symmetric),
-            "zero" | "zpd" => Some(Mode::Zero),
+        let short = match s {
+            "per" => Some(Mode::Periodization),
+            "sym" => Some(Mode::Symmetric),
+            "zpd" => Some(Mode::Zero),
+            "cpd" => Some(Mode::Constant),
+            "ppd" => Some(Mode::Periodic),
+            "sp1" => Some(Mode::Smooth),
             _ => None,
-        }
+        };
+        short.or_else(|| Mode::ALL.into_iter().find(|m| m.name() == s))
     }
 
     /// Number of coefficients per band of one analysis step of a length-`n` signal with a
@@ -56,7 +94,26 @@ impl Mode {
     pub fn band_len(self, n: usize, f: usize) -> usize {
         match self {
             Mode::Periodization => n.div_ceil(2),
-            Mode::Symmetric | Mode::Zero => (n + f - 1) / 2,
+            _ => (n + f - 1) / 2,
+        }
+    }
+
+    /// How many analysis steps of a length-`n` signal with a length-`f` filter still shrink
+    /// the approximation band: the deepest level that is worth searching. Past it a symmetric
+    /// or zero-padded transform goes on forever at ⌊(n+F−1)/2⌋ = F − 1 coefficients, so
+    /// this, not PyWavelets' `dwt_max_level` (the last level free of boundary effects), is
+    /// where a best-basis search stops. Never deeper than [`deepest_level`]`(n)`.
+    #[must_use]
+    pub fn shrinking_levels(self, n: usize, f: usize) -> usize {
+        let mut len = n;
+        let mut levels = 0;
+        loop {
+            let next = self.band_len(len, f);
+            if next >= len {
+                return levels;
+            }
+            len = next;
+            levels += 1;
         }
     }
 }
@@ -67,22 +124,67 @@ impl std::fmt::Display for Mode {
     }
 }
 
-/// Extended sample `x[i]` for `i` anywhere in ℤ under a non-periodization mode.
+/// Extended sample `x[i]` for `i` anywhere in ℤ under a non-periodization mode (n ≥ 1).
 #[inline]
 fn extended(x: &[f64], i: isize, mode: Mode) -> f64 {
     let n = x.len() as isize;
     if i >= 0 && i < n {
         return x[i as usize];
     }
+    let (first, last) = (x[0], x[n as usize - 1]);
     match mode {
         Mode::Zero => 0.0,
-        Mode::Symmetric => {
-            let p = 2 * n;
-            let mut j = i.rem_euclid(p);
-            if j >= n {
-                j = p - 1 - j;
+        Mode::Constant => {
+            if i < 0 {
+                first
+            } else {
+                last
             }
-            x[j as usize]
+        }
+        Mode::Periodic => x[i.rem_euclid(n) as usize],
+        Mode::Smooth => {
+            if n == 1 {
+                first
+            } else if i < 0 {
+                first + i as f64 * (x[1] - first)
+            } else {
+                last + (i - n + 1) as f64 * (last - x[n as usize - 2])
+            }
+        }
+        Mode::Symmetric | Mode::Antisymmetric => {
+            // Period 2n: x, then x reversed (negated when antisymmetric).
+            let j = i.rem_euclid(2 * n);
+            if j < n {
+                x[j as usize]
+            } else if mode == Mode::Symmetric {
+                x[(2 * n - 1 - j) as usize]
+            } else {
+                -x[(2 * n - 1 - j) as usize]
+            }
+        }
+        Mode::Reflect | Mode::Antireflect => {
+            if n == 1 {
+                return first;
+            }
+            // Period 2n − 2 about the end samples; antireflect adds 2(x[n−1] − x[0]) per
+            // period and turns the reversed half about x[n−1].
+            let p = 2 * n - 2;
+            let j = i.rem_euclid(p);
+            let periods = i.div_euclid(p) as f64;
+            if mode == Mode::Reflect {
+                if j < n {
+                    x[j as usize]
+                } else {
+                    x[(p - j) as usize]
+                }
+            } else {
+                let base = periods * 2.0 * (last - first);
+                if j < n {
+                    base + x[j as usize]
+                } else {
+                    base + 2.0 * last - x[(p - j) as usize]
+                }
+            }
         }
         Mode::Periodization => unreachable!("periodization is handled separately"),
     }
@@ -115,7 +217,7 @@ fn extend_for_analysis(x: &[f64], mode: Mode, f: usize, k: usize, e: &mut [f64])
                 }
             }
         }
-        Mode::Symmetric | Mode::Zero => {
+        _ => {
             // e[t] is the extended sample t − (F − 2).
             let off = f as isize - 2;
             let lo = (f - 2).min(len);
@@ -230,7 +332,7 @@ pub fn idwt_step(
                 out.copy_from_slice(&scratch[..n]);
             }
         }
-        Mode::Symmetric | Mode::Zero => {
+        _ => {
             // PyWavelets' "valid" up-sampling convolution: out[2p + r] =
             // Σ_{q < F/2} f[2(F/2 − 1 − q) + r] · c[p + q]; every index is in range.
             let n = out.len();
@@ -339,6 +441,9 @@ pub struct Layout {
     pub band_lens: Vec<usize>,
     /// Start offset of each band in wavedec order.
     pub starts: Vec<usize>,
+    /// The level [`Layout::level_of`] gives each band: `[0, L, L−1, …, 1]` for a wavedec
+    /// layout; for a wavelet packet, each leaf's depth (0 for the all-low-pass leaf).
+    pub band_levels: Vec<usize>,
 }
 
 impl Layout {
@@ -352,11 +457,10 @@ impl Layout {
     /// index of each coefficient position, in wavedec order.
     #[must_use]
     pub fn level_of(&self, index: usize) -> usize {
-        let levels = self.band_lens.len() - 1;
         let mut start = 0;
         for (band, &len) in self.band_lens.iter().enumerate() {
             if index < start + len {
-                return if band == 0 { 0 } else { levels + 1 - band };
+                return self.band_levels[band];
             }
             start += len;
         }
@@ -377,6 +481,17 @@ pub struct Plan {
     atoms_by_sample: OnceLock<Vec<f64>>,
     /// A fixed basis in place of the wavelet transform ([`Plan::fixed`]).
     fixed: Option<FixedBasis>,
+    /// A wavelet-packet tree in place of the wavedec one ([`Plan::packet`]).
+    packet: Option<Packet>,
+}
+
+/// The tree of a wavelet-packet plan.
+#[derive(Debug)]
+struct Packet {
+    /// `wp:BASIS:CODE`.
+    name: String,
+    /// The code: pre-order split flags.
+    splits: Vec<bool>,
 }
 
 /// A fixed spectral basis of `k` atoms on `samples` samples (the sRGB-to-spectrum basis of an
@@ -405,6 +520,11 @@ pub enum PlanError {
     /// The atoms of a fixed basis are of different lengths or linearly dependent.
     #[error("the atoms of basis '{0}' are not linearly independent vectors of one length")]
     DependentAtoms(String),
+    /// A wavelet-packet code that is not a complete binary tree of the plan's depth.
+    #[error(
+        "wavelet-packet tree '{0}' is not a complete pre-order tree of 0s and 1s of the given level"
+    )]
+    BadPacket(String),
     /// Too many levels.
     #[error("level {level} is too deep for {n} samples (at most {max})")]
     TooDeep {
@@ -476,6 +596,9 @@ impl Plan {
             level,
             layout: Layout {
                 signal_lens,
+                band_levels: (0..=level)
+                    .map(|b| if b == 0 { 0 } else { level + 1 - b })
+                    .collect(),
                 band_lens,
                 starts,
             },
@@ -483,7 +606,89 @@ impl Plan {
             atoms: OnceLock::new(),
             atoms_by_sample: OnceLock::new(),
             fixed: None,
+            packet: None,
         })
+    }
+
+    /// A wavelet-packet plan: the tree `code` (pre-order, `1` a node split into its low- and
+    /// high-pass halves, `0` a leaf; the root first) over `level`-deep one-step transforms of
+    /// `basis` in `mode`. Its coefficients are the leaves' in pre-order (low-pass child
+    /// first), each leaf as long as every band of its depth; `level` `1`s followed by
+    /// `level + 1` `0`s (the low-pass side split again and again) is [`Plan::new`]'s wavedec. The name
+    /// [`Plan::basis_name`] gives is `wp:BASIS:CODE`, which [`Planner::plan`] reads back.
+    ///
+    /// ```
+    /// use waverad::wavelet::{Mode, Planner};
+    /// // Root split, both halves split again: four depth-2 leaves.
+    /// let p = Planner::global().plan("wp:db2:1100100", Mode::Symmetric, 32, 2).unwrap();
+    /// assert_eq!(p.layout().band_lens, vec![10, 10, 10, 10]);
+    /// let x: Vec<f64> = (0..32).map(|i| (i as f64 * 0.3).sin()).collect();
+    /// let back = p.synthesize(&p.analyze(&x));
+    /// assert!(x.iter().zip(&back).all(|(a, b)| (a - b).abs() < 1e-12));
+    /// ```
+    ///
+    /// # Errors
+    /// [`PlanError::BadPacket`] for a code that is not a complete tree of depth `level`,
+    /// and [`Plan::new`]'s errors.
+    pub fn packet(
+        basis: Arc<Basis>,
+        mode: Mode,
+        n: usize,
+        level: usize,
+        code: &str,
+    ) -> Result<Plan, PlanError> {
+        let bad = || PlanError::BadPacket(code.into());
+        let splits: Vec<bool> = code
+            .chars()
+            .map(|c| match c {
+                '1' => Ok(true),
+                '0' => Ok(false),
+                _ => Err(bad()),
+            })
+            .collect::<Result<_, _>>()?;
+        // Walk the pre-order: leaf depths (and whether each is the all-low-pass leaf).
+        let mut leaves: Vec<(usize, bool)> = Vec::new();
+        let mut stack = vec![(0usize, true)];
+        let mut at = 0;
+        while let Some((depth, low)) = stack.pop() {
+            let split = *splits.get(at).ok_or_else(bad)?;
+            at += 1;
+            if split {
+                if depth == level {
+                    return Err(bad());
+                }
+                stack.push((depth + 1, false));
+                stack.push((depth + 1, low));
+            } else {
+                leaves.push((depth, low));
+            }
+        }
+        let depth = leaves.iter().map(|l| l.0).max().unwrap_or(0);
+        if at != splits.len() || depth != level {
+            return Err(bad());
+        }
+        let mut plan = Plan::new(basis, mode, n, level)?;
+        let lens = &plan.layout.signal_lens;
+        let band_lens: Vec<usize> = leaves.iter().map(|&(d, _)| lens[d]).collect();
+        let band_levels = leaves
+            .iter()
+            .map(|&(d, low)| if low { 0 } else { d })
+            .collect();
+        plan.layout.starts = band_lens
+            .iter()
+            .scan(0, |acc, &l| {
+                let o = *acc;
+                *acc += l;
+                Some(o)
+            })
+            .collect();
+        plan.layout.band_lens = band_lens;
+        plan.layout.band_levels = band_levels;
+        plan.packet = Some(Packet {
+            name: format!("wp:{}:{code}", plan.basis.name),
+            splits,
+        });
+        Ok(plan)
     }
 
     /// A plan whose coefficients are coordinates in a fixed basis of `atoms` (each of the
@@ -550,7 +755,11 @@ impl Plan {
     /// The name of the transform's basis: the wavelet's, or the fixed basis's.
     #[must_use]
     pub fn basis_name(&self) -> &str {
-        self.fixed.as_ref().map_or(&self.basis.name, |f| &f.name)
+        match (&self.fixed, &self.packet) {
+            (Some(f), _) => &f.name,
+            (None, Some(p)) => &p.name,
+            (None, None) => &self.basis.name,
+        }
     }
 
     /// True for a plan made by [`Plan::fixed`].
@@ -564,7 +773,16 @@ impl Plan {
     pub fn describe(&self) -> String {
         match &self.fixed {
             Some(f) => format!("{} ({} atoms)", f.name, self.len()),
-            None => format!("{} {} L{}", self.basis.name, self.mode, self.level),
+            None => match &self.packet {
+                Some(_) => format!(
+                    "{} {} packet ({} leaves, depth {})",
+                    self.basis.name,
+                    self.mode,
+                    self.layout.band_lens.len(),
+                    self.level
+                ),
+                None => format!("{} {} L{}", self.basis.name, self.mode, self.level),
+            },
         }
     }
 
@@ -657,7 +875,101 @@ impl Plan {
     /// Scratch length needed by the `*_with_scratch` calls.
     #[must_use]
     pub fn scratch_len(&self) -> usize {
-        2 * self.buffer_len() + step_scratch_len(self.buffer_len(), self.basis.filter_len())
+        let step = step_scratch_len(self.buffer_len(), self.basis.filter_len());
+        match &self.packet {
+            None => 2 * self.buffer_len() + step,
+            Some(_) => step + self.packet_slots().last().copied().unwrap_or(0),
+        }
+    }
+
+    /// Offsets of a packet's per-depth slots after the step scratch: depth d has two slots
+    /// (low- and high-pass child of the node being processed) of `signal_lens[d]` values at
+    /// `[off[d], off[d + 1])`; the root at depth 0 has one.
+    fn packet_slots(&self) -> Vec<usize> {
+        let lens = &self.layout.signal_lens;
+        let mut off = vec![0];
+        for (d, &l) in lens.iter().enumerate() {
+            let slots = if d == 0 { 1 } else { 2 };
+            off.push(off[d] + slots * l);
+        }
+        off
+    }
+
+    /// Packet analysis of the node in `scratch[src..src + len]` at `depth`, pre-order from
+    /// split flag `*at`, its leaves written at `coeffs[*c..]`.
+    #[allow(clippy::too_many_arguments)]
+    fn packet_analyze(
+        &self,
+        splits: &[bool],
+        at: &mut usize,
+        depth: usize,
+        src: usize,
+        coeffs: &mut [f64],
+        c: &mut usize,
+        slots: &[usize],
+        step: &mut [f64],
+        scratch: &mut [f64],
+    ) {
+        let len = self.layout.signal_lens[depth];
+        let split = splits[*at];
+        *at += 1;
+        if !split {
+            coeffs[*c..*c + len].copy_from_slice(&scratch[src..src + len]);
+            *c += len;
+            return;
+        }
+        let k = self.layout.signal_lens[depth + 1];
+        let (lo, hi) = scratch.split_at_mut(slots[depth + 1]);
+        let (a, rest) = hi.split_at_mut(k);
+        dwt_step(
+            &self.basis,
+            self.mode,
+            &lo[src..src + len],
+            a,
+            &mut rest[..k],
+            step,
+        );
+        let (a_at, d_at) = (slots[depth + 1], slots[depth + 1] + k);
+        self.packet_analyze(splits, at, depth + 1, a_at, coeffs, c, slots, step, scratch);
+        self.packet_analyze(splits, at, depth + 1, d_at, coeffs, c, slots, step, scratch);
+    }
+
+    /// Packet synthesis of the subtree at split flag `*at` (depth `depth`) into
+    /// `scratch[dst..dst + len]`, reading its leaves from `coeffs[*c..]`.
+    #[allow(clippy::too_many_arguments)]
+    fn packet_synthesize(
+        &self,
+        splits: &[bool],
+        at: &mut usize,
+        depth: usize,
+        dst: usize,
+        coeffs: &[f64],
+        c: &mut usize,
+        slots: &[usize],
+        step: &mut [f64],
+        scratch: &mut [f64],
+    ) {
+        let len = self.layout.signal_lens[depth];
+        let split = splits[*at];
+        *at += 1;
+        if !split {
+            scratch[dst..dst + len].copy_from_slice(&coeffs[*c..*c + len]);
+            *c += len;
+            return;
+        }
+        let k = self.layout.signal_lens[depth + 1];
+        let (a_at, d_at) = (slots[depth + 1], slots[depth + 1] + k);
+        self.packet_synthesize(splits, at, depth + 1, a_at, coeffs, c, slots, step, scratch);
+        self.packet_synthesize(splits, at, depth + 1, d_at, coeffs, c, slots, step, scratch);
+        let (lo, hi) = scratch.split_at_mut(slots[depth + 1]);
+        idwt_step(
+            &self.basis,
+            self.mode,
+            &hi[..k],
+            &hi[k..2 * k],
+            &mut lo[dst..dst + len],
+            step,
+        );
     }
 
     /// Longest signal any level sees: expansive modes can grow short signals up to F − 1.
@@ -680,6 +992,15 @@ impl Plan {
             for (j, c) in coeffs.iter_mut().enumerate() {
                 *c = (j..k).map(|i| f.r[j * k + i] * x[i]).sum();
             }
+            return;
+        }
+        if let Some(p) = &self.packet {
+            let slots = self.packet_slots();
+            let (step, rest) =
+                scratch.split_at_mut(step_scratch_len(self.buffer_len(), self.basis.filter_len()));
+            rest[..x.len()].copy_from_slice(x);
+            let (mut at, mut c) = (0, 0);
+            self.packet_analyze(&p.splits, &mut at, 0, 0, coeffs, &mut c, &slots, step, rest);
             return;
         }
         let bl = self.buffer_len();
@@ -726,6 +1047,15 @@ impl Plan {
         }
         if self.level == 0 {
             out.copy_from_slice(coeffs);
+            return;
+        }
+        if let Some(p) = &self.packet {
+            let slots = self.packet_slots();
+            let (step, rest) =
+                scratch.split_at_mut(step_scratch_len(self.buffer_len(), self.basis.filter_len()));
+            let (mut at, mut c) = (0, 0);
+            self.packet_synthesize(&p.splits, &mut at, 0, 0, coeffs, &mut c, &slots, step, rest);
+            out.copy_from_slice(&rest[..out.len()]);
             return;
         }
         let bl = self.buffer_len();
@@ -882,8 +1212,20 @@ impl Planner {
         if let Some(p) = self.cache.lock().expect("planner lock").get(&key) {
             return Ok(p.clone());
         }
-        let b = basis(basis_name).ok_or_else(|| PlanError::UnknownBasis(basis_name.into()))?;
-        let plan = Arc::new(Plan::new(b, mode, n, level)?);
+        let plan = match basis_name.strip_prefix("wp:") {
+            Some(rest) => {
+                let (name, code) = rest
+                    .split_once(':')
+                    .ok_or_else(|| PlanError::BadPacket(basis_name.into()))?;
+                let b = basis(name).ok_or_else(|| PlanError::UnknownBasis(name.into()))?;
+                Arc::new(Plan::packet(b, mode, n, level, code)?)
+            }
+            None => {
+                let b =
+                    basis(basis_name).ok_or_else(|| PlanError::UnknownBasis(basis_name.into()))?;
+                Arc::new(Plan::new(b, mode, n, level)?)
+            }
+        };
         self.cache
             .lock()
             .expect("planner lock")
@@ -961,8 +1303,46 @@ mod tests {
             ext.push(x[n - 1]);
         }
         let m = ext.len();
+        let ni = n as isize;
+        // Antireflect by its definition, turning about whichever end is nearer, recursively.
+        fn antireflect(x: &[f64], i: isize) -> f64 {
+            let n = x.len() as isize;
+            if n == 1 {
+                x[0]
+            } else if i < 0 {
+                2.0 * x[0] - antireflect(x, -i)
+            } else if i >= n {
+                2.0 * x[n as usize - 1] - antireflect(x, 2 * (n - 1) - i)
+            } else {
+                x[i as usize]
+            }
+        }
         let sample = |i: isize| -> f64 {
+            if (0..ni).contains(&i) && mode != Mode::Periodization {
+                return x[i as usize];
+            }
             match mode {
+                Mode::Constant => x[i.clamp(0, ni - 1) as usize],
+                Mode::Periodic => x[i.rem_euclid(ni) as usize],
+                Mode::Smooth if n == 1 => x[0],
+                Mode::Smooth if i < 0 => x[0] - (i as f64) * (x[0] - x[1]),
+                Mode::Smooth => x[n - 1] + (i - ni + 1) as f64 * (x[n - 1] - x[n - 2]),
+                Mode::Reflect => {
+                    let mut j = i;
+                    while n > 1 && !(0..ni).contains(&j) {
+                        j = if j < 0 { -j } else { 2 * (ni - 1) - j };
+                    }
+                    x[j.clamp(0, ni - 1) as usize]
+                }
+                Mode::Antisymmetric => {
+                    let (mut j, mut sign) = (i, 1.0);
+                    while !(0..ni).contains(&j) {
+                        j = if j < 0 { -1 - j } else { 2 * ni - 1 - j };
+                        sign = -sign;
+                    }
+                    sign * x[j as usize]
+                }
+                Mode::Antireflect => antireflect(x, i),
                 Mode::Periodization => ext[i.rem_euclid(m as isize) as usize],
                 Mode::Zero => {
                     if i < 0 || i >= n as isize {
@@ -1133,8 +1513,11 @@ mod tests {
                         let den: f64 = x.iter().map(|a| a * a).sum();
                         let rel = (num / den).sqrt();
                         // Exact to 1e-12 beyond what the filter table itself carries (PyWavelets'
-                        // tables deviate from perfect reconstruction by up to 1.4e-11, dmey 2e-3).
-                        let tol = 1e-12 + 8.0 * b.reconstruction_defect();
+                        // tables deviate from perfect reconstruction by up to 1.4e-11, dmey 2e-3),
+                        // relative to the coefficients' energy: the extrapolating modes (smooth,
+                        // antireflect) extend a short signal far past its own range.
+                        let gain = (c.iter().map(|v| v * v).sum::<f64>() / den).sqrt().max(1.0);
+                        let tol = gain * (1e-12 + 8.0 * b.reconstruction_defect());
                         assert!(rel <= tol, "{} {mode} n={n} L={level}: {rel:e}", b.name);
                     }
                 }

@@ -7,6 +7,7 @@ pub mod dwt;
 pub mod index;
 pub mod nested;
 pub mod octa;
+pub mod packet;
 pub mod space;
 pub mod sphere;
 
