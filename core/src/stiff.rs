@@ -292,10 +292,14 @@ fn perfect_row(family: &'static str, case: &str, x: &[f64]) -> StiffRow {
     acc.finish(
         family,
         case,
-        format!("{n} samples, every basis but dmey × 3 modes, level {level}, keep all"),
+        format!(
+            "{n} samples, every basis but dmey × {} modes, level {level}, keep all",
+            Mode::ALL.len()
+        ),
         SIGNAL_METRIC,
-        1e-9,
-        "perfect reconstruction: filter banks invert to ~1e-12 (biorthogonal banks to ~1e-10)"
+        1e-8,
+        "perfect reconstruction: filter banks invert to ~1e-12 (biorthogonal banks to ~1e-10; \
+         the extrapolating modes, smooth and antireflect, to ~3e-9 at level 7)"
             .into(),
     )
 }
@@ -1281,14 +1285,21 @@ pub fn lengths() -> Family {
                 }
             }
         }
-        f.rows.push(acc.finish(
-            "lengths",
-            &format!("length {n}"),
-            format!("{plans} plans: every basis but dmey × 3 modes × levels 1–{top}, keep all"),
-            SIGNAL_METRIC,
-            1e-9,
-            "perfect reconstruction at any length (odd lengths padded in periodization)".into(),
-        ));
+        f.rows.push(
+            acc.finish(
+                "lengths",
+                &format!("length {n}"),
+                format!(
+                    "{plans} plans: every basis but dmey × {} modes × levels 1–{top}, keep all",
+                    Mode::ALL.len()
+                ),
+                SIGNAL_METRIC,
+                1e-8,
+                "perfect reconstruction at any length (odd lengths padded in periodization; the \
+             extrapolating modes, smooth and antireflect, amplify rounding to ~4e-9)"
+                    .into(),
+            ),
+        );
     }
     let mut acc = RowAcc::new();
     for len in [1usize, 2, 3] {

@@ -4,7 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use waverad::io::Limits;
-use waverad::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum};
+use waverad::quantity::spectrum::{
+    BasisSpec, Criterion, SearchOptions, SpectrumKind, compress_spectrum, compress_spectrum_with,
+};
 use waverad::spectrum::WavelengthGrid;
 use waverad::spectrum::cie::{ObserverKind, illuminant};
 use waverad::spectrum::colour::{
@@ -40,6 +42,27 @@ impl KindArg {
             KindArg::Auto => SpectrumKind::guess(values),
             KindArg::Emitter => SpectrumKind::Emitter,
             KindArg::Reflectance => SpectrumKind::Reflectance,
+        }
+    }
+}
+
+/// `--criterion` of a basis search.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CriterionArg {
+    /// e(L2) of the samples.
+    L2,
+    /// The relative XYZ error.
+    Xyz,
+    /// CIEDE2000.
+    De2000,
+}
+
+impl From<CriterionArg> for Criterion {
+    fn from(c: CriterionArg) -> Criterion {
+        match c {
+            CriterionArg::L2 => Criterion::L2,
+            CriterionArg::Xyz => Criterion::Xyz,
+            CriterionArg::De2000 => Criterion::De2000,
         }
     }
 }
@@ -187,6 +210,14 @@ pub struct CompressArgs {
     /// What the spectrum is (decides how the XYZ error is computed).
     #[arg(long, value_enum, default_value_t = KindArg::Auto)]
     kind: KindArg,
+    /// What the basis search minimises: e(L2), the XYZ error, or ΔE2000 (a reflectance under
+    /// --illuminant, an emitter against its own white at Y = 100).
+    #[arg(long, value_enum, default_value_t = CriterionArg::L2)]
+    criterion: CriterionArg,
+    /// The light a reflectance's colour is judged under (a shipped CIE illuminant: D65, A,
+    /// F2, …).
+    #[arg(long, default_value = "D65")]
+    illuminant: String,
     /// Write the compressed spectrum (JSON: grid, basis, mode, level, kept coefficients).
     #[arg(short = 'o', long)]
     output: Option<PathBuf>,
@@ -235,7 +266,9 @@ fn compress(a: CompressArgs) -> anyhow::Result<()> {
     let kind = a.kind.resolve(&s.values);
     let target = target_of(a.keep, a.ratio, a.error)?;
     let spec = basis_spec(&a.basis, a.mode, a.level);
-    let r = compress_spectrum(&Planner::new(), &s, kind, &spec, target)?;
+    let options =
+        SearchOptions::new(a.criterion.into(), &a.illuminant).map_err(anyhow::Error::msg)?;
+    let r = compress_spectrum_with(Planner::global(), &s, kind, &spec, target, &options)?;
     if let Some(out) = &a.output {
         let saved = Saved {
             format: "waverad-spectrum-json-1",
@@ -261,7 +294,13 @@ fn compress(a: CompressArgs) -> anyhow::Result<()> {
     );
     println!("  e(L1)      {:.4} %", r.e_l1_percent);
     println!("  e(L2)      {:.4} %", r.e_l2_percent);
-    println!("  XYZ error  {:.4} %", r.xyz_error_percent);
+    let under = r
+        .illuminant
+        .as_ref()
+        .map_or(String::new(), |i| format!(" (under {i})"));
+    println!("  XYZ error  {:.4} %{under}", r.xyz_error_percent);
+    println!("  ΔE2000     {:.4}{under}", r.delta_e2000);
+    println!("  chosen by  {}", r.criterion.name());
     println!("  analysis   {:.3} ms", r.analysis_secs * 1e3);
     println!("  eval       {:.3} µs per spectrum", r.eval_us);
     if let Some(out) = &a.output {

@@ -6,8 +6,10 @@ use std::time::Instant;
 
 use crate::spectrum::Spectrum;
 use crate::spectrum::cie::{ObserverKind, illuminant};
-use crate::spectrum::colour::{Xyz, emission_to_xyz, reflectance_to_xyz};
-use crate::wavelet::compress::{BestBasis, RelativeErrors, SearchSpace, Target, best_basis};
+use crate::spectrum::colour::{
+    Lab, Xyz, delta_e_2000, emission_to_xyz, reflectance_to_xyz, white_point, xyz_to_lab,
+};
+use crate::wavelet::compress::{BestBasis, RelativeErrors, SearchSpace, Target, best_basis_by};
 use crate::wavelet::{Compressed1d, Mode, PlanError, Planner, basis};
 
 /// Whether a spectrum is an emitter or a reflectance (decides how its colour is computed).
@@ -31,16 +33,20 @@ impl SpectrumKind {
         }
     }
 
-    /// XYZ of `s` as this kind of spectrum.
+    /// XYZ of `s` as this kind of spectrum (a reflectance under D65).
     #[must_use]
     pub fn xyz(self, s: &Spectrum) -> Xyz {
+        self.xyz_under(s, illuminant("D65").expect("D65 is shipped"))
+    }
+
+    /// XYZ of `s` as this kind of spectrum, a reflectance seen under `light` (CIE 1931 2°).
+    #[must_use]
+    pub fn xyz_under(self, s: &Spectrum, light: &Spectrum) -> Xyz {
         match self {
             SpectrumKind::Emitter => emission_to_xyz(s, ObserverKind::Cie1931TwoDegree),
-            SpectrumKind::Reflectance => reflectance_to_xyz(
-                s,
-                illuminant("D65").expect("D65 is shipped"),
-                ObserverKind::Cie1931TwoDegree,
-            ),
+            SpectrumKind::Reflectance => {
+                reflectance_to_xyz(s, light, ObserverKind::Cie1931TwoDegree)
+            }
         }
     }
 }
@@ -64,8 +70,15 @@ pub struct SpectrumCompression {
     pub e_l1_percent: f64,
     /// e(L2) in percent.
     pub e_l2_percent: f64,
-    /// Relative Euclidean XYZ error in percent.
+    /// Relative Euclidean XYZ error in percent (a reflectance under `illuminant`).
     pub xyz_error_percent: f64,
+    /// CIEDE2000 between the colours of the spectrum and its reconstruction (a reflectance
+    /// under `illuminant`, an emitter normalised to its own white).
+    pub delta_e2000: f64,
+    /// What the basis was chosen by.
+    pub criterion: Criterion,
+    /// The illuminant of a reflectance's colour figures (`None` for an emitter).
+    pub illuminant: Option<String>,
     /// Candidates tried by the basis search (1 for a given basis, mode and level).
     pub candidates: usize,
     /// Time of the basis search, analysis and thresholding, seconds.
@@ -152,57 +165,43 @@ pub fn compress_spectrum(
     spec: &BasisSpec,
     target: Target,
 ) -> Result<SpectrumCompression, PlanError> {
+    compress_spectrum_with(planner, s, kind, spec, target, &SearchOptions::default())
+}
+
+/// [`compress_spectrum`] choosing the basis by `options`' criterion and judging colour under
+/// its illuminant.
+///
+/// # Errors
+/// An unknown basis name, or a level too deep for the length.
+pub fn compress_spectrum_with(
+    planner: &Planner,
+    s: &Spectrum,
+    kind: SpectrumKind,
+    spec: &BasisSpec,
+    target: Target,
+    options: &SearchOptions,
+) -> Result<SpectrumCompression, PlanError> {
     let t0 = Instant::now();
     let x = &s.values;
-    let best: BestBasis = match spec {
-        BasisSpec::Auto => best_basis(planner, x, &SearchSpace::all(), target)?,
+    let space = match spec {
+        BasisSpec::Auto => SearchSpace::all(),
         BasisSpec::Named { name, mode, level } => {
             let b = basis(name).ok_or_else(|| PlanError::UnknownBasis(name.clone()))?;
             let mut space = SearchSpace::single(b);
             if let Some(m) = mode {
                 space.modes = vec![*m];
             }
-            match level {
-                Some(l) => {
-                    let plan = planner.plan(name, space.modes[0], x.len(), *l)?;
-                    let mut best: Option<BestBasis> = None;
-                    for &m in &space.modes {
-                        let plan = if m == plan.mode() {
-                            plan.clone()
-                        } else {
-                            planner.plan(name, m, x.len(), *l)?
-                        };
-                        let c = crate::wavelet::compress(&plan, x, target);
-                        let errors = RelativeErrors::between(x, &c.reconstruct(), None);
-                        if best
-                            .as_ref()
-                            .is_none_or(|b| errors.e_l2_percent < b.errors.e_l2_percent)
-                        {
-                            best = Some(BestBasis {
-                                choice: crate::wavelet::BasisChoice {
-                                    basis: name.clone(),
-                                    mode: m,
-                                    level: *l,
-                                },
-                                compressed: c,
-                                errors,
-                                candidates: space.modes.len(),
-                            });
-                        }
-                    }
-                    best.expect("one mode")
-                }
-                None => best_basis(planner, x, &space, target)?,
-            }
+            space.level = *level;
+            space
         }
     };
+    let judge = ColourJudge::new(s, kind, options);
+    let score = |r: &[f64]| judge.score(&valid_samples(x, r.to_vec()));
+    let best: BestBasis = best_basis_by(planner, x, &space, target, &score)?;
     let analysis_secs = t0.elapsed().as_secs_f64();
     let recon = valid_reconstruction(&best.compressed, x);
     let errors = RelativeErrors::between(x, &recon, None);
-    let recon_spectrum = Spectrum::new(s.grid, recon.clone());
-    let xyz_error_percent = kind
-        .xyz(&recon_spectrum)
-        .relative_error_percent(&kind.xyz(s));
+    let colour = judge.errors(&recon);
     Ok(SpectrumCompression {
         basis: best.choice.basis.clone(),
         mode: best.choice.mode,
@@ -212,13 +211,176 @@ pub fn compress_spectrum(
         ratio: best.compressed.ratio(),
         e_l1_percent: errors.e_l1_percent,
         e_l2_percent: errors.e_l2_percent,
-        xyz_error_percent,
+        xyz_error_percent: colour.0,
+        delta_e2000: colour.1,
+        criterion: options.criterion,
+        illuminant: (kind == SpectrumKind::Reflectance).then(|| options.illuminant.to_string()),
         candidates: best.candidates,
         analysis_secs,
         eval_us: time_reconstruction_us(&best.compressed, 1000),
         coefficients: best.compressed.kept.clone(),
         reconstruction: recon,
     })
+}
+
+/// What a basis search minimises (DESIGN §3.5).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Criterion {
+    /// e(L2) of the samples.
+    #[default]
+    L2,
+    /// The relative Euclidean XYZ error.
+    Xyz,
+    /// CIEDE2000 between the colours: a reflectance's under the illuminant, an emitter's
+    /// normalised to its own white (Y = 100).
+    De2000,
+}
+
+impl Criterion {
+    /// Every criterion.
+    pub const ALL: [Criterion; 3] = [Criterion::L2, Criterion::Xyz, Criterion::De2000];
+
+    /// The name on the command line and in JSON.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Criterion::L2 => "l2",
+            Criterion::Xyz => "xyz",
+            Criterion::De2000 => "de2000",
+        }
+    }
+}
+
+/// How a spectrum's basis is chosen and its colour judged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SearchOptions {
+    /// What the search minimises.
+    pub criterion: Criterion,
+    /// The illuminant a reflectance is seen under (a shipped CIE name).
+    pub illuminant: &'static str,
+    light: &'static Spectrum,
+}
+
+impl Default for SearchOptions {
+    fn default() -> SearchOptions {
+        SearchOptions::new(Criterion::L2, "D65").expect("D65 is shipped")
+    }
+}
+
+impl SearchOptions {
+    /// Options for `criterion` under the shipped CIE illuminant `illuminant` (`D65`, `A`,
+    /// `F11`, …; see [`crate::spectrum::cie::illuminant_names`]).
+    ///
+    /// # Errors
+    /// The names of the shipped illuminants, when `illuminant` is none of them.
+    pub fn new(criterion: Criterion, illuminant: &str) -> Result<SearchOptions, String> {
+        let names = crate::spectrum::cie::illuminant_names();
+        let name = names
+            .iter()
+            .find(|n| n.eq_ignore_ascii_case(illuminant))
+            .copied();
+        match (name, name.and_then(crate::spectrum::cie::illuminant)) {
+            (Some(n), Some(light)) => Ok(SearchOptions {
+                criterion,
+                illuminant: n,
+                light,
+            }),
+            _ => Err(format!(
+                "unknown illuminant '{illuminant}': expected one of {}",
+                names.join(", ")
+            )),
+        }
+    }
+}
+
+/// The colour figures of reconstructions of one spectrum: the reference XYZ and CIELAB are
+/// computed once.
+struct ColourJudge<'a> {
+    original: &'a Spectrum,
+    kind: SpectrumKind,
+    criterion: Criterion,
+    light: &'static Spectrum,
+    xyz: Xyz,
+    /// The white CIELAB is taken against, and the scale that puts the XYZ on it.
+    white: Xyz,
+    scale: f64,
+    lab: Lab,
+}
+
+impl<'a> ColourJudge<'a> {
+    fn new(original: &'a Spectrum, kind: SpectrumKind, options: &SearchOptions) -> Self {
+        let xyz = kind.xyz_under(original, options.light);
+        let (white, scale) = match kind {
+            SpectrumKind::Reflectance => (
+                white_point(options.light, ObserverKind::Cie1931TwoDegree),
+                1.0,
+            ),
+            SpectrumKind::Emitter => {
+                // The emitter's own white, Y = 100: the original is L* = 100, a* = b* = 0.
+                let k = if xyz.y > 0.0 { 100.0 / xyz.y } else { 1.0 };
+                (
+                    Xyz {
+                        x: k * xyz.x,
+                        y: k * xyz.y,
+                        z: k * xyz.z,
+                    },
+                    k,
+                )
+            }
+        };
+        let scaled = |v: Xyz| Xyz {
+            x: scale * v.x,
+            y: scale * v.y,
+            z: scale * v.z,
+        };
+        ColourJudge {
+            original,
+            kind,
+            criterion: options.criterion,
+            light: options.light,
+            xyz,
+            white,
+            scale,
+            lab: xyz_to_lab(scaled(xyz), white),
+        }
+    }
+
+    /// (XYZ error in percent, ΔE2000) of reconstruction samples `r`.
+    fn errors(&self, r: &[f64]) -> (f64, f64) {
+        let rec = self
+            .kind
+            .xyz_under(&Spectrum::new(self.original.grid, r.to_vec()), self.light);
+        let s = self.scale;
+        let lab = xyz_to_lab(
+            Xyz {
+                x: s * rec.x,
+                y: s * rec.y,
+                z: s * rec.z,
+            },
+            self.white,
+        );
+        (
+            rec.relative_error_percent(&self.xyz),
+            delta_e_2000(lab, self.lab),
+        )
+    }
+
+    fn score(&self, r: &[f64]) -> f64 {
+        match self.criterion {
+            Criterion::L2 => RelativeErrors::between(&self.original.values, r, None).e_l2_percent,
+            Criterion::Xyz => self.errors(r).0,
+            Criterion::De2000 => self.errors(r).1,
+        }
+    }
+}
+
+/// `r` clamped at zero when every sample of `x` is non-negative ([`valid_reconstruction`]).
+fn valid_samples(x: &[f64], mut r: Vec<f64>) -> Vec<f64> {
+    if x.iter().all(|v| *v >= 0.0) {
+        r.iter_mut().for_each(|v| *v = v.max(0.0));
+    }
+    r
 }
 
 #[cfg(test)]

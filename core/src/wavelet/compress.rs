@@ -10,7 +10,8 @@
 use std::sync::Arc;
 
 use super::basis::{Basis, all_bases};
-use super::dwt::{Mode, Plan, PlanError, Planner, deepest_level};
+use super::dwt::{Mode, Plan, PlanError, Planner};
+use super::packet::{PacketCost, best_tree_of, packet_table};
 
 /// What a compression should achieve.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -195,10 +196,22 @@ fn keep_first(coeffs: &[f64], ranked: &[(f64, u32)], n: usize) -> Vec<(u32, f64)
 pub fn compress(plan: &Arc<Plan>, x: &[f64], target: Target) -> Compressed1d {
     let coeffs = plan.analyze(x);
     let ranked = ranking(plan, &coeffs);
+    compress_ranked(plan, x, &coeffs, &ranked, target)
+}
+
+/// [`compress`] with the coefficients `coeffs` of `x` already ranked (`ranked`, best first;
+/// `Threshold` compares its value with the rank's key).
+fn compress_ranked(
+    plan: &Arc<Plan>,
+    x: &[f64],
+    coeffs: &[f64],
+    ranked: &[(f64, u32)],
+    target: Target,
+) -> Compressed1d {
     let n = x.len();
     let make = |count: usize| Compressed1d {
         plan: plan.clone(),
-        kept: keep_first(&coeffs, &ranked, count),
+        kept: keep_first(coeffs, ranked, count),
     };
     match target {
         Target::Keep(k) => make(k.max(1)),
@@ -232,11 +245,12 @@ pub fn compress(plan: &Arc<Plan>, x: &[f64], target: Target) -> Compressed1d {
 /// The basis, mode and level a search picked.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BasisChoice {
-    /// Basis name.
+    /// Basis name: a wavelet's (`db4`), or a wavelet packet's `wp:BASIS:CODE`
+    /// ([`Plan::packet`]); [`Planner::plan`] reads both.
     pub basis: String,
     /// Boundary mode.
     pub mode: Mode,
-    /// Decomposition level.
+    /// Decomposition level (a packet's deepest leaf).
     pub level: usize,
 }
 
@@ -247,13 +261,18 @@ pub struct SearchSpace {
     pub bases: Vec<Arc<Basis>>,
     /// Modes to try.
     pub modes: Vec<Mode>,
-    /// Levels to try: 1..=max(basis.max_level(n), 1), capped here.
+    /// Levels to try: 1 to each basis and mode's [`Mode::shrinking_levels`], capped here.
     pub max_level: usize,
+    /// Only this level (any level the plan accepts), in place of the range above.
+    pub level: Option<usize>,
+    /// Also try, per basis and mode, the Coifman–Wickerhauser packet tree of each
+    /// [`PacketCost`] ([`super::packet`]).
+    pub packets: bool,
 }
 
 impl SearchSpace {
     /// Every built-in basis (dmey excluded: its FIR approximation does not reconstruct
-    /// exactly), every mode, levels up to 8.
+    /// exactly), every mode, every level that shrinks the approximation, and wavelet packets.
     #[must_use]
     pub fn all() -> SearchSpace {
         SearchSpace {
@@ -263,17 +282,21 @@ impl SearchSpace {
                 .cloned()
                 .collect(),
             modes: Mode::ALL.to_vec(),
-            max_level: 8,
+            max_level: usize::MAX,
+            level: None,
+            packets: true,
         }
     }
 
-    /// One basis, every mode and level.
+    /// One basis, every mode and level, no packets.
     #[must_use]
     pub fn single(b: Arc<Basis>) -> SearchSpace {
         SearchSpace {
             bases: vec![b],
             modes: Mode::ALL.to_vec(),
-            max_level: 8,
+            max_level: usize::MAX,
+            level: None,
+            packets: false,
         }
     }
 }
@@ -285,15 +308,87 @@ pub struct BestBasis {
     pub choice: BasisChoice,
     /// The compressed spectrum.
     pub compressed: Compressed1d,
-    /// Its errors against the input.
+    /// Its errors against the input (of the raw reconstruction).
     pub errors: RelativeErrors,
-    /// How many candidates were tried.
+    /// The criterion's value for it (e(L2) in percent for [`best_basis`]).
+    pub score: f64,
+    /// How many candidates were tried (transform × coefficient ranking).
     pub candidates: usize,
 }
 
-/// Tries every basis × mode × level of `space` on `x` and keeps the best for `target`:
-/// the lowest e(L2) for `Keep`/`Ratio`, the fewest coefficients (then lowest e(L2)) for
-/// `ErrorL2Percent`/`Threshold`.
+/// Indices of `coeffs` by decreasing magnitude |c| (ties by index): PyWavelets' N-term
+/// selection, which ignores the atoms' norms.
+fn magnitude_ranking(coeffs: &[f64]) -> Vec<(f64, u32)> {
+    let mut r: Vec<(f64, u32)> = coeffs
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (c.abs(), i as u32))
+        .collect();
+    r.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    r
+}
+
+/// The transforms a search over `space` tries on `x`: every basis × mode × level up to where
+/// the approximation stops shrinking, and the packet trees.
+fn candidate_plans(
+    planner: &Planner,
+    x: &[f64],
+    space: &SearchSpace,
+    target: Target,
+) -> Result<Vec<Arc<Plan>>, PlanError> {
+    // A threshold is on contributions, which need every atom's norm: a fresh packet plan
+    // would compute them for each signal, so packets join searches for the other targets,
+    // which rank them by magnitude.
+    let packets = space.packets && !matches!(target, Target::Threshold(_));
+    use rayon::prelude::*;
+    let n = x.len();
+    let pairs: Vec<(&Arc<Basis>, Mode)> = space
+        .bases
+        .iter()
+        .flat_map(|b| space.modes.iter().map(move |&m| (b, m)))
+        .collect();
+    let per_pair = pairs
+        .par_iter()
+        .map(|&(b, mode)| -> Result<Vec<Arc<Plan>>, PlanError> {
+            let mut plans = Vec::new();
+            let top = mode
+                .shrinking_levels(n, b.filter_len())
+                .max(1)
+                .min(space.max_level);
+            if let Some(level) = space.level {
+                plans.push(planner.plan(&b.name, mode, n, level)?);
+                return Ok(plans);
+            }
+            for level in 1..=top {
+                plans.push(planner.plan(&b.name, mode, n, level)?);
+            }
+            if packets && top >= 2 {
+                let table = packet_table(b, mode, x, top);
+                let mut codes: Vec<(String, usize)> = Vec::new();
+                for cost in PacketCost::ALL {
+                    let (code, deepest, _) = best_tree_of(&table, cost);
+                    // A wavedec-shaped tree (`1…10…0`) is already a candidate above.
+                    let wavedec = code.len() == 2 * deepest + 1
+                        && code.bytes().take(deepest).all(|c| c == b'1');
+                    if deepest >= 1 && !wavedec && !codes.iter().any(|c| c.0 == code) {
+                        codes.push((code, deepest));
+                    }
+                }
+                for (code, deepest) in codes {
+                    // Built here, not cached: the trees follow the signal.
+                    plans.push(Arc::new(Plan::packet(b.clone(), mode, n, deepest, &code)?));
+                }
+            }
+            Ok(plans)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(per_pair.into_iter().flatten().collect())
+}
+
+/// Tries every transform of `space` on `x` (every basis × mode × level up to where the
+/// approximation stops shrinking, and the best packet trees) and keeps the best for `target`
+/// by e(L2): the lowest e(L2) for `Keep`/`Ratio`, the fewest coefficients (then lowest
+/// e(L2)) for `ErrorL2Percent`/`Threshold`. [`best_basis_by`] takes another criterion.
 ///
 /// # Errors
 /// [`PlanError::Empty`] for an empty signal.
@@ -303,58 +398,98 @@ pub fn best_basis(
     space: &SearchSpace,
     target: Target,
 ) -> Result<BestBasis, PlanError> {
+    let l2 = |r: &[f64]| RelativeErrors::between(x, r, None).e_l2_percent;
+    best_basis_by(planner, x, space, target, &l2)
+}
+
+/// [`best_basis`] with the error `score` of a reconstruction (the raw synthesis of the kept
+/// coefficients, n samples; lower is better) in place of e(L2). For `Keep` and `Ratio` each
+/// transform is tried with two N-term selections, by contribution `|c|·‖atom‖` and by
+/// magnitude `|c|` (PyWavelets' habit; they differ for the non-orthonormal transforms), and
+/// the better kept. The candidates are evaluated in parallel; the choice does not depend on
+/// their order (ties go to the earlier candidate).
+///
+/// # Errors
+/// [`PlanError::Empty`] for an empty signal.
+pub fn best_basis_by(
+    planner: &Planner,
+    x: &[f64],
+    space: &SearchSpace,
+    target: Target,
+    score: &(dyn Fn(&[f64]) -> f64 + Sync),
+) -> Result<BestBasis, PlanError> {
+    use rayon::prelude::*;
     let n = x.len();
     if n == 0 {
         return Err(PlanError::Empty);
     }
+    let plans = candidate_plans(planner, x, space, target)?;
     let by_count = matches!(target, Target::ErrorL2Percent(_) | Target::Threshold(_));
-    let mut best: Option<BestBasis> = None;
-    let mut tried = 0;
-    for b in &space.bases {
-        let top = b
-            .max_level(n)
-            .max(1)
-            .min(space.max_level)
-            .min(deepest_level(n).max(1));
-        for &mode in &space.modes {
-            for level in 1..=top {
-                let plan = planner.plan(&b.name, mode, n, level)?;
-                let c = compress(&plan, x, target);
-                let errors = RelativeErrors::between(x, &c.reconstruct(), None);
-                tried += 1;
-                let better = match &best {
-                    None => true,
-                    Some(cur) => {
-                        let key = |k: usize, e: f64| {
-                            if by_count {
-                                (k as f64, e)
-                            } else {
-                                (e, k as f64)
-                            }
-                        };
-                        let a = key(c.kept_count(), errors.e_l2_percent);
-                        let z = key(cur.compressed.kept_count(), cur.errors.e_l2_percent);
-                        a.0 < z.0 || (a.0 == z.0 && a.1 < z.1)
-                    }
-                };
-                if better {
-                    best = Some(BestBasis {
-                        choice: BasisChoice {
-                            basis: b.name.clone(),
-                            mode,
-                            level,
-                        },
-                        compressed: c,
-                        errors,
-                        candidates: 0,
-                    });
-                }
+    let key = |b: &BestBasis| {
+        let k = b.compressed.kept_count() as f64;
+        if by_count { (k, b.score) } else { (b.score, k) }
+    };
+    let evaluate = |plan: &Arc<Plan>| -> (BestBasis, usize) {
+        let coeffs = plan.analyze(x);
+        let by_size = magnitude_ranking(&coeffs);
+        let mut options = Vec::with_capacity(2);
+        // A packet plan is made for this signal alone: ranking it by magnitude spares the
+        // norms of all its atoms (equal to the contributions for orthonormal packets).
+        if !plan.is_packet() {
+            options.push(compress_ranked(
+                plan,
+                x,
+                &coeffs,
+                &ranking(plan, &coeffs),
+                target,
+            ));
+        }
+        if plan.is_packet() || matches!(target, Target::Keep(_) | Target::Ratio(_)) {
+            let c = compress_ranked(plan, x, &coeffs, &by_size, target);
+            if options.first().is_none_or(|o| o.kept != c.kept) {
+                options.push(c);
             }
         }
-    }
-    let mut best = best.expect("at least one candidate");
-    best.candidates = tried;
-    Ok(best)
+        let tried = options.len();
+        let best = options
+            .into_iter()
+            .map(|c| {
+                let r = c.reconstruct();
+                BestBasis {
+                    choice: BasisChoice {
+                        basis: plan.basis_name().to_string(),
+                        mode: plan.mode(),
+                        level: plan.level(),
+                    },
+                    errors: RelativeErrors::between(x, &r, None),
+                    score: score(&r),
+                    compressed: c,
+                    candidates: 0,
+                }
+            })
+            .reduce(|a, b| if better(key(&b), key(&a)) { b } else { a })
+            .expect("one option");
+        (best, tried)
+    };
+    let (best, tried) = plans
+        .par_iter()
+        .map(evaluate)
+        .collect::<Vec<_>>()
+        .into_iter()
+        .reduce(|(a, ta), (b, tb)| {
+            let keep = if better(key(&b), key(&a)) { b } else { a };
+            (keep, ta + tb)
+        })
+        .expect("at least one candidate");
+    Ok(BestBasis {
+        candidates: tried,
+        ..best
+    })
+}
+
+/// Lexicographic "strictly better" on (primary, secondary), NaN never better.
+fn better(a: (f64, f64), z: (f64, f64)) -> bool {
+    a.0 < z.0 || (a.0 == z.0 && a.1 < z.1)
 }
 
 #[cfg(test)]
@@ -488,6 +623,8 @@ mod tests {
                 .collect(),
             modes: Mode::ALL.to_vec(),
             max_level: 4,
+            level: None,
+            packets: true,
         };
         let best = best_basis(&planner, &x, &space, Target::Keep(6)).unwrap();
         for b in &space.bases {
@@ -497,5 +634,41 @@ mod tests {
             assert!(best.errors.e_l2_percent <= single.errors.e_l2_percent + 1e-12);
         }
         assert_eq!(best.compressed.kept_count(), 6);
+    }
+
+    #[test]
+    fn the_search_goes_past_dwt_max_level_and_tries_both_selections() {
+        // The search's answer is the brute-force minimum over every level that still shrinks
+        // the approximation (past PyWavelets' dwt_max_level, which is 3 for sym4 at n = 80)
+        // and over both N-term selections, written out here without the search.
+        let x = smooth(80);
+        let planner = Planner::new();
+        let b = basis("sym4").unwrap();
+        assert_eq!(b.max_level(80), 3);
+        let mut one = SearchSpace::single(b.clone());
+        one.modes = vec![Mode::Symmetric, Mode::Zero];
+        let best = best_basis(&planner, &x, &one, Target::Keep(3)).unwrap();
+        let mut brute = f64::INFINITY;
+        let mut levels = 0;
+        for &mode in &one.modes {
+            let top = mode.shrinking_levels(80, b.filter_len());
+            levels = levels.max(top);
+            for level in 1..=top {
+                let plan = planner.plan("sym4", mode, 80, level).unwrap();
+                let coeffs = plan.analyze(&x);
+                let by_contribution = ranking(&plan, &coeffs);
+                for ranked in [by_contribution, magnitude_ranking(&coeffs)] {
+                    let mut d = vec![0.0; coeffs.len()];
+                    for &(_, i) in &ranked[..3] {
+                        d[i as usize] = coeffs[i as usize];
+                    }
+                    let e = RelativeErrors::between(&x, &plan.synthesize(&d), None).e_l2_percent;
+                    brute = brute.min(e);
+                }
+            }
+        }
+        assert!(levels > 3, "levels past dwt_max_level are tried");
+        assert!((best.errors.e_l2_percent - brute).abs() < 1e-12);
+        assert_eq!(best.score, best.errors.e_l2_percent);
     }
 }

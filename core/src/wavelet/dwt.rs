@@ -432,6 +432,57 @@ fn periodic_scatter_any(
     }
 }
 
+/// The adjoint of [`idwt_step`]: given `y` (the `y.len()` samples a synthesis step would
+/// produce), adds `Σ_samples y · ∂sample/∂approx[i]` to `approx[i]` and likewise to
+/// `detail` (each `k` long). Row k of a synthesis matrix is the adjoint applied to the k-th
+/// unit sample, which is how [`Plan::atom_norms`] gets every atom's norm in n passes rather
+/// than one synthesis per coefficient.
+fn idwt_step_adjoint(b: &Basis, mode: Mode, y: &[f64], approx: &mut [f64], detail: &mut [f64]) {
+    let f = b.filter_len();
+    let k = approx.len();
+    let (lo, hi) = (&b.rec_lo, &b.rec_hi);
+    approx.fill(0.0);
+    detail.fill(0.0);
+    match mode {
+        Mode::Periodization => {
+            // Coefficient o with tap j wrote sample (2o + j − (F − 1 − F/2)) mod 2k; samples
+            // past y's end (an odd signal's pad) were dropped, so read zero there.
+            // Scattered sample by sample (the unit samples of `atom_norms` touch F taps each):
+            // sample t met tap j of coefficient o where 2o ≡ t + off − j (mod m).
+            let m = 2 * k;
+            let off = f - 1 - f / 2;
+            for (t, &v) in y.iter().enumerate() {
+                if v == 0.0 {
+                    continue;
+                }
+                let mut idx = (t + off + m * f) % m; // j = 0
+                for j in 0..f {
+                    if idx.is_multiple_of(2) {
+                        approx[idx / 2] += lo[j] * v;
+                        detail[idx / 2] += hi[j] * v;
+                    }
+                    idx = if idx == 0 { m - 1 } else { idx - 1 };
+                }
+            }
+        }
+        _ => {
+            // out[2p + r] = Σ_{q < F/2} f[2(F/2 − 1 − q) + r] · c[p + q].
+            let h = f / 2;
+            for (t, &v) in y.iter().enumerate() {
+                if v == 0.0 {
+                    continue;
+                }
+                let (p, r) = (t / 2, t % 2);
+                for q in 0..h {
+                    let j = 2 * (h - 1 - q) + r;
+                    approx[p + q] += lo[j] * v;
+                    detail[p + q] += hi[j] * v;
+                }
+            }
+        }
+    }
+}
+
 /// The layout of a multi-level decomposition.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Layout {
@@ -762,6 +813,12 @@ impl Plan {
         }
     }
 
+    /// True for a plan made by [`Plan::packet`].
+    #[must_use]
+    pub fn is_packet(&self) -> bool {
+        self.packet.is_some()
+    }
+
     /// True for a plan made by [`Plan::fixed`].
     #[must_use]
     pub fn is_fixed(&self) -> bool {
@@ -1086,6 +1143,66 @@ impl Plan {
         }
     }
 
+    /// The adjoint (transpose) of [`Plan::synthesize`]: the coefficient vector `c` with
+    /// `⟨synthesize(d), y⟩ = ⟨d, c⟩` for every `d`, so `c[i]` is the inner product of atom i
+    /// with `y`. Not defined for a fixed basis (whose atoms are orthonormal anyway).
+    ///
+    /// # Panics
+    /// If `y` does not have [`Plan::len`] samples, or for a fixed basis.
+    #[must_use]
+    pub fn synthesize_adjoint(&self, y: &[f64]) -> Vec<f64> {
+        assert_eq!(y.len(), self.len(), "signal length");
+        assert!(self.fixed.is_none(), "the adjoint of a fixed basis");
+        let mut c = vec![0.0; self.coeff_len()];
+        if self.level == 0 {
+            c.copy_from_slice(y);
+            return c;
+        }
+        let lens = &self.layout.signal_lens;
+        match &self.packet {
+            None => {
+                // Fine to coarse: step s (0-based) made signal s from signal s + 1 and the
+                // detail at band L − s.
+                let mut cur = y.to_vec();
+                for s in 0..self.level {
+                    let k = lens[s + 1];
+                    let d0 = self.layout.starts[self.level - s];
+                    let mut a = vec![0.0; k];
+                    idwt_step_adjoint(&self.basis, self.mode, &cur, &mut a, &mut c[d0..d0 + k]);
+                    cur = a;
+                }
+                let top = self.layout.band_lens[0];
+                c[..top].copy_from_slice(&cur);
+            }
+            Some(p) => {
+                fn walk(
+                    plan: &Plan,
+                    splits: &[bool],
+                    at: &mut usize,
+                    depth: usize,
+                    y: &[f64],
+                    c: &mut [f64],
+                    ci: &mut usize,
+                ) {
+                    let split = splits[*at];
+                    *at += 1;
+                    if !split {
+                        c[*ci..*ci + y.len()].copy_from_slice(y);
+                        *ci += y.len();
+                        return;
+                    }
+                    let k = plan.layout.signal_lens[depth + 1];
+                    let (mut a, mut d) = (vec![0.0; k], vec![0.0; k]);
+                    idwt_step_adjoint(&plan.basis, plan.mode, y, &mut a, &mut d);
+                    walk(plan, splits, at, depth + 1, &a, c, ci);
+                    walk(plan, splits, at, depth + 1, &d, c, ci);
+                }
+                walk(self, &p.splits, &mut 0, 0, y, &mut c, &mut 0);
+            }
+        }
+        c
+    }
+
     /// Allocating convenience: analysis.
     #[must_use]
     pub fn analyze(&self, x: &[f64]) -> Vec<f64> {
@@ -1113,13 +1230,18 @@ impl Plan {
     pub fn atom_norms(&self) -> &[f64] {
         self.atom_norms.get_or_init(|| {
             let m = self.coeff_len();
+            let even = self.layout.signal_lens[..self.level]
+                .iter()
+                .all(|l| l.is_multiple_of(2));
             if self.fixed.is_some()
                 || (self.basis.orthogonal
                     && self.mode == Mode::Periodization
+                    && even
                     && self.basis.family != super::basis::Family::DiscreteMeyer)
             {
                 // Orthonormal transform (PyWavelets' tables are orthonormal to ~1e-15; dmey's
-                // FIR approximation is not, so it is measured like the others).
+                // FIR approximation is not, so it is measured like the others). An odd length
+                // at any step pads a sample that the synthesis drops, so it is measured too.
                 return vec![1.0; m];
             }
             let n = self.samples();
@@ -1127,19 +1249,20 @@ impl Plan {
             if let Some(atoms) = self.atoms.get() {
                 return (0..m).map(|i| norm(&atoms[i * n..(i + 1) * n])).collect();
             }
-            // One atom at a time: a plan of n samples would otherwise hold coeffs · n values
-            // (128 MB at n = 4001) for as long as the planner caches it.
-            let mut unit = vec![0.0; m];
-            let mut out = vec![0.0; n];
-            let mut scratch = vec![0.0; self.scratch_len()];
-            (0..m)
-                .map(|i| {
-                    unit[i] = 1.0;
-                    self.synthesize_with_scratch(&unit, &mut out, &mut scratch);
-                    unit[i] = 0.0;
-                    norm(&out)
-                })
-                .collect()
+            // Row by row: sample k of every atom is the adjoint applied to the k-th unit
+            // sample, so n adjoint passes give every norm without holding the coeffs · n
+            // atoms (128 MB at n = 4001), and cost less than one synthesis per coefficient
+            // wherever the expansive modes or packets make coeffs > n.
+            let mut sq = vec![0.0; m];
+            let mut unit = vec![0.0; n];
+            for k in 0..n {
+                unit[k] = 1.0;
+                for (s, v) in sq.iter_mut().zip(self.synthesize_adjoint(&unit)) {
+                    *s += v * v;
+                }
+                unit[k] = 0.0;
+            }
+            sq.into_iter().map(f64::sqrt).collect()
         })
     }
 
@@ -1538,6 +1661,52 @@ mod tests {
                 let ec: f64 = c.iter().map(|v| v * v).sum();
                 if n % 2 == 0 && (n / 2) % 2 == 0 && (n / 4) % 2 == 0 {
                     assert!((ex - ec).abs() < 1e-12 * ex, "{name} n={n}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_adjoint_is_the_transpose_of_synthesis_for_every_mode_and_packet() {
+        // ⟨S d, y⟩ = ⟨d, Sᵀ y⟩ for random d and y, and the atom norms the adjoint gives equal
+        // the norms of atoms synthesised one unit coefficient at a time.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(17);
+        for name in ["haar", "db3", "sym5", "bior3.5", "coif2"] {
+            let b = basis(name).unwrap();
+            for mode in Mode::ALL {
+                for n in [1usize, 2, 7, 16, 41] {
+                    let mut plans =
+                        vec![Plan::new(b.clone(), mode, n, deepest_level(n).clamp(1, 3)).unwrap()];
+                    if n >= 7 {
+                        plans.push(Plan::packet(b.clone(), mode, n, 2, "1100100").unwrap());
+                    }
+                    for plan in plans {
+                        let m = plan.coeff_len();
+                        let d: Vec<f64> = (0..m).map(|_| rng.random_range(-1.0..1.0)).collect();
+                        let y: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+                        let lhs: f64 = plan.synthesize(&d).iter().zip(&y).map(|(a, b)| a * b).sum();
+                        let rhs: f64 = d
+                            .iter()
+                            .zip(plan.synthesize_adjoint(&y))
+                            .map(|(a, b)| a * b)
+                            .sum();
+                        let what = plan.describe();
+                        assert!(
+                            (lhs - rhs).abs() < 1e-10 * (1.0 + lhs.abs()),
+                            "{what} n={n}"
+                        );
+                        let mut unit = vec![0.0; m];
+                        for (i, &norm) in plan.atom_norms().iter().enumerate() {
+                            unit[i] = 1.0;
+                            let a = plan.synthesize(&unit);
+                            unit[i] = 0.0;
+                            let want = a.iter().map(|v| v * v).sum::<f64>().sqrt();
+                            assert!(
+                                (norm - want).abs() < 1e-10 * (1.0 + want),
+                                "{what} n={n} atom {i}"
+                            );
+                        }
+                    }
                 }
             }
         }

@@ -81,30 +81,48 @@ pub fn best_packet_tree(
     depth: usize,
     cost: PacketCost,
 ) -> (String, usize, f64) {
-    let energy: f64 = x.iter().map(|v| v * v).sum();
-    let nodes = packet_table(b, mode, x, depth);
-    // Bottom up: best[j] = (cost, code, deepest leaf below) of node j at the current depth.
-    let mut best: Vec<(f64, String, usize)> = nodes[depth]
-        .iter()
-        .map(|c| (cost.of(c, energy), "0".to_string(), depth))
-        .collect();
+    best_tree_of(&packet_table(b, mode, x, depth), cost)
+}
+
+/// [`best_packet_tree`] on a [`packet_table`] already computed (one table serves both costs).
+#[must_use]
+pub fn best_tree_of(nodes: &[Vec<Vec<f64>>], cost: PacketCost) -> (String, usize, f64) {
+    let depth = nodes.len() - 1;
+    let energy: f64 = nodes[0][0].iter().map(|v| v * v).sum();
+    // Bottom up: the best cost below each node, and whether the node is split.
+    let mut split: Vec<Vec<bool>> = nodes.iter().map(|d| vec![false; d.len()]).collect();
+    let mut best: Vec<f64> = nodes[depth].iter().map(|c| cost.of(c, energy)).collect();
     for d in (0..depth).rev() {
         best = nodes[d]
             .iter()
             .enumerate()
             .map(|(j, c)| {
                 let own = cost.of(c, energy);
-                let (lo, hi) = (&best[2 * j], &best[2 * j + 1]);
-                if lo.0 + hi.0 < own {
-                    (lo.0 + hi.0, format!("1{}{}", lo.1, hi.1), lo.2.max(hi.2))
+                let children = best[2 * j] + best[2 * j + 1];
+                if children < own {
+                    split[d][j] = true;
+                    children
                 } else {
-                    (own, "0".to_string(), d)
+                    own
                 }
             })
             .collect();
     }
-    let (c, code, deepest) = best.pop().expect("the root");
-    (code, deepest, c)
+    // The code, pre-order, and the deepest leaf.
+    let mut code = String::new();
+    let mut deepest = 0;
+    let mut stack = vec![(0usize, 0usize)];
+    while let Some((d, j)) = stack.pop() {
+        if split[d][j] {
+            code.push('1');
+            stack.push((d + 1, 2 * j + 1));
+            stack.push((d + 1, 2 * j));
+        } else {
+            code.push('0');
+            deepest = deepest.max(d);
+        }
+    }
+    (code, deepest, best[0])
 }
 
 #[cfg(test)]
