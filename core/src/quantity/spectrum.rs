@@ -375,6 +375,20 @@ impl<'a> ColourJudge<'a> {
     }
 }
 
+/// The colour errors of reconstruction samples `r` of `original` as `kind`, under `options`'
+/// illuminant: (relative XYZ error in percent, ΔE2000), as [`compress_spectrum_with`] reports
+/// them (a reflectance against the illuminant's white, an emitter against its own white at
+/// Y = 100).
+#[must_use]
+pub fn colour_errors(
+    original: &Spectrum,
+    kind: SpectrumKind,
+    options: &SearchOptions,
+    r: &[f64],
+) -> (f64, f64) {
+    ColourJudge::new(original, kind, options).errors(r)
+}
+
 /// `r` clamped at zero when every sample of `x` is non-negative ([`valid_reconstruction`]).
 fn valid_samples(x: &[f64], mut r: Vec<f64>) -> Vec<f64> {
     if x.iter().all(|v| *v >= 0.0) {
