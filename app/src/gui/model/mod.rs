@@ -22,6 +22,7 @@ pub use outcome::*;
 use waverad::quantity::directional::Settings;
 use waverad::quantity::input::Input;
 use waverad::quantity::pipeline::CompressionTarget;
+use waverad::quantity::spectrum::Criterion;
 use waverad::spectrum::WavelengthGrid;
 use waverad::wavelet::nested::ThresholdMode;
 
@@ -120,8 +121,19 @@ pub struct Params {
     pub error_percent: f64,
     /// Spectral basis: `auto` or a basis name.
     pub basis: String,
+    /// What the `auto` search of a spectrum minimises.
+    #[serde(default)]
+    pub criterion: Criterion,
+    /// The light a reflectance's colour figures (and the xyz and ΔE2000 criteria) use.
+    #[serde(default = "default_illuminant")]
+    pub illuminant: String,
     /// Subdivision level of the directional spaces (the 1D level for a spectrum; 0 = deepest).
     pub level: usize,
+}
+
+/// D65: the illuminant of the colour figures unless a person picks another.
+fn default_illuminant() -> String {
+    "D65".into()
 }
 
 impl Params {
@@ -138,6 +150,8 @@ impl Params {
             ratio: 16.0,
             error_percent: 2.0,
             basis: "auto".into(),
+            criterion: Criterion::L2,
+            illuminant: default_illuminant(),
             level: match kind {
                 Kind::Spectrum => 0,
                 Kind::Edf | Kind::Brdf | Kind::Phase => 4,
@@ -163,7 +177,7 @@ impl Params {
             ),
             (
                 "basis auto",
-                "the 1D basis with the lowest e(L2) at the target, searched over the shipped bases (Spectrum view shows its choice)",
+                "the 1D basis with the lowest error at the target (e(L2) unless 'chosen by' says otherwise), searched over every shipped basis, mode, level to where the approximation stops shrinking, and wavelet-packet tree (Spectrum view shows its choice)",
             ),
             (
                 "level 4",

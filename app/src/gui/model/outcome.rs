@@ -10,7 +10,7 @@ use glam::DVec3;
 use waverad::quantity::asset::{self, Asset};
 use waverad::quantity::directional::{Compressed, Samples, error_map};
 use waverad::quantity::pipeline::time_eval_us;
-use waverad::quantity::spectrum::{BasisSpec, SpectrumKind, compress_spectrum};
+use waverad::quantity::spectrum::{BasisSpec, SearchOptions, SpectrumKind, compress_spectrum_with};
 use waverad::spectrum::cie::photopic_v;
 use waverad::spectrum::colour::KM_LM_PER_W;
 use waverad::spectrum::{Spectrum, WavelengthGrid};
@@ -55,6 +55,9 @@ pub struct LiveStats {
     /// Relative CIE XYZ error, percent (of the spectrum; at the picked direction for
     /// directional quantities).
     pub xyz_error_percent: Option<f64>,
+    /// CIEDE2000 between the spectrum's colour and its reconstruction's (spectra only: a
+    /// reflectance under the chosen light, an emitter against its own white).
+    pub delta_e2000: Option<f64>,
     /// Seconds of the compression (thresholding, target search, validity pass).
     pub analysis_secs: f64,
     /// Mean microseconds to reconstruct one value set at a random direction (pair).
@@ -333,7 +336,9 @@ fn spectrum_outcome(
         TargetMode::Ratio => Target::Ratio(params.ratio),
         TargetMode::Error => Target::ErrorL2Percent(params.error_percent),
     };
-    let r = compress_spectrum(planner, s, kind, &spec, target)?;
+    let options =
+        SearchOptions::new(params.criterion, &params.illuminant).map_err(anyhow::Error::msg)?;
+    let r = compress_spectrum_with(planner, s, kind, &spec, target, &options)?;
     let plan = planner.plan(&r.basis, r.mode, r.n_samples, r.level)?;
     let sparse = SparseSpectrum {
         kept: r.coefficients.iter().map(|&(i, v)| (i as u16, v)).collect(),
@@ -371,6 +376,7 @@ fn spectrum_outcome(
             e_l1_percent: r.e_l1_percent,
             e_l2_percent: r.e_l2_percent,
             xyz_error_percent: Some(r.xyz_error_percent),
+            delta_e2000: Some(r.delta_e2000),
             analysis_secs: r.analysis_secs,
             reconstruction_us: r.eval_us,
             basis: Some(format!("{} {} L{}", r.basis, r.mode, r.level)),
@@ -617,6 +623,7 @@ where
             e_l1_percent: c.stats.e_l1_percent,
             e_l2_percent: c.stats.e_l2_percent,
             xyz_error_percent: xyz,
+            delta_e2000: None,
             analysis_secs: c.stats.analysis_secs,
             reconstruction_us,
             basis: c.plan.as_ref().map(|p| p.describe()),

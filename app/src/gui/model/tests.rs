@@ -90,6 +90,47 @@ fn spectra_brdfs_and_phase_functions_load_and_compress() {
     }
 }
 
+#[test]
+fn a_spectrum_is_searched_by_the_chosen_criterion_and_light() {
+    // The inspector's figures are the core's for the same options, and choosing by ΔE2000
+    // under F11 gives a ΔE2000 no worse than choosing by e(L2) does.
+    let mut p = small(Kind::Spectrum);
+    p.level = 0;
+    p.basis = "auto".into();
+    p.target = TargetMode::Ratio;
+    p.ratio = 10.0;
+    let b = load("cc:light skin", &p).unwrap();
+    let by_l2 = compute(&b, &p, ViewDirs::default(), None).unwrap();
+    let mut q = p.clone();
+    q.criterion = waverad::quantity::spectrum::Criterion::De2000;
+    q.illuminant = "F11".into();
+    let by_de = compute(&b, &q, ViewDirs::default(), None).unwrap();
+    let Source::Spectrum {
+        kind, spectrum: s, ..
+    } = &b.source
+    else {
+        panic!("a spectrum")
+    };
+    let core = waverad::quantity::spectrum::compress_spectrum_with(
+        waverad::wavelet::Planner::global(),
+        s,
+        *kind,
+        &waverad::quantity::spectrum::BasisSpec::Auto,
+        waverad::wavelet::compress::Target::Ratio(10.0),
+        &waverad::quantity::spectrum::SearchOptions::new(q.criterion, "F11").unwrap(),
+    )
+    .unwrap();
+    assert_eq!(by_de.stats.delta_e2000, Some(core.delta_e2000));
+    assert_eq!(by_de.stats.kept, core.kept);
+    // by_l2's ΔE is under D65; judge both under F11.
+    let mut l2_f11 = p.clone();
+    l2_f11.illuminant = "F11".into();
+    let l2_under_f11 = compute(&b, &l2_f11, ViewDirs::default(), None).unwrap();
+    assert_eq!(l2_under_f11.stats.e_l2_percent, by_l2.stats.e_l2_percent);
+    assert!(by_de.stats.delta_e2000.unwrap() <= l2_under_f11.stats.delta_e2000.unwrap());
+    assert!(by_de.stats.e_l2_percent >= by_l2.stats.e_l2_percent);
+}
+
 /// A measured RGB BRDF (RGL) in its 3-dimensional spectral space: the inspector shows its
 /// spectra on the 80 wavelengths and its 3 coefficients (a panic before the spectrum view
 /// projected spectra on the basis).

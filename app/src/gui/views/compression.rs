@@ -4,6 +4,7 @@
 
 use egui::{Color32, RichText};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+use waverad::quantity::spectrum::Criterion;
 
 use crate::gui::app::{Command, Item};
 use crate::gui::model::{Kind, LARGE_JOB_BYTES, Outcome, Params, Source, TargetMode};
@@ -142,6 +143,30 @@ impl CompressionPanel {
                     })
                     .response
                     .on_hover_text("The wavelet basis of the wavelength space ('auto' searches the best)");
+            }
+            if kind == Kind::Spectrum && p.basis == "auto" {
+                egui::ComboBox::from_label("chosen by")
+                    .selected_text(criterion_label(p.criterion))
+                    .show_ui(ui, |ui| {
+                        for c in Criterion::ALL {
+                            changed |= ui
+                                .selectable_value(&mut p.criterion, c, criterion_label(c))
+                                .changed();
+                        }
+                    })
+                    .response
+                    .on_hover_text("What the basis search minimises: e(L2) of the samples, the relative XYZ error, or CIEDE2000 (the same choice as `spectrum compress --criterion`)");
+                egui::ComboBox::from_label("light")
+                    .selected_text(p.illuminant.clone())
+                    .show_ui(ui, |ui| {
+                        for name in waverad::spectrum::cie::illuminant_names() {
+                            changed |= ui
+                                .selectable_value(&mut p.illuminant, name.to_string(), name)
+                                .changed();
+                        }
+                    })
+                    .response
+                    .on_hover_text("The CIE illuminant a reflectance's XYZ error and ΔE2000 are taken under (`--illuminant`); an emitter is judged against its own white");
             }
             let (lo, hi, tip) = if kind == Kind::Spectrum {
                 (0, 6, "Decomposition level of the 1D transform (0 = the basis's deepest; with 'auto' the search chooses)")
@@ -401,6 +426,14 @@ fn stat_rows(o: &Outcome, hide_times: bool) -> Vec<(&'static str, String, &'stat
             "Relative CIE XYZ error of the spectrum (at the picked direction for directional quantities)",
         ),
         (
+            "ΔE2000",
+            match s.delta_e2000 {
+                None => "—".into(),
+                Some(v) => format!("{v:.4}"),
+            },
+            "CIEDE2000 between the colours of the spectrum and its reconstruction: a reflectance under the chosen light, an emitter against its own white (Y = 100)",
+        ),
+        (
             "analysis",
             time(format!("{:.1} ms", s.analysis_secs * 1e3)),
             "Time of the compression: thresholding, target search, validity pass",
@@ -437,4 +470,13 @@ fn stat_rows(o: &Outcome, hide_times: bool) -> Vec<(&'static str, String, &'stat
         "The relative thresholds used, outer space first",
     ));
     rows
+}
+
+/// The name of a search criterion in the compression panel.
+fn criterion_label(c: Criterion) -> &'static str {
+    match c {
+        Criterion::L2 => "e(L2)",
+        Criterion::Xyz => "XYZ error",
+        Criterion::De2000 => "ΔE2000",
+    }
 }
