@@ -5,6 +5,7 @@ pub mod blocks;
 pub mod compress;
 pub mod dwt;
 pub mod index;
+pub mod lifting;
 pub mod nested;
 pub mod octa;
 pub mod packet;
