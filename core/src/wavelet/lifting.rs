@@ -92,6 +92,8 @@ pub struct VertexMesh {
     vertex_areas: Vec<f64>,
     /// Update weights per construction: `update[b][i]` for the stencil i's two edge ends.
     update: [Vec<[f64; 2]>; 2],
+    /// Per vertex, the vertices whose edge it ends, as (vertex, which end), by level.
+    lifted_by: Vec<Vec<(u32, u8)>>,
 }
 
 /// Builds the level-0 corner ids of the octahedron: +x, −x, +y, −y, +z, −z.
@@ -199,6 +201,12 @@ impl VertexMesh {
                 vertex_areas[v as usize] += a / 3.0;
             }
         }
+        let mut lifted_by = vec![Vec::new(); positions.len()];
+        for (i, st) in stencils.iter().enumerate() {
+            for (end, &e) in st.e.iter().enumerate() {
+                lifted_by[e as usize].push((counts[0] as u32 + i as u32, end as u8));
+            }
+        }
         let mut mesh = VertexMesh {
             level,
             positions,
@@ -208,6 +216,7 @@ impl VertexMesh {
             areas,
             vertex_areas,
             update: [Vec::new(), Vec::new()],
+            lifted_by,
         };
         for b in VertexBasis::ALL {
             mesh.update[b as usize] = mesh.update_weights(b);
@@ -396,6 +405,83 @@ impl VertexMesh {
             .collect()
     }
 
+    /// The value at direction `d` of the function with coefficients `coeffs`: the three
+    /// corner values of the level-J triangle containing `d`, each synthesised from only the
+    /// coefficients it depends on (memoised per level: O(L) work, with a stencil-sized
+    /// neighbourhood per level), interpolated linearly (planar barycentric coordinates), as
+    /// [`VertexMesh::triangle_averages`] assumes.
+    ///
+    /// # Panics
+    /// If `coeffs.len() != self.len()` or `d` is not a finite non-zero direction.
+    #[must_use]
+    pub fn eval_at(&self, b: VertexBasis, coeffs: &[f64], d: DVec3) -> f64 {
+        assert_eq!(coeffs.len(), self.len(), "one coefficient per vertex");
+        let id = super::octa::locate(super::octa::Domain::Sphere, d, self.level)
+            .expect("a finite non-zero direction");
+        let t = self.triangles[id.index as usize];
+        let [p0, p1, p2] = t.map(|v| self.positions[v as usize]);
+        // Planar barycentric coordinates of d's projection onto the triangle's plane.
+        let n = (p1 - p0).cross(p2 - p0);
+        let hit = d * (n.dot(p0) / n.dot(d));
+        let area = |a: DVec3, b: DVec3, c: DVec3| (b - a).cross(c - a).dot(n);
+        let whole = area(p0, p1, p2);
+        let w = [
+            area(hit, p1, p2) / whole,
+            area(p0, hit, p2) / whole,
+            area(p0, p1, hit) / whole,
+        ];
+        let mut memo = std::collections::HashMap::with_capacity(64 * self.level.max(1));
+        t.iter()
+            .zip(w)
+            .map(|(&v, wv)| wv * self.value(b, coeffs, self.level, v, &mut memo))
+            .sum()
+    }
+
+    /// The value of vertex `k` after synthesising up to level `j` (its lifted level-j
+    /// scaling coefficient while `j` is below the finest level).
+    fn value(
+        &self,
+        b: VertexBasis,
+        c: &[f64],
+        j: usize,
+        k: u32,
+        memo: &mut std::collections::HashMap<(usize, u32), f64>,
+    ) -> f64 {
+        if j == 0 {
+            return c[k as usize];
+        }
+        if let Some(&v) = memo.get(&(j, k)) {
+            return v;
+        }
+        let (lo, hi) = (self.counts[j - 1], self.counts[j]);
+        let base = self.counts[0];
+        let v = if (k as usize) < lo {
+            // Undo the updates of level j from the details of the vertices k ends.
+            let mut v = self.value(b, c, j - 1, k, memo);
+            for &(m, end) in &self.lifted_by[k as usize] {
+                if (lo..hi).contains(&(m as usize)) {
+                    v -= self.update[b as usize][m as usize - base][end as usize] * c[m as usize];
+                }
+            }
+            v
+        } else {
+            let s = self.stencils[k as usize - base];
+            let mut at = |i: u32| self.value(b, c, j, i, memo);
+            let edge = 0.5 * (at(s.e[0]) + at(s.e[1]));
+            let p = match b {
+                VertexBasis::Linear => edge,
+                VertexBasis::Butterfly => {
+                    let f = at(s.f[0]) + at(s.f[1]);
+                    let w = at(s.w[0]) + at(s.w[1]) + at(s.w[2]) + at(s.w[3]);
+                    edge + 0.125 * f - 0.0625 * w
+                }
+            };
+            c[k as usize] + p
+        };
+        memo.insert((j, k), v);
+        v
+    }
+
     /// The average over each level-J triangle of the function interpolated linearly from
     /// the vertex values (the mean of its three corners).
     #[must_use]
@@ -479,6 +565,33 @@ mod tests {
                 let psi = m.synthesize(b, &unit);
                 let integral: f64 = psi.iter().zip(m.vertex_areas()).map(|(v, w)| v * w).sum();
                 assert!(integral.abs() < 1e-12, "{b:?} wavelet {id}: {integral}");
+            }
+        }
+    }
+
+    #[test]
+    fn point_evaluation_is_the_synthesis_interpolated() {
+        // At the vertices it is the dense synthesis; inside a triangle, its barycentric blend.
+        let m = VertexMesh::new(4);
+        let values: Vec<f64> = m.positions().iter().map(|&d| smooth(d)).collect();
+        for b in VertexBasis::ALL {
+            let mut c = m.analyze(b, &values);
+            // Sparse, as after thresholding.
+            for (i, v) in c.iter_mut().enumerate() {
+                if i % 3 == 1 {
+                    *v = 0.0;
+                }
+            }
+            let dense = m.synthesize(b, &c);
+            for id in [0usize, 7, 40, 300, m.len() - 1] {
+                let got = m.eval_at(b, &c, m.positions()[id] * 2.0);
+                assert!((got - dense[id]).abs() < 1e-12, "{b:?} vertex {id}");
+            }
+            for (i, t) in m.triangle_vertices().iter().enumerate().step_by(97) {
+                let centre = t.iter().map(|&v| m.positions()[v as usize]).sum::<DVec3>();
+                let want = t.iter().map(|&v| dense[v as usize]).sum::<f64>() / 3.0;
+                let got = m.eval_at(b, &c, centre.normalize());
+                assert!((got - want).abs() < 1e-12, "{b:?} triangle {i}");
             }
         }
     }
