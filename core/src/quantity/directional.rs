@@ -28,7 +28,6 @@ use crate::wavelet::index::{Indexable, ThresholdIndex};
 use crate::wavelet::nested::{
     Compressible, FlatTree, SparseSphere, ThresholdMode, compress_quantity, effective_eps,
 };
-use crate::wavelet::octa::SphericalTriangle;
 use crate::wavelet::space::CoeffSpace;
 use crate::wavelet::sphere::SphereCoeffs;
 use crate::wavelet::sphere::{PathWeight, SphereMesh};
@@ -59,19 +58,7 @@ pub struct Tabulated<S> {
     pub leaves: Vec<S>,
 }
 
-/// Midpoint stratification of a triangle: k×k points of the unit square through Arvo's
-/// area-preserving map; their mean is the quadrature of the triangle average (error O(h²)
-/// for smooth integrands, h the sub-cell size).
-#[must_use]
-pub fn stratified_points(t: &SphericalTriangle, k: usize) -> Vec<DVec3> {
-    let mut out = Vec::with_capacity(k * k);
-    for a in 0..k {
-        for b in 0..k {
-            out.push(t.sample_uniform([(a as f64 + 0.5) / k as f64, (b as f64 + 0.5) / k as f64]));
-        }
-    }
-    out
-}
+pub use crate::wavelet::octa::stratified_points;
 
 impl<S: Compressible> Tabulated<S> {
     /// Solid-angle weight of leaf tuple `i` (product of the leaf solid angles).

@@ -251,7 +251,10 @@ impl VertexMesh {
     /// The level at which vertex `id` appears (0 for the corners).
     #[must_use]
     pub fn vertex_level(&self, id: usize) -> usize {
-        self.counts.iter().position(|&c| id < c).unwrap_or(self.level)
+        self.counts
+            .iter()
+            .position(|&c| id < c)
+            .unwrap_or(self.level)
     }
 
     /// The stencil of vertex `id` (`None` for a corner).
@@ -419,17 +422,7 @@ impl VertexMesh {
         let id = super::octa::locate(super::octa::Domain::Sphere, d, self.level)
             .expect("a finite non-zero direction");
         let t = self.triangles[id.index as usize];
-        let [p0, p1, p2] = t.map(|v| self.positions[v as usize]);
-        // Planar barycentric coordinates of d's projection onto the triangle's plane.
-        let n = (p1 - p0).cross(p2 - p0);
-        let hit = d * (n.dot(p0) / n.dot(d));
-        let area = |a: DVec3, b: DVec3, c: DVec3| (b - a).cross(c - a).dot(n);
-        let whole = area(p0, p1, p2);
-        let w = [
-            area(hit, p1, p2) / whole,
-            area(p0, hit, p2) / whole,
-            area(p0, p1, hit) / whole,
-        ];
+        let w = planar_barycentric(t.map(|v| self.positions[v as usize]), d);
         let mut memo = std::collections::HashMap::with_capacity(64 * self.level.max(1));
         t.iter()
             .zip(w)
@@ -482,6 +475,50 @@ impl VertexMesh {
         v
     }
 
+    /// The vertex values of `f` as hat-weighted averages, `v_k = ∫ f·φ_k / ∫ φ_k` with φ_k
+    /// the piecewise-linear hat of vertex k on the level-J triangles, each triangle's share
+    /// by an `n × n` stratified quadrature ([`super::octa::stratified_points`]).
+    /// Unlike point samples they follow a peak narrower than a triangle, or a step (the
+    /// horizon of a BRDF lobe), as the triangle averages a table holds do.
+    #[must_use]
+    pub fn hat_averages<F: Fn(DVec3) -> f64 + Sync>(&self, f: F, n: usize) -> Vec<f64> {
+        let parts: Vec<[(u32, f64, f64); 3]> = self
+            .triangles
+            .par_iter()
+            .zip(&self.areas)
+            .map(|(t, &area)| {
+                let p = t.map(|v| self.positions[v as usize]);
+                let tri = super::octa::SphericalTriangle { v: p };
+                let pts = super::octa::stratified_points(&tri, n);
+                let w = area / pts.len() as f64;
+                let mut acc = [(0u32, 0.0, 0.0); 3];
+                for (slot, &v) in acc.iter_mut().zip(t) {
+                    slot.0 = v;
+                }
+                for d in pts {
+                    let b = planar_barycentric(p, d);
+                    let value = f(d);
+                    for (slot, bk) in acc.iter_mut().zip(b) {
+                        slot.1 += w * bk * value;
+                        slot.2 += w * bk;
+                    }
+                }
+                acc
+            })
+            .collect();
+        let (mut num, mut den) = (vec![0.0; self.len()], vec![0.0; self.len()]);
+        for part in parts {
+            for (v, a, b) in part {
+                num[v as usize] += a;
+                den[v as usize] += b;
+            }
+        }
+        num.iter()
+            .zip(&den)
+            .map(|(a, b)| if *b > 0.0 { a / b } else { 0.0 })
+            .collect()
+    }
+
     /// The average over each level-J triangle of the function interpolated linearly from
     /// the vertex values (the mean of its three corners).
     #[must_use]
@@ -491,6 +528,21 @@ impl VertexMesh {
             .map(|t| t.iter().map(|&v| values[v as usize]).sum::<f64>() / 3.0)
             .collect()
     }
+}
+
+/// Planar barycentric coordinates of the projection of direction `d` (from the centre) onto
+/// the plane of the triangle with corners `p`.
+fn planar_barycentric(p: [DVec3; 3], d: DVec3) -> [f64; 3] {
+    let [p0, p1, p2] = p;
+    let n = (p1 - p0).cross(p2 - p0);
+    let hit = d * (n.dot(p0) / n.dot(d));
+    let area = |a: DVec3, b: DVec3, c: DVec3| (b - a).cross(c - a).dot(n);
+    let whole = area(p0, p1, p2);
+    [
+        area(hit, p1, p2) / whole,
+        area(p0, hit, p2) / whole,
+        area(p0, p1, hit) / whole,
+    ]
 }
 
 #[cfg(test)]
@@ -516,7 +568,10 @@ mod tests {
                 },
             );
             for (k, &v) in t.iter().enumerate() {
-                assert!((m.positions()[v as usize] - tri.v[k]).length() < 1e-14, "{i} {k}");
+                assert!(
+                    (m.positions()[v as usize] - tri.v[k]).length() < 1e-14,
+                    "{i} {k}"
+                );
             }
         }
         let total: f64 = m.vertex_areas().iter().sum();
@@ -539,7 +594,10 @@ mod tests {
             }
             for (k, w) in s.w.iter().enumerate() {
                 let (e, f) = (s.e[k % 2], s.f[k / 2]);
-                assert!(adj(*w, e) && adj(*w, f) && !s.e.contains(w), "wing {k} of {id}");
+                assert!(
+                    adj(*w, e) && adj(*w, f) && !s.e.contains(w),
+                    "wing {k} of {id}"
+                );
             }
             // The new vertex is the edge's midpoint.
             let mid = (m.positions()[s.e[0] as usize] + m.positions()[s.e[1] as usize]).normalize();
@@ -554,7 +612,10 @@ mod tests {
         for b in VertexBasis::ALL {
             let c = m.analyze(b, &values);
             let back = m.synthesize(b, &c);
-            assert!(values.iter().zip(&back).all(|(a, z)| (a - z).abs() < 1e-12), "{b:?}");
+            assert!(
+                values.iter().zip(&back).all(|(a, z)| (a - z).abs() < 1e-12),
+                "{b:?}"
+            );
             // A constant has only coarse coefficients.
             let k = m.analyze(b, &vec![2.5; m.len()]);
             assert!(k[6..].iter().all(|v| v.abs() < 1e-12), "{b:?}");
@@ -594,6 +655,51 @@ mod tests {
                 assert!((got - want).abs() < 1e-12, "{b:?} triangle {i}");
             }
         }
+    }
+
+    #[test]
+    fn hat_averages_are_exact_for_constants_and_follow_a_narrow_peak() {
+        let m = VertexMesh::new(3);
+        assert!(
+            m.hat_averages(|_| 2.0, 3)
+                .iter()
+                .all(|v| (v - 2.0).abs() < 1e-12)
+        );
+        // A smooth function: close to its point values (O(h²): 0.03 at level 3).
+        let h = m.hat_averages(smooth, 5);
+        for (v, d) in h.iter().zip(m.positions()) {
+            assert!((v - smooth(*d)).abs() < 0.05, "{v} vs {}", smooth(*d));
+        }
+        // A spike inside one triangle: invisible to point samples, carried by the hats of
+        // that triangle's corners, and the integral kept: Σ v_k ∫φ_k = ∫ f (to the
+        // difference between the planar hats' quadrature and a third of each solid angle).
+        let t = m.triangle_vertices()[37];
+        let centre = t
+            .iter()
+            .map(|&v| m.positions()[v as usize])
+            .sum::<DVec3>()
+            .normalize();
+        let spike = |d: DVec3| if d.dot(centre) > 0.9999 { 1.0 } else { 0.0 };
+        assert!(m.positions().iter().all(|&d| spike(d) == 0.0));
+        let h = m.hat_averages(spike, 21);
+        assert!(t.iter().all(|&v| h[v as usize] > 0.0));
+        let kept: f64 = h.iter().zip(m.vertex_areas()).map(|(v, w)| v * w).sum();
+        let direct: f64 = m
+            .triangle_vertices()
+            .iter()
+            .zip(m.triangle_areas())
+            .map(|(t, &a)| {
+                let tri = crate::wavelet::octa::SphericalTriangle {
+                    v: t.map(|v| m.positions()[v as usize]),
+                };
+                let pts = crate::wavelet::octa::stratified_points(&tri, 21);
+                a * pts.iter().map(|&d| spike(d)).sum::<f64>() / pts.len() as f64
+            })
+            .sum();
+        assert!(
+            direct > 0.0 && (kept - direct).abs() < 0.02 * direct,
+            "{kept} vs {direct}"
+        );
     }
 
     #[test]

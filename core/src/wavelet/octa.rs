@@ -300,6 +300,20 @@ fn orthonormal_part(x: DVec3, n: DVec3) -> DVec3 {
     if l > 0.0 { p / l } else { DVec3::ZERO }
 }
 
+/// Midpoint stratification of a triangle: k×k points of the unit square through Arvo's
+/// area-preserving map; their mean is the quadrature of the triangle average (error O(h²)
+/// for smooth integrands, h the sub-cell size).
+#[must_use]
+pub fn stratified_points(t: &SphericalTriangle, k: usize) -> Vec<DVec3> {
+    let mut out = Vec::with_capacity(k * k);
+    for a in 0..k {
+        for b in 0..k {
+            out.push(t.sample_uniform([(a as f64 + 0.5) / k as f64, (b as f64 + 0.5) / k as f64]));
+        }
+    }
+    out
+}
+
 /// The level-0 triangle of octant `b` (bit 0: x < 0, bit 1: y < 0, bit 2: z < 0).
 #[must_use]
 pub fn base_triangle(b: u32) -> SphericalTriangle {

@@ -5,6 +5,7 @@ pub mod edf;
 pub mod plot;
 pub mod sampling;
 pub mod spectra;
+pub mod sphere_bases;
 pub mod stiff;
 pub mod time;
 
@@ -26,6 +27,9 @@ pub enum Command {
     Time(time::Args),
     /// Stiff and extreme cases: NaN/Inf, negatives, errors and times.
     Stiff(stiff::Args),
+    /// Spherical bases at equal kept terms: Haar, lifted linear and butterfly, and spherical
+    /// harmonics; e(L2), e(L1) and µs per point evaluation.
+    SphereBases(sphere_bases::Args),
 }
 
 pub fn run(c: Command) -> anyhow::Result<()> {
@@ -37,5 +41,6 @@ pub fn run(c: Command) -> anyhow::Result<()> {
         Command::Sampling(a) => sampling::run(a),
         Command::Time(a) => time::run(a),
         Command::Stiff(a) => stiff::run(a),
+        Command::SphereBases(a) => sphere_bases::run(a),
     }
 }
