@@ -1073,6 +1073,45 @@ mod tests {
     use crate::quantity::directional::{Tabulated, compress_table, transform};
     use crate::wavelet::nested::ThresholdMode;
 
+    #[test]
+    fn a_wavelet_packet_spectrum_round_trips_by_its_name() {
+        // The packet tree travels in the basis name (wp:BASIS:CODE): the asset reads back
+        // to the same plan and the same reconstruction, for an expansive mode too.
+        let grid = WavelengthGrid::VISIBLE_80;
+        let x: Vec<f64> = (0..80).map(|i| 1.0 + (i as f64 * 0.2).sin()).collect();
+        for (name, mode, level) in [
+            ("wp:db3:1100100", Mode::Antireflect, 2),
+            ("wp:sym4:11100100100", Mode::Periodization, 3),
+        ] {
+            let plan = Planner::global().plan(name, mode, 80, level).unwrap();
+            let c = crate::wavelet::compress(&plan, &x, crate::wavelet::Target::Keep(9));
+            let s = CompressedSpectrum {
+                grid,
+                plan: plan.clone(),
+                sparse: SparseSpectrum {
+                    kept: c.kept.iter().map(|&(i, v)| (i as u16, v)).collect(),
+                },
+                stats: None,
+            };
+            let meta = Metadata {
+                source: "test".into(),
+                ..Metadata::default()
+            };
+            let Asset::Spectrum(back) = decode(&encode_spectrum(&s, meta), "x.wvr").unwrap() else {
+                panic!("a spectrum")
+            };
+            assert_eq!(back.plan.basis_name(), name);
+            assert_eq!(back.plan.mode(), mode);
+            assert!(back.plan.is_packet());
+            let (a, b) = (s.reconstruct(), back.reconstruct());
+            assert!(
+                a.iter()
+                    .zip(&b)
+                    .all(|(u, v)| (u - v).abs() <= 1e-6 * u.abs().max(1.0))
+            );
+        }
+    }
+
     fn sample_asset() -> (Compressed<Vec<f64>>, Vec<u8>) {
         let mesh = SphereMesh::shared(Domain::Sphere, 2);
         let leaves: Vec<Vec<f64>> = mesh
