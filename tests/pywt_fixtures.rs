@@ -35,6 +35,27 @@ fn every_pywavelets_filter_matches() {
     assert!(all_bases().len() > 106);
 }
 
+/// The fixtures' signal, `sin(0.37 i) + 0.01 i^1.5 + cos(0.01 i²)`.
+fn signal(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| {
+            let i = i as f64;
+            (0.37 * i).sin() + 0.01 * i.powf(1.5) + (0.01 * i * i).cos()
+        })
+        .collect()
+}
+
+/// Every value of `got` within `1e-10 · scale` of `want` (same length).
+fn assert_close(got: &[f64], want: &[f64], scale: f64, what: &str) {
+    assert_eq!(got.len(), want.len(), "{what}: length");
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        assert!(
+            (g - w).abs() <= 1e-10 * scale,
+            "{what} value {i}: {g} vs {w}"
+        );
+    }
+}
+
 #[test]
 fn wavedec_matches_pywavelets() {
     let fx = fixture("pywt_wavedec.json");
@@ -53,12 +74,7 @@ fn wavedec_matches_pywavelets() {
             .map(|v| v.as_u64().unwrap() as usize)
             .collect();
         let want = floats(&case["coeffs"]);
-        let x: Vec<f64> = (0..n)
-            .map(|i| {
-                let i = i as f64;
-                (0.37 * i).sin() + 0.01 * i.powf(1.5) + (0.01 * i * i).cos()
-            })
-            .collect();
+        let x = signal(n);
         let plan = planner.plan(name, mode, n, level).unwrap();
         assert_eq!(
             plan.layout().band_lens,
@@ -107,12 +123,7 @@ fn every_mode_matches_pywavelets_to_the_deepest_shrinking_level() {
             level,
             "{name} {mode} n={n}: deepest shrinking level"
         );
-        let x: Vec<f64> = (0..n)
-            .map(|i| {
-                let i = i as f64;
-                (0.37 * i).sin() + 0.01 * i.powf(1.5) + (0.01 * i * i).cos()
-            })
-            .collect();
+        let x = signal(n);
         let plan = planner.plan(name, mode, n, level).unwrap();
         let lens: Vec<usize> = case["lens"]
             .as_array()
@@ -128,22 +139,19 @@ fn every_mode_matches_pywavelets_to_the_deepest_shrinking_level() {
         let got = plan.analyze(&x);
         let want = floats(&case["coeffs"]);
         let scale = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
-            assert!(
-                (g - w).abs() <= 1e-10 * scale,
-                "{name} {mode} n={n} L={level} coefficient {i}: {g} vs {w}"
-            );
-        }
+        let what = format!("{name} {mode} n={n} L={level}");
+        assert_close(&got, &want, scale, &format!("{what} coefficients"));
         let mut coarse = got.clone();
         let keep = lens[0] + lens[1];
         coarse[keep..].iter_mut().for_each(|v| *v = 0.0);
         let rec = plan.synthesize(&coarse);
-        for (i, (g, w)) in rec.iter().zip(floats(&case["coarse_rec"])).enumerate() {
-            assert!(
-                (g - w).abs() <= 1e-10 * scale,
-                "{name} {mode} n={n} L={level} coarse reconstruction {i}: {g} vs {w}"
-            );
-        }
+        let want_rec = floats(&case["coarse_rec"]);
+        assert_close(
+            &rec,
+            &want_rec,
+            scale,
+            &format!("{what} coarse reconstruction"),
+        );
         let back = plan.synthesize(&got);
         assert!(
             x.iter()
@@ -192,36 +200,18 @@ fn wavelet_packets_match_pywavelets() {
             };
             assert_eq!(plan.layout().band_levels[band], want, "{name} {code} {p}");
         }
-        let x: Vec<f64> = (0..n)
-            .map(|i| {
-                let i = i as f64;
-                (0.37 * i).sin() + 0.01 * i.powf(1.5) + (0.01 * i * i).cos()
-            })
-            .collect();
+        let x = signal(n);
         let got = plan.analyze(&x);
         let want = floats(&case["coeffs"]);
-        assert_eq!(got.len(), want.len(), "{name} {mode} {code} n={n}");
         let scale = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
-            assert!(
-                (g - w).abs() <= 1e-10 * scale,
-                "{name} {mode} {code} n={n} coefficient {i}: {g} vs {w}"
-            );
-        }
+        let what = format!("{name} {mode} {code} n={n}");
+        assert_close(&got, &want, scale, &format!("{what} coefficients"));
         let mut dropped = got.clone();
         let lay = plan.layout();
         dropped[lay.starts[1]..lay.starts[1] + lay.band_lens[1]].fill(0.0);
         let rec = plan.synthesize(&dropped);
-        for (i, (g, w)) in rec
-            .iter()
-            .zip(floats(&case["rec_without_second"]))
-            .enumerate()
-        {
-            assert!(
-                (g - w).abs() <= 1e-10 * scale,
-                "{name} {mode} {code} n={n} reconstruction {i}: {g} vs {w}"
-            );
-        }
+        let want_rec = floats(&case["rec_without_second"]);
+        assert_close(&rec, &want_rec, scale, &format!("{what} reconstruction"));
         checked += 1;
     }
     assert_eq!(checked, 4 * 5 * 2 * 4);
