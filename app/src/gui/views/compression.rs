@@ -426,14 +426,6 @@ fn stat_rows(o: &Outcome, hide_times: bool) -> Vec<(&'static str, String, &'stat
             "Relative CIE XYZ error of the spectrum (at the picked direction for directional quantities)",
         ),
         (
-            "ΔE2000",
-            match s.delta_e2000 {
-                None => "—".into(),
-                Some(v) => format!("{v:.4}"),
-            },
-            "CIEDE2000 between the colours of the spectrum and its reconstruction: a reflectance under the chosen light, an emitter against its own white (Y = 100)",
-        ),
-        (
             "analysis",
             time(format!("{:.1} ms", s.analysis_secs * 1e3)),
             "Time of the compression: thresholding, target search, validity pass",
@@ -453,6 +445,21 @@ fn stat_rows(o: &Outcome, hide_times: bool) -> Vec<(&'static str, String, &'stat
             "Time of the whole background job: compression and view data",
         ),
     ];
+    // Spectra only: after the XYZ error.
+    if let Some(v) = s.delta_e2000 {
+        let at = rows
+            .iter()
+            .position(|r| r.0 == "XYZ error")
+            .map_or(rows.len(), |i| i + 1);
+        rows.insert(
+            at,
+            (
+                "ΔE2000",
+                format!("{v:.4}"),
+                "CIEDE2000 between the colours of the spectrum and its reconstruction: a reflectance under the chosen light, an emitter against its own white (Y = 100)",
+            ),
+        );
+    }
     if let Some(b) = &s.basis {
         rows.push((
             "basis",
