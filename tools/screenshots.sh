@@ -78,4 +78,6 @@ click "${tab_sphere[@]}" 1; click 100 123 4; shot luminaire
 drag 1053 "${SLIDER_Y:-102}" 1080 "${SLIDER_Y:-102}"; sleep 4; shot threshold
 # The phase function (third in the list): its beam preview.
 click "${tab_preview[@]}" 1; click 100 181 15; shot preview_phase
+# A spectrum (ColorChecker red, fourth in the list) with its basis chosen by ΔE2000.
+click 100 240 3; click "${tab_spectrum[@]}" 2; click 1060 221 1; click 1060 290 4; shot spectrum_criterion
 echo "log:"; cat "$run/app.log"
