@@ -414,37 +414,62 @@ impl VertexMesh {
     /// neighbourhood per level), interpolated linearly (planar barycentric coordinates), as
     /// [`VertexMesh::triangle_averages`] assumes.
     ///
+    /// `scratch` ([`VertexMesh::scratch`]) holds the memo between calls, so nothing is
+    /// allocated or cleared per evaluation.
+    ///
     /// # Panics
-    /// If `coeffs.len() != self.len()` or `d` is not a finite non-zero direction.
+    /// If `coeffs.len() != self.len()`, `d` is not a finite non-zero direction, or the
+    /// scratch is another mesh's.
     #[must_use]
-    pub fn eval_at(&self, b: VertexBasis, coeffs: &[f64], d: DVec3) -> f64 {
+    pub fn eval_at(
+        &self,
+        b: VertexBasis,
+        coeffs: &[f64],
+        d: DVec3,
+        scratch: &mut VertexScratch,
+    ) -> f64 {
         assert_eq!(coeffs.len(), self.len(), "one coefficient per vertex");
+        assert_eq!(
+            scratch.stamp.len(),
+            self.len() * (self.level + 1),
+            "this mesh's scratch"
+        );
         let id = super::octa::locate(super::octa::Domain::Sphere, d, self.level)
             .expect("a finite non-zero direction");
         let t = self.triangles[id.index as usize];
         let w = planar_barycentric(t.map(|v| self.positions[v as usize]), d);
-        let mut memo = std::collections::HashMap::with_capacity(64 * self.level.max(1));
+        // A new generation: every memo entry of an earlier evaluation is stale.
+        scratch.generation = scratch.generation.wrapping_add(1);
+        if scratch.generation == 0 {
+            scratch.stamp.fill(0);
+            scratch.generation = 1;
+        }
         t.iter()
             .zip(w)
-            .map(|(&v, wv)| wv * self.value(b, coeffs, self.level, v, &mut memo))
+            .map(|(&v, wv)| wv * self.value(b, coeffs, self.level, v, scratch))
             .sum()
+    }
+
+    /// The memo [`VertexMesh::eval_at`] needs: one slot per (level, vertex).
+    #[must_use]
+    pub fn scratch(&self) -> VertexScratch {
+        let n = self.len() * (self.level + 1);
+        VertexScratch {
+            stamp: vec![0; n],
+            value: vec![0.0; n],
+            generation: 0,
+        }
     }
 
     /// The value of vertex `k` after synthesising up to level `j` (its lifted level-j
     /// scaling coefficient while `j` is below the finest level).
-    fn value(
-        &self,
-        b: VertexBasis,
-        c: &[f64],
-        j: usize,
-        k: u32,
-        memo: &mut std::collections::HashMap<(usize, u32), f64>,
-    ) -> f64 {
+    fn value(&self, b: VertexBasis, c: &[f64], j: usize, k: u32, memo: &mut VertexScratch) -> f64 {
         if j == 0 {
             return c[k as usize];
         }
-        if let Some(&v) = memo.get(&(j, k)) {
-            return v;
+        let slot = j * self.len() + k as usize;
+        if memo.stamp[slot] == memo.generation {
+            return memo.value[slot];
         }
         let (lo, hi) = (self.counts[j - 1], self.counts[j]);
         let base = self.counts[0];
@@ -471,7 +496,8 @@ impl VertexMesh {
             };
             c[k as usize] + p
         };
-        memo.insert((j, k), v);
+        memo.stamp[slot] = memo.generation;
+        memo.value[slot] = v;
         v
     }
 
@@ -528,6 +554,15 @@ impl VertexMesh {
             .map(|t| t.iter().map(|&v| values[v as usize]).sum::<f64>() / 3.0)
             .collect()
     }
+}
+
+/// The memo of [`VertexMesh::eval_at`]: per (level, vertex) a value and the evaluation that
+/// wrote it.
+#[derive(Clone, Debug)]
+pub struct VertexScratch {
+    stamp: Vec<u32>,
+    value: Vec<f64>,
+    generation: u32,
 }
 
 /// Planar barycentric coordinates of the projection of direction `d` (from the centre) onto
@@ -635,6 +670,7 @@ mod tests {
         // At the vertices it is the dense synthesis; inside a triangle, its barycentric blend.
         let m = VertexMesh::new(4);
         let values: Vec<f64> = m.positions().iter().map(|&d| smooth(d)).collect();
+        let mut scratch = m.scratch();
         for b in VertexBasis::ALL {
             let mut c = m.analyze(b, &values);
             // Sparse, as after thresholding.
@@ -645,13 +681,13 @@ mod tests {
             }
             let dense = m.synthesize(b, &c);
             for id in [0usize, 7, 40, 300, m.len() - 1] {
-                let got = m.eval_at(b, &c, m.positions()[id] * 2.0);
+                let got = m.eval_at(b, &c, m.positions()[id] * 2.0, &mut scratch);
                 assert!((got - dense[id]).abs() < 1e-12, "{b:?} vertex {id}");
             }
             for (i, t) in m.triangle_vertices().iter().enumerate().step_by(97) {
                 let centre = t.iter().map(|&v| m.positions()[v as usize]).sum::<DVec3>();
                 let want = t.iter().map(|&v| dense[v as usize]).sum::<f64>() / 3.0;
-                let got = m.eval_at(b, &c, centre.normalize());
+                let got = m.eval_at(b, &c, centre.normalize(), &mut scratch);
                 assert!((got - want).abs() < 1e-12, "{b:?} triangle {i}");
             }
         }

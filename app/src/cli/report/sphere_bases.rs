@@ -335,7 +335,8 @@ pub fn rows(a: &Args) -> anyhow::Result<Vec<Row>> {
                         v.iter().zip(w).map(|(a, b)| a * b).sum::<f64>() / w.iter().sum::<f64>()
                     })
                     .collect();
-                let us = time_us(&dirs, |d| vm.eval_at(b, &kept, d));
+                let mut scratch = vm.scratch();
+                let us = time_us(&dirs, |d| vm.eval_at(b, &kept, d, &mut scratch));
                 push(&mut out, b.name(), n.min(vm.len()), errors(&approx), us);
             }
             let l = lmax_of(n);
