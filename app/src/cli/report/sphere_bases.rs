@@ -362,6 +362,31 @@ pub fn rows(a: &Args) -> anyhow::Result<Vec<Row>> {
     Ok(out)
 }
 
+/// What a choice among spherical bases weighs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Choice {
+    /// The lowest e(L2).
+    Accuracy,
+    /// The lowest e(L2) × µs per evaluation: the most accuracy for the evaluation time.
+    AccuracyPerUs,
+}
+
+/// The waverad basis (not `sh`) that `choice` prefers among one input's rows at one term
+/// count; ties go to the earlier row.
+#[must_use]
+pub fn choose(rows: &[Row], choice: Choice) -> Option<&Row> {
+    let score = |r: &Row| match choice {
+        Choice::Accuracy => r.e_l2_percent,
+        Choice::AccuracyPerUs => r.e_l2_percent * r.eval_us,
+    };
+    rows.iter()
+        .filter(|r| r.basis != "sh")
+        .fold(None, |best: Option<&Row>, r| match best {
+            Some(b) if score(b) <= score(r) => Some(b),
+            _ => Some(r),
+        })
+}
+
 /// `waverad report sphere-bases`.
 ///
 /// # Errors
@@ -376,32 +401,33 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "e(L2) % at equal kept terms against the level-{} triangle averages (µs per point evaluation)\n",
         a.level
     );
-    println!("| input | terms | haar | linear | butterfly | sh | best waverad / sh |");
-    println!("|---|---:|---:|---:|---:|---:|---:|");
+    println!(
+        "| input | terms | haar | linear | butterfly | sh | most accurate (its e(L2) / sh) | best per µs (e(L2) × µs) |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---|---|");
     for chunk in rows.chunks(bases.len()) {
         let cell = |b: &str| {
             chunk.iter().find(|r| r.basis == b).map_or("—".into(), |r| {
                 format!("{:.3} ({:.2})", r.e_l2_percent, r.eval_us)
             })
         };
-        let best = chunk
-            .iter()
-            .filter(|r| r.basis != "sh")
-            .map(|r| r.e_l2_percent)
-            .fold(f64::INFINITY, f64::min);
         let sh = chunk
             .iter()
             .find(|r| r.basis == "sh")
             .map_or(f64::NAN, |r| r.e_l2_percent);
+        let accurate = choose(chunk, Choice::Accuracy);
+        let per_us = choose(chunk, Choice::AccuracyPerUs);
         println!(
-            "| {} | {} | {} | {} | {} | {} | {:.2} |",
+            "| {} | {} | {} | {} | {} | {} | {} {:.2} | {} |",
             chunk[0].input,
             chunk[0].terms,
             cell("haar"),
             cell("linear"),
             cell("butterfly"),
             cell("sh"),
-            best / sh
+            accurate.map_or("—", |r| r.basis.as_str()),
+            accurate.map_or(f64::NAN, |r| r.e_l2_percent / sh),
+            per_us.map_or("—", |r| r.basis.as_str()),
         );
     }
     Ok(())
@@ -457,6 +483,30 @@ mod tests {
             get("rayleigh", 128, "linear").e_l2_percent
                 <= get("rayleigh", 9, "linear").e_l2_percent
         );
+    }
+
+    #[test]
+    fn the_choice_weighs_accuracy_or_accuracy_per_microsecond() {
+        let row = |basis: &str, e: f64, us: f64| Row {
+            input: "x".into(),
+            terms: 64,
+            basis: basis.into(),
+            kept: 64,
+            e_l2_percent: e,
+            e_l1_percent: e,
+            eval_us: us,
+        };
+        let rows = [
+            row("haar", 2.0, 0.25),
+            row("linear", 1.0, 2.0),
+            row("butterfly", 0.9, 8.0),
+            row("sh", 0.1, 0.2),
+        ];
+        // SH is the peer, never the choice.
+        assert_eq!(choose(&rows, Choice::Accuracy).unwrap().basis, "butterfly");
+        // 2.0·0.25 = 0.5 < 1.0·2.0 < 0.9·8.0.
+        assert_eq!(choose(&rows, Choice::AccuracyPerUs).unwrap().basis, "haar");
+        assert!(choose(&rows[3..], Choice::Accuracy).is_none());
     }
 
     #[test]
