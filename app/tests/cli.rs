@@ -434,3 +434,55 @@ fn export_interop_formats() {
     assert!(!o.status.success());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn report_sphere_bases_prints_the_rows_the_checks_read_and_the_samples() {
+    // `{"rows": [{input, terms, basis, e_l2_percent, e_l1_percent, eval_us}]}`: one row per
+    // basis tried plus "sh", per input and term count; --samples-dir writes the per-triangle
+    // samples (centroid, solid angle, value) of each input.
+    let dir = tmpdir("sphere-bases");
+    let ies = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/luminaires/waverad_downlight.ies"
+    );
+    let o = waverad(&[
+        "report",
+        "sphere-bases",
+        ies,
+        "hg:g=0.9",
+        "--terms",
+        "16,64",
+        "--level",
+        "3",
+        "--timing-evals",
+        "100",
+        "--samples-dir",
+        dir.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2 * 2 * 4);
+    for r in rows {
+        for key in ["e_l2_percent", "e_l1_percent", "eval_us"] {
+            assert!(r[key].as_f64().unwrap().is_finite(), "{key} in {r}");
+        }
+        assert!(r["input"].is_string() && r["terms"].is_u64());
+    }
+    let bases: std::collections::BTreeSet<&str> =
+        rows.iter().map(|r| r["basis"].as_str().unwrap()).collect();
+    assert_eq!(
+        bases.into_iter().collect::<Vec<_>>(),
+        ["butterfly", "haar", "linear", "sh"]
+    );
+    let csvs: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+    assert_eq!(csvs.len(), 2);
+    for f in csvs {
+        let text = std::fs::read_to_string(f.unwrap().path()).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("x,y,z,solid_angle_sr,value"));
+        // One row per level-3 triangle.
+        assert_eq!(lines.count(), 8 * 64);
+    }
+}
