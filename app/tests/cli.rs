@@ -486,3 +486,44 @@ fn report_sphere_bases_prints_the_rows_the_checks_read_and_the_samples() {
         assert_eq!(lines.count(), 8 * 64);
     }
 }
+
+#[test]
+fn a_spectrum_asset_is_chosen_by_the_criterion_under_the_light_asked_for() {
+    let dir = tmpdir("criterion");
+    let run = |criterion: &str| -> serde_json::Value {
+        let out = dir.join(format!("{criterion}.wvr"));
+        let o = waverad(&[
+            "compress",
+            "cc:light skin",
+            "--kind",
+            "spectrum",
+            "--ratio",
+            "20",
+            "--criterion",
+            criterion,
+            "--illuminant",
+            "F11",
+            "-o",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(out.exists());
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let (de, l2) = (run("de2000"), run("l2"));
+    assert_eq!(de["criterion"], "de2000");
+    assert_eq!(de["illuminant"], "F11");
+    assert!(de["delta_e2000"].as_f64().unwrap() <= l2["delta_e2000"].as_f64().unwrap());
+    assert!(de["e_l2_percent"].as_f64().unwrap() >= l2["e_l2_percent"].as_f64().unwrap());
+    let bad = waverad(&[
+        "compress",
+        "cc:red",
+        "--kind",
+        "spectrum",
+        "--illuminant",
+        "nope",
+    ]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown illuminant 'nope'"));
+}

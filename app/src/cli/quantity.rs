@@ -81,6 +81,14 @@ pub struct CompressArgs {
     /// Spectral basis: `auto` or a name.
     #[arg(long, default_value = "auto")]
     basis: String,
+    /// What the `auto` basis search of a spectrum (--kind spectrum) minimises: e(L2), the XYZ
+    /// error, or ΔE2000.
+    #[arg(long, value_enum, default_value_t = crate::cli::spectrum::CriterionArg::L2)]
+    criterion: crate::cli::spectrum::CriterionArg,
+    /// The light a reflectance's colour is judged under (--kind spectrum; a shipped CIE
+    /// illuminant).
+    #[arg(long, default_value = "D65")]
+    illuminant: String,
     /// The SPD assumed for a luminaire (--kind edf): a CIE illuminant (`D65`, `A`, `F11` …),
     /// a blackbody (`3000K`) or a spectrum file.
     #[arg(long, default_value = "D65")]
@@ -451,12 +459,15 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
             )?
         }
         KindWord::Spectrum => {
+            let options =
+                waverad::quantity::spectrum::SearchOptions::new(a.criterion.into(), &a.illuminant)
+                    .map_err(anyhow::Error::msg)?;
             return crate::cli::spectrum::compress_to_asset(
                 &a.input,
                 a.grid,
-                a.ratio,
-                a.error,
+                crate::cli::spectrum::target_of(None, a.ratio, a.error)?,
                 &a.basis,
+                &options,
                 a.output.as_deref(),
                 a.json,
             );

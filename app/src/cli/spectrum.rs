@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use waverad::io::Limits;
 use waverad::quantity::spectrum::{
-    BasisSpec, Criterion, SearchOptions, SpectrumKind, compress_spectrum, compress_spectrum_with,
+    BasisSpec, Criterion, SearchOptions, SpectrumKind, compress_spectrum_with,
 };
 use waverad::spectrum::WavelengthGrid;
 use waverad::spectrum::cie::{ObserverKind, illuminant};
@@ -320,18 +320,18 @@ pub fn run(c: Command) -> anyhow::Result<()> {
 pub fn compress_to_asset(
     input: &str,
     grid: WavelengthGrid,
-    ratio: Option<f64>,
-    error: Option<f64>,
+    target: Target,
     basis: &str,
+    options: &SearchOptions,
     output: Option<&std::path::Path>,
     json: bool,
 ) -> anyhow::Result<()> {
     use waverad::quantity::asset;
     let (name, s) = load_spectrum(input, grid, &Limits::default())?;
     let kind = SpectrumKind::guess(&s.values);
-    let target = target_of(None, ratio, error)?;
     let planner = Planner::global();
-    let r = compress_spectrum(planner, &s, kind, &basis_spec(basis, None, None), target)?;
+    let spec = basis_spec(basis, None, None);
+    let r = compress_spectrum_with(planner, &s, kind, &spec, target, options)?;
     let plan = planner.plan(&r.basis, r.mode, r.n_samples, r.level)?;
     let cs = asset::CompressedSpectrum {
         grid: s.grid,
@@ -350,7 +350,7 @@ pub fn compress_to_asset(
         return crate::cli::print_json(&r);
     }
     println!(
-        "{name}: {} {} L{}, kept {} of {}, ratio {:.2}:1, e(L1) {:.4} %, e(L2) {:.4} %, XYZ {:.4} %",
+        "{name}: {} {} L{}, kept {} of {}, ratio {:.2}:1, e(L1) {:.4} %, e(L2) {:.4} %, XYZ {:.4} %, ΔE2000 {:.4} (chosen by {})",
         r.basis,
         r.mode,
         r.level,
@@ -359,7 +359,9 @@ pub fn compress_to_asset(
         r.ratio,
         r.e_l1_percent,
         r.e_l2_percent,
-        r.xyz_error_percent
+        r.xyz_error_percent,
+        r.delta_e2000,
+        r.criterion.name()
     );
     if let Some(out) = output {
         println!("written {} ({} bytes)", out.display(), bytes.len());
