@@ -45,6 +45,15 @@ fn signal(n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// A fixture's band lengths.
+fn band_lens(v: &serde_json::Value) -> Vec<usize> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_u64().unwrap() as usize)
+        .collect()
+}
+
 /// Every value of `got` within `1e-10 · scale` of `want` (same length).
 fn assert_close(got: &[f64], want: &[f64], scale: f64, what: &str) {
     assert_eq!(got.len(), want.len(), "{what}: length");
@@ -67,12 +76,7 @@ fn wavedec_matches_pywavelets() {
         let mode = Mode::parse(case["mode"].as_str().unwrap()).unwrap();
         let n = case["n"].as_u64().unwrap() as usize;
         let level = case["level"].as_u64().unwrap() as usize;
-        let lens: Vec<usize> = case["lens"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_u64().unwrap() as usize)
-            .collect();
+        let lens = band_lens(&case["lens"]);
         let want = floats(&case["coeffs"]);
         let x = signal(n);
         let plan = planner.plan(name, mode, n, level).unwrap();
@@ -125,12 +129,7 @@ fn every_mode_matches_pywavelets_to_the_deepest_shrinking_level() {
         );
         let x = signal(n);
         let plan = planner.plan(name, mode, n, level).unwrap();
-        let lens: Vec<usize> = case["lens"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_u64().unwrap() as usize)
-            .collect();
+        let lens = band_lens(&case["lens"]);
         assert_eq!(
             plan.layout().band_lens,
             lens,

@@ -29,6 +29,8 @@ import colour
 import numpy as np
 import pywt
 
+from export_pywt_modes import shrinking_levels  # tools/, beside this script
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GRID = np.arange(380, 776, 5)
 PRACTICE = np.arange(360, 781, 5)  # ASTM E308 practice range
@@ -59,15 +61,6 @@ def spectra():
         _, v = read_columns(os.path.join(ill_dir, f))
         out.append((f"cie:{f[:-4]}", "emitter", v[:, 0]))
     return out
-
-
-def shrinking_levels(n, f, mode):
-    levels, length = 0, n
-    while True:
-        nxt = pywt.dwt_coeff_len(length, f, mode)
-        if nxt >= length:
-            return levels
-        length, levels = nxt, levels + 1
 
 
 def main():

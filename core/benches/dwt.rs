@@ -77,5 +77,39 @@ fn reconstruct_one(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, dec_rec, reconstruct_one);
+/// The auto basis search of one 80-sample reflectance (ColorChecker light skin) with a warm
+/// planner, as the GUI and the reports run it: every wavelet × mode × shrinking level, with
+/// and without the packet trees, for a count target and an error target.
+fn best_basis_search(c: &mut Criterion) {
+    use waverad::spectrum::WavelengthGrid;
+    use waverad::wavelet::compress::{SearchSpace, best_basis};
+    let (_, s) = waverad::spectrum::load::load_spectrum(
+        "cc:light skin",
+        WavelengthGrid::VISIBLE_80,
+        &Default::default(),
+    )
+    .expect("a shipped patch");
+    let planner = Planner::global();
+    let mut g = c.benchmark_group("best basis, light skin, warm planner");
+    g.sample_size(10);
+    for (what, packets) in [("with packets", true), ("wavedec only", false)] {
+        let mut space = SearchSpace::all();
+        space.packets = packets;
+        for (t, target) in [
+            ("keep 4", Target::Keep(4)),
+            ("e(L2) 1 %", Target::ErrorL2Percent(1.0)),
+        ] {
+            // Warm: the planner's plans and atom norms are built once.
+            let _ = best_basis(planner, &s.values, &space, target);
+            g.bench_function(format!("{t}, {what}"), |b| {
+                b.iter(|| {
+                    best_basis(planner, black_box(&s.values), &space, target).expect("a spectrum")
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, dec_rec, reconstruct_one, best_basis_search);
 criterion_main!(benches);

@@ -130,11 +130,7 @@ pub enum BasisSpec {
 #[must_use]
 pub fn valid_reconstruction(c: &Compressed1d, x: &[f64]) -> Vec<f64> {
     assert_eq!(x.len(), c.plan.len(), "input length");
-    let mut r = c.reconstruct();
-    if x.iter().all(|v| *v >= 0.0) {
-        r.iter_mut().for_each(|v| *v = v.max(0.0));
-    }
-    r
+    valid_samples(x, c.reconstruct())
 }
 
 /// Mean reconstruction time of `c` in microseconds, over at least `min_reps` runs and 20 ms.

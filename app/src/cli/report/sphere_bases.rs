@@ -31,10 +31,13 @@ use waverad::quantity::directional::stratified_points;
 use waverad::quantity::harmonics::ShBasis;
 use waverad::quantity::input::Input;
 use waverad::quantity::sources::directional_from_fn;
+use waverad::spectrum::colour::linear_srgb_to_xyz;
 use waverad::wavelet::compress::RelativeErrors;
 use waverad::wavelet::lifting::{VertexBasis, VertexMesh};
 use waverad::wavelet::octa::Domain;
 use waverad::wavelet::sphere::{PathWeight, SphereMesh};
+
+use super::time::{slug, tilted};
 
 /// Options of `waverad report sphere-bases`.
 #[derive(clap::Args, Debug)]
@@ -79,16 +82,6 @@ pub struct Row {
 struct SphereFn {
     name: String,
     f: Box<dyn Fn(DVec3) -> f64 + Sync>,
-}
-
-/// Luminance Y of linear sRGB (IEC 61966-2-1).
-fn rgb_luminance(c: [f64; 3]) -> f64 {
-    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
-}
-
-fn tilted(theta_deg: f64) -> DVec3 {
-    let t = theta_deg.to_radians();
-    DVec3::new(t.sin(), 0.0, t.cos())
 }
 
 fn functions(inputs: &[String]) -> anyhow::Result<Vec<SphereFn>> {
@@ -148,7 +141,7 @@ fn functions(inputs: &[String]) -> anyhow::Result<Vec<SphereFn>> {
                         if d.z <= 0.0 {
                             0.0
                         } else {
-                            rgb_luminance(rgl.eval_rgb(wi, d))
+                            linear_srgb_to_xyz(rgl.eval_rgb(wi, d))[1]
                         }
                     }),
                 }
@@ -198,18 +191,6 @@ fn time_us(dirs: &[DVec3], mut eval: impl FnMut(DVec3) -> f64) -> f64 {
     }
     std::hint::black_box(acc);
     t0.elapsed().as_secs_f64() * 1e6 / dirs.len().max(1) as f64
-}
-
-fn slug(s: &str) -> String {
-    s.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '.' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
 }
 
 /// The rows for every input, basis and term count.

@@ -177,7 +177,7 @@ impl Notes {
 }
 
 /// Short name for file names.
-fn slug(s: &str) -> String {
+pub(super) fn slug(s: &str) -> String {
     let name = Path::new(s)
         .file_stem()
         .filter(|_| s.contains('/'))
@@ -210,7 +210,7 @@ fn mono_table<F: Fn(DVec3) -> f64 + Sync>(level: usize, f: F) -> Tabulated<f64> 
 }
 
 /// The tilted direction θ = `theta_deg`, φ = 0.
-fn tilted(theta_deg: f64) -> DVec3 {
+pub(super) fn tilted(theta_deg: f64) -> DVec3 {
     let t = theta_deg.to_radians();
     DVec3::new(t.sin(), 0.0, t.cos())
 }

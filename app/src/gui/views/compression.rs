@@ -425,6 +425,16 @@ fn stat_rows(o: &Outcome, hide_times: bool) -> Vec<(&'static str, String, &'stat
             },
             "Relative CIE XYZ error of the spectrum (at the picked direction for directional quantities)",
         ),
+    ];
+    // Spectra only.
+    if let Some(v) = s.delta_e2000 {
+        rows.push((
+            "ΔE2000",
+            format!("{v:.4}"),
+            "CIEDE2000 between the colours of the spectrum and its reconstruction: a reflectance under the chosen light, an emitter against its own white (Y = 100)",
+        ));
+    }
+    rows.extend([
         (
             "analysis",
             time(format!("{:.1} ms", s.analysis_secs * 1e3)),
@@ -444,22 +454,7 @@ fn stat_rows(o: &Outcome, hide_times: bool) -> Vec<(&'static str, String, &'stat
             time(format!("{:.1} ms", o.job_secs * 1e3)),
             "Time of the whole background job: compression and view data",
         ),
-    ];
-    // Spectra only: after the XYZ error.
-    if let Some(v) = s.delta_e2000 {
-        let at = rows
-            .iter()
-            .position(|r| r.0 == "XYZ error")
-            .map_or(rows.len(), |i| i + 1);
-        rows.insert(
-            at,
-            (
-                "ΔE2000",
-                format!("{v:.4}"),
-                "CIEDE2000 between the colours of the spectrum and its reconstruction: a reflectance under the chosen light, an emitter against its own white (Y = 100)",
-            ),
-        );
-    }
+    ]);
     if let Some(b) = &s.basis {
         rows.push((
             "basis",
