@@ -56,3 +56,59 @@ proptest! {
         prop_assert!(diff <= 0.3 * c.stats.e_l2_percent + 1e-4, "{} vs e(L2) {}", diff, c.stats.e_l2_percent);
     }
 }
+
+/// A vertex-basis EDF (both constructions) writes its space as `sphere / vertices / linear |
+/// butterfly` one level finer than its table, reads back to the same bytes and evaluates like
+/// the original.
+#[test]
+fn vertex_basis_edf_round_trips() {
+    use waverad::quantity::pipeline::{CompressionTarget, default_settings};
+    use waverad::quantity::sphere_basis::SphereChoice;
+    use waverad::wavelet::lifting::VertexBasis;
+    let grid = WavelengthGrid::from_range(400.0, 700.0, 10.0).unwrap();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/luminaires/waverad_downlight.ies");
+    let e = waverad::quantity::edf::build_from_ies(
+        &path,
+        "3000K",
+        3,
+        grid,
+        "haar",
+        Mode::Periodization,
+        None,
+    )
+    .unwrap();
+    for b in VertexBasis::ALL {
+        let (c, _) = e.compress(
+            &default_settings(2),
+            CompressionTarget::Ratio(12.0),
+            SphereChoice::Vertex(b),
+        );
+        let bytes = encode_directional(&c, Some(grid), Default::default());
+        let (header, a) = waverad::quantity::asset::decode_with_header(&bytes, "v.wvr").unwrap();
+        assert_eq!(header.spaces[0].support, "vertices");
+        assert_eq!(header.spaces[0].basis, b.name());
+        assert_eq!(header.spaces[0].level, 4);
+        let Asset::Spectral(d) = a else {
+            panic!("spectral asset")
+        };
+        assert_eq!(d.bases[0].name(), b.name());
+        assert_eq!(
+            encode_directional(&d, Some(grid), Default::default()),
+            bytes
+        );
+        let (mut x, mut y) = (vec![0.0; grid.len], vec![0.0; grid.len]);
+        let (mut sx, mut sy) = (c.scratch(), d.scratch());
+        let peak = c.slice(None).iter().fold(0.0f64, |m, v| m.max(*v));
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        for _ in 0..200 {
+            let dir = Domain::Sphere.sample_uniform([rng.random(), rng.random()]);
+            c.eval_with_scratch(&[dir], &mut x, &mut sx);
+            d.eval_with_scratch(&[dir], &mut y, &mut sy);
+            // Quantised to the error budget: within a percent of the lamp's peak.
+            for (p, q) in x.iter().zip(&y) {
+                assert!((p - q).abs() <= 0.01 * peak, "{b:?}: {p} vs {q}");
+            }
+        }
+    }
+}

@@ -36,15 +36,25 @@ fn compressed_edf_keeps_the_luminous_flux() {
         None,
     )
     .unwrap();
-    let c = compress_to(
-        &e.table,
-        &e.transformed,
-        &default_settings(2),
-        Some(e.plan.clone()),
-        CompressionTarget::Ratio(RATIO),
-    );
+    // Every spherical basis: Haar on the level-4 triangles, and the lifted vertex bases one
+    // level finer, averaged onto the same triangles (DESIGN §3.2).
+    for choice in waverad::quantity::sphere_basis::ALL_BASES {
+        let (c, _) = e.compress(
+            &default_settings(2),
+            CompressionTarget::Ratio(RATIO),
+            choice,
+        );
+        edf_flux_check(&e, &c, grid);
+    }
+}
+
+fn edf_flux_check(
+    e: &waverad::quantity::edf::BuiltEdf,
+    c: &waverad::quantity::directional::Compressed<Vec<f64>>,
+    grid: WavelengthGrid,
+) {
     assert!((c.stats.ratio - RATIO).abs() <= 0.01 * RATIO);
-    let recon = reconstruct_all(&c);
+    let recon = reconstruct_all(c);
     let t = Tabulated {
         kind: QuantityKind::Edf,
         meshes: c.meshes.clone(),
@@ -58,8 +68,9 @@ fn compressed_edf_keeps_the_luminous_flux() {
     let file = ies.flux_lm();
     let rel = (flux - e.flux_lm).abs() / e.flux_lm;
     println!(
-        "EDF L4 at {:.1}:1: compressed {flux:.3} lm, table {:.3} lm, IES file {file:.3} lm; \
+        "EDF L4 ({}) at {:.1}:1: compressed {flux:.3} lm, table {:.3} lm, IES file {file:.3} lm; \
          compressed vs table {:.4} %, vs file {:.4} %",
+        c.bases[0].name(),
         c.stats.ratio,
         e.flux_lm,
         100.0 * rel,

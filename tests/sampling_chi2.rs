@@ -14,7 +14,7 @@ use waverad::wavelet::Mode;
 
 mod common;
 
-const TESTS: usize = 30;
+const TESTS: usize = 32;
 
 fn dir(theta_deg: f64) -> DVec3 {
     let t = theta_deg.to_radians();
@@ -166,6 +166,55 @@ fn ies_luminaire_emission() {
         assert!(
             r.p_value > alpha,
             "{f} stop {stop}: χ² = {:.1}, {} dof, p = {:.2e}",
+            r.statistic,
+            r.dof,
+            r.p_value
+        );
+    }
+}
+
+#[test]
+fn vertex_basis_luminaire_emission() {
+    // The demo downlight's EDF in the lifted bases: the tree is built from the reconstructed
+    // triangle averages, so its pdf is exact whatever the basis (DESIGN §4).
+    use waverad::quantity::sphere_basis::SphereChoice;
+    use waverad::sampling::edf_tree;
+    use waverad::wavelet::lifting::VertexBasis;
+    let grid = WavelengthGrid::parse("400:700:20").unwrap();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/luminaires/waverad_downlight.ies");
+    let e = waverad::quantity::edf::build_from_ies(
+        &path,
+        "D65",
+        4,
+        grid,
+        "haar",
+        Mode::Periodization,
+        None,
+    )
+    .unwrap();
+    for (i, b) in VertexBasis::ALL.into_iter().enumerate() {
+        let (c, _) = e.compress(
+            &default_settings(2),
+            CompressionTarget::Ratio(16.0),
+            SphereChoice::Vertex(b),
+        );
+        assert_eq!(c.bases[0].name(), b.name());
+        let tree = edf_tree(&c, grid, 4, 0.05);
+        let r = chi2_test(
+            |u| tree.sample(u).map(|s| s.dir),
+            |d| tree.pdf(d),
+            std::f64::consts::PI,
+            20,
+            20,
+            100_000,
+            900 + i as u64,
+        );
+        let alpha = sidak(0.01, TESTS);
+        assert_eq!(r.failures, 0, "{b:?}");
+        assert!(
+            r.p_value > alpha,
+            "{b:?}: χ² = {:.1}, {} dof, p = {:.2e}",
             r.statistic,
             r.dof,
             r.p_value

@@ -7,7 +7,7 @@ use anyhow::Context;
 use glam::DVec3;
 use waverad::io::Limits;
 use waverad::io::ies::Ies;
-use waverad::quantity::pipeline::{CompressionTarget, compress_to};
+use waverad::quantity::pipeline::CompressionTarget;
 use waverad::spectrum::WavelengthGrid;
 
 use crate::cli::polar::{Curve, svg};
@@ -202,16 +202,11 @@ pub fn compress_edf(
     grid: WavelengthGrid,
     settings: &waverad::quantity::directional::Settings,
     target: CompressionTarget,
+    sphere: waverad::quantity::sphere_basis::SphereChoice,
     timing_evals: usize,
 ) -> anyhow::Result<(crate::cli::quantity::Report, Vec<u8>)> {
     let e = load_edf(path, spd, level, grid, 0)?;
-    let c = compress_to(
-        &e.table,
-        &e.transformed,
-        settings,
-        Some(e.plan.clone()),
-        target,
-    );
+    let (c, candidates) = e.compress(settings, target, sphere);
     let mut r = crate::cli::quantity::Report {
         input: format!(
             "{} ({} lm, {:.4} W radiant on the grid, SPD {})",
@@ -248,6 +243,12 @@ pub fn compress_edf(
         source_bytes: 0,
         against_source: None,
         asset_errors: None,
+        sphere_bases: c.bases.iter().map(|b| b.name().to_string()).collect(),
+        sphere_candidates: if candidates.len() > 1 {
+            candidates
+        } else {
+            Vec::new()
+        },
     };
     let meta = crate::cli::asset_metadata(&path.display().to_string());
     let bytes = waverad::quantity::asset::encode_directional(&c, Some(grid), meta);
@@ -257,4 +258,66 @@ pub fn compress_edf(
 
 fn fmt2(v: f64) -> String {
     format!("{v:.2}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use waverad::quantity::sphere_basis::{SphereChoice, SphereCriterion};
+
+    #[test]
+    fn compress_edf_reports_the_spherical_bases_it_tried() {
+        let ies = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../assets/luminaires/waverad_downlight.ies");
+        let settings = waverad::quantity::pipeline::default_settings(2);
+        let grid = WavelengthGrid::parse("400:700:10").unwrap();
+        let (r, bytes) = compress_edf(
+            &ies,
+            "D65",
+            3,
+            grid,
+            &settings,
+            CompressionTarget::Ratio(20.0),
+            SphereChoice::Auto(SphereCriterion::Accuracy),
+            0,
+        )
+        .unwrap();
+        let tried: Vec<&str> = r
+            .sphere_candidates
+            .iter()
+            .map(|c| c.basis.as_str())
+            .collect();
+        assert_eq!(tried, ["haar", "linear", "butterfly"]);
+        let best = r
+            .sphere_candidates
+            .iter()
+            .min_by(|a, b| a.e_l2_percent.total_cmp(&b.e_l2_percent))
+            .unwrap();
+        assert_eq!(r.sphere_bases, [best.basis.clone()]);
+        assert_eq!(r.e_l2_percent, best.e_l2_percent);
+        // The written asset carries the basis, and its errors are the report's to quantisation.
+        let text = String::from_utf8_lossy(&bytes);
+        assert!(
+            text.contains(&format!("\"basis\":\"{}\"", best.basis)),
+            "{}",
+            best.basis
+        );
+        let written = r.asset_errors.unwrap();
+        assert!((written.e_l2_percent - r.e_l2_percent).abs() < 0.1 * r.e_l2_percent + 1e-3);
+        let json = serde_json::to_value(&r).unwrap();
+        assert_eq!(json["sphere_candidates"].as_array().unwrap().len(), 3);
+        // One basis asked for: no candidates listed.
+        let (one, _) = compress_edf(
+            &ies,
+            "D65",
+            3,
+            grid,
+            &settings,
+            CompressionTarget::Ratio(20.0),
+            SphereChoice::Haar,
+            0,
+        )
+        .unwrap();
+        assert!(one.sphere_candidates.is_empty() && one.sphere_bases == ["haar"]);
+    }
 }

@@ -12,6 +12,7 @@ use waverad::quantity::pipeline::{
     BuiltBrdf, BuiltPhase, CompressionTarget, build_phase, compress_to, compress_with_index,
     errors_against_source, time_eval_us,
 };
+use waverad::quantity::sphere_basis::SphereChoice;
 use waverad::spectrum::WavelengthGrid;
 use waverad::wavelet::Mode;
 use waverad::wavelet::nested::{Compressible, ThresholdMode};
@@ -93,6 +94,12 @@ pub struct CompressArgs {
     /// a blackbody (`3000K`) or a spectrum file.
     #[arg(long, default_value = "D65")]
     spd: String,
+    /// Spherical basis of an EDF's directional space (--kind edf): `haar` (triangles),
+    /// `linear` or `butterfly` (lifted vertex wavelets one level finer, judged on the same
+    /// triangles), `auto` (the most accurate of the three at the target) or `auto-per-us`
+    /// (the most accuracy per µs of evaluation).
+    #[arg(long, default_value = "haar", value_parser = parse_sphere_basis)]
+    sphere_basis: SphereChoice,
     /// Spectral boundary mode (with a named basis).
     #[arg(long, value_parser = crate::cli::parse_mode, default_value = "periodization")]
     mode: Mode,
@@ -155,6 +162,16 @@ pub struct Report {
     /// evaluation at random direction pairs (BRDFs).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub against_source: Option<waverad::quantity::pipeline::SourceErrors>,
+    /// The spherical basis of each directional space, outer first (`haar`, `linear`,
+    /// `butterfly`).
+    pub sphere_bases: Vec<String>,
+    /// Every spherical basis a search tried, with its figures (empty without a search).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sphere_candidates: Vec<waverad::quantity::sphere_basis::Candidate>,
+}
+
+fn parse_sphere_basis(s: &str) -> Result<SphereChoice, String> {
+    s.parse()
 }
 
 /// The target from the command line.
@@ -242,6 +259,8 @@ fn report_of<S: Compressible>(
         source_bytes: 0,
         against_source: None,
         asset_errors: None,
+        sphere_bases: c.bases.iter().map(|b| b.name().to_string()).collect(),
+        sphere_candidates: Vec::new(),
     }
 }
 
@@ -308,6 +327,24 @@ fn print_report(r: &Report) {
             "  ratio       {rs:.2}:1 against the table expanded to the grid's wavelengths (an \
              RGB source: the table holds 3 coordinates per leaf pair)"
         );
+    }
+    if r.sphere_bases.iter().any(|b| b != "haar") || !r.sphere_candidates.is_empty() {
+        println!("  directions  {} basis", r.sphere_bases.join(" × "));
+        for c in &r.sphere_candidates {
+            println!(
+                "    tried {:<9} kept {:>7}, ratio {:>7.2}:1, e(L1) {:.4} %, e(L2) {:.4} %{}",
+                c.basis,
+                c.kept,
+                c.ratio,
+                c.e_l1_percent,
+                c.e_l2_percent,
+                if c.eval_us.is_nan() {
+                    String::new()
+                } else {
+                    format!(", {:.2} µs per evaluation", c.eval_us)
+                }
+            );
+        }
     }
     println!("  e(L1)       {:.4} % (against the table)", r.e_l1_percent);
     println!("  e(L2)       {:.4} % (against the table)", r.e_l2_percent);
@@ -455,6 +492,7 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
                 a.grid,
                 &s,
                 tgt,
+                a.sphere_basis,
                 a.timing_evals,
             )?
         }

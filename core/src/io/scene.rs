@@ -194,6 +194,11 @@ pub enum Light {
         /// SPD for an IES file.
         #[serde(default = "d65")]
         spd: String,
+        /// Spherical basis of the EDF tabulated from `ies`: `haar`, `linear`, `butterfly`,
+        /// `auto` or `auto-per-us` (DESIGN §3.2; an asset carries its own; `waverad pack`
+        /// keeps a named basis and packs an automatic choice as Haar).
+        #[serde(default = "haar")]
+        edf_basis: String,
         /// Position (m).
         position: [f64; 3],
         /// Rotation (degrees about x, y, z, applied in that order).
@@ -207,6 +212,10 @@ pub enum Light {
 
 fn d65() -> String {
     "D65".into()
+}
+
+fn haar() -> String {
+    "haar".into()
 }
 
 /// A homogeneous medium.
@@ -516,11 +525,21 @@ fn validate(l: &LoadedScene) -> Result<(), SceneError> {
                     ));
                 }
             }
-            Light::Luminaire { ies, asset, .. } => match (ies, asset) {
-                (Some(f), None) => file_exists(format!("{field}.ies"), f)?,
-                (None, Some(f)) => file_exists(format!("{field}.asset"), f)?,
-                _ => return Err(err(field, "give exactly one of 'ies' and 'asset'".into())),
-            },
+            Light::Luminaire {
+                ies,
+                asset,
+                edf_basis,
+                ..
+            } => {
+                match (ies, asset) {
+                    (Some(f), None) => file_exists(format!("{field}.ies"), f)?,
+                    (None, Some(f)) => file_exists(format!("{field}.asset"), f)?,
+                    _ => return Err(err(field, "give exactly one of 'ies' and 'asset'".into())),
+                }
+                edf_basis
+                    .parse::<crate::quantity::sphere_basis::SphereChoice>()
+                    .map_err(|e| err(format!("{field}.edf_basis"), e))?;
+            }
         }
     }
     for (i, m) in s.media.iter().enumerate() {

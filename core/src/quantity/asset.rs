@@ -44,6 +44,7 @@ use crate::spectrum::WavelengthGrid;
 use crate::spectrum::colour::SRGB_BASIS;
 use crate::wavelet::Planner;
 use crate::wavelet::dwt::{Mode, Plan};
+use crate::wavelet::lifting::{SpaceBasis, VertexBasis, VertexSpace};
 use crate::wavelet::nested::{Compressible, FlatTree, SparseSpectrum, SparseSphere};
 use crate::wavelet::octa::Domain;
 use crate::wavelet::sphere::SphereMesh;
@@ -204,18 +205,30 @@ pub struct SpaceDesc {
 }
 
 /// The space descriptions of a directional asset.
-fn space_descs(meshes: &[Arc<SphereMesh>], plan: &Option<Arc<Plan>>) -> Vec<SpaceDesc> {
+fn space_descs(
+    meshes: &[Arc<SphereMesh>],
+    bases: &[SpaceBasis],
+    plan: &Option<Arc<Plan>>,
+) -> Vec<SpaceDesc> {
     let mut out: Vec<SpaceDesc> = meshes
         .iter()
-        .map(|m| SpaceDesc {
-            space: match m.domain {
-                Domain::Hemisphere => "hemisphere".into(),
-                Domain::Sphere => "sphere".into(),
-            },
-            support: "triangles".into(),
-            basis: "haar".into(),
-            level: m.level,
-            mode: None,
+        .enumerate()
+        .map(|(k, m)| {
+            let b = bases.get(k).unwrap_or(&SpaceBasis::Haar);
+            SpaceDesc {
+                space: match m.domain {
+                    Domain::Hemisphere => "hemisphere".into(),
+                    Domain::Sphere => "sphere".into(),
+                },
+                support: if b.vertex().is_some() {
+                    "vertices".into()
+                } else {
+                    "triangles".into()
+                },
+                basis: b.name().into(),
+                level: b.vertex().map_or(m.level, |v| v.mesh.level()),
+                mode: None,
+            }
         })
         .collect();
     if let Some(p) = plan {
@@ -647,7 +660,7 @@ fn directional_header<S: Compressible>(
         stats: Some(c.stats.clone()),
         metadata,
         spaces: if v2 {
-            space_descs(&c.meshes, &c.plan)
+            space_descs(&c.meshes, &c.bases, &c.plan)
         } else {
             Vec::new()
         },
@@ -708,7 +721,7 @@ pub fn encode_spectrum(s: &CompressedSpectrum, metadata: Metadata) -> Vec<u8> {
         settings: None,
         stats: s.stats.clone(),
         metadata,
-        spaces: space_descs(&[], &Some(s.plan.clone())),
+        spaces: space_descs(&[], &[], &Some(s.plan.clone())),
         codec: None,
         raw_payload_bytes: None,
         quantisation_step: None,
@@ -920,8 +933,13 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
         )));
     }
     let mut stats = header.stats.clone().unwrap_or_default();
-    let lens: Vec<usize> = meshes.iter().map(|m| m.len()).collect();
-    check_spaces(header, &meshes, &plan).map_err(bad)?;
+    let bases = space_bases(header, &meshes).map_err(bad)?;
+    let lens: Vec<usize> = meshes
+        .iter()
+        .zip(&bases)
+        .map(|(m, b)| b.vertex().map_or(m.len(), |v| v.len()))
+        .collect();
+    check_spaces(header, &meshes, &bases, &plan).map_err(bad)?;
     let spectral_len = plan.as_ref().map(|p| p.coeff_len());
     let root = match header.codec.as_deref() {
         None => {
@@ -965,6 +983,7 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
     Ok(match plan {
         Some(plan) => Asset::Spectral(Compressed {
             kind,
+            bases: bases.clone(),
             meshes,
             plan: Some(plan),
             root,
@@ -972,10 +991,12 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
             settings,
             stats,
             blocks: std::sync::OnceLock::new(),
+            rows: std::sync::OnceLock::new(),
             value: std::marker::PhantomData,
         }),
         None => Asset::Mono(Compressed {
             kind,
+            bases,
             meshes,
             plan: None,
             root,
@@ -983,6 +1004,7 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
             settings,
             stats,
             blocks: std::sync::OnceLock::new(),
+            rows: std::sync::OnceLock::new(),
             value: std::marker::PhantomData,
         }),
     })
@@ -993,12 +1015,13 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
 fn check_spaces(
     header: &Header,
     meshes: &[Arc<SphereMesh>],
+    bases: &[SpaceBasis],
     plan: &Option<Arc<Plan>>,
 ) -> Result<(), String> {
     if header.spaces.is_empty() {
         return Ok(());
     }
-    let want = space_descs(meshes, plan);
+    let want = space_descs(meshes, bases, plan);
     if header.spaces.len() != want.len() {
         return Err(format!(
             "header field 'spaces': {} spaces, the directional and spectral fields declare {}",
@@ -1016,6 +1039,40 @@ fn check_spaces(
     }
     Ok(())
 }
+
+/// The basis of each directional space a version-2 header declares: a `vertices` space
+/// with basis `linear` or `butterfly` on the sphere one level finer than its triangle table
+/// is a vertex space; everything else is Haar, for [`check_spaces`] to judge.
+fn space_bases(header: &Header, meshes: &[Arc<SphereMesh>]) -> Result<Vec<SpaceBasis>, String> {
+    meshes
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let Some(d) = header.spaces.get(k).filter(|d| d.support == "vertices") else {
+                return Ok(SpaceBasis::Haar);
+            };
+            let basis = match d.basis.as_str() {
+                "linear" => VertexBasis::Linear,
+                "butterfly" => VertexBasis::Butterfly,
+                other => {
+                    return Err(format!(
+                        "header field 'spaces'[{k}]: vertex basis '{other}' (linear or butterfly)"
+                    ));
+                }
+            };
+            if m.domain != Domain::Sphere || d.level != m.level + 1 || d.level > MAX_VERTEX_LEVEL {
+                return Err(format!(
+                    "header field 'spaces'[{k}]: a {} vertex space at level {} over a {:?} table at level {} (vertex spaces are on the sphere, one level finer than the table, at most level {MAX_VERTEX_LEVEL})",
+                    d.basis, d.level, m.domain, m.level
+                ));
+            }
+            Ok(SpaceBasis::Vertex(VertexSpace::shared(d.level, basis)))
+        })
+        .collect()
+}
+
+/// The finest vertex level an asset may declare (4·4⁸ + 2 ≈ 262 k vertices).
+const MAX_VERTEX_LEVEL: usize = 8;
 
 /// Reads an asset file, refusing files larger than `max_bytes` before reading them.
 ///
@@ -1146,6 +1203,47 @@ mod tests {
             },
         );
         (c, bytes)
+    }
+
+    #[test]
+    fn vertex_spaces_are_read_only_where_they_pair_with_the_table() {
+        // A vertex-basis EDF of the sample table (level 2, vertex level 3).
+        let (c, _) = sample_asset();
+        let space = crate::wavelet::lifting::VertexSpace::shared(3, VertexBasis::Butterfly);
+        let mut v = c.clone();
+        v.bases = vec![SpaceBasis::Vertex(space.clone())];
+        v.root = FlatTree::with_spaces(&[space.len()]);
+        let set = v.root.open_set(0);
+        v.root.mark(0, set, 0);
+        v.root.push_leaf([(0u16, 1.0)]);
+        v.root.close_set(0, set);
+        let grid = WavelengthGrid::from_range(400.0, 435.0, 5.0).unwrap();
+        let bytes = encode_directional(&v, Some(grid), Metadata::default());
+        let (header, payload) = parse_container(&bytes, "v.wvr").unwrap();
+        let Asset::Spectral(back) = decode(&bytes, "v.wvr").unwrap() else {
+            panic!("spectral")
+        };
+        assert_eq!(back.bases[0].name(), "butterfly");
+        let refused = |edit: &dyn Fn(&mut Header)| {
+            let mut h = header.clone();
+            edit(&mut h);
+            decode(&assemble(&h, payload), "v.wvr")
+                .err()
+                .expect("refused")
+                .to_string()
+        };
+        let e = refused(&|h| h.spaces[0].level = 4);
+        assert!(
+            e.contains("'spaces'[0]") && e.contains("one level finer"),
+            "{e}"
+        );
+        let e = refused(&|h| h.spaces[0].basis = "spline".into());
+        assert!(
+            e.contains("'spaces'[0]") && e.contains("linear or butterfly"),
+            "{e}"
+        );
+        let e = refused(&|h| h.directional[0].domain = Domain::Hemisphere);
+        assert!(e.contains("'spaces'[0]") && e.contains("Hemisphere"), "{e}");
     }
 
     /// The flat writer and reader give the bytes and the tree of the nested form's

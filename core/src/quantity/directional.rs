@@ -25,6 +25,7 @@ use crate::wavelet::blocks::BlockTree;
 use crate::wavelet::compress::ErrorSums;
 use crate::wavelet::dwt::Plan;
 use crate::wavelet::index::{Indexable, ThresholdIndex};
+use crate::wavelet::lifting::{PathScratch, SpaceBasis, VertexRows};
 use crate::wavelet::nested::{
     Compressible, FlatTree, SparseSphere, ThresholdMode, compress_quantity, effective_eps,
 };
@@ -168,6 +169,10 @@ pub struct Compressed<S: Compressible> {
     pub meshes: Vec<Arc<SphereMesh>>,
     /// The spectral transform (None for monochrome).
     pub plan: Option<Arc<Plan>>,
+    /// The basis of each directional space, outer first: Haar on the mesh's triangles, or
+    /// a vertex basis one level finer whose reconstruction is averaged onto them
+    /// ([`crate::wavelet::lifting::VertexSpace`]).
+    pub bases: Vec<SpaceBasis>,
     /// Kept coefficients, flattened for evaluation (one [`crate::wavelet::nested::RankSets`]
     /// per directional space, outer first, then the innermost values).
     pub root: FlatTree,
@@ -179,6 +184,9 @@ pub struct Compressed<S: Compressible> {
     pub stats: Stats,
     /// The evaluation layout of `root` ([`BlockTree`]), built on the first evaluation.
     pub(crate) blocks: std::sync::OnceLock<BlockTree>,
+    /// The evaluation layout of a one-space vertex quantity ([`VertexRows`]), built on the
+    /// first evaluation.
+    pub(crate) rows: std::sync::OnceLock<VertexRows>,
     /// The innermost value type (spectrum or scalar).
     pub(crate) value: std::marker::PhantomData<S>,
 }
@@ -186,9 +194,40 @@ pub struct Compressed<S: Compressible> {
 /// Scratch for evaluations (reused across calls; no allocation on the hot path).
 #[derive(Clone, Debug)]
 pub struct EvalScratch {
-    paths: [[PathWeight; 64]; 2],
+    paths: [Vec<PathWeight>; 2],
+    vertex: [Option<PathScratch>; 2],
     acc: Vec<f64>,
     dwt: Vec<f64>,
+}
+
+/// Room for a Haar path (at most 3L + 1 ≤ 64 weights).
+const HAAR_PATH: usize = 64;
+
+/// Writes the path weights of `d` in space basis `b` on `mesh` into `out`; None outside the
+/// domain.
+fn space_path(
+    mesh: &SphereMesh,
+    b: &SpaceBasis,
+    d: DVec3,
+    out: &mut Vec<PathWeight>,
+    vs: &mut Option<PathScratch>,
+) -> Option<usize> {
+    match b {
+        SpaceBasis::Haar => {
+            out.resize(
+                HAAR_PATH,
+                PathWeight {
+                    index: 0,
+                    weight: 0.0,
+                },
+            );
+            mesh.path_weights(d, out)
+        }
+        SpaceBasis::Vertex(v) => {
+            let s = vs.get_or_insert_with(|| v.mesh.path_scratch());
+            v.path_weights(d, out, s)
+        }
+    }
 }
 
 impl<S: Compressible> Compressed<S> {
@@ -206,10 +245,8 @@ impl<S: Compressible> Compressed<S> {
             .as_ref()
             .map_or((1, 0), |p| (p.coeff_len(), p.scratch_len()));
         EvalScratch {
-            paths: [[PathWeight {
-                index: 0,
-                weight: 0.0,
-            }; 64]; 2],
+            paths: [Vec::new(), Vec::new()],
+            vertex: [None, None],
             acc: vec![0.0; c],
             dwt: vec![0.0; s],
         }
@@ -225,10 +262,27 @@ impl<S: Compressible> Compressed<S> {
     /// Sums the kept coefficients along the paths of `dirs` into the dense (spectral
     /// coefficient) accumulator through the block layout; false outside the domain.
     fn accumulate(&self, dirs: &[DVec3], s: &mut EvalScratch) -> bool {
+        if let (1, Some(v)) = (self.root.depth(), self.basis(0).vertex()) {
+            s.acc.fill(0.0);
+            let rows = self.rows.get_or_init(|| VertexRows::new(v, &self.root));
+            return rows.accumulate(v, &self.root, self.scale, dirs[0], &mut s.acc);
+        }
+        if self.bases.iter().any(|b| b.vertex().is_some()) {
+            // The block layout groups Haar paths; a vertex path is read from the flat tree.
+            return self.accumulate_by(dirs, s, |paths, acc| {
+                self.root.accumulate(self.scale, paths, acc);
+            });
+        }
         let blocks = self.blocks();
         self.accumulate_by(dirs, s, |paths, acc| {
             blocks.accumulate(self.scale, paths, acc);
         })
+    }
+
+    /// The basis of directional space `k` (Haar for a quantity made before bases were
+    /// recorded).
+    fn basis(&self, k: usize) -> &SpaceBasis {
+        self.bases.get(k).unwrap_or(&SpaceBasis::Haar)
     }
 
     /// As [`Compressed::accumulate`] through the flat tree itself (the reference of the
@@ -250,13 +304,14 @@ impl<S: Compressible> Compressed<S> {
     ) -> bool {
         s.acc.fill(0.0);
         let [p0, p1] = &mut s.paths;
-        let Some(n0) = self.meshes[0].path_weights(dirs[0], p0) else {
+        let [v0, v1] = &mut s.vertex;
+        let Some(n0) = space_path(&self.meshes[0], self.basis(0), dirs[0], p0, v0) else {
             return false;
         };
         if self.root.depth() == 1 {
             sum(&[&p0[..n0]], &mut s.acc);
         } else {
-            let Some(n1) = self.meshes[1].path_weights(dirs[1], p1) else {
+            let Some(n1) = space_path(&self.meshes[1], self.basis(1), dirs[1], p1, v1) else {
                 return false;
             };
             sum(&[&p0[..n0], &p1[..n1]], &mut s.acc);
@@ -334,7 +389,9 @@ impl<S: Compressible> Compressed<S> {
         let clen = self.plan.as_ref().map_or(1, |p| p.coeff_len());
         let root = &self.root;
         let mesh = self.meshes.last().expect("a directional space");
-        let n = mesh.len();
+        let inner = self.basis(self.meshes.len() - 1);
+        // Coefficients of the inner space: triangles (Haar) or vertices.
+        let n = inner.vertex().map_or(mesh.len(), |v| v.len());
         sc.dense.clear();
         sc.dense.resize(n * clen, 0.0);
         if root.depth() == 1 {
@@ -344,7 +401,15 @@ impl<S: Compressible> Compressed<S> {
             }
         } else {
             let count = outer
-                .and_then(|w| self.meshes[0].path_weights(w, &mut sc.paths))
+                .and_then(|w| {
+                    space_path(
+                        &self.meshes[0],
+                        self.basis(0),
+                        w,
+                        &mut sc.paths,
+                        &mut sc.vertex,
+                    )
+                })
                 .unwrap_or(0);
             for pw in &sc.paths[..count] {
                 if let Some(o) = root.space(0).find(0, pw.index) {
@@ -359,9 +424,18 @@ impl<S: Compressible> Compressed<S> {
                 }
             }
         }
-        sc.rows.resize(n * clen, 0.0);
-        sc.tmp.resize(n * clen, 0.0);
-        mesh.synthesize_rows(&sc.dense, clen, &mut sc.rows, &mut sc.tmp);
+        let nt = mesh.len();
+        sc.rows.resize(nt * clen, 0.0);
+        match inner {
+            SpaceBasis::Haar => {
+                sc.tmp.resize(nt * clen, 0.0);
+                mesh.synthesize_rows(&sc.dense, clen, &mut sc.rows, &mut sc.tmp);
+            }
+            SpaceBasis::Vertex(v) => {
+                v.mesh.synthesize_rows(v.basis, &mut sc.dense, clen);
+                v.triangle_rows(&sc.dense, clen, &mut sc.rows);
+            }
+        }
         match &self.plan {
             Some(plan) => {
                 sc.dwt.resize(plan.scratch_len(), 0.0);
@@ -378,7 +452,8 @@ impl<S: Compressible> Compressed<S> {
 /// Reusable buffers of [`Compressed::slice_into`].
 #[derive(Clone, Debug)]
 struct SliceScratch {
-    paths: [PathWeight; 64],
+    paths: Vec<PathWeight>,
+    vertex: Option<PathScratch>,
     dense: Vec<f64>,
     rows: Vec<f64>,
     tmp: Vec<f64>,
@@ -388,10 +463,8 @@ struct SliceScratch {
 impl Default for SliceScratch {
     fn default() -> Self {
         SliceScratch {
-            paths: [PathWeight {
-                index: 0,
-                weight: 0.0,
-            }; 64],
+            paths: Vec::new(),
+            vertex: None,
             dense: Vec::new(),
             rows: Vec::new(),
             tmp: Vec::new(),
@@ -498,7 +571,7 @@ pub fn compress_table<S: Compressible + Samples>(
 
 /// A compressed quantity from its evaluation form, with the counts filled in and the exact
 /// statistics still to be computed by [`finish`].
-fn unfinished<S: Compressible + Samples>(
+pub(crate) fn unfinished<S: Compressible + Samples>(
     table: &Tabulated<S>,
     root: FlatTree,
     kept: usize,
@@ -515,6 +588,7 @@ fn unfinished<S: Compressible + Samples>(
         .map(|p| (table.leaves.len() * p.samples()) as f64 / kept.max(1) as f64);
     Compressed {
         kind: table.kind,
+        bases: vec![SpaceBasis::Haar; table.meshes.len()],
         meshes: table.meshes.clone(),
         plan,
         root,
@@ -530,6 +604,7 @@ fn unfinished<S: Compressible + Samples>(
             ..Stats::default()
         },
         blocks: std::sync::OnceLock::new(),
+        rows: std::sync::OnceLock::new(),
         value: std::marker::PhantomData,
     }
 }
@@ -539,7 +614,7 @@ fn unfinished<S: Compressible + Samples>(
 /// table are computed. Parallel over the outer leaves, one inner slice at a time (nothing of
 /// the table's size is allocated); a second pass recomputes the errors only when the albedo
 /// scale is below 1.
-fn finish<S: Compressible + Samples>(
+pub(crate) fn finish<S: Compressible + Samples>(
     table: &Tabulated<S>,
     c: &mut Compressed<S>,
     table_albedo: Option<f64>,

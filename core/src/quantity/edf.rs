@@ -207,6 +207,63 @@ pub struct BuiltEdf {
     pub flux_lm: f64,
     /// Radiant power on the grid, W.
     pub radiant_power_w: f64,
+    /// The luminaire, for the vertex spaces' samples ([`BuiltEdf::vertex_values`]).
+    pub ies: crate::io::ies::Ies,
+    /// The spectrum per candela ([`per_candela`]).
+    pub shape: Vec<f64>,
+}
+
+impl BuiltEdf {
+    /// The spectral EDF's hat-weighted averages at the vertices of `table level + 1`
+    /// (3 × 3 stratified points per vertex-level triangle): the input of a vertex space.
+    #[must_use]
+    pub fn vertex_values(&self) -> Vec<Vec<f64>> {
+        let mesh = crate::wavelet::lifting::VertexMesh::shared(self.table.meshes[0].level + 1);
+        mesh.hat_averages(|d| self.ies.candela(d), 3)
+            .iter()
+            .map(|c| self.shape.iter().map(|s| s * c).collect())
+            .collect()
+    }
+
+    /// Compresses to `target` in the spherical basis `choice` (an automatic choice tries
+    /// Haar, linear and butterfly; DESIGN §3.2), with the figures of every basis tried.
+    #[must_use]
+    pub fn compress(
+        &self,
+        settings: &super::directional::Settings,
+        target: super::pipeline::CompressionTarget,
+        choice: super::sphere_basis::SphereChoice,
+    ) -> (
+        super::directional::Compressed<Vec<f64>>,
+        Vec<super::sphere_basis::Candidate>,
+    ) {
+        use super::sphere_basis::{ALL_BASES, SphereChoice, SphereCriterion, best_sphere_basis};
+        let (bases, criterion): (&[SphereChoice], SphereCriterion) = match choice {
+            SphereChoice::Auto(c) => (&ALL_BASES, c),
+            _ => (std::slice::from_ref(&choice), SphereCriterion::Accuracy),
+        };
+        best_sphere_basis(bases, target, criterion, |b| match b {
+            SphereChoice::Vertex(v) => {
+                let space =
+                    crate::wavelet::lifting::VertexSpace::shared(self.table.meshes[0].level + 1, v);
+                let q = super::sphere_basis::transform_vertices(self.vertex_values(), &space);
+                super::sphere_basis::compress_vertex_to(
+                    &self.table,
+                    &q,
+                    settings,
+                    Some(self.plan.clone()),
+                    target,
+                )
+            }
+            _ => super::pipeline::compress_to(
+                &self.table,
+                &self.transformed,
+                settings,
+                Some(self.plan.clone()),
+                target,
+            ),
+        })
+    }
 }
 
 /// Reads an IES file and builds its spectral EDF at `level` (k = 4 sub-samples per triangle
@@ -229,6 +286,7 @@ pub fn build_from_ies(
     let choice = SpdChoice::parse(spd);
     let s = choice.spectrum(grid)?;
     let table = edf_from_candela(|d| ies.candela(d), &s, level, 4)?;
+    let shape = per_candela(&s)?;
     let plan = super::pipeline::spectral_plan(&table, basis, mode, basis_level)?;
     let transformed = super::directional::transform(&table);
     Ok(BuiltEdf {
@@ -242,6 +300,8 @@ pub fn build_from_ies(
         table,
         transformed,
         plan,
+        ies,
+        shape,
     })
 }
 

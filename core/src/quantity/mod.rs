@@ -11,5 +11,6 @@ pub mod input;
 pub mod pipeline;
 pub mod sources;
 pub mod spectrum;
+pub mod sphere_basis;
 
 pub use spectrum::{SpectrumCompression, SpectrumKind, compress_spectrum};

@@ -274,6 +274,7 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
                 ies: Some(ies),
                 asset,
                 spd,
+                edf_basis,
                 position,
                 rotation_deg,
                 ..
@@ -296,6 +297,13 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
                     None,
                 )
                 .map_err(|e| PackError::Item(e.to_string()))?;
+                let choice: crate::quantity::sphere_basis::SphereChoice =
+                    edf_basis.parse().map_err(PackError::Item)?;
+                let vertex_values = matches!(
+                    choice,
+                    crate::quantity::sphere_basis::SphereChoice::Vertex(_)
+                )
+                .then(|| b.vertex_values());
                 let mut table = b.table;
                 // Directions that leave the scene: 4×4 stratified rays per leaf triangle.
                 let frame = luminaire_frame(*rotation_deg);
@@ -330,19 +338,41 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
                     tris.len(),
                     100.0 * dropped_power / total_power.max(1e-300)
                 ));
-                let tr = transform(&table);
                 let settings = Settings {
                     eps: vec![1.0; 2],
                     adaptive: false,
                     mode: ThresholdMode::Generic,
                 };
-                let c = compress_to(
-                    &table,
-                    &tr,
-                    &settings,
-                    Some(b.plan),
-                    CompressionTarget::ErrorL2Percent(1.0),
-                );
+                let target = CompressionTarget::ErrorL2Percent(1.0);
+                let c = match (choice, vertex_values) {
+                    (crate::quantity::sphere_basis::SphereChoice::Vertex(v), Some(mut values)) => {
+                        // A vertex keeps its value where any table triangle it shares in
+                        // reaches the scene (DESIGN §3.2, the table pairing).
+                        let space = crate::wavelet::lifting::VertexSpace::shared(level + 1, v);
+                        let mut keep = vec![false; space.len()];
+                        for (t, leaf) in table.leaves.iter().enumerate() {
+                            if leaf.iter().any(|x| *x != 0.0) {
+                                for k in space.triangle_support(t) {
+                                    keep[k as usize] = true;
+                                }
+                            }
+                        }
+                        for (x, k) in values.iter_mut().zip(&keep) {
+                            if !k {
+                                x.iter_mut().for_each(|v| *v = 0.0);
+                            }
+                        }
+                        let q = crate::quantity::sphere_basis::transform_vertices(values, &space);
+                        crate::quantity::sphere_basis::compress_vertex_to(
+                            &table,
+                            &q,
+                            &settings,
+                            Some(b.plan),
+                            target,
+                        )
+                    }
+                    _ => compress_to(&table, &transform(&table), &settings, Some(b.plan), target),
+                };
                 let meta = crate::quantity::asset::Metadata {
                     source: p.display().to_string(),
                     ..Default::default()
@@ -371,6 +401,7 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
                         ies: None,
                         asset,
                         spd,
+                        edf_basis: "haar".into(),
                         position,
                         rotation_deg,
                         scale,

@@ -135,6 +135,7 @@ pub fn luminaire_room(
             ies: None,
             asset: Some("<in memory>".into()),
             spd: "D65".into(),
+            edf_basis: "haar".into(),
             position: [2.0, 2.8, 2.0],
             rotation_deg: [0.0, 0.0, 0.0],
             scale: 1.0,

@@ -200,6 +200,7 @@ pub fn edf_from_ies(
     spd: &str,
     level: usize,
     grid: WavelengthGrid,
+    basis: crate::quantity::sphere_basis::SphereChoice,
 ) -> Result<Compressed<Vec<f64>>, String> {
     let b = crate::quantity::edf::build_from_ies(
         path,
@@ -216,13 +217,12 @@ pub fn edf_from_ies(
         adaptive: false,
         mode: crate::wavelet::nested::ThresholdMode::Generic,
     };
-    Ok(crate::quantity::pipeline::compress_to(
-        &b.table,
-        &b.transformed,
+    Ok(b.compress(
         &settings,
-        Some(b.plan),
         crate::quantity::pipeline::CompressionTarget::ErrorL2Percent(1.0),
-    ))
+        basis,
+    )
+    .0)
 }
 
 /// The luminaire frame → world rotation: the photometric nadir (−z) points down the world's
@@ -502,6 +502,7 @@ impl RenderScene {
                     ies,
                     asset,
                     spd,
+                    edf_basis,
                     position,
                     rotation_deg,
                     scale,
@@ -519,7 +520,10 @@ impl RenderScene {
                         (Arc::new(c), h.grid.unwrap_or(grid))
                     } else if let Some(f) = ies {
                         let p = loaded.resolve(f);
-                        let c = edf_from_ies(&p, spd, s.render.edf_level.min(7), grid)
+                        let basis = edf_basis
+                            .parse()
+                            .map_err(|e: String| err(format!("{field}.edf_basis"), e))?;
+                        let c = edf_from_ies(&p, spd, s.render.edf_level.min(7), grid, basis)
                             .map_err(|e| err(field.clone(), e.to_string()))?;
                         (Arc::new(c), grid)
                     } else {

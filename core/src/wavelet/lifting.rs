@@ -32,10 +32,23 @@
 //! Synthesis undoes the steps in reverse order. Both schemes reproduce constants, so a
 //! constant function has no wavelet coefficients.
 
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
 use glam::DVec3;
 use rayon::prelude::*;
 
 use super::octa::solid_angle;
+use super::space::CoeffSpace;
+use super::sphere::PathWeight;
+
+/// `v[dst] += a · v[src]` for elements of one vector (dst ≠ src).
+#[inline]
+fn axpy_in<C: CoeffSpace>(v: &mut [C], dst: usize, a: f64, src: usize) {
+    let mut t = std::mem::replace(&mut v[dst], C::placeholder());
+    t.axpy(a, &v[src]);
+    v[dst] = t;
+}
 
 /// A vertex-based spherical wavelet construction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -94,6 +107,11 @@ pub struct VertexMesh {
     update: [Vec<[f64; 2]>; 2],
     /// Per vertex, the vertices whose edge it ends, as (vertex, which end), by level.
     lifted_by: Vec<Vec<(u32, u8)>>,
+    /// Per vertex, the new vertices whose butterfly stencil reads it, as (vertex, role:
+    /// 0 an edge end, 1 an opposite vertex, 2 a wing); linear reads the edge ends only.
+    predicted_by: Vec<Vec<(u32, u8)>>,
+    /// The triangle mesh of the same level, for point location (built on first use).
+    locator: OnceLock<Arc<super::sphere::SphereMesh>>,
 }
 
 /// Builds the level-0 corner ids of the octahedron: +x, −x, +y, −y, +z, −z.
@@ -207,6 +225,15 @@ impl VertexMesh {
                 lifted_by[e as usize].push((counts[0] as u32 + i as u32, end as u8));
             }
         }
+        let mut predicted_by = vec![Vec::new(); positions.len()];
+        for (i, st) in stencils.iter().enumerate() {
+            let m = counts[0] as u32 + i as u32;
+            let roles = st.e.iter().map(|&k| (k, 0u8));
+            let roles = roles.chain(st.f.iter().map(|&k| (k, 1u8)));
+            for (k, role) in roles.chain(st.w.iter().map(|&k| (k, 2u8))) {
+                predicted_by[k as usize].push((m, role));
+            }
+        }
         let mut mesh = VertexMesh {
             level,
             positions,
@@ -217,11 +244,30 @@ impl VertexMesh {
             vertex_areas,
             update: [Vec::new(), Vec::new()],
             lifted_by,
+            predicted_by,
+            locator: OnceLock::new(),
         };
         for b in VertexBasis::ALL {
             mesh.update[b as usize] = mesh.update_weights(b);
         }
         mesh
+    }
+
+    /// A shared hierarchy (cached per level).
+    #[must_use]
+    pub fn shared(level: usize) -> Arc<VertexMesh> {
+        type Cache = Mutex<HashMap<usize, Arc<VertexMesh>>>;
+        static CACHE: OnceLock<Cache> = OnceLock::new();
+        let cache = CACHE.get_or_init(Default::default);
+        if let Some(m) = cache.lock().expect("vertex mesh cache").get(&level) {
+            return m.clone();
+        }
+        let m = Arc::new(VertexMesh::new(level));
+        cache
+            .lock()
+            .expect("vertex mesh cache")
+            .insert(level, m.clone());
+        m
     }
 
     /// The level.
@@ -282,28 +328,22 @@ impl VertexMesh {
         &self.vertex_areas
     }
 
-    /// The prediction of stencil `s` from the values `v`.
+    /// The weights `(vertex, p)` of the prediction of stencil `s`: the first `n` entries of
+    /// the array (2 for linear, 8 for butterfly).
     #[inline]
-    fn predict(b: VertexBasis, s: &Stencil, v: &[f64]) -> f64 {
-        let at = |i: u32| v[i as usize];
-        let edge = 0.5 * (at(s.e[0]) + at(s.e[1]));
-        match b {
-            VertexBasis::Linear => edge,
-            VertexBasis::Butterfly => {
-                edge + 0.125 * (at(s.f[0]) + at(s.f[1]))
-                    - 0.0625 * (at(s.w[0]) + at(s.w[1]) + at(s.w[2]) + at(s.w[3]))
-            }
+    fn predict_weights(b: VertexBasis, s: &Stencil) -> ([(u32, f64); 8], usize) {
+        let mut w = [(0u32, 0.0f64); 8];
+        w[0] = (s.e[0], 0.5);
+        w[1] = (s.e[1], 0.5);
+        if b == VertexBasis::Linear {
+            return (w, 2);
         }
-    }
-
-    /// The weights `(vertex, p)` of the prediction of stencil `s`.
-    fn predict_weights(b: VertexBasis, s: &Stencil) -> Vec<(u32, f64)> {
-        let mut w = vec![(s.e[0], 0.5), (s.e[1], 0.5)];
-        if b == VertexBasis::Butterfly {
-            w.extend(s.f.iter().map(|&f| (f, 0.125)));
-            w.extend(s.w.iter().map(|&x| (x, -0.0625)));
+        w[2] = (s.f[0], 0.125);
+        w[3] = (s.f[1], 0.125);
+        for (k, &x) in s.w.iter().enumerate() {
+            w[4 + k] = (x, -0.0625);
         }
-        w
+        (w, 8)
     }
 
     /// The update weights `s_{e,m} = I_{j+1,m} / (2 I_{j,e})` of every stencil.
@@ -316,7 +356,8 @@ impl VertexMesh {
             let mut coarse: Vec<f64> = integral[..lo].to_vec();
             for m in lo..hi {
                 let s = &self.stencils[m - self.counts[0]];
-                for (k, p) in Self::predict_weights(b, s) {
+                let (w, n) = Self::predict_weights(b, s);
+                for &(k, p) in &w[..n] {
                     coarse[k as usize] += p * integral[m];
                 }
             }
@@ -330,6 +371,51 @@ impl VertexMesh {
         out
     }
 
+    /// The analysis steps, finest level first, as `axpy(dst, a, src)`: `x[dst] += a·x[src]`
+    /// (the shared driver of every analysis form; module doc).
+    fn analysis_steps(&self, b: VertexBasis, mut axpy: impl FnMut(usize, f64, usize)) {
+        let base = self.counts[0];
+        let upd = &self.update[b as usize];
+        for j in (0..self.level).rev() {
+            let (lo, hi) = (self.counts[j], self.counts[j + 1]);
+            // Predict: every new vertex reads coarse ones only, so the order is free.
+            for m in lo..hi {
+                let (w, n) = Self::predict_weights(b, &self.stencils[m - base]);
+                for &(k, p) in &w[..n] {
+                    axpy(m, -p, k as usize);
+                }
+            }
+            for m in lo..hi {
+                let s = &self.stencils[m - base];
+                let u = upd[m - base];
+                axpy(s.e[0] as usize, u[0], m);
+                axpy(s.e[1] as usize, u[1], m);
+            }
+        }
+    }
+
+    /// The synthesis steps (the analysis undone in reverse order), as for
+    /// [`VertexMesh::analysis_steps`].
+    fn synthesis_steps(&self, b: VertexBasis, mut axpy: impl FnMut(usize, f64, usize)) {
+        let base = self.counts[0];
+        let upd = &self.update[b as usize];
+        for j in 0..self.level {
+            let (lo, hi) = (self.counts[j], self.counts[j + 1]);
+            for m in lo..hi {
+                let s = &self.stencils[m - base];
+                let u = upd[m - base];
+                axpy(s.e[0] as usize, -u[0], m);
+                axpy(s.e[1] as usize, -u[1], m);
+            }
+            for m in lo..hi {
+                let (w, n) = Self::predict_weights(b, &self.stencils[m - base]);
+                for &(k, p) in &w[..n] {
+                    axpy(m, p, k as usize);
+                }
+            }
+        }
+    }
+
     /// The transform of level-J vertex values (one per vertex, by id) into coefficients in
     /// the same index space (module doc).
     ///
@@ -337,23 +423,18 @@ impl VertexMesh {
     /// If `values.len() != self.len()`.
     #[must_use]
     pub fn analyze(&self, b: VertexBasis, values: &[f64]) -> Vec<f64> {
-        assert_eq!(values.len(), self.len(), "one value per vertex");
-        let mut v = values.to_vec();
-        let base = self.counts[0];
-        let upd = &self.update[b as usize];
-        for j in (0..self.level).rev() {
-            let (lo, hi) = (self.counts[j], self.counts[j + 1]);
-            for m in lo..hi {
-                let p = Self::predict(b, &self.stencils[m - base], &v);
-                v[m] -= p;
-            }
-            for m in lo..hi {
-                let s = &self.stencils[m - base];
-                let u = upd[m - base];
-                v[s.e[0] as usize] += u[0] * v[m];
-                v[s.e[1] as usize] += u[1] * v[m];
-            }
-        }
+        self.analyze_values(b, values.to_vec())
+    }
+
+    /// [`VertexMesh::analyze`] of values in any coefficient space (spectra, or the
+    /// coefficient functions of an inner space), in place.
+    ///
+    /// # Panics
+    /// If `values.len() != self.len()`.
+    #[must_use]
+    pub fn analyze_values<C: CoeffSpace>(&self, b: VertexBasis, mut v: Vec<C>) -> Vec<C> {
+        assert_eq!(v.len(), self.len(), "one value per vertex");
+        self.analysis_steps(b, |dst, a, src| axpy_in(&mut v, dst, a, src));
         v
     }
 
@@ -363,49 +444,254 @@ impl VertexMesh {
     /// If `coeffs.len() != self.len()`.
     #[must_use]
     pub fn synthesize(&self, b: VertexBasis, coeffs: &[f64]) -> Vec<f64> {
-        assert_eq!(coeffs.len(), self.len(), "one coefficient per vertex");
-        let mut v = coeffs.to_vec();
-        let base = self.counts[0];
-        let upd = &self.update[b as usize];
-        for j in 0..self.level {
-            let (lo, hi) = (self.counts[j], self.counts[j + 1]);
-            for m in lo..hi {
-                let s = &self.stencils[m - base];
-                let u = upd[m - base];
-                v[s.e[0] as usize] -= u[0] * v[m];
-                v[s.e[1] as usize] -= u[1] * v[m];
-            }
-            for m in lo..hi {
-                let p = Self::predict(b, &self.stencils[m - base], &v);
-                v[m] += p;
-            }
-        }
+        self.synthesize_values(b, coeffs.to_vec())
+    }
+
+    /// [`VertexMesh::synthesize`] in any coefficient space, in place.
+    ///
+    /// # Panics
+    /// If `coeffs.len() != self.len()`.
+    #[must_use]
+    pub fn synthesize_values<C: CoeffSpace>(&self, b: VertexBasis, mut v: Vec<C>) -> Vec<C> {
+        assert_eq!(v.len(), self.len(), "one coefficient per vertex");
+        self.synthesis_steps(b, |dst, a, src| axpy_in(&mut v, dst, a, src));
         v
+    }
+
+    /// [`VertexMesh::synthesize`] of `width` values per vertex stored flat
+    /// (`rows[k·width..]` is vertex k), in place: the same sums without an allocation per
+    /// vertex.
+    ///
+    /// # Panics
+    /// If `rows.len() != self.len() · width`.
+    pub fn synthesize_rows(&self, b: VertexBasis, rows: &mut [f64], width: usize) {
+        assert_eq!(rows.len(), self.len() * width, "flat length");
+        self.synthesis_steps(b, |dst, a, src| {
+            let (d, s) = (dst * width, src * width);
+            for i in 0..width {
+                rows[d + i] += a * rows[s + i];
+            }
+        });
     }
 
     /// The L2 norm of every basis function (the vertex values a unit coefficient
     /// synthesises, weighted by [`VertexMesh::vertex_areas`]): what dropping a coefficient
-    /// alone costs, for N-term selection. One synthesis per coefficient, in parallel
-    /// (O(V²); about a second at level 6).
+    /// alone costs, for N-term selection. Each unit is synthesised sparsely, over its support
+    /// only (O(J·V) in all, in parallel; 30 ms at level 6).
     #[must_use]
     pub fn atom_norms(&self, b: VertexBasis) -> Vec<f64> {
         let n = self.len();
         (0..n)
             .into_par_iter()
             .map_init(
-                || vec![0.0; n],
-                |unit, i| {
-                    unit[i] = 1.0;
-                    let a = self.synthesize(b, unit);
-                    unit[i] = 0.0;
-                    a.iter()
-                        .zip(&self.vertex_areas)
-                        .map(|(v, w)| w * v * v)
-                        .sum::<f64>()
-                        .sqrt()
-                },
+                || (vec![0.0; n], vec![u32::MAX; n], Vec::new()),
+                |(v, seen, touched), i| self.unit_norm(b, i, v, seen, touched),
             )
             .collect()
+    }
+
+    /// The norm of basis function `i` by a synthesis restricted to its support: `v` holds
+    /// values (zero on entry and on return), `seen[k] == i` marks vertex k touched.
+    fn unit_norm(
+        &self,
+        b: VertexBasis,
+        i: usize,
+        v: &mut [f64],
+        seen: &mut [u32],
+        touched: &mut Vec<u32>,
+    ) -> f64 {
+        let base = self.counts[0];
+        let upd = &self.update[b as usize];
+        let tag = i as u32;
+        let touch = |k: usize, seen: &mut [u32], touched: &mut Vec<u32>| {
+            if seen[k] != tag {
+                seen[k] = tag;
+                touched.push(k as u32);
+            }
+        };
+        touched.clear();
+        v[i] = 1.0;
+        touch(i, seen, touched);
+        let first = self.vertex_level(i);
+        if first > 0 {
+            // The update undone at the level where vertex i appears.
+            let s = &self.stencils[i - base];
+            let u = upd[i - base];
+            for (e, ue) in s.e.iter().zip(u) {
+                v[*e as usize] -= ue;
+                touch(*e as usize, seen, touched);
+            }
+        }
+        // The predictions from the level where i appears down: only vertices whose stencil
+        // reads a touched one change.
+        let mut new = Vec::new();
+        for j in first.saturating_sub(1)..self.level {
+            let (lo, hi) = (self.counts[j], self.counts[j + 1]);
+            new.clear();
+            for &t in touched.iter() {
+                for &(m, role) in &self.predicted_by[t as usize] {
+                    let m = m as usize;
+                    if (lo..hi).contains(&m) && (role == 0 || b == VertexBasis::Butterfly) {
+                        new.push(m as u32);
+                    }
+                }
+            }
+            new.sort_unstable();
+            new.dedup();
+            for &m in &new {
+                let (w, n) = Self::predict_weights(b, &self.stencils[m as usize - base]);
+                let p: f64 = w[..n].iter().map(|&(k, p)| p * v[k as usize]).sum();
+                v[m as usize] += p;
+            }
+            for &m in &new {
+                touch(m as usize, seen, touched);
+            }
+        }
+        let mut sum = 0.0;
+        for &t in touched.iter() {
+            let x = v[t as usize];
+            sum += self.vertex_areas[t as usize] * x * x;
+            v[t as usize] = 0.0;
+        }
+        sum.sqrt()
+    }
+
+    /// The coefficients whose weighted sum is the value at direction `d` (the function
+    /// [`VertexMesh::eval_at`] evaluates), written into `out` (cleared first); returns how
+    /// many, or `None` for a direction that is not finite and non-zero. The rows of the
+    /// synthesis for the three corners of the level-J triangle containing `d`, blended by
+    /// their barycentric weights, by propagating the weights back through the lifting steps
+    /// (the adjoint of the synthesis): O(L) levels, a stencil-sized neighbourhood per level.
+    pub fn path_weights(
+        &self,
+        b: VertexBasis,
+        d: DVec3,
+        out: &mut Vec<PathWeight>,
+        s: &mut PathScratch,
+    ) -> Option<usize> {
+        out.clear();
+        let (t, bary) = self.corners(d)?;
+        let start = [(t[0], bary[0]), (t[1], bary[1]), (t[2], bary[2])];
+        Some(self.synthesis_rows(b, &start, out, s))
+    }
+
+    /// The level-J triangle holding direction `d` (its corner ids) and the planar
+    /// barycentric weights of `d` in it; None for a direction that is not finite and non-zero.
+    #[must_use]
+    pub fn corners(&self, d: DVec3) -> Option<([u32; 3], [f64; 3])> {
+        if !d.is_finite() || d == DVec3::ZERO {
+            return None;
+        }
+        // The triangle mesh of the same level locates by precomputed edge planes (the same
+        // decisions as `octa::locate`, without building the triangles on the way down).
+        let locator = self.locator.get_or_init(|| {
+            super::sphere::SphereMesh::shared(super::octa::Domain::Sphere, self.level)
+        });
+        let id = locator.locate_at(d, self.level)?;
+        let t = self.triangles[id];
+        Some((
+            t,
+            planar_barycentric(t.map(|v| self.positions[v as usize]), d),
+        ))
+    }
+
+    /// The row of the synthesis for the blend `start` of finest-level vertex values
+    /// (vertex id, weight): the (coefficient, weight) pairs with value = Σ weight ·
+    /// coefficient, written into `out` (cleared first); returns how many. The adjoint of the
+    /// synthesis, run from the finest level up (see [`VertexMesh::path_weights`]).
+    pub fn synthesis_rows(
+        &self,
+        b: VertexBasis,
+        start: &[(u32, f64)],
+        out: &mut Vec<PathWeight>,
+        s: &mut PathScratch,
+    ) -> usize {
+        out.clear();
+        assert_eq!(s.w.len(), self.len(), "this mesh's path scratch");
+        s.generation = s.generation.wrapping_add(1);
+        if s.generation == 0 {
+            s.wstamp.fill(0);
+            s.estamp.fill(0);
+            s.generation = 1;
+        }
+        let g = s.generation;
+        s.active.clear();
+        s.emitted.clear();
+        let PathScratch {
+            w,
+            wstamp,
+            e,
+            estamp,
+            active,
+            emitted,
+            ..
+        } = s;
+        // Adds x to entry k of a stamped accumulator, listing k when first written.
+        fn add(vals: &mut [f64], stamp: &mut [u32], g: u32, list: &mut Vec<u32>, k: usize, x: f64) {
+            if stamp[k] != g {
+                stamp[k] = g;
+                vals[k] = 0.0;
+                list.push(k as u32);
+            }
+            vals[k] += x;
+        }
+        for &(v, x) in start {
+            add(w, wstamp, g, active, v as usize, x);
+        }
+        let base = self.counts[0];
+        let upd = &self.update[b as usize];
+        for j in (0..self.level).rev() {
+            let (lo, hi) = (self.counts[j], self.counts[j + 1]);
+            // The prediction's adjoint: a new vertex's value is its coefficient plus the
+            // prediction from coarse values.
+            let mut a = 0;
+            while a < active.len() {
+                let m = active[a] as usize;
+                a += 1;
+                if (lo..hi).contains(&m) {
+                    let wm = w[m];
+                    add(e, estamp, g, emitted, m, wm);
+                    let (st, n) = Self::predict_weights(b, &self.stencils[m - base]);
+                    for &(k, p) in &st[..n] {
+                        add(w, wstamp, g, active, k as usize, p * wm);
+                    }
+                }
+            }
+            active.retain(|&k| (k as usize) < lo);
+            // The update's adjoint: a coarse value lost the lifted details of its edges.
+            for &k in active.iter() {
+                let wk = w[k as usize];
+                for &(m, end) in &self.lifted_by[k as usize] {
+                    let m = m as usize;
+                    if (lo..hi).contains(&m) {
+                        add(e, estamp, g, emitted, m, -upd[m - base][end as usize] * wk);
+                    }
+                }
+            }
+        }
+        for &k in active.iter() {
+            add(e, estamp, g, emitted, k as usize, w[k as usize]);
+        }
+        out.extend(emitted.iter().map(|&m| PathWeight {
+            index: m,
+            weight: e[m as usize],
+        }));
+        out.len()
+    }
+
+    /// The scratch [`VertexMesh::path_weights`] needs.
+    #[must_use]
+    pub fn path_scratch(&self) -> PathScratch {
+        let n = self.len();
+        PathScratch {
+            w: vec![0.0; n],
+            wstamp: vec![0; n],
+            e: vec![0.0; n],
+            estamp: vec![0; n],
+            active: Vec::new(),
+            emitted: Vec::new(),
+            generation: 0,
+        }
     }
 
     /// The value at direction `d` of the function with coefficients `coeffs`: the three
@@ -565,6 +851,351 @@ pub struct VertexScratch {
     generation: u32,
 }
 
+/// The scratch of [`VertexMesh::path_weights`]: per vertex a propagated weight and an
+/// emitted coefficient weight, each with the evaluation that wrote it.
+#[derive(Clone, Debug)]
+pub struct PathScratch {
+    w: Vec<f64>,
+    wstamp: Vec<u32>,
+    e: Vec<f64>,
+    estamp: Vec<u32>,
+    active: Vec<u32>,
+    emitted: Vec<u32>,
+    generation: u32,
+}
+
+/// One vertex-based directional space of the generic transform: the level-J vertex
+/// hierarchy, the construction, its atom norms, and the pairing with the level-(J − 1)
+/// triangle table it is compared with (DESIGN §3.2).
+///
+/// A vertex space stands for a triangle table one level coarser: the table's triangle T of
+/// level J − 1 is split into four level-J triangles, and the reconstruction's average over
+/// T is the area-weighted mean of the four children's corner means (the piecewise-linear
+/// interpolant's average, with the lumped hat integrals of [`VertexMesh::vertex_areas`]).
+/// So the errors, the slices and the sampling trees of a vertex space are on the same
+/// triangles as Haar's at level J − 1.
+#[derive(Debug)]
+pub struct VertexSpace {
+    /// The vertex hierarchy (level J ≥ 1).
+    pub mesh: Arc<VertexMesh>,
+    /// The construction.
+    pub basis: VertexBasis,
+    norms: Vec<f64>,
+    /// Per level-(J − 1) triangle, its six vertices (three corners, three midpoints) and
+    /// their weights in its average.
+    coarse: Vec<[(u32, f64); 6]>,
+}
+
+impl VertexSpace {
+    /// The space of `basis` on the level-`level` vertices (cached per level and basis).
+    ///
+    /// # Panics
+    /// If `level` is 0 or above 9.
+    #[must_use]
+    pub fn shared(level: usize, basis: VertexBasis) -> Arc<VertexSpace> {
+        type Cache = Mutex<HashMap<(usize, VertexBasis), Arc<VertexSpace>>>;
+        static CACHE: OnceLock<Cache> = OnceLock::new();
+        assert!(
+            level >= 1,
+            "a vertex space pairs with a coarser triangle table"
+        );
+        let cache = CACHE.get_or_init(Default::default);
+        if let Some(v) = cache
+            .lock()
+            .expect("vertex space cache")
+            .get(&(level, basis))
+        {
+            return v.clone();
+        }
+        let mesh = VertexMesh::shared(level);
+        let norms = mesh.atom_norms(basis);
+        let tris = mesh.triangle_vertices();
+        let areas = mesh.triangle_areas();
+        let coarse = (0..tris.len() / 4)
+            .map(|t| {
+                let kids = 4 * t..4 * t + 4;
+                let total: f64 = areas[kids.clone()].iter().sum();
+                // The middle child (slot 3) holds the three midpoints; the others one corner
+                // and two midpoints each.
+                let [m12, m20, m01] = tris[4 * t + 3];
+                let mut w = [
+                    (tris[4 * t][0], 0.0),
+                    (tris[4 * t + 1][1], 0.0),
+                    (tris[4 * t + 2][2], 0.0),
+                    (m01, 0.0),
+                    (m12, 0.0),
+                    (m20, 0.0),
+                ];
+                for k in kids {
+                    for v in tris[k] {
+                        let slot = w
+                            .iter_mut()
+                            .find(|(id, _)| *id == v)
+                            .expect("a child corner");
+                        slot.1 += areas[k] / (3.0 * total);
+                    }
+                }
+                w
+            })
+            .collect();
+        let v = Arc::new(VertexSpace {
+            mesh,
+            basis,
+            norms,
+            coarse,
+        });
+        cache
+            .lock()
+            .expect("vertex space cache")
+            .insert((level, basis), v.clone());
+        v
+    }
+
+    /// Number of coefficients (vertices).
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.mesh.len()
+    }
+
+    /// Never empty.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// The level of the triangle table it pairs with (J − 1).
+    #[must_use]
+    pub fn table_level(&self) -> usize {
+        self.mesh.level() - 1
+    }
+
+    /// The L2 norm of every basis function ([`VertexMesh::atom_norms`]).
+    #[must_use]
+    pub fn atom_norms(&self) -> &[f64] {
+        &self.norms
+    }
+
+    /// The level-(J − 1) triangle averages of `width` values per vertex (flat, vertex-major)
+    /// into `out` (flat, triangle-major).
+    ///
+    /// # Panics
+    /// If the lengths do not match.
+    pub fn triangle_rows(&self, vertex_rows: &[f64], width: usize, out: &mut [f64]) {
+        assert_eq!(vertex_rows.len(), self.len() * width, "vertex rows");
+        assert_eq!(out.len(), self.coarse.len() * width, "triangle rows");
+        for (o, w) in out.chunks_exact_mut(width).zip(&self.coarse) {
+            o.fill(0.0);
+            for &(v, x) in w {
+                let r = &vertex_rows[v as usize * width..(v as usize + 1) * width];
+                for (a, b) in o.iter_mut().zip(r) {
+                    *a += x * b;
+                }
+            }
+        }
+    }
+
+    /// The six vertices (corners and midpoints) whose values make up the average over
+    /// table triangle `t` ([`VertexSpace::triangle_rows`]).
+    #[must_use]
+    pub fn triangle_support(&self, t: usize) -> [u32; 6] {
+        self.coarse[t].map(|(v, _)| v)
+    }
+
+    /// [`VertexMesh::path_weights`] with this space's construction.
+    pub fn path_weights(
+        &self,
+        d: DVec3,
+        out: &mut Vec<PathWeight>,
+        s: &mut PathScratch,
+    ) -> Option<usize> {
+        self.mesh.path_weights(self.basis, d, out, s)
+    }
+}
+
+/// The evaluation layout of a compressed function of one direction in a vertex space: for
+/// every vertex, the kept coefficients its synthesised value reads (the synthesis row of
+/// [`VertexMesh::synthesis_rows`] restricted to the kept set), as (leaf number of the flat
+/// tree, weight). A point value is then three short rows blended barycentrically, instead of
+/// the whole adjoint propagation per evaluation: thresholding leaves most of a row's
+/// coefficients out. Built once per compressed quantity (one propagation per vertex, in
+/// parallel).
+#[derive(Clone, Debug, Default)]
+pub struct VertexRows {
+    starts: Vec<u32>,
+    leaf: Vec<u32>,
+    weight: Vec<f64>,
+}
+
+impl VertexRows {
+    /// The rows of the one-space flat tree `root` over `space`.
+    ///
+    /// # Panics
+    /// If `root` does not have one directional space of `space`'s coefficient count.
+    #[must_use]
+    pub fn new(space: &VertexSpace, root: &super::nested::FlatTree) -> VertexRows {
+        assert_eq!(root.depth(), 1, "one directional space");
+        assert_eq!(root.space(0).len(), space.len(), "the space's coefficients");
+        let rows: Vec<Vec<(u32, f64)>> = (0..space.len() as u32)
+            .into_par_iter()
+            .map_init(
+                || (space.mesh.path_scratch(), Vec::new()),
+                |(s, out), v| {
+                    space.mesh.synthesis_rows(space.basis, &[(v, 1.0)], out, s);
+                    let mut row: Vec<(u32, f64)> = out
+                        .iter()
+                        .filter_map(|p| root.space(0).find(0, p.index).map(|n| (n, p.weight)))
+                        .collect();
+                    row.sort_unstable_by_key(|r| r.0);
+                    row
+                },
+            )
+            .collect();
+        let mut r = VertexRows {
+            starts: Vec::with_capacity(rows.len() + 1),
+            ..VertexRows::default()
+        };
+        r.starts.push(0);
+        for row in rows {
+            for (n, w) in row {
+                r.leaf.push(n);
+                r.weight.push(w);
+            }
+            r.starts.push(r.leaf.len() as u32);
+        }
+        r
+    }
+
+    /// Adds `w` times the value at direction `d` to `acc` (the dense innermost coefficient
+    /// vector); false for a direction that is not finite and non-zero.
+    #[inline]
+    pub fn accumulate(
+        &self,
+        space: &VertexSpace,
+        root: &super::nested::FlatTree,
+        w: f64,
+        d: DVec3,
+        acc: &mut [f64],
+    ) -> bool {
+        let Some((t, bary)) = space.mesh.corners(d) else {
+            return false;
+        };
+        for (v, b) in t.iter().zip(bary) {
+            let (a, z) = (
+                self.starts[*v as usize] as usize,
+                self.starts[*v as usize + 1] as usize,
+            );
+            for (n, x) in self.leaf[a..z].iter().zip(&self.weight[a..z]) {
+                root.add_leaf(*n, w * b * x, acc);
+            }
+        }
+        true
+    }
+
+    /// Stored (leaf, weight) pairs.
+    #[must_use]
+    pub fn pairs(&self) -> usize {
+        self.leaf.len()
+    }
+}
+
+/// The basis of one directional space of the generic transform.
+#[derive(Clone, Debug)]
+pub enum SpaceBasis {
+    /// The orthonormal spherical Haar basis on the triangles ([`super::sphere`]).
+    Haar,
+    /// A lifted vertex basis one level finer than the triangle table.
+    Vertex(Arc<VertexSpace>),
+}
+
+impl SpaceBasis {
+    /// The name in assets and reports: `haar`, `linear` or `butterfly`.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            SpaceBasis::Haar => "haar",
+            SpaceBasis::Vertex(v) => v.basis.name(),
+        }
+    }
+
+    /// The vertex space, if any.
+    #[must_use]
+    pub fn vertex(&self) -> Option<&Arc<VertexSpace>> {
+        match self {
+            SpaceBasis::Haar => None,
+            SpaceBasis::Vertex(v) => Some(v),
+        }
+    }
+}
+
+/// The coefficients of a vertex-based transform, themselves a coefficient space (the inner
+/// product is that of the represented functions: both syntheses, weighted by the hat
+/// integrals).
+#[derive(Clone, Debug)]
+pub struct VertexCoeffs<C> {
+    /// One coefficient per vertex id.
+    pub coeffs: Vec<C>,
+    /// The space the coefficients belong to.
+    pub space: Arc<VertexSpace>,
+}
+
+impl<C: CoeffSpace> VertexCoeffs<C> {
+    /// The represented values at the vertices.
+    #[must_use]
+    pub fn values(&self) -> Vec<C> {
+        self.space
+            .mesh
+            .synthesize_values(self.space.basis, self.coeffs.clone())
+    }
+}
+
+impl<C: CoeffSpace> CoeffSpace for VertexCoeffs<C> {
+    fn zero_like(&self) -> Self {
+        VertexCoeffs {
+            coeffs: self.coeffs.iter().map(C::zero_like).collect(),
+            space: self.space.clone(),
+        }
+    }
+    fn axpy(&mut self, a: f64, x: &Self) {
+        for (s, v) in self.coeffs.iter_mut().zip(&x.coeffs) {
+            s.axpy(a, v);
+        }
+    }
+    fn scale(&mut self, a: f64) {
+        for s in &mut self.coeffs {
+            s.scale(a);
+        }
+    }
+    fn dot(&self, o: &Self) -> f64 {
+        let (a, b) = (self.values(), o.values());
+        a.iter()
+            .zip(&b)
+            .zip(self.space.mesh.vertex_areas())
+            .map(|((x, y), w)| w * x.dot(y))
+            .sum()
+    }
+    fn range(&self) -> f64 {
+        let (lo, hi) = self.extrema();
+        hi - lo
+    }
+    fn extrema(&self) -> (f64, f64) {
+        self.values()
+            .iter()
+            .map(C::extrema)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (a, b)| {
+                (lo.min(a), hi.max(b))
+            })
+    }
+    fn placeholder() -> Self {
+        static EMPTY: OnceLock<Arc<VertexSpace>> = OnceLock::new();
+        VertexCoeffs {
+            coeffs: Vec::new(),
+            space: EMPTY
+                .get_or_init(|| VertexSpace::shared(1, VertexBasis::Linear))
+                .clone(),
+        }
+    }
+}
+
 /// Planar barycentric coordinates of the projection of direction `d` (from the centre) onto
 /// the plane of the triangle with corners `p`.
 fn planar_barycentric(p: [DVec3; 3], d: DVec3) -> [f64; 3] {
@@ -691,6 +1322,146 @@ mod tests {
                 assert!((got - want).abs() < 1e-12, "{b:?} triangle {i}");
             }
         }
+    }
+
+    #[test]
+    fn path_weights_are_the_rows_of_the_point_evaluation() {
+        // Σ weight · coefficient equals the memoised point evaluation (itself checked against
+        // the dense synthesis above) at random directions, for both constructions; and the
+        // weights of a direction reproduce constants (they sum the corner scaling
+        // functions' weights to 1).
+        use rand::{RngExt, SeedableRng};
+        let m = VertexMesh::new(4);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let c: Vec<f64> = (0..m.len()).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut memo = m.scratch();
+        let mut ps = m.path_scratch();
+        let mut out = Vec::new();
+        for b in VertexBasis::ALL {
+            let mut longest = 0;
+            for _ in 0..300 {
+                let d = Domain::Sphere.sample_uniform([rng.random(), rng.random()]);
+                let n = m.path_weights(b, d, &mut out, &mut ps).unwrap();
+                longest = longest.max(n);
+                let got: f64 = out.iter().map(|p| p.weight * c[p.index as usize]).sum();
+                let want = m.eval_at(b, &c, d, &mut memo);
+                assert!((got - want).abs() < 1e-12, "{b:?}: {got} vs {want}");
+                let mut ids: Vec<u32> = out.iter().map(|p| p.index).collect();
+                ids.sort_unstable();
+                ids.dedup();
+                assert_eq!(ids.len(), n, "each coefficient once");
+                let corners: f64 = out.iter().filter(|p| p.index < 6).map(|p| p.weight).sum();
+                let k = m.analyze(b, &vec![1.0; m.len()]);
+                let one: f64 = out.iter().map(|p| p.weight * k[p.index as usize]).sum();
+                assert!((one - 1.0).abs() < 1e-12 && corners.is_finite());
+            }
+            assert!(longest > 3 * 4, "{b:?}: {longest}");
+        }
+        assert!(
+            m.path_weights(VertexBasis::Linear, DVec3::ZERO, &mut out, &mut ps)
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn paths_stay_short_at_the_render_level() {
+        // At J = 6 (a level-5 EDF table): the mean path length per construction, printed
+        // (`--nocapture`) and bounded, so that a stencil bookkeeping error that spreads the
+        // propagation over the sphere fails here.
+        use rand::{RngExt, SeedableRng};
+        let m = VertexMesh::new(6);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let mut ps = m.path_scratch();
+        let mut out = Vec::new();
+        for (b, bound) in [
+            (VertexBasis::Linear, 150.0),
+            (VertexBasis::Butterfly, 900.0),
+        ] {
+            let n = 2000;
+            let total: usize = (0..n)
+                .map(|_| {
+                    let d = Domain::Sphere.sample_uniform([rng.random(), rng.random()]);
+                    m.path_weights(b, d, &mut out, &mut ps).unwrap()
+                })
+                .sum();
+            let mean = total as f64 / n as f64;
+            println!("{b:?} at J = 6: {mean:.1} weights per path (Haar at L = 5: 16)");
+            assert!(mean > 19.0 && mean < bound, "{b:?}: {mean}");
+        }
+    }
+
+    #[test]
+    fn sparse_atom_norms_match_dense_unit_syntheses() {
+        let m = VertexMesh::new(4);
+        for b in VertexBasis::ALL {
+            let fast = m.atom_norms(b);
+            for (i, f) in fast.iter().enumerate() {
+                let mut unit = vec![0.0; m.len()];
+                unit[i] = 1.0;
+                let v = m.synthesize(b, &unit);
+                let want: f64 = v
+                    .iter()
+                    .zip(m.vertex_areas())
+                    .map(|(x, w)| w * x * x)
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(
+                    (f - want).abs() < 1e-12 * want.max(1.0),
+                    "{b:?} {i}: {f} vs {want}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn generic_and_flat_forms_agree_and_triangle_rows_average() {
+        let m = VertexMesh::new(3);
+        let values: Vec<Vec<f64>> = m
+            .positions()
+            .iter()
+            .map(|&d| vec![smooth(d), 2.0 * smooth(-d), 1.0])
+            .collect();
+        for b in VertexBasis::ALL {
+            let c = m.analyze_values(b, values.clone());
+            for k in 0..3 {
+                let one: Vec<f64> = values.iter().map(|v| v[k]).collect();
+                let ck = m.analyze(b, &one);
+                assert!(c.iter().zip(&ck).all(|(a, z)| (a[k] - z).abs() < 1e-13));
+            }
+            let mut flat: Vec<f64> = c.iter().flatten().copied().collect();
+            m.synthesize_rows(b, &mut flat, 3);
+            let back = m.synthesize_values(b, c);
+            assert!(
+                flat.iter()
+                    .zip(back.iter().flatten())
+                    .all(|(a, z)| (a - z).abs() < 1e-13)
+            );
+            assert!(
+                flat.iter()
+                    .zip(values.iter().flatten())
+                    .all(|(a, z)| (a - z).abs() < 1e-12)
+            );
+        }
+        // The triangle average of the level-2 table: a constant stays, and a linear
+        // function's is the mean of the four children's corner means.
+        let space = VertexSpace::shared(3, VertexBasis::Linear);
+        let rows: Vec<f64> = m.positions().iter().map(|d| d.x).collect();
+        let mut tri = vec![0.0; 8 * 16];
+        space.triangle_rows(&rows, 1, &mut tri);
+        let t = m.triangle_vertices();
+        let a = m.triangle_areas();
+        for (i, got) in tri.iter().enumerate() {
+            let kids = 4 * i..4 * i + 4;
+            let want: f64 = kids
+                .clone()
+                .map(|k| a[k] * t[k].iter().map(|&v| rows[v as usize]).sum::<f64>() / 3.0)
+                .sum::<f64>()
+                / a[kids].iter().sum::<f64>();
+            assert!((got - want).abs() < 1e-14);
+        }
+        let ones = vec![1.0; m.len()];
+        space.triangle_rows(&ones, 1, &mut tri);
+        assert!(tri.iter().all(|v| (v - 1.0).abs() < 1e-14));
     }
 
     #[test]

@@ -16,6 +16,7 @@
 use std::sync::Arc;
 
 use super::dwt::Plan;
+use super::lifting::VertexCoeffs;
 use super::space::CoeffSpace;
 use super::sphere::PathWeight;
 use super::sphere::SphereCoeffs;
@@ -218,28 +219,114 @@ impl Compressible for Vec<f64> {
     }
 }
 
+/// The directional half of [`Compressible`], shared by the Haar ([`SphereCoeffs`]) and the
+/// vertex ([`VertexCoeffs`]) spaces: coefficient i is kept when the norm of its coefficient
+/// function times `weight(i)` (the norm of its basis function: 1 for the orthonormal Haar
+/// basis) reaches the threshold.
+fn compress_directional<C: Compressible>(
+    coeffs: &[C],
+    weight: impl Fn(usize) -> f64 + Sync,
+    thr: f64,
+    inner: &[f64],
+    ctx: &CompressCtx,
+) -> Option<SparseSphere<C::Sparse>> {
+    use rayon::prelude::*;
+    let items: Vec<(u32, C::Sparse)> = coeffs
+        .par_iter()
+        .enumerate()
+        .filter_map(|(i, c)| {
+            let n = c.norm() * weight(i);
+            if n == 0.0 || n < thr {
+                return None;
+            }
+            let (inner_thr, rest) = inner_threshold(c, inner, ctx);
+            c.compress_with(inner_thr, rest, ctx).map(|s| (i as u32, s))
+        })
+        .collect();
+    (!items.is_empty()).then(|| SparseSphere::from_items(coeffs.len(), items))
+}
+
+/// [`Compressible::critical_scales`] of a directional space (see [`compress_directional`]),
+/// in parallel when `par`.
+fn critical_directional<C: Compressible>(
+    coeffs: &[C],
+    weight: impl Fn(usize) -> f64 + Sync,
+    args: (f64, &[f64], &CompressCtx, f64),
+    par: bool,
+    hist: &mut ScaleHistogram,
+) {
+    use rayon::prelude::*;
+    let (thr, inner, ctx, bound) = args;
+    let one = |i: usize, h: &mut ScaleHistogram| {
+        critical_of_coefficient(&coeffs[i], weight(i), thr, inner, ctx, bound, h);
+    };
+    if !par {
+        (0..coeffs.len()).for_each(|i| one(i, hist));
+        return;
+    }
+    let merged = (0..coeffs.len())
+        .into_par_iter()
+        .with_min_len(64)
+        .fold(ScaleHistogram::new, |mut h, i| {
+            one(i, &mut h);
+            h
+        })
+        .reduce(ScaleHistogram::new, |mut a, b| {
+            a.merge(&b);
+            a
+        });
+    hist.merge(&merged);
+}
+
+/// [`Compressible::kept_scalars`] of a directional space.
+fn kept_directional<C: Compressible>(s: &SparseSphere<C::Sparse>) -> usize {
+    s.items.iter().map(|(_, k)| C::kept_scalars(k)).sum()
+}
+
+/// [`Compressible::stored_bytes`] of a directional space.
+fn bytes_directional<C: Compressible>(s: &SparseSphere<C::Sparse>) -> usize {
+    s.items
+        .iter()
+        .map(|(_, k)| DIRECTIONAL_COEFF_BYTES + C::stored_bytes(k))
+        .sum()
+}
+
+/// [`Compressible::accumulate`] of a directional space: its path weights are the first slice.
+#[inline]
+fn accumulate_directional<C: Compressible>(
+    s: &SparseSphere<C::Sparse>,
+    w: f64,
+    paths: &[&[PathWeight]],
+    acc: &mut [f64],
+) {
+    let (here, rest) = paths.split_first().expect("one path per directional space");
+    for pw in *here {
+        if let Some(k) = s.get(pw.index) {
+            C::accumulate(k, w * pw.weight, rest, acc);
+        }
+    }
+}
+
+/// [`Compressible::flatten`] of a directional space.
+fn flatten_directional<C: Compressible>(
+    s: &SparseSphere<C::Sparse>,
+    depth: usize,
+    flat: &mut FlatTree,
+) {
+    flat.push_set(depth, s.slot.len(), s.items.iter().map(|(i, _)| *i));
+    for (_, k) in &s.items {
+        C::flatten(k, depth + 1, flat);
+    }
+}
+
 impl<C: Compressible> Compressible for SphereCoeffs<C> {
     type Sparse = SparseSphere<C::Sparse>;
     const DEPTH: usize = 1 + C::DEPTH;
     fn compress_with(&self, thr: f64, inner: &[f64], ctx: &CompressCtx) -> Option<Self::Sparse> {
-        use rayon::prelude::*;
-        let items: Vec<(u32, C::Sparse)> = self
-            .coeffs
-            .par_iter()
-            .enumerate()
-            .filter_map(|(i, c)| {
-                let n = c.norm();
-                if n == 0.0 || n < thr {
-                    return None;
-                }
-                let (inner_thr, rest) = inner_threshold(c, inner, ctx);
-                c.compress_with(inner_thr, rest, ctx).map(|s| (i as u32, s))
-            })
-            .collect();
-        (!items.is_empty()).then(|| SparseSphere::from_items(self.coeffs.len(), items))
+        compress_directional(&self.coeffs, |_| 1.0, thr, inner, ctx)
     }
     fn kept_scalars(s: &Self::Sparse) -> usize {
-        s.items.iter().map(|(_, k)| C::kept_scalars(k)).sum()
+        kept_directional::<C>(s)
     }
     fn critical_scales(
         &self,
@@ -249,9 +336,7 @@ impl<C: Compressible> Compressible for SphereCoeffs<C> {
         bound: f64,
         hist: &mut ScaleHistogram,
     ) {
-        for c in &self.coeffs {
-            critical_of_coefficient(c, thr, inner, ctx, bound, hist);
-        }
+        critical_directional(&self.coeffs, |_| 1.0, (thr, inner, ctx, bound), false, hist);
     }
     fn critical_scales_par(
         &self,
@@ -261,42 +346,75 @@ impl<C: Compressible> Compressible for SphereCoeffs<C> {
         bound: f64,
         hist: &mut ScaleHistogram,
     ) {
-        use rayon::prelude::*;
-        let merged = self
-            .coeffs
-            .par_chunks(64)
-            .fold(ScaleHistogram::new, |mut h, chunk| {
-                for c in chunk {
-                    critical_of_coefficient(c, thr, inner, ctx, bound, &mut h);
-                }
-                h
-            })
-            .reduce(ScaleHistogram::new, |mut a, b| {
-                a.merge(&b);
-                a
-            });
-        hist.merge(&merged);
+        critical_directional(&self.coeffs, |_| 1.0, (thr, inner, ctx, bound), true, hist);
     }
     fn stored_bytes(s: &Self::Sparse) -> usize {
-        s.items
-            .iter()
-            .map(|(_, k)| DIRECTIONAL_COEFF_BYTES + C::stored_bytes(k))
-            .sum()
+        bytes_directional::<C>(s)
     }
     #[inline]
     fn accumulate(s: &Self::Sparse, w: f64, paths: &[&[PathWeight]], acc: &mut [f64]) {
-        let (here, rest) = paths.split_first().expect("one path per directional space");
-        for pw in *here {
-            if let Some(k) = s.get(pw.index) {
-                C::accumulate(k, w * pw.weight, rest, acc);
-            }
-        }
+        accumulate_directional::<C>(s, w, paths, acc);
     }
     fn flatten(s: &Self::Sparse, depth: usize, flat: &mut FlatTree) {
-        flat.push_set(depth, s.slot.len(), s.items.iter().map(|(i, _)| *i));
-        for (_, k) in &s.items {
-            C::flatten(k, depth + 1, flat);
-        }
+        flatten_directional::<C>(s, depth, flat);
+    }
+}
+
+/// A vertex space (DESIGN §3.2): as the Haar space, with each coefficient weighted by the
+/// norm of its basis function (the lifted bases are not orthonormal).
+impl<C: Compressible> Compressible for VertexCoeffs<C> {
+    type Sparse = SparseSphere<C::Sparse>;
+    const DEPTH: usize = 1 + C::DEPTH;
+    fn compress_with(&self, thr: f64, inner: &[f64], ctx: &CompressCtx) -> Option<Self::Sparse> {
+        let norms = self.space.atom_norms();
+        compress_directional(&self.coeffs, |i| norms[i], thr, inner, ctx)
+    }
+    fn kept_scalars(s: &Self::Sparse) -> usize {
+        kept_directional::<C>(s)
+    }
+    fn critical_scales(
+        &self,
+        thr: f64,
+        inner: &[f64],
+        ctx: &CompressCtx,
+        bound: f64,
+        hist: &mut ScaleHistogram,
+    ) {
+        let norms = self.space.atom_norms();
+        critical_directional(
+            &self.coeffs,
+            |i| norms[i],
+            (thr, inner, ctx, bound),
+            false,
+            hist,
+        );
+    }
+    fn critical_scales_par(
+        &self,
+        thr: f64,
+        inner: &[f64],
+        ctx: &CompressCtx,
+        bound: f64,
+        hist: &mut ScaleHistogram,
+    ) {
+        let norms = self.space.atom_norms();
+        critical_directional(
+            &self.coeffs,
+            |i| norms[i],
+            (thr, inner, ctx, bound),
+            true,
+            hist,
+        );
+    }
+    fn stored_bytes(s: &Self::Sparse) -> usize {
+        bytes_directional::<C>(s)
+    }
+    #[inline]
+    fn accumulate(s: &Self::Sparse, w: f64, paths: &[&[PathWeight]], acc: &mut [f64]) {
+        accumulate_directional::<C>(s, w, paths, acc);
+    }
+    fn flatten(s: &Self::Sparse, depth: usize, flat: &mut FlatTree) {
+        flatten_directional::<C>(s, depth, flat);
     }
 }
 
@@ -747,13 +865,14 @@ fn inner_threshold<'a, C: CoeffSpace>(
 
 fn critical_of_coefficient<C: Compressible>(
     c: &C,
+    weight: f64,
     thr: f64,
     inner: &[f64],
     ctx: &CompressCtx,
     bound: f64,
     hist: &mut ScaleHistogram,
 ) {
-    let n = c.norm();
+    let n = c.norm() * weight;
     if n == 0.0 {
         return;
     }

@@ -31,6 +31,7 @@ use waverad::quantity::directional::stratified_points;
 use waverad::quantity::harmonics::ShBasis;
 use waverad::quantity::input::Input;
 use waverad::quantity::sources::directional_from_fn;
+use waverad::quantity::sphere_basis::SphereCriterion;
 use waverad::spectrum::colour::linear_srgb_to_xyz;
 use waverad::wavelet::compress::RelativeErrors;
 use waverad::wavelet::lifting::{VertexBasis, VertexMesh};
@@ -343,23 +344,11 @@ pub fn rows(a: &Args) -> anyhow::Result<Vec<Row>> {
     Ok(out)
 }
 
-/// What a choice among spherical bases weighs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Choice {
-    /// The lowest e(L2).
-    Accuracy,
-    /// The lowest e(L2) × µs per evaluation: the most accuracy for the evaluation time.
-    AccuracyPerUs,
-}
-
 /// The waverad basis (not `sh`) that `choice` prefers among one input's rows at one term
 /// count; ties go to the earlier row.
 #[must_use]
-pub fn choose(rows: &[Row], choice: Choice) -> Option<&Row> {
-    let score = |r: &Row| match choice {
-        Choice::Accuracy => r.e_l2_percent,
-        Choice::AccuracyPerUs => r.e_l2_percent * r.eval_us,
-    };
+pub fn choose(rows: &[Row], choice: SphereCriterion) -> Option<&Row> {
+    let score = |r: &Row| choice.score(r.e_l2_percent, r.eval_us);
     rows.iter()
         .filter(|r| r.basis != "sh")
         .fold(None, |best: Option<&Row>, r| match best {
@@ -396,8 +385,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             .iter()
             .find(|r| r.basis == "sh")
             .map_or(f64::NAN, |r| r.e_l2_percent);
-        let accurate = choose(chunk, Choice::Accuracy);
-        let per_us = choose(chunk, Choice::AccuracyPerUs);
+        let accurate = choose(chunk, SphereCriterion::Accuracy);
+        let per_us = choose(chunk, SphereCriterion::AccuracyPerUs);
         println!(
             "| {} | {} | {} | {} | {} | {} | {} {:.2} | {} |",
             chunk[0].input,
@@ -484,10 +473,16 @@ mod tests {
             row("sh", 0.1, 0.2),
         ];
         // SH is the peer, never the choice.
-        assert_eq!(choose(&rows, Choice::Accuracy).unwrap().basis, "butterfly");
+        assert_eq!(
+            choose(&rows, SphereCriterion::Accuracy).unwrap().basis,
+            "butterfly"
+        );
         // 2.0·0.25 = 0.5 < 1.0·2.0 < 0.9·8.0.
-        assert_eq!(choose(&rows, Choice::AccuracyPerUs).unwrap().basis, "haar");
-        assert!(choose(&rows[3..], Choice::Accuracy).is_none());
+        assert_eq!(
+            choose(&rows, SphereCriterion::AccuracyPerUs).unwrap().basis,
+            "haar"
+        );
+        assert!(choose(&rows[3..], SphereCriterion::Accuracy).is_none());
     }
 
     #[test]
