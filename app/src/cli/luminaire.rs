@@ -293,7 +293,7 @@ mod tests {
             .iter()
             .min_by(|a, b| a.e_l2_percent.total_cmp(&b.e_l2_percent))
             .unwrap();
-        assert_eq!(r.sphere_bases, [best.basis.clone()]);
+        assert_eq!(r.sphere_bases, std::slice::from_ref(&best.basis));
         assert_eq!(r.e_l2_percent, best.e_l2_percent);
         // The written asset carries the basis, and its errors are the report's to quantisation.
         let text = String::from_utf8_lossy(&bytes);

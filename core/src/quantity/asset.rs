@@ -1227,10 +1227,10 @@ mod tests {
         let refused = |edit: &dyn Fn(&mut Header)| {
             let mut h = header.clone();
             edit(&mut h);
-            decode(&assemble(&h, payload), "v.wvr")
-                .err()
-                .expect("refused")
-                .to_string()
+            match decode(&assemble(&h, payload), "v.wvr") {
+                Err(e) => e.to_string(),
+                Ok(_) => panic!("refused"),
+            }
         };
         let e = refused(&|h| h.spaces[0].level = 4);
         assert!(

@@ -450,7 +450,7 @@ impl<S: Compressible> Compressed<S> {
 }
 
 /// Reusable buffers of [`Compressed::slice_into`].
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 struct SliceScratch {
     paths: Vec<PathWeight>,
     vertex: Option<PathScratch>,
@@ -458,19 +458,6 @@ struct SliceScratch {
     rows: Vec<f64>,
     tmp: Vec<f64>,
     dwt: Vec<f64>,
-}
-
-impl Default for SliceScratch {
-    fn default() -> Self {
-        SliceScratch {
-            paths: Vec::new(),
-            vertex: None,
-            dense: Vec::new(),
-            rows: Vec::new(),
-            tmp: Vec::new(),
-            dwt: Vec::new(),
-        }
-    }
 }
 
 /// [`leaf_samples`] into a caller's buffer, for loops over many leaves: a fixed basis's
