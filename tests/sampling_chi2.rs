@@ -22,11 +22,16 @@ fn dir(theta_deg: f64) -> DVec3 {
 }
 
 fn check(name: &str, tree: &SamplingTree, seed: u64) {
+    check_over(name, tree, seed, std::f64::consts::FRAC_PI_2, 10);
+}
+
+/// The χ² test of `tree` over θ ∈ [0, θmax] in `theta_bins` bins (20 in φ).
+fn check_over(name: &str, tree: &SamplingTree, seed: u64, theta_max: f64, theta_bins: usize) {
     let r = chi2_test(
         |u| tree.sample(u).map(|s| s.dir),
         |d| tree.pdf(d),
-        std::f64::consts::FRAC_PI_2,
-        10,
+        theta_max,
+        theta_bins,
         20,
         100_000,
         seed,
@@ -152,23 +157,12 @@ fn ies_luminaire_emission() {
             CompressionTarget::Ratio(16.0),
         );
         let tree = edf_tree(&c, grid, *stop, 0.05);
-        let r = chi2_test(
-            |u| tree.sample(u).map(|s| s.dir),
-            |d| tree.pdf(d),
+        check_over(
+            &format!("{f} stop {stop}"),
+            &tree,
+            500 + i as u64,
             std::f64::consts::PI,
             20,
-            20,
-            100_000,
-            500 + i as u64,
-        );
-        let alpha = sidak(0.01, TESTS);
-        assert_eq!(r.failures, 0, "{f}");
-        assert!(
-            r.p_value > alpha,
-            "{f} stop {stop}: χ² = {:.1}, {} dof, p = {:.2e}",
-            r.statistic,
-            r.dof,
-            r.p_value
         );
     }
 }
@@ -201,23 +195,12 @@ fn vertex_basis_luminaire_emission() {
         );
         assert_eq!(c.bases[0].name(), b.name());
         let tree = edf_tree(&c, grid, 4, 0.05);
-        let r = chi2_test(
-            |u| tree.sample(u).map(|s| s.dir),
-            |d| tree.pdf(d),
+        check_over(
+            &format!("{b:?}"),
+            &tree,
+            900 + i as u64,
             std::f64::consts::PI,
             20,
-            20,
-            100_000,
-            900 + i as u64,
-        );
-        let alpha = sidak(0.01, TESTS);
-        assert_eq!(r.failures, 0, "{b:?}");
-        assert!(
-            r.p_value > alpha,
-            "{b:?}: χ² = {:.1}, {} dof, p = {:.2e}",
-            r.statistic,
-            r.dof,
-            r.p_value
         );
     }
 }

@@ -278,145 +278,90 @@ fn critical_directional<C: Compressible>(
     hist.merge(&merged);
 }
 
-/// [`Compressible::kept_scalars`] of a directional space.
-fn kept_directional<C: Compressible>(s: &SparseSphere<C::Sparse>) -> usize {
-    s.items.iter().map(|(_, k)| C::kept_scalars(k)).sum()
-}
-
-/// [`Compressible::stored_bytes`] of a directional space.
-fn bytes_directional<C: Compressible>(s: &SparseSphere<C::Sparse>) -> usize {
-    s.items
-        .iter()
-        .map(|(_, k)| DIRECTIONAL_COEFF_BYTES + C::stored_bytes(k))
-        .sum()
-}
-
-/// [`Compressible::accumulate`] of a directional space: its path weights are the first slice.
-#[inline]
-fn accumulate_directional<C: Compressible>(
-    s: &SparseSphere<C::Sparse>,
-    w: f64,
-    paths: &[&[PathWeight]],
-    acc: &mut [f64],
-) {
-    let (here, rest) = paths.split_first().expect("one path per directional space");
-    for pw in *here {
-        if let Some(k) = s.get(pw.index) {
-            C::accumulate(k, w * pw.weight, rest, acc);
+/// The [`Compressible`] implementation of a directional coefficient type: `$t<C>` with a
+/// `coeffs` field, and `$weights` the expression giving, from `self`, the norm of each
+/// coefficient's basis function as `Option<&[f64]>` (None: orthonormal, all 1).
+macro_rules! directional_compressible {
+    ($(#[$doc:meta])* $t:ident, |$s:ident| $weights:expr) => {
+        $(#[$doc])*
+        impl<C: Compressible> Compressible for $t<C> {
+            type Sparse = SparseSphere<C::Sparse>;
+            const DEPTH: usize = 1 + C::DEPTH;
+            fn compress_with(
+                &self,
+                thr: f64,
+                inner: &[f64],
+                ctx: &CompressCtx,
+            ) -> Option<Self::Sparse> {
+                let $s = self;
+                let w: Option<&[f64]> = $weights;
+                compress_directional(&self.coeffs, |i| w.map_or(1.0, |w| w[i]), thr, inner, ctx)
+            }
+            fn kept_scalars(s: &Self::Sparse) -> usize {
+                s.items.iter().map(|(_, k)| C::kept_scalars(k)).sum()
+            }
+            fn critical_scales(
+                &self,
+                thr: f64,
+                inner: &[f64],
+                ctx: &CompressCtx,
+                bound: f64,
+                hist: &mut ScaleHistogram,
+            ) {
+                let $s = self;
+                let w: Option<&[f64]> = $weights;
+                let weight = |i: usize| w.map_or(1.0, |w| w[i]);
+                critical_directional(&self.coeffs, weight, (thr, inner, ctx, bound), false, hist);
+            }
+            fn critical_scales_par(
+                &self,
+                thr: f64,
+                inner: &[f64],
+                ctx: &CompressCtx,
+                bound: f64,
+                hist: &mut ScaleHistogram,
+            ) {
+                let $s = self;
+                let w: Option<&[f64]> = $weights;
+                let weight = |i: usize| w.map_or(1.0, |w| w[i]);
+                critical_directional(&self.coeffs, weight, (thr, inner, ctx, bound), true, hist);
+            }
+            fn stored_bytes(s: &Self::Sparse) -> usize {
+                s.items
+                    .iter()
+                    .map(|(_, k)| DIRECTIONAL_COEFF_BYTES + C::stored_bytes(k))
+                    .sum()
+            }
+            #[inline]
+            fn accumulate(s: &Self::Sparse, w: f64, paths: &[&[PathWeight]], acc: &mut [f64]) {
+                let (here, rest) = paths.split_first().expect("one path per directional space");
+                for pw in *here {
+                    if let Some(k) = s.get(pw.index) {
+                        C::accumulate(k, w * pw.weight, rest, acc);
+                    }
+                }
+            }
+            fn flatten(s: &Self::Sparse, depth: usize, flat: &mut FlatTree) {
+                flat.push_set(depth, s.slot.len(), s.items.iter().map(|(i, _)| *i));
+                for (_, k) in &s.items {
+                    C::flatten(k, depth + 1, flat);
+                }
+            }
         }
-    }
+    };
 }
 
-/// [`Compressible::flatten`] of a directional space.
-fn flatten_directional<C: Compressible>(
-    s: &SparseSphere<C::Sparse>,
-    depth: usize,
-    flat: &mut FlatTree,
-) {
-    flat.push_set(depth, s.slot.len(), s.items.iter().map(|(i, _)| *i));
-    for (_, k) in &s.items {
-        C::flatten(k, depth + 1, flat);
-    }
-}
-
-impl<C: Compressible> Compressible for SphereCoeffs<C> {
-    type Sparse = SparseSphere<C::Sparse>;
-    const DEPTH: usize = 1 + C::DEPTH;
-    fn compress_with(&self, thr: f64, inner: &[f64], ctx: &CompressCtx) -> Option<Self::Sparse> {
-        compress_directional(&self.coeffs, |_| 1.0, thr, inner, ctx)
-    }
-    fn kept_scalars(s: &Self::Sparse) -> usize {
-        kept_directional::<C>(s)
-    }
-    fn critical_scales(
-        &self,
-        thr: f64,
-        inner: &[f64],
-        ctx: &CompressCtx,
-        bound: f64,
-        hist: &mut ScaleHistogram,
-    ) {
-        critical_directional(&self.coeffs, |_| 1.0, (thr, inner, ctx, bound), false, hist);
-    }
-    fn critical_scales_par(
-        &self,
-        thr: f64,
-        inner: &[f64],
-        ctx: &CompressCtx,
-        bound: f64,
-        hist: &mut ScaleHistogram,
-    ) {
-        critical_directional(&self.coeffs, |_| 1.0, (thr, inner, ctx, bound), true, hist);
-    }
-    fn stored_bytes(s: &Self::Sparse) -> usize {
-        bytes_directional::<C>(s)
-    }
-    #[inline]
-    fn accumulate(s: &Self::Sparse, w: f64, paths: &[&[PathWeight]], acc: &mut [f64]) {
-        accumulate_directional::<C>(s, w, paths, acc);
-    }
-    fn flatten(s: &Self::Sparse, depth: usize, flat: &mut FlatTree) {
-        flatten_directional::<C>(s, depth, flat);
-    }
-}
-
-/// A vertex space (DESIGN §3.2): as the Haar space, with each coefficient weighted by the
-/// norm of its basis function (the lifted bases are not orthonormal).
-impl<C: Compressible> Compressible for VertexCoeffs<C> {
-    type Sparse = SparseSphere<C::Sparse>;
-    const DEPTH: usize = 1 + C::DEPTH;
-    fn compress_with(&self, thr: f64, inner: &[f64], ctx: &CompressCtx) -> Option<Self::Sparse> {
-        let norms = self.space.atom_norms();
-        compress_directional(&self.coeffs, |i| norms[i], thr, inner, ctx)
-    }
-    fn kept_scalars(s: &Self::Sparse) -> usize {
-        kept_directional::<C>(s)
-    }
-    fn critical_scales(
-        &self,
-        thr: f64,
-        inner: &[f64],
-        ctx: &CompressCtx,
-        bound: f64,
-        hist: &mut ScaleHistogram,
-    ) {
-        let norms = self.space.atom_norms();
-        critical_directional(
-            &self.coeffs,
-            |i| norms[i],
-            (thr, inner, ctx, bound),
-            false,
-            hist,
-        );
-    }
-    fn critical_scales_par(
-        &self,
-        thr: f64,
-        inner: &[f64],
-        ctx: &CompressCtx,
-        bound: f64,
-        hist: &mut ScaleHistogram,
-    ) {
-        let norms = self.space.atom_norms();
-        critical_directional(
-            &self.coeffs,
-            |i| norms[i],
-            (thr, inner, ctx, bound),
-            true,
-            hist,
-        );
-    }
-    fn stored_bytes(s: &Self::Sparse) -> usize {
-        bytes_directional::<C>(s)
-    }
-    #[inline]
-    fn accumulate(s: &Self::Sparse, w: f64, paths: &[&[PathWeight]], acc: &mut [f64]) {
-        accumulate_directional::<C>(s, w, paths, acc);
-    }
-    fn flatten(s: &Self::Sparse, depth: usize, flat: &mut FlatTree) {
-        flatten_directional::<C>(s, depth, flat);
-    }
-}
+directional_compressible!(
+    /// The spherical Haar space (orthonormal: every basis function has norm 1).
+    SphereCoeffs,
+    |_s| None
+);
+directional_compressible!(
+    /// A vertex space (DESIGN §3.2): as the Haar space, with each coefficient weighted by the
+    /// norm of its basis function (the lifted bases are not orthonormal).
+    VertexCoeffs,
+    |s| Some(s.space.atom_norms())
+);
 
 /// One 64-coefficient word of a [`RankSets`] set: which coefficients are kept, and the global
 /// number of the first kept one in the word.

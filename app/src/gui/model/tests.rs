@@ -325,3 +325,47 @@ fn a_level_5_brdf_is_estimated_at_its_size() {
     assert!(b.estimate(2).unwrap().bytes < LARGE_JOB_BYTES);
     assert!(e.secs >= b.build_secs);
 }
+
+#[test]
+fn a_vertex_basis_edf_asset_opens_in_the_inspector() {
+    // Written by `compress --kind edf --sphere-basis butterfly`: the inspector's outcome of
+    // the asset keeps its kept count and shows its reconstruction (the triangle averages).
+    use waverad::quantity::sphere_basis::SphereChoice;
+    use waverad::wavelet::lifting::VertexBasis;
+    let ies = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../assets/luminaires/waverad_downlight.ies");
+    let grid = waverad::spectrum::WavelengthGrid::VISIBLE_80;
+    let e = waverad::quantity::edf::build_from_ies(
+        &ies,
+        "D65",
+        3,
+        grid,
+        "haar",
+        waverad::wavelet::Mode::Periodization,
+        None,
+    )
+    .unwrap();
+    let (c, _) = e.compress(
+        &waverad::quantity::pipeline::default_settings(2),
+        waverad::quantity::pipeline::CompressionTarget::Ratio(20.0),
+        SphereChoice::Vertex(VertexBasis::Butterfly),
+    );
+    let path = std::env::temp_dir().join(format!("waverad-vertex-{}.wvr", std::process::id()));
+    asset::write(
+        &path,
+        &asset::encode_directional(&c, Some(grid), Default::default()),
+    )
+    .unwrap();
+    let p = Params::default_for(Kind::Edf);
+    let b = load(path.to_str().unwrap(), &p).unwrap();
+    let o = compute(&b, &p, ViewDirs::default(), None).unwrap();
+    std::fs::remove_file(&path).ok();
+    assert_eq!(o.stats.kept, c.stats.kept);
+    let Packed::Spectral(shown) = &o.packed else {
+        panic!("spectral")
+    };
+    assert_eq!(shown.bases[0].name(), "butterfly");
+    let (a, z) = (shown.slice(None), c.slice(None));
+    let peak = z.iter().fold(0.0f64, |m, v| m.max(*v));
+    assert!(a.iter().zip(&z).all(|(x, y)| (x - y).abs() <= 0.01 * peak));
+}
