@@ -537,7 +537,7 @@ fn validate(l: &LoadedScene) -> Result<(), SceneError> {
                     _ => return Err(err(field, "give exactly one of 'ies' and 'asset'".into())),
                 }
                 edf_basis
-                    .parse::<crate::quantity::sphere_basis::SphereChoice>()
+                    .parse::<crate::wavelet::lifting::SphereChoice>()
                     .map_err(|e| err(format!("{field}.edf_basis"), e))?;
             }
         }

@@ -25,9 +25,10 @@ use crate::wavelet::blocks::BlockTree;
 use crate::wavelet::compress::ErrorSums;
 use crate::wavelet::dwt::Plan;
 use crate::wavelet::index::{Indexable, ThresholdIndex};
-use crate::wavelet::lifting::{PathScratch, SpaceBasis, VertexRows};
+use crate::wavelet::lifting::{PathScratch, SpaceBasis};
 use crate::wavelet::nested::{
-    Compressible, FlatTree, SparseSphere, ThresholdMode, compress_quantity, effective_eps,
+    Compressible, FlatTree, SparseSphere, ThresholdMode, VertexRows, compress_quantity,
+    effective_eps,
 };
 use crate::wavelet::space::CoeffSpace;
 use crate::wavelet::sphere::SphereCoeffs;

@@ -35,56 +35,7 @@ use crate::wavelet::nested::{
     Compressible, FlatTree, SparseSphere, compress_quantity, critical_histogram, effective_eps,
 };
 
-/// What a choice among spherical bases weighs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SphereCriterion {
-    /// Accuracy alone.
-    Accuracy,
-    /// Accuracy per µs of evaluation.
-    AccuracyPerUs,
-}
-
-impl SphereCriterion {
-    /// The score to minimise of a basis with error `e_l2` (percent) that evaluates in
-    /// `eval_us`: e(L2), or e(L2) × µs.
-    #[must_use]
-    pub fn score(self, e_l2: f64, eval_us: f64) -> f64 {
-        match self {
-            SphereCriterion::Accuracy => e_l2,
-            SphereCriterion::AccuracyPerUs => e_l2 * eval_us,
-        }
-    }
-}
-
-/// The basis asked for a directional space.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SphereChoice {
-    /// Spherical Haar.
-    Haar,
-    /// A lifted vertex basis.
-    Vertex(VertexBasis),
-    /// The best of Haar, linear and butterfly by a criterion.
-    Auto(SphereCriterion),
-}
-
-impl std::str::FromStr for SphereChoice {
-    type Err = String;
-    fn from_str(s: &str) -> Result<SphereChoice, String> {
-        Ok(match s {
-            "haar" => SphereChoice::Haar,
-            "linear" => SphereChoice::Vertex(VertexBasis::Linear),
-            "butterfly" => SphereChoice::Vertex(VertexBasis::Butterfly),
-            "auto" => SphereChoice::Auto(SphereCriterion::Accuracy),
-            "auto-per-us" => SphereChoice::Auto(SphereCriterion::AccuracyPerUs),
-            other => {
-                return Err(format!(
-                    "spherical basis '{other}' (haar, linear, butterfly, auto, auto-per-us)"
-                ));
-            }
-        })
-    }
-}
+pub use crate::wavelet::lifting::{SphereChoice, SphereCriterion};
 
 /// One basis tried by [`best_sphere_basis`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

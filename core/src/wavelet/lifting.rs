@@ -1012,89 +1012,54 @@ impl VertexSpace {
     }
 }
 
-/// The evaluation layout of a compressed function of one direction in a vertex space: for
-/// every vertex, the kept coefficients its synthesised value reads (the synthesis row of
-/// [`VertexMesh::synthesis_rows`] restricted to the kept set), as (leaf number of the flat
-/// tree, weight). A point value is then three short rows blended barycentrically, instead of
-/// the whole adjoint propagation per evaluation: thresholding leaves most of a row's
-/// coefficients out. Built once per compressed quantity (one propagation per vertex, in
-/// parallel).
-#[derive(Clone, Debug, Default)]
-pub struct VertexRows {
-    starts: Vec<u32>,
-    leaf: Vec<u32>,
-    weight: Vec<f64>,
+/// What a choice among spherical bases weighs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SphereCriterion {
+    /// Accuracy alone.
+    Accuracy,
+    /// Accuracy per µs of evaluation.
+    AccuracyPerUs,
 }
 
-impl VertexRows {
-    /// The rows of the one-space flat tree `root` over `space`.
-    ///
-    /// # Panics
-    /// If `root` does not have one directional space of `space`'s coefficient count.
+impl SphereCriterion {
+    /// The score to minimise of a basis with error `e_l2` (percent) that evaluates in
+    /// `eval_us`: e(L2), or e(L2) × µs.
     #[must_use]
-    pub fn new(space: &VertexSpace, root: &super::nested::FlatTree) -> VertexRows {
-        assert_eq!(root.depth(), 1, "one directional space");
-        assert_eq!(root.space(0).len(), space.len(), "the space's coefficients");
-        let rows: Vec<Vec<(u32, f64)>> = (0..space.len() as u32)
-            .into_par_iter()
-            .map_init(
-                || (space.mesh.path_scratch(), Vec::new()),
-                |(s, out), v| {
-                    space.mesh.synthesis_rows(space.basis, &[(v, 1.0)], out, s);
-                    let mut row: Vec<(u32, f64)> = out
-                        .iter()
-                        .filter_map(|p| root.space(0).find(0, p.index).map(|n| (n, p.weight)))
-                        .collect();
-                    row.sort_unstable_by_key(|r| r.0);
-                    row
-                },
-            )
-            .collect();
-        let mut r = VertexRows {
-            starts: Vec::with_capacity(rows.len() + 1),
-            ..VertexRows::default()
-        };
-        r.starts.push(0);
-        for row in rows {
-            for (n, w) in row {
-                r.leaf.push(n);
-                r.weight.push(w);
-            }
-            r.starts.push(r.leaf.len() as u32);
+    pub fn score(self, e_l2: f64, eval_us: f64) -> f64 {
+        match self {
+            SphereCriterion::Accuracy => e_l2,
+            SphereCriterion::AccuracyPerUs => e_l2 * eval_us,
         }
-        r
     }
+}
 
-    /// Adds `w` times the value at direction `d` to `acc` (the dense innermost coefficient
-    /// vector); false for a direction that is not finite and non-zero.
-    #[inline]
-    pub fn accumulate(
-        &self,
-        space: &VertexSpace,
-        root: &super::nested::FlatTree,
-        w: f64,
-        d: DVec3,
-        acc: &mut [f64],
-    ) -> bool {
-        let Some((t, bary)) = space.mesh.corners(d) else {
-            return false;
-        };
-        for (v, b) in t.iter().zip(bary) {
-            let (a, z) = (
-                self.starts[*v as usize] as usize,
-                self.starts[*v as usize + 1] as usize,
-            );
-            for (n, x) in self.leaf[a..z].iter().zip(&self.weight[a..z]) {
-                root.add_leaf(*n, w * b * x, acc);
+/// The basis asked for a directional space.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SphereChoice {
+    /// Spherical Haar.
+    Haar,
+    /// A lifted vertex basis.
+    Vertex(VertexBasis),
+    /// The best of Haar, linear and butterfly by a criterion.
+    Auto(SphereCriterion),
+}
+
+impl std::str::FromStr for SphereChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<SphereChoice, String> {
+        Ok(match s {
+            "haar" => SphereChoice::Haar,
+            "linear" => SphereChoice::Vertex(VertexBasis::Linear),
+            "butterfly" => SphereChoice::Vertex(VertexBasis::Butterfly),
+            "auto" => SphereChoice::Auto(SphereCriterion::Accuracy),
+            "auto-per-us" => SphereChoice::Auto(SphereCriterion::AccuracyPerUs),
+            other => {
+                return Err(format!(
+                    "spherical basis '{other}' (haar, linear, butterfly, auto, auto-per-us)"
+                ));
             }
-        }
-        true
-    }
-
-    /// Stored (leaf, weight) pairs.
-    #[must_use]
-    pub fn pairs(&self) -> usize {
-        self.leaf.len()
+        })
     }
 }
 

@@ -16,7 +16,7 @@
 use std::sync::Arc;
 
 use super::dwt::Plan;
-use super::lifting::VertexCoeffs;
+use super::lifting::{VertexCoeffs, VertexSpace};
 use super::space::CoeffSpace;
 use super::sphere::PathWeight;
 use super::sphere::SphereCoeffs;
@@ -362,6 +362,93 @@ directional_compressible!(
     VertexCoeffs,
     |s| Some(s.space.atom_norms())
 );
+
+/// The evaluation layout of a compressed function of one direction in a vertex space: for
+/// every vertex, the kept coefficients its synthesised value reads (the synthesis row of
+/// [`super::lifting::VertexMesh::synthesis_rows`] restricted to the kept set), as (leaf number of the flat
+/// tree, weight). A point value is then three short rows blended barycentrically, instead of
+/// the whole adjoint propagation per evaluation: thresholding leaves most of a row's
+/// coefficients out. Built once per compressed quantity (one propagation per vertex, in
+/// parallel).
+#[derive(Clone, Debug, Default)]
+pub struct VertexRows {
+    starts: Vec<u32>,
+    leaf: Vec<u32>,
+    weight: Vec<f64>,
+}
+
+impl VertexRows {
+    /// The rows of the one-space flat tree `root` over `space`.
+    ///
+    /// # Panics
+    /// If `root` does not have one directional space of `space`'s coefficient count.
+    #[must_use]
+    pub fn new(space: &VertexSpace, root: &FlatTree) -> VertexRows {
+        assert_eq!(root.depth(), 1, "one directional space");
+        assert_eq!(root.space(0).len(), space.len(), "the space's coefficients");
+        use rayon::prelude::*;
+        let rows: Vec<Vec<(u32, f64)>> = (0..space.len() as u32)
+            .into_par_iter()
+            .map_init(
+                || (space.mesh.path_scratch(), Vec::new()),
+                |(s, out), v| {
+                    space.mesh.synthesis_rows(space.basis, &[(v, 1.0)], out, s);
+                    let mut row: Vec<(u32, f64)> = out
+                        .iter()
+                        .filter_map(|p| root.space(0).find(0, p.index).map(|n| (n, p.weight)))
+                        .collect();
+                    row.sort_unstable_by_key(|r| r.0);
+                    row
+                },
+            )
+            .collect();
+        let mut r = VertexRows {
+            starts: Vec::with_capacity(rows.len() + 1),
+            ..VertexRows::default()
+        };
+        r.starts.push(0);
+        for row in rows {
+            for (n, w) in row {
+                r.leaf.push(n);
+                r.weight.push(w);
+            }
+            r.starts.push(r.leaf.len() as u32);
+        }
+        r
+    }
+
+    /// Adds `w` times the value at direction `d` to `acc` (the dense innermost coefficient
+    /// vector); false for a direction that is not finite and non-zero.
+    #[inline]
+    pub fn accumulate(
+        &self,
+        space: &VertexSpace,
+        root: &FlatTree,
+        w: f64,
+        d: glam::DVec3,
+        acc: &mut [f64],
+    ) -> bool {
+        let Some((t, bary)) = space.mesh.corners(d) else {
+            return false;
+        };
+        for (v, b) in t.iter().zip(bary) {
+            let (a, z) = (
+                self.starts[*v as usize] as usize,
+                self.starts[*v as usize + 1] as usize,
+            );
+            for (n, x) in self.leaf[a..z].iter().zip(&self.weight[a..z]) {
+                root.add_leaf(*n, w * b * x, acc);
+            }
+        }
+        true
+    }
+
+    /// Stored (leaf, weight) pairs.
+    #[must_use]
+    pub fn pairs(&self) -> usize {
+        self.leaf.len()
+    }
+}
 
 /// One 64-coefficient word of a [`RankSets`] set: which coefficients are kept, and the global
 /// number of the first kept one in the word.
