@@ -431,14 +431,35 @@ impl VertexRows {
         let Some((t, bary)) = space.mesh.corners(d) else {
             return false;
         };
-        for (v, b) in t.iter().zip(bary) {
+        // The three rows are sorted by leaf and share most coarse coefficients: a three-way
+        // merge adds each leaf once, with its blended weight.
+        let row = |v: u32| {
             let (a, z) = (
-                self.starts[*v as usize] as usize,
-                self.starts[*v as usize + 1] as usize,
+                self.starts[v as usize] as usize,
+                self.starts[v as usize + 1] as usize,
             );
-            for (n, x) in self.leaf[a..z].iter().zip(&self.weight[a..z]) {
-                root.add_leaf(*n, w * b * x, acc);
+            (&self.leaf[a..z], &self.weight[a..z])
+        };
+        let rows = [row(t[0]), row(t[1]), row(t[2])];
+        let mut at = [0usize; 3];
+        loop {
+            let mut n = u32::MAX;
+            for (k, (leaf, _)) in rows.iter().enumerate() {
+                if let Some(&m) = leaf.get(at[k]) {
+                    n = n.min(m);
+                }
             }
+            if n == u32::MAX {
+                break;
+            }
+            let mut x = 0.0;
+            for (k, (leaf, weight)) in rows.iter().enumerate() {
+                if leaf.get(at[k]) == Some(&n) {
+                    x += bary[k] * weight[at[k]];
+                    at[k] += 1;
+                }
+            }
+            root.add_leaf(n, w * x, acc);
         }
         true
     }
