@@ -207,49 +207,18 @@ pub fn compress_edf(
 ) -> anyhow::Result<(crate::cli::quantity::Report, Vec<u8>)> {
     let e = load_edf(path, spd, level, grid, 0)?;
     let (c, candidates) = e.compress(settings, target, sphere);
-    let mut r = crate::cli::quantity::Report {
-        input: format!(
-            "{} ({} lm, {:.4} W radiant on the grid, SPD {})",
-            path.display(),
-            fmt2(e.flux_lm),
-            e.radiant_power_w,
-            e.spd.label()
-        ),
-        kind: "edf".into(),
-        levels: vec![level],
-        spectral_basis: Some(e.plan.describe()),
-        adaptive: c.settings.adaptive,
-        mode: c.settings.mode,
-        eps: c.settings.eps.clone(),
-        ratio: c.stats.ratio,
-        ratio_samples: None,
-        kept: c.stats.kept,
-        initial: c.stats.initial,
-        bytes: c.stats.bytes,
-        e_l1_percent: c.stats.e_l1_percent,
-        e_l2_percent: c.stats.e_l2_percent,
-        tabulate_secs: f64::NAN,
-        transform_secs: f64::NAN,
-        analysis_secs: c.stats.analysis_secs,
-        eval_us: if timing_evals > 0 {
-            waverad::quantity::pipeline::time_eval_us(&c, timing_evals)
-        } else {
-            f64::NAN
-        },
-        validity_scale: c.scale,
-        e_l2_coeff_percent: c.stats.e_l2_coeff_percent,
-        e_l2_coeff_exact: c.stats.e_l2_coeff_exact,
-        bytes_written: 0,
-        source_bytes: 0,
-        against_source: None,
-        asset_errors: None,
-        sphere_bases: c.bases.iter().map(|b| b.name().to_string()).collect(),
-        sphere_candidates: if candidates.len() > 1 {
-            candidates
-        } else {
-            Vec::new()
-        },
-    };
+    let input = format!(
+        "{} ({} lm, {:.4} W radiant on the grid, SPD {})",
+        path.display(),
+        fmt2(e.flux_lm),
+        e.radiant_power_w,
+        e.spd.label()
+    );
+    let mut r =
+        crate::cli::quantity::report_of(&input, "edf", &c, f64::NAN, f64::NAN, timing_evals);
+    if candidates.len() > 1 {
+        r.sphere_candidates = candidates;
+    }
     let meta = crate::cli::asset_metadata(&path.display().to_string());
     let bytes = waverad::quantity::asset::encode_directional(&c, Some(grid), meta);
     r.asset_errors = Some(crate::cli::quantity::written_errors(&e.table, &bytes)?);

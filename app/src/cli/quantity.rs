@@ -221,7 +221,8 @@ pub fn build_phase_fn(input: &str, level: usize) -> anyhow::Result<BuiltPhase> {
     Ok(build_phase(input.to_string(), move |mu| p.eval(mu), level))
 }
 
-fn report_of<S: Compressible>(
+/// The report of a compression (no source bytes, asset errors or source errors yet).
+pub(crate) fn report_of<S: Compressible>(
     input: &str,
     kind: &str,
     c: &Compressed<S>,

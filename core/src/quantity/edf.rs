@@ -242,11 +242,14 @@ impl BuiltEdf {
             SphereChoice::Auto(c) => (&ALL_BASES, c),
             _ => (std::slice::from_ref(&choice), SphereCriterion::Accuracy),
         };
+        // The hat averages are the same for every vertex basis: sampled once.
+        let values = std::cell::OnceCell::new();
         best_sphere_basis(bases, target, criterion, |b| match b {
             SphereChoice::Vertex(v) => {
                 let space =
                     crate::wavelet::lifting::VertexSpace::shared(self.table.meshes[0].level + 1, v);
-                let q = super::sphere_basis::transform_vertices(self.vertex_values(), &space);
+                let values = values.get_or_init(|| self.vertex_values()).clone();
+                let q = super::sphere_basis::transform_vertices(values, &space);
                 super::sphere_basis::compress_vertex_to(
                     &self.table,
                     &q,

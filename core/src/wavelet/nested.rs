@@ -283,6 +283,19 @@ fn critical_directional<C: Compressible>(
 /// coefficient's basis function as `Option<&[f64]>` (None: orthonormal, all 1).
 macro_rules! directional_compressible {
     ($(#[$doc:meta])* $t:ident, |$s:ident| $weights:expr) => {
+        impl<C: Compressible> $t<C> {
+            /// The norm of each coefficient's basis function (None: all 1).
+            fn atom_weights(&self) -> Option<&[f64]> {
+                let $s = self;
+                $weights
+            }
+
+            /// The weight of coefficient i in the thresholds.
+            fn atom_weight(&self, i: usize) -> f64 {
+                self.atom_weights().map_or(1.0, |w| w[i])
+            }
+        }
+
         $(#[$doc])*
         impl<C: Compressible> Compressible for $t<C> {
             type Sparse = SparseSphere<C::Sparse>;
@@ -293,9 +306,7 @@ macro_rules! directional_compressible {
                 inner: &[f64],
                 ctx: &CompressCtx,
             ) -> Option<Self::Sparse> {
-                let $s = self;
-                let w: Option<&[f64]> = $weights;
-                compress_directional(&self.coeffs, |i| w.map_or(1.0, |w| w[i]), thr, inner, ctx)
+                compress_directional(&self.coeffs, |i| self.atom_weight(i), thr, inner, ctx)
             }
             fn kept_scalars(s: &Self::Sparse) -> usize {
                 s.items.iter().map(|(_, k)| C::kept_scalars(k)).sum()
@@ -308,9 +319,7 @@ macro_rules! directional_compressible {
                 bound: f64,
                 hist: &mut ScaleHistogram,
             ) {
-                let $s = self;
-                let w: Option<&[f64]> = $weights;
-                let weight = |i: usize| w.map_or(1.0, |w| w[i]);
+                let weight = |i: usize| self.atom_weight(i);
                 critical_directional(&self.coeffs, weight, (thr, inner, ctx, bound), false, hist);
             }
             fn critical_scales_par(
@@ -321,9 +330,7 @@ macro_rules! directional_compressible {
                 bound: f64,
                 hist: &mut ScaleHistogram,
             ) {
-                let $s = self;
-                let w: Option<&[f64]> = $weights;
-                let weight = |i: usize| w.map_or(1.0, |w| w[i]);
+                let weight = |i: usize| self.atom_weight(i);
                 critical_directional(&self.coeffs, weight, (thr, inner, ctx, bound), true, hist);
             }
             fn stored_bytes(s: &Self::Sparse) -> usize {
@@ -462,12 +469,6 @@ impl VertexRows {
             root.add_leaf(n, w * x, acc);
         }
         true
-    }
-
-    /// Stored (leaf, weight) pairs.
-    #[must_use]
-    pub fn pairs(&self) -> usize {
-        self.leaf.len()
     }
 }
 
