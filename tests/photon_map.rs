@@ -1,7 +1,8 @@
-//! The photon map against brute force: kiddo's k nearest against an O(N) scan, the dense (0 %)
-//! estimate against a naive gather of the full f64 spectra, the sparse estimate against the
-//! Parseval bound of what compression dropped, and the kept count against the library's own
-//! thresholding.
+//! The photon map against brute force: the kd-tree's k nearest against an O(N) scan of the
+//! stored positions, the dense (0 %) estimate against a naive gather of the full f64 spectra,
+//! the sparse estimate against the Parseval bound of what compression and quantisation
+//! changed, the kept coefficients against the library's own thresholding, and the bytes per
+//! photon against issue 15's budget.
 
 use glam::DVec3;
 use rand::{RngExt, SeedableRng};
@@ -54,17 +55,12 @@ fn batch(seed: u64, count: usize) -> PhotonBatch {
     b
 }
 
-/// Squared distance as kiddo's SquaredEuclidean computes it: f32, dimension by dimension.
-fn dist_sq(a: glam::Vec3, b: glam::Vec3) -> f32 {
-    let d = a - b;
-    d.x * d.x + d.y * d.y + d.z * d.z
-}
-
-/// Indices of the k nearest photons by a full scan (ties by index).
-fn brute_k_nearest(b: &PhotonBatch, q: DVec3, k: usize) -> Vec<(usize, f32)> {
+/// Slots of the k nearest photons of `map` by a full scan of its stored positions (ties by
+/// slot), with squared distances in m².
+fn brute_k_nearest(map: &PhotonMap, q: DVec3, k: usize) -> Vec<(usize, f32)> {
     let q = q.as_vec3();
-    let mut all: Vec<(usize, f32)> = (0..b.len())
-        .map(|i| (i, dist_sq(b.position(i), q)))
+    let mut all: Vec<(usize, f32)> = (0..map.len())
+        .map(|s| (s, map.position(s).distance_squared(q)))
         .collect();
     all.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
     all.truncate(k);
@@ -91,21 +87,29 @@ fn queries(seed: u64, count: usize) -> Vec<GatherQuery> {
 }
 
 #[test]
-fn kiddo_k_nearest_equals_brute_force() {
+fn k_nearest_equals_brute_force() {
     let mut b = batch(1, 20_000);
     b.sort_spatially();
-    let map = PhotonMap::build(&b, &SpectralCompression::at_ratio(0.0)).unwrap();
+    let (map, order) =
+        PhotonMap::build_with_order(&b, &SpectralCompression::at_ratio(0.0)).unwrap();
+    // The stored positions are the batch's to half a step of the 16-bit grid.
+    for (s, &i) in order.iter().enumerate() {
+        let e = (map.position(s) - b.position(i as usize))
+            .abs()
+            .max_element();
+        assert!(e <= 0.5 * map.position_step() * 1.001 + 1e-7, "{e}");
+    }
     for q in queries(2, 200) {
         let mut got = map.k_nearest(q.position, q.k);
         got.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
-        let want = brute_k_nearest(&b, q.position, q.k);
+        let want = brute_k_nearest(&map, q.position, q.k);
         assert_eq!(got.len(), want.len());
         for (g, w) in got.iter().zip(&want) {
-            // Same distances in the same order; the same photons except for exact ties.
-            assert!((g.1 - w.1).abs() <= 1e-6 * w.1.max(1e-12), "{g:?} vs {w:?}");
-            if g.0 != w.0 {
-                assert_eq!(g.1, w.1, "different photons at different distances");
-            }
+            // Same distances in the same order (the tree computes them in grid units, the
+            // scan in metres: f32 rounding apart); the same photons except for ties.
+            // f32 differences of metre-sized coordinates: 1e-9 m² absolute at millimetres.
+            let tol = 1e-5 * w.1 + 1e-9;
+            assert!((g.1 - w.1).abs() <= tol, "{g:?} vs {w:?}");
         }
     }
 }
@@ -113,7 +117,8 @@ fn kiddo_k_nearest_equals_brute_force() {
 #[test]
 fn dense_estimate_equals_a_naive_gather() {
     let b = batch(3, 20_000);
-    let map = PhotonMap::build(&b, &SpectralCompression::at_ratio(0.0)).unwrap();
+    let (map, order) =
+        PhotonMap::build_with_order(&b, &SpectralCompression::at_ratio(0.0)).unwrap();
     assert_eq!(map.kept_per_photon(), N);
     let mut scratch = GatherScratch::new();
     let mut est = vec![0.0; N];
@@ -121,23 +126,27 @@ fn dense_estimate_equals_a_naive_gather() {
         let stats = map.gather_with_scratch(&q, &mut scratch, &mut est).unwrap();
         // Naive: the k nearest by scan, those in front of the normal, f64 spectra summed,
         // divided by the disk area of the k-th distance.
-        let near = brute_k_nearest(&b, q.position, q.k);
+        let near = brute_k_nearest(&map, q.position, q.k);
         let r2 = near.iter().fold(0.0f32, |m, x| m.max(x.1)) as f64;
         let n = q.normal.unwrap();
         let mut want = vec![0.0; N];
         let mut used = 0;
-        for &(i, _) in &near {
-            if b.wi(i).as_dvec3().dot(n) > 0.0 {
+        for &(s, _) in &near {
+            // The normal test on the stored (2-byte) direction.
+            let i = order[s] as usize;
+            if map.wi(s).as_dvec3().dot(n) > 0.0 {
                 used += 1;
                 for (w, p) in want.iter_mut().zip(b.power(i)) {
-                    *w += p / (std::f64::consts::PI * r2);
+                    *w += p;
                 }
             }
         }
         assert_eq!(stats.used, used);
-        assert!((stats.radius_sq - r2).abs() <= 1e-6 * r2);
+        // The radius in metres of the scan against the tree's in grid units.
+        assert!((stats.radius_sq - r2).abs() <= 1e-5 * r2 + 1e-9);
         for (e, w) in est.iter().zip(&want) {
-            // f32 storage of positions and samples.
+            // f32 samples, over the map's disk.
+            let w = w / (std::f64::consts::PI * stats.radius_sq);
             assert!((e - w).abs() <= 1e-5 * w.abs().max(1e-9), "{e} vs {w}");
         }
     }
@@ -149,7 +158,7 @@ fn compression_keeps_exactly_the_requested_fraction() {
     let b = batch(5, 3000);
     for ratio in [0.0, 50.0, 90.0, 95.0, 99.0] {
         let c = SpectralCompression::at_ratio(ratio);
-        let map = PhotonMap::build(&b, &c).unwrap();
+        let (map, order) = PhotonMap::build_with_order(&b, &c).unwrap();
         let kept = ((N as f64) * (1.0 - ratio / 100.0)).round().max(1.0) as usize;
         assert_eq!(map.kept_per_photon(), kept, "{ratio}%");
         assert!((map.kept_fraction() - kept as f64 / N as f64).abs() < 1e-15);
@@ -158,22 +167,28 @@ fn compression_keeps_exactly_the_requested_fraction() {
             assert_eq!(map.memory().spectra_bytes, b.len() * N * 4);
             continue;
         };
-        // The same coefficients as the library's own thresholding of the same spectrum.
-        for i in (0..b.len()).step_by(97) {
+        // The same coefficients as the library's own thresholding of the same spectrum, to
+        // the codec's rounding.
+        let codec = map.codec().unwrap();
+        let (rel, floor) = (codec.max_relative_error(), codec.floor());
+        for s in (0..b.len()).step_by(97) {
+            let i = order[s] as usize;
             let reference = compress(plan, b.power(i), Target::Keep(kept));
-            let want: Vec<(usize, f32)> = reference
-                .kept
-                .iter()
-                .map(|&(j, v)| (j as usize, v as f32))
-                .collect();
-            assert_eq!(map.coefficients(i), want, "{ratio}% photon {i}");
+            let got = map.coefficients(s);
+            assert_eq!(got.len(), reference.kept.len());
+            for (&(j, v), &(gj, gv)) in reference.kept.iter().zip(&got) {
+                assert_eq!(gj, j as usize, "{ratio}% photon {i}");
+                let gv = f64::from(gv);
+                assert!(
+                    (gv - v).abs() <= rel * v.abs() + floor,
+                    "{ratio}% photon {i}: {gv} vs {v}"
+                );
+            }
         }
-        // One index byte (padded to whole words) and one f32 per kept coefficient.
-        assert_eq!(
-            map.memory().spectra_bytes,
-            b.len() * (kept.div_ceil(4) + kept) * 4
-        );
-        assert_eq!(map.memory().record_bytes, b.len() * 4);
+        // One 16-bit code per kept coefficient (86 coefficients for 81 samples: 7 index
+        // bits), and a 2-byte direction.
+        assert_eq!(map.memory().spectra_bytes, b.len() * kept * 2);
+        assert_eq!(map.memory().record_bytes, b.len() * 2);
     }
 }
 
@@ -187,7 +202,8 @@ fn sparse_estimate_error_is_within_the_dropped_energy() {
     let mut scratch = GatherScratch::new();
     let (mut e_dense, mut e_sparse) = (vec![0.0; N], vec![0.0; N]);
     for ratio in [90.0, 95.0] {
-        let sparse = PhotonMap::build(&b, &SpectralCompression::at_ratio(ratio)).unwrap();
+        let (sparse, order) =
+            PhotonMap::build_with_order(&b, &SpectralCompression::at_ratio(ratio)).unwrap();
         let plan = sparse.plan().unwrap().clone();
         let mut worst_share = 0.0f64;
         for q in queries(7, 60) {
@@ -200,17 +216,17 @@ fn sparse_estimate_error_is_within_the_dropped_energy() {
             assert_eq!(sd, ss);
             let n = q.normal.unwrap();
             let mut dropped = 0.0;
-            for (i, _) in sparse.k_nearest(q.position, q.k) {
-                if sparse.wi(i).as_dvec3().dot(n) <= 0.0 {
+            for (s, _) in sparse.k_nearest(q.position, q.k) {
+                if sparse.wi(s).as_dvec3().dot(n) <= 0.0 {
                     continue;
                 }
-                let full = plan.analyze(b.power(i));
-                let kept = sparse.coefficients(i);
-                let mut d2 = full.iter().map(|c| c * c).sum::<f64>();
-                for (j, _) in kept {
-                    d2 -= full[j] * full[j];
+                // What the map changed in this photon's coefficients: the dropped ones and
+                // the rounding of the kept ones.
+                let mut diff = plan.analyze(b.power(order[s] as usize));
+                for (j, v) in sparse.coefficients(s) {
+                    diff[j] -= f64::from(v);
                 }
-                dropped += d2.max(0.0).sqrt();
+                dropped += diff.iter().map(|c| c * c).sum::<f64>().sqrt();
             }
             let bound = dropped / (std::f64::consts::PI * sd.radius_sq);
             let err = e_dense
@@ -228,6 +244,39 @@ fn sparse_estimate_error_is_within_the_dropped_energy() {
         }
         println!("{ratio}%: worst relative L2 error of an estimate {worst_share:.2e}");
     }
+}
+
+/// Issue 15's budget on a 10 nm grid (41 samples): at 90 % a photon takes about 16 bytes
+/// (6 of position, 2 of direction, 4 coefficient codes of 2, the tree's split axes), at least
+/// 8× (and the stretch, 10×) less than the dense reference of f32 positions, 4-byte
+/// directions and 41 f32 samples.
+#[test]
+fn the_map_at_90_percent_fits_the_budget() {
+    let mut rng = Pcg64::seed_from_u64(9);
+    let mut b = PhotonBatch::new(41);
+    for _ in 0..100_000 {
+        let p = DVec3::new(rng.random(), rng.random(), 0.0) * 5.5;
+        let s: Vec<f64> = (0..41)
+            .map(|k| 1.0 + 0.5 * (k as f64 * 0.2).sin())
+            .collect();
+        b.push(p, DVec3::Z, &s).unwrap();
+    }
+    let map = PhotonMap::build(&b, &SpectralCompression::at_ratio(90.0)).unwrap();
+    assert_eq!(map.kept_per_photon(), 4);
+    let m = map.memory();
+    let per_photon = m.total() as f64 / b.len() as f64;
+    let reference = waverad::render::photon::MemoryUse::dense_reference(b.len(), 41);
+    assert_eq!(reference, b.len() * 180);
+    let ratio = reference as f64 / m.total() as f64;
+    println!("{per_photon:.2} bytes per photon, {ratio:.2}× less than the dense reference");
+    assert!(
+        (16.0..16.5).contains(&per_photon),
+        "{per_photon} bytes per photon"
+    );
+    assert!(ratio >= 10.0, "{ratio}");
+    // The dense map over the same tree stores f32 samples.
+    let dense = PhotonMap::build(&b, &SpectralCompression::at_ratio(0.0)).unwrap();
+    assert_eq!(dense.memory().spectra_bytes, b.len() * 41 * 4);
 }
 
 #[test]

@@ -585,6 +585,33 @@ pub struct PhotonRow {
     pub mean_de2000: f64,
     /// Largest CIEDE2000 against the reference.
     pub max_de2000: f64,
+    /// Photons stored in the map.
+    #[serde(default)]
+    pub photons_stored: usize,
+    /// Bytes of issue 15's dense reference for the same photons (f32 positions, 4-byte
+    /// directions, f32 samples).
+    #[serde(default)]
+    pub reference_bytes: f64,
+    /// `reference_bytes / memory_bytes`.
+    #[serde(default)]
+    pub memory_ratio: f64,
+    /// The k-nearest part of `gather_seconds`.
+    #[serde(default)]
+    pub knn_seconds: f64,
+    /// The map's bytes by part.
+    #[serde(default)]
+    pub memory: PhotonMemory,
+}
+
+/// A photon map's bytes by part, as the stats file records them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PhotonMemory {
+    /// Quantised positions and the tree's split axes.
+    pub tree_bytes: f64,
+    /// Incoming directions.
+    pub record_bytes: f64,
+    /// Spectra.
+    pub spectra_bytes: f64,
 }
 
 /// The render statistics file (`--stats-json`); absent parts are empty.

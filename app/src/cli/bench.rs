@@ -927,19 +927,25 @@ mod all {
                 Err(why) => out.push(Line::not_measured(name, format!("compare.py {why}"))),
             }
         }
-        let name = "photon gathering, 90 % compressed vs uncompressed";
+        photon_lines(a, out);
+    }
+
+    /// Issue 15's photon protocol: the Cornell box, 100,000 photons emitted, 10 nm spectra
+    /// (41 samples), the 500 nearest photons, 512 × 512, one sample per pixel; maps at 0, 90
+    /// and 95 % from one photon batch, rendered with the same camera paths.
+    fn photon_lines(a: &AllArgs, out: &mut Vec<Line>) {
+        let name = "photon map at 90 %";
         let help = render_help();
-        if !(help.contains("--photon-ratio") && help.contains("--stats-json")) {
+        if !(help.contains("--photon-ratio") && help.contains("--grid")) {
             out.push(Line::not_measured(
                 name,
-                "`waverad render` has no --integrator photon --photon-ratio --stats-json yet"
-                    .into(),
+                "`waverad render` has no --integrator photon --photon-ratio --grid yet".into(),
             ));
             return;
         }
         let stats =
             std::env::temp_dir().join(format!("waverad-bench-{}-photon.json", std::process::id()));
-        let scene = a.scene.with_file_name("ies_room.json");
+        let scene = a.scene.with_file_name("cornell_box.json");
         let scene = if scene.exists() {
             scene
         } else {
@@ -956,9 +962,20 @@ mod all {
                     "--integrator",
                     "photon",
                     "--photon-ratio",
-                    "0,90",
+                    "0,90,95",
+                    "--photons",
+                    "100000",
+                    "--k",
+                    "500",
+                    "--grid",
+                    "380:780:10",
+                    "--width",
+                    "512",
+                    "--height",
+                    "512",
                     "--spp",
                     "1",
+                    "--quiet",
                 ])
                 .arg("--stats-json")
                 .arg(&stats),
@@ -970,36 +987,75 @@ mod all {
             serde_json::from_str::<waverad::tradeoff::RenderStats>(&t).map_err(|e| e.to_string())
         });
         let _ = std::fs::remove_file(&stats);
-        match r {
-            Ok(s) => {
-                let at = |p: f64| {
-                    s.photon
-                        .iter()
-                        .find(|r| (r.ratio_percent - p).abs() < 1e-9)
-                        .map(|r| r.gather_seconds)
-                };
-                match (at(0.0), at(90.0)) {
-                    (Some(t0), Some(t90)) => {
-                        let mut l = Line::measured(
-                            name,
-                            t90,
-                            "s",
-                            format!("uncompressed {t0:.4} s"),
-                            Some(t0 / t90),
-                            Some(6.0),
-                            Better::Lower,
-                        );
-                        l.note = format!("{}", scene.display());
-                        out.push(l);
-                    }
-                    _ => out.push(Line::not_measured(
-                        name,
-                        "the stats have no photon rows at 0 % and 90 %".into(),
-                    )),
-                }
+        let s = match r {
+            Ok(s) => s,
+            Err(why) => {
+                out.push(Line::not_measured(name, format!("waverad render: {why}")));
+                return;
             }
-            Err(why) => out.push(Line::not_measured(name, format!("waverad render: {why}"))),
-        }
+        };
+        let at = |p: f64| s.photon.iter().find(|r| (r.ratio_percent - p).abs() < 1e-9);
+        let (Some(r0), Some(r90)) = (at(0.0), at(90.0)) else {
+            out.push(Line::not_measured(
+                name,
+                "the stats have no photon rows at 0 % and 90 %".into(),
+            ));
+            return;
+        };
+        let where_ = format!(
+            "{}, {} photons stored, 41 samples, k = 500, 512 × 512",
+            scene.display(),
+            r90.photons_stored
+        );
+        let mut l = Line::measured(
+            "photon map memory at 90 %, against the dense reference",
+            r90.memory_ratio,
+            "×",
+            format!(
+                "dense reference {:.1} MB (f32 positions, 4-byte directions, f32 samples) ≥ 8×",
+                r90.reference_bytes / 1e6
+            ),
+            Some(r90.memory_ratio / 8.0),
+            Some(1.0),
+            Better::Higher,
+        )
+        .keyed("photon_memory_ratio_90");
+        l.note = format!(
+            "{:.2} bytes per photon ({} B tree, {} B directions, {} B spectra); {where_}",
+            r90.memory_bytes / r90.photons_stored.max(1) as f64,
+            r90.memory.tree_bytes,
+            r90.memory.record_bytes,
+            r90.memory.spectra_bytes
+        );
+        out.push(l);
+        let gather = r0.gather_seconds / r90.gather_seconds.max(1e-12);
+        // The ceiling: the k-nearest search costs the same at every rate.
+        let ceiling = r0.gather_seconds / r0.knn_seconds.max(1e-12);
+        let mut l = Line::measured(
+            "photon gathering at 90 %, against the dense map (same tree, same search)",
+            gather,
+            "×",
+            "dense gather ≥ 1.3×".into(),
+            Some(gather / 1.3),
+            Some(1.0),
+            Better::Higher,
+        )
+        .keyed("photon_gather_ratio_90");
+        l.note = format!(
+            "dense {:.3} s (k-nearest {:.3} s), 90 % {:.3} s (k-nearest {:.3} s); ceiling {ceiling:.2}× with the search unchanged",
+            r0.gather_seconds, r0.knn_seconds, r90.gather_seconds, r90.knn_seconds
+        );
+        out.push(l);
+        let mut l = Line::target(
+            "photon render at 90 %, mean ΔE2000 against the dense map's",
+            r90.mean_de2000,
+            "ΔE2000",
+            1.0,
+            Better::Lower,
+        )
+        .keyed("photon_mean_de2000_90");
+        l.note = format!("max {:.2}; {where_}", r90.max_de2000);
+        out.push(l);
     }
 
     pub fn run(a: AllArgs) -> anyhow::Result<()> {

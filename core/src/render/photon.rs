@@ -2,14 +2,22 @@
 //!
 //! A [`PhotonBatch`] collects photons as the tracer stores them: a position, the direction the
 //! photon came from (`wi`, pointing away from the surface) and its spectral power on the render
-//! grid (W/nm per sample, already divided by every pdf on its path). [`PhotonMap::build`] puts
-//! the positions in a kiddo kd-tree and stores every spectrum either
+//! grid (W/nm per sample, already divided by every pdf on its path). [`PhotonMap::build`]
+//! permutes them into the order of an implicit kd-tree over positions quantised to 16 bits
+//! per axis ([`kdtree`]), stores each incoming direction in 2 bytes (octahedral, 8 bits per
+//! coordinate) and each spectrum either
 //! - **densely** (compression 0 %): the `n` samples as `f32`, the uncompressed reference; or
 //! - **sparsely** in the wavelet space: the spectrum is analysed with a 1D [`Plan`] and only
 //!   the `K = round(n · (1 − τ/100))` coefficients of largest contribution `|c_i|·‖atom_i‖`
-//!   are kept (the same ranking as [`crate::wavelet::compress`]), as `u8`/`u16` indices and
-//!   `f32` values in one arena of exactly `K` slots per photon (no per-photon `Vec`, no
-//!   offsets).
+//!   are kept (the same ranking as [`crate::wavelet::compress`]), each as one 16-bit code: the
+//!   coefficient index in the high bits and the value, log-quantised, in the low ones
+//!   ([`CoeffCodec`]). One arena of exactly `K` codes per photon: no per-photon `Vec`, no
+//!   offsets. A plan of more than 128 coefficients takes two 16-bit words per coefficient.
+//!
+//! At 90 % on a 10 nm grid (41 samples, 4 kept coefficients) a photon costs 6 bytes of
+//! position, 2 of direction, 8 of spectrum and a few hundredths of a byte of tree: 16 bytes,
+//! where the dense reference of issue 15 (f32 position, 4-byte direction, 41 f32 samples)
+//! takes 180 ([`MemoryUse::dense_reference`]).
 //!
 //! The radiance estimate ([`PhotonMap::gather_with_scratch`]) finds the k nearest photons,
 //! keeps those arriving from the front of the receiver (`wi · n > 0`), and, because the
@@ -25,28 +33,21 @@
 //! transform is linear) and the L2 error of a reconstruction is at most the norm of the
 //! dropped coefficients (Parseval on the padded signal, then truncation).
 
-use std::num::NonZero;
 use std::sync::Arc;
 use std::time::Instant;
 
 use glam::{DVec3, Vec2, Vec3};
-use kiddo::SquaredEuclidean;
-use kiddo::immutable::float::kdtree::ImmutableKdTree;
 use rayon::prelude::*;
 
 use crate::wavelet::{Mode, Plan, PlanError, Planner};
 
+pub mod kdtree;
 mod trace;
+use kdtree::{KdTree, KnnHeap};
 pub use trace::{
     DirectLighting, PhotonImage, PhotonOptions, PhotonRow, gather_points, ratio_report,
     render_photons, render_with_map, time_gathers, trace_photons,
 };
-
-/// The kd-tree: `f32` positions, `u32` photon indices, buckets of 32.
-type Tree = ImmutableKdTree<f32, u32, 3, 32>;
-
-/// The bucket size of [`Tree`] (for memory accounting).
-const BUCKET: usize = 32;
 
 /// The default number of photons a radiance estimate gathers.
 pub const DEFAULT_K: usize = 500;
@@ -85,6 +86,9 @@ pub enum PhotonError {
 #[derive(Clone, Debug, Default)]
 pub struct PhotonBatch {
     n_samples: usize,
+    /// The wavelengths of the samples, when known (the automatic choice of plan then weighs
+    /// errors by the colour-matching functions).
+    grid: Option<crate::spectrum::WavelengthGrid>,
     positions: Vec<Vec3>,
     wi: Vec<Vec3>,
     power: Vec<f64>,
@@ -96,6 +100,16 @@ impl PhotonBatch {
     pub fn new(n_samples: usize) -> PhotonBatch {
         PhotonBatch {
             n_samples,
+            ..PhotonBatch::default()
+        }
+    }
+
+    /// An empty batch for spectra on `grid`.
+    #[must_use]
+    pub fn on_grid(grid: crate::spectrum::WavelengthGrid) -> PhotonBatch {
+        PhotonBatch {
+            n_samples: grid.len,
+            grid: Some(grid),
             ..PhotonBatch::default()
         }
     }
@@ -272,30 +286,180 @@ impl SpectralCompression {
     }
 }
 
-/// How a photon record stores its spectrum.
+/// The 16-bit code of a kept coefficient (see [`CoeffCodec`]).
+///
+/// **Values.** A magnitude is stored as one of `L = 2^(b−1) − 1` levels spaced evenly in
+/// log₂ over [`LOG_RANGE`] octaves below the map's largest kept magnitude `M` (level `L` is
+/// `M`, level 1 is `M · 2^−LOG_RANGE`, level 0 is zero), plus a sign bit; `b` is what the
+/// index leaves of 16 bits (10 for the ≤ 64 coefficients of a 10 nm grid: 511 levels, steps of
+/// 0.039 octave). A value between two levels is rounded to one of them at random with the
+/// probability that makes the rounding unbiased (stochastic rounding, from a hash of the
+/// photon and the slot: deterministic). Unbiased matters here: photons from one light carry
+/// nearly the same coefficients, and rounding them all the same way would bias the sum of a
+/// gather by up to the level spacing, where random rounding averages out over the k photons.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoeffCodec {
+    /// Bits of the coefficient index.
+    index_bits: u32,
+    /// Bits of the value (sign + level); 16 − `index_bits`, or 16 with two words.
+    value_bits: u32,
+    /// Two 16-bit words per coefficient (index, value) for plans of more than 128.
+    wide: bool,
+    /// Octaves between levels.
+    step: f64,
+    /// Magnitude of each level (0 = zero).
+    levels: Vec<f32>,
+}
+
+/// Octaves below the largest kept magnitude that the value codes cover.
+pub const LOG_RANGE: f64 = 20.0;
+
+impl CoeffCodec {
+    /// The codec for coefficients `0..coeff_len` whose largest kept magnitude is `top`.
+    #[must_use]
+    pub fn new(coeff_len: usize, top: f64) -> CoeffCodec {
+        let index_bits = usize::BITS - coeff_len.saturating_sub(1).max(1).leading_zeros();
+        let wide = index_bits > 7;
+        let value_bits = if wide { 16 } else { 16 - index_bits };
+        let l = (1usize << (value_bits - 1)) - 1;
+        let step = LOG_RANGE / (l - 1) as f64;
+        let top = if top > 0.0 && top.is_finite() {
+            top
+        } else {
+            1.0
+        };
+        let levels = (0..=l)
+            .map(|c| {
+                if c == 0 {
+                    0.0
+                } else {
+                    (top * (-((l - c) as f64) * step).exp2()) as f32
+                }
+            })
+            .collect();
+        CoeffCodec {
+            index_bits,
+            value_bits,
+            wide,
+            step,
+            levels,
+        }
+    }
+
+    /// 16-bit words per coefficient.
+    #[must_use]
+    pub fn words(&self) -> usize {
+        if self.wide { 2 } else { 1 }
+    }
+
+    /// The largest relative error of a stored magnitude above the lowest level: one level
+    /// spacing, `2^step − 1` (stochastic rounding picks one of the two levels around it).
+    #[must_use]
+    pub fn max_relative_error(&self) -> f64 {
+        self.step.exp2() - 1.0
+    }
+
+    /// The lowest non-zero level: smaller magnitudes are stored as zero or as it (unbiased).
+    #[must_use]
+    pub fn floor(&self) -> f64 {
+        f64::from(self.levels[1])
+    }
+
+    /// The value code of `v`, rounding up with probability `u`'s share (`u` ∈ [0, 1)).
+    fn encode_value(&self, v: f64, u: f64) -> u32 {
+        let l = self.levels.len() - 1;
+        let m = v.abs();
+        let top = f64::from(self.levels[l]);
+        let level = if m >= top {
+            l
+        } else {
+            // The levels below and above m.
+            let t = l as f64 - (top / m).log2() / self.step;
+            let below = if t < 1.0 {
+                0
+            } else {
+                (t.floor() as usize).min(l - 1)
+            };
+            let (a, b) = (
+                f64::from(self.levels[below]),
+                f64::from(self.levels[below + 1]),
+            );
+            let p = ((m - a) / (b - a)).clamp(0.0, 1.0);
+            if u < p { below + 1 } else { below }
+        };
+        let sign = u32::from(v < 0.0 && level > 0);
+        (sign << (self.value_bits - 1)) | level as u32
+    }
+
+    #[inline]
+    fn decode_value(&self, code: u32) -> f32 {
+        let sign_bit = 1u32 << (self.value_bits - 1);
+        let m = self.levels[(code & (sign_bit - 1)) as usize];
+        if code & sign_bit != 0 { -m } else { m }
+    }
+
+    /// Writes coefficient (`index`, `value`) into `out` ([`CoeffCodec::words`] words).
+    fn encode(&self, index: u16, value: f64, u: f64, out: &mut [u16]) {
+        let v = self.encode_value(value, u);
+        if self.wide {
+            out[0] = index;
+            out[1] = v as u16;
+        } else {
+            out[0] = ((u32::from(index) << self.value_bits) | v) as u16;
+        }
+    }
+
+    /// The (index, value) of the coefficient at the start of `words`.
+    #[inline]
+    fn decode(&self, words: &[u16]) -> (usize, f32) {
+        if self.wide {
+            (words[0] as usize, self.decode_value(u32::from(words[1])))
+        } else {
+            let w = u32::from(words[0]);
+            (
+                (w >> self.value_bits) as usize,
+                self.decode_value(w & ((1 << self.value_bits) - 1)),
+            )
+        }
+    }
+}
+
+/// A uniform number in [0, 1) from photon `i` and slot `t` (splitmix64): the stochastic
+/// rounding's draw, the same on every run and thread.
+fn rounding_draw(i: usize, t: usize) -> f64 {
+    let mut z = (i as u64)
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(t as u64 + 1)
+        .wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// How a photon map stores its spectra.
 #[derive(Clone, Debug)]
 enum Storage {
-    /// `n` f32 samples.
-    Dense,
-    /// `kept` coefficient indices (packed four `u8` or two `u16` per word, ascending) then
-    /// their `kept` f32 values.
+    /// `n` f32 samples per photon.
+    Dense { samples: Vec<f32> },
+    /// `kept` coefficient codes per photon.
     Sparse {
         plan: Arc<Plan>,
         kept: usize,
-        wide: bool,
-        index_words: usize,
+        codec: CoeffCodec,
+        codes: Vec<u16>,
     },
 }
 
 /// Bytes a photon map occupies, by part.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct MemoryUse {
-    /// The kd-tree: positions (3 × f32), photon indices (u32), leaf extents and stems.
+    /// The kd-tree: quantised positions (3 × u16 per photon) and one split axis byte per
+    /// node.
     pub tree_bytes: usize,
-    /// The incoming directions (2 × u16 octahedral per photon).
+    /// The incoming directions (2 bytes per photon).
     pub record_bytes: usize,
-    /// The spectra: dense samples, or sparse indices and values (with the padding of the
-    /// packed indices to whole 32-bit words).
+    /// The spectra: dense f32 samples, or the 16-bit coefficient codes.
     pub spectra_bytes: usize,
 }
 
@@ -304,6 +468,15 @@ impl MemoryUse {
     #[must_use]
     pub fn total(&self) -> usize {
         self.tree_bytes + self.record_bytes + self.spectra_bytes
+    }
+
+    /// Bytes of issue 15's dense reference map of `photons` photons with `samples`-sample
+    /// spectra: an f32 position, a 4-byte direction and `samples` f32 values per photon (no
+    /// tree overhead counted). The memory ratios of the reports divide this by
+    /// [`MemoryUse::total`].
+    #[must_use]
+    pub fn dense_reference(photons: usize, samples: usize) -> usize {
+        photons * (12 + 4 + 4 * samples)
     }
 }
 
@@ -338,6 +511,7 @@ impl GatherTiming {
 pub struct GatherScratch {
     coeffs: Vec<f64>,
     synth: Vec<f64>,
+    heap: KnnHeap,
     /// Time spent in the gathers made with this scratch.
     pub timing: GatherTiming,
 }
@@ -347,6 +521,12 @@ impl GatherScratch {
     #[must_use]
     pub fn new() -> GatherScratch {
         GatherScratch::default()
+    }
+
+    /// Starts an independent unit of work (see [`KnnHeap::forget_radius`]): the gathers that
+    /// follow sum their photons in an order that does not depend on earlier gathers.
+    pub fn start_unit(&mut self) {
+        self.heap.forget_radius();
     }
 }
 
@@ -371,17 +551,14 @@ pub struct GatherStats {
     pub used: usize,
 }
 
-/// A photon map: positions in a kd-tree, and one arena of fixed-size records (`stride`
-/// 32-bit words per photon: the octahedral incoming direction, then the spectrum as
-/// [`Storage`] says), so that a gathered photon costs one contiguous read.
+/// A photon map: the kd-tree of quantised positions, and per photon in tree order its
+/// 2-byte incoming direction and its spectrum as [`Storage`] says.
 #[derive(Clone, Debug)]
 pub struct PhotonMap {
     n_samples: usize,
-    len: usize,
-    tree: Option<Tree>,
+    tree: KdTree,
+    dirs: Vec<u16>,
     storage: Storage,
-    stride: usize,
-    records: Vec<u32>,
     ratio_percent: f64,
 }
 
@@ -400,26 +577,27 @@ fn morton(p: Vec3, lo: Vec3, inv_extent: Vec3) -> u64 {
     spread(q.x as u64) | (spread(q.y as u64) << 1) | (spread(q.z as u64) << 2)
 }
 
-/// Octahedral encoding of a unit vector into two 16-bit numbers packed in a word.
-fn encode_oct(d: Vec3) -> u32 {
+/// Octahedral encoding of a unit vector into two 8-bit numbers (2 bytes): steps of about
+/// 1.4° (the map only tests which side of a receiver a photon came from).
+fn encode_oct(d: Vec3) -> u16 {
     let d = d / (d.x.abs() + d.y.abs() + d.z.abs());
     let mut p = Vec2::new(d.x, d.y);
     if d.z < 0.0 {
         p = (Vec2::ONE - Vec2::new(p.y.abs(), p.x.abs())) * Vec2::new(sign(p.x), sign(p.y));
     }
-    let q = |v: f32| ((v.clamp(-1.0, 1.0) * 0.5 + 0.5) * 65535.0).round() as u16;
-    u32::from(q(p.x)) | (u32::from(q(p.y)) << 16)
+    let q = |v: f32| ((v.clamp(-1.0, 1.0) * 0.5 + 0.5) * 255.0).round() as u16;
+    q(p.x) | (q(p.y) << 8)
 }
 
 /// Inverse of [`encode_oct`] (unit vector).
-fn decode_oct(e: u32) -> Vec3 {
+fn decode_oct(e: u16) -> Vec3 {
     decode_oct_unnormalized(e).normalize()
 }
 
 /// [`decode_oct`] without the normalisation: the right direction, for sign tests.
 #[inline]
-fn decode_oct_unnormalized(e: u32) -> Vec3 {
-    let p = Vec2::new((e & 0xffff) as f32, (e >> 16) as f32) * (2.0 / 65535.0) - Vec2::ONE;
+fn decode_oct_unnormalized(e: u16) -> Vec3 {
+    let p = Vec2::new(f32::from(e & 0xff), f32::from(e >> 8)) * (2.0 / 255.0) - Vec2::ONE;
     let z = 1.0 - p.x.abs() - p.y.abs();
     let (x, y) = if z < 0.0 {
         ((1.0 - p.y.abs()) * sign(p.x), (1.0 - p.x.abs()) * sign(p.y))
@@ -466,8 +644,8 @@ const CHUNK: usize = 1024;
 impl PhotonMap {
     /// Builds the map of `batch` with spectra stored as `compression` says.
     ///
-    /// Photon `i` of the map is photon `i` of the batch (call [`PhotonBatch::sort_spatially`]
-    /// first for memory locality); the spectra are compressed on all cores, deterministically.
+    /// The photons are permuted into the kd-tree's order ([`PhotonMap::build_with_order`]
+    /// returns the permutation); the spectra are compressed on all cores, deterministically.
     ///
     /// ```
     /// use glam::DVec3;
@@ -484,7 +662,7 @@ impl PhotonMap {
     /// let q = GatherQuery { position: DVec3::new(0.5, 0.0, 0.5), normal: Some(DVec3::Y), k: 50 };
     /// let stats = map.gather_with_scratch(&q, &mut GatherScratch::new(), &mut out).unwrap();
     /// let expected = 50.0 / (std::f64::consts::PI * stats.radius_sq);
-    /// assert!(out.iter().all(|v| (v - expected).abs() < 1e-4 * expected));
+    /// assert!(out.iter().all(|v| (v - expected).abs() < 1e-3 * expected));
     /// ```
     ///
     /// # Errors
@@ -494,6 +672,18 @@ impl PhotonMap {
         batch: &PhotonBatch,
         compression: &SpectralCompression,
     ) -> Result<PhotonMap, PhotonError> {
+        Ok(PhotonMap::build_with_order(batch, compression)?.0)
+    }
+
+    /// [`PhotonMap::build`], with the permutation: photon `s` of the map (its slot in tree
+    /// order) is photon `order[s]` of the batch.
+    ///
+    /// # Errors
+    /// As [`PhotonMap::build`].
+    pub fn build_with_order(
+        batch: &PhotonBatch,
+        compression: &SpectralCompression,
+    ) -> Result<(PhotonMap, Vec<u32>), PhotonError> {
         let tau = compression.ratio_percent;
         if !(0.0..100.0).contains(&tau) {
             return Err(PhotonError::BadRatio(tau));
@@ -503,121 +693,57 @@ impl PhotonMap {
         if len >= u32::MAX as usize {
             return Err(PhotonError::TooMany(len));
         }
-        let plan = if tau > 0.0 {
+        let plan = if tau == 0.0 {
+            None
+        } else if compression.basis == AUTO_BASIS {
+            Some(auto_plan(
+                batch,
+                compression.mode,
+                compression.kept_count(n),
+            )?)
+        } else {
             let level = compression
                 .level
                 .min(crate::wavelet::dwt::deepest_level(n.max(1)));
             Some(Planner::global().plan(&compression.basis, compression.mode, n, level)?)
-        } else {
-            None
         };
-
-        let positions: Vec<[f32; 3]> = batch.positions.iter().map(|p| p.to_array()).collect();
-        let tree = (len > 0).then(|| Tree::new_from_slice(&positions));
+        let (tree, order) = KdTree::build(&batch.positions);
+        let dirs: Vec<u16> = order
+            .iter()
+            .map(|&i| encode_oct(batch.wi[i as usize]))
+            .collect();
         let storage = match plan {
-            None => Storage::Dense,
-            Some(plan) => {
-                let kept = compression.kept_count(n).min(plan.coeff_len());
-                let wide = plan.coeff_len() > 256;
-                let index_words = if wide {
-                    kept.div_ceil(2)
-                } else {
-                    kept.div_ceil(4)
-                };
-                Storage::Sparse {
-                    plan,
-                    kept,
-                    wide,
-                    index_words,
+            None => {
+                let mut samples = Vec::with_capacity(len * n);
+                for &i in &order {
+                    samples.extend(batch.power(i as usize).iter().map(|v| *v as f32));
                 }
+                Storage::Dense { samples }
             }
+            Some(plan) => sparse_storage(batch, &order, plan, compression.kept_count(n)),
         };
-        let stride = 1 + match &storage {
-            Storage::Dense => n,
-            Storage::Sparse {
-                kept, index_words, ..
-            } => index_words + kept,
-        };
-        let mut records = vec![0u32; len * stride];
-        let fill = |chunk: &mut [u32], first: usize| {
-            let mut work = match &storage {
-                Storage::Sparse { plan, kept, .. } => Some((
-                    vec![0.0; plan.coeff_len()],
-                    vec![0.0; plan.scratch_len()],
-                    vec![0u16; plan.coeff_len()],
-                    vec![0u16; *kept],
-                    vec![0.0f32; *kept],
-                )),
-                Storage::Dense => None,
-            };
-            for (j, rec) in chunk.chunks_exact_mut(stride).enumerate() {
-                let i = first + j;
-                rec[0] = encode_oct(batch.wi[i]);
-                let power = batch.power(i);
-                match (&storage, work.as_mut()) {
-                    (
-                        Storage::Sparse {
-                            plan,
-                            wide,
-                            index_words,
-                            ..
-                        },
-                        Some((coeffs, scratch, rank, idx, val)),
-                    ) => {
-                        plan.analyze_with_scratch(power, coeffs, scratch);
-                        select_largest(coeffs, plan.atom_norms(), rank, idx, val);
-                        let (iw, vw) = rec[1..].split_at_mut(*index_words);
-                        iw.fill(0);
-                        for (t, &x) in idx.iter().enumerate() {
-                            if *wide {
-                                iw[t / 2] |= u32::from(x) << (16 * (t % 2));
-                            } else {
-                                iw[t / 4] |= u32::from(x) << (8 * (t % 4));
-                            }
-                        }
-                        for (w, v) in vw.iter_mut().zip(val.iter()) {
-                            *w = v.to_bits();
-                        }
-                    }
-                    _ => {
-                        for (w, v) in rec[1..].iter_mut().zip(power) {
-                            *w = (*v as f32).to_bits();
-                        }
-                    }
-                }
-            }
-        };
-        records
-            .par_chunks_mut(stride * CHUNK)
-            .enumerate()
-            .for_each(|(c, chunk)| fill(chunk, c * CHUNK));
-        Ok(PhotonMap {
-            n_samples: n,
-            len,
-            tree,
-            storage,
-            stride,
-            records,
-            ratio_percent: tau,
-        })
-    }
-
-    /// Photon `i`'s record.
-    #[inline]
-    fn record(&self, i: usize) -> &[u32] {
-        &self.records[i * self.stride..(i + 1) * self.stride]
+        Ok((
+            PhotonMap {
+                n_samples: n,
+                tree,
+                dirs,
+                storage,
+                ratio_percent: tau,
+            },
+            order,
+        ))
     }
 
     /// Number of photons.
     #[must_use]
     pub fn len(&self) -> usize {
-        self.len
+        self.dirs.len()
     }
 
     /// True for a map without photons.
     #[must_use]
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.dirs.is_empty()
     }
 
     /// Samples per reconstructed spectrum.
@@ -636,7 +762,7 @@ impl PhotonMap {
     #[must_use]
     pub fn kept_per_photon(&self) -> usize {
         match &self.storage {
-            Storage::Dense => self.n_samples,
+            Storage::Dense { .. } => self.n_samples,
             Storage::Sparse { kept, .. } => *kept,
         }
     }
@@ -651,124 +777,124 @@ impl PhotonMap {
     #[must_use]
     pub fn plan(&self) -> Option<&Arc<Plan>> {
         match &self.storage {
-            Storage::Dense => None,
+            Storage::Dense { .. } => None,
             Storage::Sparse { plan, .. } => Some(plan),
         }
     }
 
-    /// Bytes of the map. The tree's share follows kiddo 5.3's `ImmutableKdTree` layout:
-    /// 3 × f32 + u32 per photon, 8 bytes of extents per leaf of ≤ 32 photons and one f32 stem
-    /// per leaf rounded up to a power of two.
+    /// The coefficient codec of a sparse map (`None` when dense).
     #[must_use]
-    pub fn memory(&self) -> MemoryUse {
-        let leaves = self.len.div_ceil(BUCKET);
-        let stems = if leaves < 2 {
-            0
-        } else {
-            leaves.next_power_of_two()
-        };
-        MemoryUse {
-            tree_bytes: self.len * (3 * 4 + 4) + leaves * 8 + stems * 4,
-            record_bytes: self.len * 4,
-            spectra_bytes: self.len * (self.stride - 1) * 4,
+    pub fn codec(&self) -> Option<&CoeffCodec> {
+        match &self.storage {
+            Storage::Dense { .. } => None,
+            Storage::Sparse { codec, .. } => Some(codec),
         }
     }
 
-    /// Photon `i`'s incoming direction as stored (octahedral, ~5e-5 rad).
-    ///
-    /// # Panics
-    /// If `i` is out of range.
+    /// Bytes of the map, by part (what its arrays hold).
     #[must_use]
-    pub fn wi(&self, i: usize) -> Vec3 {
-        decode_oct(self.record(i)[0])
+    pub fn memory(&self) -> MemoryUse {
+        MemoryUse {
+            tree_bytes: self.tree.bytes(),
+            record_bytes: self.dirs.len() * 2,
+            spectra_bytes: match &self.storage {
+                Storage::Dense { samples } => samples.len() * 4,
+                Storage::Sparse { codes, .. } => codes.len() * 2,
+            },
+        }
     }
 
-    /// Photon `i`'s spectrum as stored, reconstructed (no clamping), into `out` (`n` values).
+    /// Photon `s`'s position as stored (quantised to the tree's grid).
     ///
     /// # Panics
-    /// If `i` is out of range or `out` has the wrong length.
-    pub fn spectrum_into(&self, i: usize, out: &mut [f64]) {
+    /// If `s` is out of range.
+    #[must_use]
+    pub fn position(&self, s: usize) -> Vec3 {
+        self.tree.position(s)
+    }
+
+    /// Metres per step of the position grid (half of it is the largest position error).
+    #[must_use]
+    pub fn position_step(&self) -> f32 {
+        self.tree.step()
+    }
+
+    /// Photon `s`'s incoming direction as stored (octahedral, 8 bits per coordinate).
+    ///
+    /// # Panics
+    /// If `s` is out of range.
+    #[must_use]
+    pub fn wi(&self, s: usize) -> Vec3 {
+        decode_oct(self.dirs[s])
+    }
+
+    /// Photon `s`'s spectrum as stored, reconstructed (no clamping), into `out` (`n` values).
+    ///
+    /// # Panics
+    /// If `s` is out of range or `out` has the wrong length.
+    pub fn spectrum_into(&self, s: usize, out: &mut [f64]) {
         assert_eq!(out.len(), self.n_samples, "spectrum length");
         match &self.storage {
-            Storage::Dense => {
-                for (o, w) in out.iter_mut().zip(&self.record(i)[1..]) {
-                    *o = f64::from(f32::from_bits(*w));
+            Storage::Dense { samples } => {
+                let n = self.n_samples;
+                for (o, v) in out.iter_mut().zip(&samples[s * n..(s + 1) * n]) {
+                    *o = f64::from(*v);
                 }
             }
             Storage::Sparse { plan, .. } => {
                 let mut coeffs = vec![0.0; plan.coeff_len()];
-                self.add_coefficients(self.record(i), &mut coeffs);
+                self.add_coefficients(s, &mut coeffs);
                 plan.synthesize_with_scratch(&coeffs, out, &mut vec![0.0; plan.scratch_len()]);
             }
         }
     }
 
-    /// Photon `i`'s kept coefficients as (index in wavedec order, value), indices ascending;
-    /// empty when dense.
+    /// Photon `s`'s kept coefficients as stored (index in wavedec order, decoded value),
+    /// indices ascending; empty when dense.
     ///
     /// # Panics
-    /// If `i` is out of range.
+    /// If `s` is out of range.
     #[must_use]
-    pub fn coefficients(&self, i: usize) -> Vec<(usize, f32)> {
-        let mut acc = Vec::new();
-        if let Storage::Sparse {
-            kept,
-            wide,
-            index_words,
-            ..
-        } = &self.storage
-        {
-            let rec = self.record(i);
-            for t in 0..*kept {
-                let j = if *wide {
-                    (rec[1 + t / 2] >> (16 * (t % 2))) & 0xffff
-                } else {
-                    (rec[1 + t / 4] >> (8 * (t % 4))) & 0xff
-                };
-                acc.push((j as usize, f32::from_bits(rec[1 + index_words + t])));
+    pub fn coefficients(&self, s: usize) -> Vec<(usize, f32)> {
+        match &self.storage {
+            Storage::Dense { .. } => Vec::new(),
+            Storage::Sparse {
+                kept, codec, codes, ..
+            } => {
+                let w = codec.words();
+                codes[s * kept * w..(s + 1) * kept * w]
+                    .chunks_exact(w)
+                    .map(|c| codec.decode(c))
+                    .collect()
             }
         }
-        acc
     }
 
-    /// Adds the sparse coefficients of record `rec` into `acc` (a sparse map only).
+    /// Adds photon `s`'s sparse coefficients into `acc` (a sparse map only).
     #[inline]
-    fn add_coefficients(&self, rec: &[u32], acc: &mut [f64]) {
+    fn add_coefficients(&self, s: usize, acc: &mut [f64]) {
         if let Storage::Sparse {
-            wide, index_words, ..
+            kept, codec, codes, ..
         } = &self.storage
         {
-            let (iw, vw) = rec[1..].split_at(*index_words);
-            if *wide {
-                for (t, v) in vw.iter().enumerate() {
-                    let j = (iw[t / 2] >> (16 * (t % 2))) & 0xffff;
-                    acc[j as usize] += f64::from(f32::from_bits(*v));
-                }
-            } else {
-                for (t, v) in vw.iter().enumerate() {
-                    let j = (iw[t / 4] >> (8 * (t % 4))) & 0xff;
-                    acc[j as usize] += f64::from(f32::from_bits(*v));
-                }
+            let w = codec.words();
+            for c in codes[s * kept * w..(s + 1) * kept * w].chunks_exact(w) {
+                let (j, v) = codec.decode(c);
+                acc[j] += f64::from(v);
             }
         }
     }
 
-    /// The k photons nearest `position`, as (photon index in map order, squared distance in
-    /// m² as kiddo computes it in f32), in no particular order. Fewer when the map is smaller.
+    /// The k photons nearest `position` by their stored positions, as (slot in map order,
+    /// squared distance in m²), in no particular order. Fewer when the map is smaller.
     #[must_use]
     pub fn k_nearest(&self, position: DVec3, k: usize) -> Vec<(usize, f32)> {
-        let (Some(tree), Some(k)) = (&self.tree, NonZero::new(k)) else {
-            return Vec::new();
-        };
-        tree.nearest_n_within::<SquaredEuclidean>(
-            &position.as_vec3().to_array(),
-            f32::INFINITY,
-            k,
-            false,
-        )
-        .into_iter()
-        .map(|nn| (nn.item as usize, nn.distance))
-        .collect()
+        let mut heap = KnnHeap::default();
+        self.tree.nearest(position.as_vec3(), k, &mut heap);
+        let s2 = self.tree.step() * self.tree.step();
+        heap.found()
+            .map(|c| (c.slot as usize, c.dist_sq * s2))
+            .collect()
     }
 
     /// The unweighted sum of the spectra of photons `ids` into `out` (zeroed first, `n`
@@ -783,11 +909,12 @@ impl PhotonMap {
         out.fill(0.0);
         let mut used = 0;
         match &self.storage {
-            Storage::Dense => {
-                for i in ids {
+            Storage::Dense { samples } => {
+                let n = self.n_samples;
+                for s in ids {
                     used += 1;
-                    for (o, w) in out.iter_mut().zip(&self.record(i)[1..]) {
-                        *o += f64::from(f32::from_bits(*w));
+                    for (o, v) in out.iter_mut().zip(&samples[s * n..(s + 1) * n]) {
+                        *o += f64::from(*v);
                     }
                 }
             }
@@ -795,9 +922,9 @@ impl PhotonMap {
                 scratch.coeffs.clear();
                 scratch.coeffs.resize(plan.coeff_len(), 0.0);
                 scratch.synth.resize(plan.scratch_len(), 0.0);
-                for i in ids {
+                for s in ids {
                     used += 1;
-                    self.add_coefficients(self.record(i), &mut scratch.coeffs);
+                    self.add_coefficients(s, &mut scratch.coeffs);
                 }
                 plan.synthesize_with_scratch(&scratch.coeffs, out, &mut scratch.synth);
             }
@@ -823,26 +950,22 @@ impl PhotonMap {
         assert_eq!(out.len(), self.n_samples, "estimate length");
         assert!(query.k > 0, "k must be at least 1");
         out.fill(0.0);
-        let tree = self.tree.as_ref()?;
+        if self.is_empty() {
+            return None;
+        }
         let t0 = Instant::now();
-        let found = tree.nearest_n_within::<SquaredEuclidean>(
-            &query.position.as_vec3().to_array(),
-            f32::INFINITY,
-            NonZero::new(query.k).expect("k ≥ 1"),
-            false,
-        );
+        let mut heap = std::mem::take(&mut scratch.heap);
+        self.tree
+            .nearest(query.position.as_vec3(), query.k, &mut heap);
         let t1 = Instant::now();
-        let radius_sq = found.iter().fold(0.0f32, |m, nn| m.max(nn.distance)) as f64;
+        let step = f64::from(self.tree.step());
+        let radius_sq = f64::from(heap.found().fold(0.0f32, |m, c| m.max(c.dist_sq))) * step * step;
         let normal = query.normal.map(|n| n.as_vec3());
-        let front = |i: usize| {
-            normal
-                .is_none_or(|n| decode_oct_unnormalized(self.records[i * self.stride]).dot(n) > 0.0)
-        };
-        let ids = found
-            .iter()
-            .map(|nn| nn.item as usize)
-            .filter(|&i| front(i));
+        let front =
+            |s: usize| normal.is_none_or(|n| decode_oct_unnormalized(self.dirs[s]).dot(n) > 0.0);
+        let ids = heap.found().map(|c| c.slot as usize).filter(|&s| front(s));
         let used = self.sum_spectra(ids, scratch, out);
+        scratch.heap = heap;
         let scale = if radius_sq > 0.0 {
             1.0 / (std::f64::consts::PI * radius_sq)
         } else {
@@ -856,6 +979,154 @@ impl PhotonMap {
         scratch.timing.knn_secs += (t1 - t0).as_secs_f64();
         scratch.timing.accumulate_secs += (t2 - t1).as_secs_f64();
         Some(GatherStats { radius_sq, used })
+    }
+}
+
+/// The basis name that asks [`PhotonMap::build`] to choose the plan from the photons
+/// ([`auto_plan`]).
+pub const AUTO_BASIS: &str = "auto";
+
+/// Photons the automatic choice of plan tries every candidate on.
+const AUTO_SAMPLE: usize = 256;
+
+/// The plan for the photon spectra of `batch` at `kept` coefficients: every basis (except
+/// `dmey`) at every level from 1 to the deepest its filter allows, in boundary mode `mode`,
+/// is tried on [`AUTO_SAMPLE`] photons spread evenly over the batch, each keeping its `kept`
+/// coefficients of largest contribution (the map's own selection), and the plan with the
+/// lowest total error wins (ties to the earlier candidate in the registry's order). The error
+/// of a reconstruction is the squared CIE 1931 XYZ of its difference from the spectrum when
+/// the batch knows its grid (what a render sees), the squared L2 difference otherwise.
+/// Spectral L2 alone is a poor guide here: on the Cornell box at 10 nm it prefers Haar, whose
+/// render is further from the uncompressed one than sym4's. Neither criterion is the image's:
+/// at 10 nm the XYZ one picks coif1 at 3 levels (mean ΔE2000 1.07 at 90 %), where bior2.2 at
+/// 4 levels renders at 0.67 (DESIGN §5).
+///
+/// # Errors
+/// [`PlanError`] when a plan cannot be made (an empty grid).
+fn auto_plan(batch: &PhotonBatch, mode: Mode, kept: usize) -> Result<Arc<Plan>, PlanError> {
+    let n = batch.n_samples;
+    // x̄, ȳ, z̄ at the grid's samples.
+    let cmf: Option<Vec<[f64; 3]>> = batch.grid.map(|g| {
+        let o =
+            crate::spectrum::cie::observer(crate::spectrum::cie::ObserverKind::Cie1931TwoDegree);
+        (0..g.len)
+            .map(|i| {
+                let l = g.start_nm + g.step_nm * i as f64;
+                [o.x_bar.at(l), o.y_bar.at(l), o.z_bar.at(l)]
+            })
+            .collect()
+    });
+    let stride = batch.len().div_ceil(AUTO_SAMPLE).max(1);
+    let sample: Vec<&[f64]> = (0..batch.len())
+        .step_by(stride)
+        .map(|i| batch.power(i))
+        .collect();
+    let deepest = crate::wavelet::dwt::deepest_level(n.max(1)).max(1);
+    let mut candidates = Vec::new();
+    for b in crate::wavelet::all_bases()
+        .iter()
+        .filter(|b| b.name != "dmey")
+    {
+        for level in 1..=b.max_level(n).clamp(1, deepest) {
+            candidates.push(Planner::global().plan(&b.name, mode, n, level)?);
+        }
+    }
+    let errors: Vec<f64> = candidates
+        .par_iter()
+        .map(|plan| {
+            let m = plan.coeff_len();
+            let (mut coeffs, mut scratch, mut rank) =
+                (vec![0.0; m], vec![0.0; plan.scratch_len()], vec![0u16; m]);
+            let k = kept.min(m);
+            let (mut idx, mut val) = (vec![0u16; k], vec![0.0f32; k]);
+            let mut sparse = vec![0.0; m];
+            let mut recon = vec![0.0; n];
+            let mut err = 0.0;
+            for x in &sample {
+                plan.analyze_with_scratch(x, &mut coeffs, &mut scratch);
+                select_largest(&coeffs, plan.atom_norms(), &mut rank, &mut idx, &mut val);
+                sparse.fill(0.0);
+                for (&i, &v) in idx.iter().zip(&val) {
+                    sparse[i as usize] = f64::from(v);
+                }
+                plan.synthesize_with_scratch(&sparse, &mut recon, &mut scratch);
+                err += match &cmf {
+                    Some(cmf) => {
+                        let mut e = [0.0; 3];
+                        for ((a, b), w) in x.iter().zip(&recon).zip(cmf) {
+                            for c in 0..3 {
+                                e[c] += (a - b) * w[c];
+                            }
+                        }
+                        e.iter().map(|v| v * v).sum::<f64>()
+                    }
+                    None => x
+                        .iter()
+                        .zip(&recon)
+                        .map(|(a, b)| (a - b) * (a - b))
+                        .sum::<f64>(),
+                };
+            }
+            err
+        })
+        .collect();
+    let best = errors
+        .iter()
+        .enumerate()
+        .fold(None::<(usize, f64)>, |best, (i, &e)| match best {
+            Some((_, b)) if b <= e => best,
+            _ => Some((i, e)),
+        })
+        .map_or(0, |(i, _)| i);
+    candidates.into_iter().nth(best).ok_or(PlanError::Empty)
+}
+
+/// The sparse spectra of the photons of `batch` in tree `order`: each analysed with `plan`,
+/// its `kept` largest-contribution coefficients coded with one codec for the whole map.
+fn sparse_storage(batch: &PhotonBatch, order: &[u32], plan: Arc<Plan>, kept: usize) -> Storage {
+    let m = plan.coeff_len();
+    let kept = kept.min(m);
+    // Pass 1, in parallel chunks: every photon's kept (index, value) pairs.
+    let mut idx = vec![0u16; order.len() * kept];
+    let mut val = vec![0.0f32; order.len() * kept];
+    idx.par_chunks_mut(kept * CHUNK)
+        .zip(val.par_chunks_mut(kept * CHUNK))
+        .enumerate()
+        .for_each(|(c, (ic, vc))| {
+            let (mut coeffs, mut scratch, mut rank) =
+                (vec![0.0; m], vec![0.0; plan.scratch_len()], vec![0u16; m]);
+            for (j, (i_out, v_out)) in ic
+                .chunks_exact_mut(kept)
+                .zip(vc.chunks_exact_mut(kept))
+                .enumerate()
+            {
+                let i = order[c * CHUNK + j] as usize;
+                plan.analyze_with_scratch(batch.power(i), &mut coeffs, &mut scratch);
+                select_largest(&coeffs, plan.atom_norms(), &mut rank, i_out, v_out);
+            }
+        });
+    // Pass 2: the codes, against the largest kept magnitude.
+    let top = val.iter().fold(0.0f64, |m, v| m.max(f64::from(v.abs())));
+    let codec = CoeffCodec::new(m, top);
+    let w = codec.words();
+    let mut codes = vec![0u16; order.len() * kept * w];
+    codes
+        .par_chunks_mut(kept * w * CHUNK)
+        .enumerate()
+        .for_each(|(c, chunk)| {
+            for (j, rec) in chunk.chunks_exact_mut(kept * w).enumerate() {
+                let s = c * CHUNK + j;
+                for (t, code) in rec.chunks_exact_mut(w).enumerate() {
+                    let e = s * kept + t;
+                    codec.encode(idx[e], f64::from(val[e]), rounding_draw(s, t), code);
+                }
+            }
+        });
+    Storage::Sparse {
+        plan,
+        kept,
+        codec,
+        codes,
     }
 }
 
@@ -917,8 +1188,111 @@ mod tests {
         for d in [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z] {
             worst = worst.max((decode_oct(encode_oct(d)) - d).length());
         }
-        // The chord length ≈ the angle; 16-bit octahedral steps are ~3e-5 wide.
-        assert!(worst < 1e-4, "worst chord {worst}");
+        // The chord length ≈ the angle; 8-bit octahedral steps are 2/255 wide in the
+        // octahedral square: 0.016 rad (0.9°) at worst on the sphere.
+        assert!(worst < 0.02, "worst chord {worst}");
+    }
+
+    /// Every coded value is within one level spacing of the value, the sign is kept, the
+    /// index is exact, and the stochastic rounding is unbiased: the mean of many codings of
+    /// one value is the value.
+    #[test]
+    fn coefficient_codes_round_within_a_level_and_without_bias() {
+        let mut rng = Pcg64::seed_from_u64(12);
+        for (coeff_len, index_bits, wide) in [
+            (41, 6, false),
+            (64, 6, false),
+            (86, 7, false),
+            (300, 9, true),
+        ] {
+            let codec = CoeffCodec::new(coeff_len, 3.0);
+            assert_eq!((codec.index_bits, codec.wide), (index_bits, wide));
+            let rel = codec.max_relative_error();
+            let mut words = [0u16; 2];
+            for t in 0..4000 {
+                let index = rng.random_range(0..coeff_len) as u16;
+                let v: f64 = rng.random_range(-3.0..3.0) * (-rng.random_range(0.0..12.0f64)).exp2();
+                codec.encode(index, v, rounding_draw(t, 0), &mut words);
+                let (j, got) = codec.decode(&words);
+                assert_eq!(j, index as usize);
+                let got = f64::from(got);
+                // Below the lowest level, between zero and it.
+                let floor = codec.floor();
+                let tol = if v.abs() >= floor {
+                    rel * v.abs() * (1.0 + 1e-6)
+                } else {
+                    floor
+                };
+                assert!((got - v).abs() <= tol, "{v} → {got}");
+                assert!(got == 0.0 || got.signum() == v.signum());
+            }
+            // Unbiased: a value between two levels, coded with 20,000 draws.
+            let v = -0.37;
+            let mean = (0..20_000)
+                .map(|t| {
+                    codec.encode(1, v, rounding_draw(t, 3), &mut words);
+                    f64::from(codec.decode(&words).1)
+                })
+                .sum::<f64>()
+                / 20_000.0;
+            assert!(
+                (mean - v).abs() < 0.02 * rel * v.abs() + 1e-6,
+                "{mean} vs {v}"
+            );
+        }
+        // 10 bits of value for the ≤ 64 coefficients of a 10 nm grid: 511 levels over 20
+        // octaves, 2.7 % between levels.
+        let c = CoeffCodec::new(41, 1.0);
+        assert!((c.max_relative_error() - (LOG_RANGE / 510.0).exp2() + 1.0).abs() < 1e-12);
+        assert!(c.max_relative_error() < 0.028);
+    }
+
+    /// The automatic plan has the lowest summed error over its sample among the candidates,
+    /// by an independent count: the library's own N-term compression of each sampled
+    /// spectrum, for every basis and level (L2 here: the batch has no grid).
+    #[test]
+    fn the_automatic_plan_is_the_best_candidate_on_its_sample() {
+        let batch = random_batch(21, 3000, 41);
+        let kept = 4;
+        let chosen = auto_plan(&batch, Mode::Periodization, kept).unwrap();
+        let stride = batch.len().div_ceil(AUTO_SAMPLE);
+        let error = |plan: &Arc<Plan>| -> f64 {
+            (0..batch.len())
+                .step_by(stride)
+                .map(|i| {
+                    let x = batch.power(i);
+                    let r = compress(plan, x, Target::Keep(kept)).reconstruct();
+                    x.iter()
+                        .zip(&r)
+                        .map(|(a, b)| (a - b) * (a - b))
+                        .sum::<f64>()
+                })
+                .sum()
+        };
+        let best = error(&chosen);
+        for name in ["haar", "db2", "sym4", "coif1", "bior2.2", "rbio2.2"] {
+            for level in 1..=3 {
+                let p = Planner::global()
+                    .plan(name, Mode::Periodization, 41, level)
+                    .unwrap();
+                // f32 values in the map's selection: a relative 1e-6 of slack.
+                assert!(
+                    best <= error(&p) * (1.0 + 1e-6),
+                    "{name} L{level} beats the choice"
+                );
+            }
+        }
+        // A photon map built with it stores that plan.
+        let c = SpectralCompression {
+            basis: AUTO_BASIS.into(),
+            ..SpectralCompression::at_ratio(90.0)
+        };
+        let map = PhotonMap::build(&batch, &c).unwrap();
+        let p = map.plan().unwrap();
+        assert_eq!(
+            (p.basis_name(), p.level()),
+            (chosen.basis_name(), chosen.level())
+        );
     }
 
     #[test]

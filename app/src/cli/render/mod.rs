@@ -67,6 +67,10 @@ pub struct RenderArgs {
     /// Image height (default: the scene's).
     #[arg(value_parser = clap::value_parser!(u32).range(1..=i64::from(crate::cli::args::MAX_IMAGE_SIDE)), long)]
     pub height: Option<u32>,
+    /// Wavelength grid START:END:STEP nm (default: the scene's `render.grid`). Photon
+    /// spectra are stored on it.
+    #[arg(long)]
+    pub grid: Option<String>,
     /// Maximum path depth (Mitsuba's meaning; default: the scene's).
     #[arg(value_parser = clap::value_parser!(u32).range(1..=i64::from(crate::cli::args::MAX_DEPTH)), long)]
     pub max_depth: Option<u32>,
@@ -103,6 +107,15 @@ pub struct RenderArgs {
     /// Photon spectrum compression rates in percent, each rendered and compared with 0.
     #[arg(value_parser = crate::cli::args::rate_percent, long, value_delimiter = ',', default_value = "0")]
     pub photon_ratio: Vec<f64>,
+    /// Wavelet basis of the compressed photon spectra (see `waverad bases`), or `auto`: the
+    /// basis and level whose reconstructions of a sample of the photons have the lowest XYZ
+    /// error.
+    #[arg(long, default_value = "sym4")]
+    pub photon_basis: String,
+    /// Decomposition levels of the photon spectra (clamped to the deepest the grid allows;
+    /// `auto` chooses its own).
+    #[arg(value_parser = clap::value_parser!(u32).range(1..=16), long, default_value_t = 4)]
+    pub photon_level: u32,
     /// Photons gathered per estimate.
     #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_K), long, default_value_t = 500)]
     pub k: usize,
@@ -116,13 +129,19 @@ fn parse_tone(s: &str) -> Result<ToneOperator, String> {
         .ok_or_else(|| format!("unknown tone operator '{s}' (clamp, reinhard, aces)"))
 }
 
-/// Loads a scene, applying the size override.
+/// Loads a scene, applying the size and grid overrides.
 pub fn load_scene(
     path: &std::path::Path,
     width: Option<u32>,
     height: Option<u32>,
+    grid: Option<&str>,
 ) -> anyhow::Result<RenderScene> {
     let mut loaded = waverad::io::scene::read(path, &waverad::io::Limits::default())?;
+    if let Some(g) = grid {
+        waverad::spectrum::WavelengthGrid::parse(g)
+            .map_err(|e| anyhow::anyhow!("--grid {g}: {e}"))?;
+        loaded.scene.render.grid = g.to_string();
+    }
     if let Some(w) = width {
         loaded.scene.render.width = w;
     }
@@ -184,7 +203,7 @@ pub fn write_heatmap(
 /// Runs `waverad render`: checks the outputs, loads the scene, then the chosen integrator.
 pub fn render(a: RenderArgs) -> anyhow::Result<()> {
     check_outputs(&a)?;
-    let scene = Arc::new(load_scene(&a.scene, a.width, a.height)?);
+    let scene = Arc::new(load_scene(&a.scene, a.width, a.height, a.grid.as_deref())?);
     match a.integrator {
         IntegratorArg::Photon => photon::run(&a, scene),
         IntegratorArg::Path => path::run(&a, scene),

@@ -19,7 +19,11 @@ pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
             SamplingArg::Cosine => BsdfSampling::Cosine,
         },
         max_depth: a.max_depth,
-        compression: SpectralCompression::default(),
+        compression: SpectralCompression {
+            basis: a.photon_basis.clone(),
+            level: a.photon_level as usize,
+            ..SpectralCompression::default()
+        },
         ..PhotonOptions::default()
     };
     let t0 = std::time::Instant::now();
@@ -49,9 +53,9 @@ pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
         t0.elapsed().as_secs_f64()
     );
     println!(
-        "| rate % | kept/photon | memory (bytes) | vs 0 % | gather s | vs 0 % | mean ΔE76 | max ΔE76 | mean ΔE2000 | max ΔE2000 |"
+        "| rate % | kept/photon | memory (bytes) | bytes/photon | vs reference | vs 0 % | gather s | vs 0 % | mean ΔE76 | max ΔE76 | mean ΔE2000 | max ΔE2000 |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     let tone = ToneMap {
         exposure_ev: a.exposure.unwrap_or(scene.exposure_ev),
         operator: a.tone,
@@ -64,10 +68,12 @@ pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
             )
         });
         println!(
-            "| {:.0} | {} | {} | {:.2}× less | {:.4} | {:.2}× faster | {:.3} | {:.3} | {:.3} | {:.3} |",
+            "| {:.0} | {} | {} | {:.1} | {:.2}× less | {:.2}× less | {:.4} | {:.2}× faster | {:.3} | {:.3} | {:.3} | {:.3} |",
             r.ratio_percent,
             r.kept_per_photon,
             r.memory_bytes,
+            r.memory_bytes as f64 / r.photons_stored.max(1) as f64,
+            r.memory_ratio,
             mem_x,
             r.gather_seconds,
             gather_x,

@@ -371,7 +371,7 @@ pub fn trace_photons(
         .map_init(
             || PhotonScratch::new(scene, &sampler),
             |s, c| {
-                let mut out = PhotonBatch::new(scene.grid.len);
+                let mut out = PhotonBatch::on_grid(scene.grid);
                 let end = ((c + 1) * PHOTON_CHUNK).min(options.photons);
                 for i in c * PHOTON_CHUNK..end {
                     trace_one(scene, options, i as u64, s, &mut out)?;
@@ -380,7 +380,7 @@ pub fn trace_photons(
             },
         )
         .collect();
-    let mut batch = PhotonBatch::new(scene.grid.len);
+    let mut batch = PhotonBatch::on_grid(scene.grid);
     for c in chunks {
         batch.append(&c?)?;
     }
@@ -532,6 +532,7 @@ pub fn render_with_map(
             || PhotonScratch::new(scene, &sampler),
             |s, y| {
                 s.gather.timing = GatherTiming::default();
+                s.gather.start_unit();
                 let mut row = vec![[0.0; 3]; w];
                 if cancel.load(Ordering::Relaxed) {
                     return (row, s.gather.timing);
@@ -677,6 +678,11 @@ pub struct PhotonRow {
     pub memory_bytes: usize,
     /// The same, by part.
     pub memory: MemoryUse,
+    /// Bytes of issue 15's dense reference for the same photons and grid: f32 positions,
+    /// 4-byte directions and f32 samples ([`MemoryUse::dense_reference`]).
+    pub reference_bytes: usize,
+    /// `reference_bytes / memory_bytes`: how many times less memory than the reference.
+    pub memory_ratio: f64,
     /// Seconds of the timing pass: `gathers` estimates at the gather points of every fourth
     /// pixel ([`gather_points`]) on one thread, fastest of five turns ([`time_gathers`]);
     /// k-nearest search + summation + synthesis.
@@ -783,6 +789,9 @@ pub fn ratio_report(
             photons_stored: map.len(),
             memory_bytes: memory.total(),
             memory,
+            reference_bytes: MemoryUse::dense_reference(map.len(), map.n_samples()),
+            memory_ratio: MemoryUse::dense_reference(map.len(), map.n_samples()) as f64
+                / memory.total().max(1) as f64,
             gather_seconds: timing.total_secs(),
             knn_seconds: timing.knn_secs,
             accumulate_seconds: timing.accumulate_secs,
