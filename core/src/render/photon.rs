@@ -309,6 +309,8 @@ pub struct CoeffCodec {
     step: f64,
     /// Magnitude of each level (0 = zero).
     levels: Vec<f32>,
+    /// The signed value of every value code (2^`value_bits` entries): decoding is one load.
+    values: Vec<f32>,
 }
 
 /// Octaves below the largest kept magnitude that the value codes cover.
@@ -328,7 +330,7 @@ impl CoeffCodec {
         } else {
             1.0
         };
-        let levels = (0..=l)
+        let levels: Vec<f32> = (0..=l)
             .map(|c| {
                 if c == 0 {
                     0.0
@@ -337,12 +339,20 @@ impl CoeffCodec {
                 }
             })
             .collect();
+        let sign_bit = 1usize << (value_bits - 1);
+        let values = (0..1usize << value_bits)
+            .map(|code| {
+                let m: f32 = levels[code & (sign_bit - 1)];
+                if code & sign_bit != 0 { -m } else { m }
+            })
+            .collect();
         CoeffCodec {
             index_bits,
             value_bits,
             wide,
             step,
             levels,
+            values,
         }
     }
 
@@ -393,9 +403,7 @@ impl CoeffCodec {
 
     #[inline]
     fn decode_value(&self, code: u32) -> f32 {
-        let sign_bit = 1u32 << (self.value_bits - 1);
-        let m = self.levels[(code & (sign_bit - 1)) as usize];
-        if code & sign_bit != 0 { -m } else { m }
+        self.values[code as usize]
     }
 
     /// Writes coefficient (`index`, `value`) into `out` ([`CoeffCodec::words`] words).
@@ -877,10 +885,16 @@ impl PhotonMap {
             kept, codec, codes, ..
         } = &self.storage
         {
-            let w = codec.words();
-            for c in codes[s * kept * w..(s + 1) * kept * w].chunks_exact(w) {
-                let (j, v) = codec.decode(c);
-                acc[j] += f64::from(v);
+            if codec.wide {
+                for c in codes[s * kept * 2..(s + 1) * kept * 2].chunks_exact(2) {
+                    acc[c[0] as usize] += f64::from(codec.values[c[1] as usize]);
+                }
+            } else {
+                // One shift, one mask, one load per coefficient.
+                let (vb, mask) = (codec.value_bits, (1u16 << codec.value_bits) - 1);
+                for &c in &codes[s * kept..(s + 1) * kept] {
+                    acc[(c >> vb) as usize] += f64::from(codec.values[(c & mask) as usize]);
+                }
             }
         }
     }
@@ -959,7 +973,7 @@ impl PhotonMap {
             .nearest(query.position.as_vec3(), query.k, &mut heap);
         let t1 = Instant::now();
         let step = f64::from(self.tree.step());
-        let radius_sq = f64::from(heap.found().fold(0.0f32, |m, c| m.max(c.dist_sq))) * step * step;
+        let radius_sq = f64::from(heap.kth_dist_sq()) * step * step;
         let normal = query.normal.map(|n| n.as_vec3());
         let front =
             |s: usize| normal.is_none_or(|n| decode_oct_unnormalized(self.dirs[s]).dot(n) > 0.0);

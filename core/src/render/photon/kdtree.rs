@@ -64,6 +64,8 @@ pub struct KnnHeap {
     heap: BinaryHeap<u64>,
     /// The squared radius to try first (grid units²), 0 when none.
     hint: f32,
+    /// The largest squared distance found (grid units²).
+    kth: f32,
 }
 
 impl KnnHeap {
@@ -78,6 +80,12 @@ impl KnnHeap {
     /// The candidates found, in no particular order.
     pub fn found(&self) -> impl Iterator<Item = Candidate> + '_ {
         self.keys.iter().map(|&k| unkey(k))
+    }
+
+    /// The largest squared distance among the candidates found (grid units²; 0 when none).
+    #[must_use]
+    pub fn kth_dist_sq(&self) -> f32 {
+        self.kth
     }
 
     /// Number of candidates found.
@@ -189,6 +197,7 @@ impl KdTree {
     /// k-th distance go to the lower slot.
     pub fn nearest(&self, p: Vec3, k: usize, knn: &mut KnnHeap) {
         knn.keys.clear();
+        knn.kth = 0.0;
         if k == 0 || self.pos.is_empty() {
             return;
         }
@@ -216,8 +225,8 @@ impl KdTree {
             } else {
                 knn.keys.select_nth_unstable(k - 1);
                 knn.keys.truncate(k);
-                let kth = knn.keys.iter().max().map_or(0.0, |&m| unkey(m).dist_sq);
-                knn.hint = kth * 1.2;
+                knn.kth = knn.keys.iter().max().map_or(0.0, |&m| unkey(m).dist_sq);
+                knn.hint = knn.kth * 1.2;
                 return;
             }
         }
@@ -226,8 +235,8 @@ impl KdTree {
         self.search(1, 0, self.pos.len(), q, k, &mut knn.heap);
         knn.keys.clear();
         knn.keys.extend(knn.heap.drain());
-        let kth = knn.keys.iter().max().map_or(0.0, |&m| unkey(m).dist_sq);
-        knn.hint = kth * 1.2;
+        knn.kth = knn.keys.iter().max().map_or(0.0, |&m| unkey(m).dist_sq);
+        knn.hint = knn.kth * 1.2;
     }
 
     #[inline]
@@ -400,6 +409,7 @@ mod tests {
                 tree.nearest(q, k, &mut heap);
                 let mut got: Vec<f32> = heap.found().map(|c| c.dist_sq).collect();
                 got.sort_by(f32::total_cmp);
+                assert_eq!(got.last().copied().unwrap_or(0.0), heap.kth_dist_sq());
                 // The same photons as the heap search from scratch, ties included.
                 let mut fresh = KnnHeap::default();
                 tree.nearest(q, k, &mut fresh);
