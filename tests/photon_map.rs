@@ -306,6 +306,11 @@ fn bad_input_is_refused_with_a_clear_error() {
     bad[4] = f64::INFINITY;
     let err = b.push(DVec3::ZERO, DVec3::Z, &bad).unwrap_err();
     assert_eq!(err.to_string(), "photon 0: non-finite power");
+    // Finite in f64 but past f32's range: refused, not an infinity in the tree.
+    let err = b
+        .push(DVec3::new(1e39, 0.0, 0.0), DVec3::Z, &[1.0; N])
+        .unwrap_err();
+    assert_eq!(err.to_string(), "photon 0: non-finite position");
     // An empty map estimates nothing.
     let map = PhotonMap::build(&b, &SpectralCompression::default()).unwrap();
     let q = GatherQuery {

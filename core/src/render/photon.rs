@@ -153,7 +153,9 @@ impl PhotonBatch {
             });
         }
         let nonfinite = |field| PhotonError::NonFinite { index, field };
-        if !position.is_finite() {
+        // Stored as f32 (and quantised by the tree): a position past f32's range is refused
+        // here, not met as an infinity when the map is built.
+        if !position.as_vec3().is_finite() {
             return Err(nonfinite("position"));
         }
         if !wi_world.is_finite() || wi_world.length_squared() == 0.0 {
