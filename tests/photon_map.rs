@@ -88,8 +88,7 @@ fn queries(seed: u64, count: usize) -> Vec<GatherQuery> {
 
 #[test]
 fn k_nearest_equals_brute_force() {
-    let mut b = batch(1, 20_000);
-    b.sort_spatially();
+    let b = batch(1, 20_000);
     let (map, order) =
         PhotonMap::build_with_order(&b, &SpectralCompression::at_ratio(0.0)).unwrap();
     // The stored positions are the batch's to half a step of the 16-bit grid.
@@ -373,8 +372,7 @@ mod scenes {
             direct: DirectLighting::PhotonMap,
             ..PhotonOptions::default()
         };
-        let mut batch = trace_photons(&scene, &options).unwrap();
-        batch.sort_spatially();
+        let batch = trace_photons(&scene, &options).unwrap();
         let dense = PhotonMap::build(&batch, &SpectralCompression::at_ratio(0.0)).unwrap();
         let sparse = PhotonMap::build(&batch, &SpectralCompression::at_ratio(90.0)).unwrap();
         let mut scratch = GatherScratch::new();
@@ -436,8 +434,7 @@ mod scenes {
         assert!(y > 0.01, "mean Y {y}");
         assert!(ratio_report(&scene, &options, &[100.0]).is_err());
         // The same camera paths with the same map give the same image.
-        let mut batch = trace_photons(&scene, &options).unwrap();
-        batch.sort_spatially();
+        let batch = trace_photons(&scene, &options).unwrap();
         let map = PhotonMap::build(&batch, &SpectralCompression::at_ratio(0.0)).unwrap();
         let cancel = std::sync::atomic::AtomicBool::new(false);
         let image = render_with_map(&scene, &map, &options, &cancel);

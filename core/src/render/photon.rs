@@ -205,37 +205,6 @@ impl PhotonBatch {
         self.wi[i]
     }
 
-    /// Reorders the photons along a Morton curve of their positions, so that photons close in
-    /// space sit close in memory (the gathers then touch few cache lines). Deterministic.
-    pub fn sort_spatially(&mut self) {
-        let len = self.len();
-        let (lo, hi) = self.positions.iter().fold(
-            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-        );
-        let inv_extent = (hi - lo).max(Vec3::splat(1e-12)).recip();
-        let mut order: Vec<(u64, u32)> = self
-            .positions
-            .par_iter()
-            .enumerate()
-            .map(|(i, p)| (morton(*p, lo, inv_extent), i as u32))
-            .collect();
-        order.par_sort_unstable();
-        let n = self.n_samples;
-        let positions = order
-            .iter()
-            .map(|&(_, i)| self.positions[i as usize])
-            .collect();
-        let wi = order.iter().map(|&(_, i)| self.wi[i as usize]).collect();
-        let mut power = Vec::with_capacity(len * n);
-        for &(_, i) in &order {
-            power.extend_from_slice(self.power(i as usize));
-        }
-        self.positions = positions;
-        self.wi = wi;
-        self.power = power;
-    }
-
     /// Photon `i`'s spectral power.
     ///
     /// # Panics
@@ -309,9 +278,8 @@ pub struct CoeffCodec {
     wide: bool,
     /// Octaves between levels.
     step: f64,
-    /// Magnitude of each level (0 = zero).
-    levels: Vec<f32>,
     /// The signed value of every value code (2^`value_bits` entries): decoding is one load.
+    /// The codes without the sign bit are the levels' magnitudes ([`CoeffCodec::levels`]).
     values: Vec<f32>,
 }
 
@@ -332,20 +300,19 @@ impl CoeffCodec {
         } else {
             1.0
         };
-        let levels: Vec<f32> = (0..=l)
-            .map(|c| {
-                if c == 0 {
-                    0.0
-                } else {
-                    (top * (-((l - c) as f64) * step).exp2()) as f32
-                }
-            })
-            .collect();
-        let sign_bit = 1usize << (value_bits - 1);
+        let level = |c: usize| -> f32 {
+            if c == 0 {
+                0.0
+            } else {
+                (top * (-((l - c) as f64) * step).exp2()) as f32
+            }
+        };
+        // Codes 0..=l are the magnitudes, codes with the sign bit (l + 1 = the sign bit) their
+        // negatives.
         let values = (0..1usize << value_bits)
             .map(|code| {
-                let m: f32 = levels[code & (sign_bit - 1)];
-                if code & sign_bit != 0 { -m } else { m }
+                let m = level(code & l);
+                if code > l { -m } else { m }
             })
             .collect();
         CoeffCodec {
@@ -353,9 +320,13 @@ impl CoeffCodec {
             value_bits,
             wide,
             step,
-            levels,
             values,
         }
+    }
+
+    /// The magnitude of each level, 0 first.
+    fn levels(&self) -> &[f32] {
+        &self.values[..1 << (self.value_bits - 1)]
     }
 
     /// 16-bit words per coefficient.
@@ -374,14 +345,15 @@ impl CoeffCodec {
     /// The lowest non-zero level: smaller magnitudes are stored as zero or as it (unbiased).
     #[must_use]
     pub fn floor(&self) -> f64 {
-        f64::from(self.levels[1])
+        f64::from(self.levels()[1])
     }
 
     /// The value code of `v`, rounding up with probability `u`'s share (`u` ∈ [0, 1)).
     fn encode_value(&self, v: f64, u: f64) -> u32 {
-        let l = self.levels.len() - 1;
+        let levels = self.levels();
+        let l = levels.len() - 1;
         let m = v.abs();
-        let top = f64::from(self.levels[l]);
+        let top = f64::from(levels[l]);
         let level = if m >= top {
             l
         } else {
@@ -392,10 +364,7 @@ impl CoeffCodec {
             } else {
                 (t.floor() as usize).min(l - 1)
             };
-            let (a, b) = (
-                f64::from(self.levels[below]),
-                f64::from(self.levels[below + 1]),
-            );
+            let (a, b) = (f64::from(levels[below]), f64::from(levels[below + 1]));
             let p = ((m - a) / (b - a)).clamp(0.0, 1.0);
             if u < p { below + 1 } else { below }
         };
@@ -572,23 +541,8 @@ pub struct PhotonMap {
     ratio_percent: f64,
 }
 
-/// Morton key of a point quantised to 21 bits per axis inside `[lo, lo + extent]`.
-fn morton(p: Vec3, lo: Vec3, inv_extent: Vec3) -> u64 {
-    fn spread(v: u64) -> u64 {
-        let mut x = v & 0x1f_ffff;
-        x = (x | (x << 32)) & 0x1f_0000_0000_ffff;
-        x = (x | (x << 16)) & 0x1f_0000_ff00_00ff;
-        x = (x | (x << 8)) & 0x100f_00f0_0f00_f00f;
-        x = (x | (x << 4)) & 0x10c3_0c30_c30c_30c3;
-        x = (x | (x << 2)) & 0x1249_2492_4924_9249;
-        x
-    }
-    let q = ((p - lo) * inv_extent).clamp(Vec3::ZERO, Vec3::ONE) * 2_097_151.0;
-    spread(q.x as u64) | (spread(q.y as u64) << 1) | (spread(q.z as u64) << 2)
-}
-
-/// Octahedral encoding of a unit vector into two 8-bit numbers (2 bytes): steps of about
-/// 1.4° (the map only tests which side of a receiver a photon came from).
+/// Octahedral encoding of a unit vector into two 8-bit numbers (2 bytes): within 0.9° (the
+/// map only tests which side of a receiver a photon came from).
 fn encode_oct(d: Vec3) -> u16 {
     let d = d / (d.x.abs() + d.y.abs() + d.z.abs());
     let mut p = Vec2::new(d.x, d.y);

@@ -577,8 +577,7 @@ pub fn render_photons(
     options: &PhotonOptions,
     cancel: &AtomicBool,
 ) -> Result<(PhotonImage, PhotonMap), PhotonError> {
-    let mut batch = trace_photons(scene, options)?;
-    batch.sort_spatially();
+    let batch = trace_photons(scene, options)?;
     let map = PhotonMap::build(&batch, &options.compression)?;
     let image = render_with_map(scene, &map, options, cancel);
     Ok((image, map))
@@ -729,8 +728,7 @@ pub fn ratio_report(
     ratios: &[f64],
 ) -> Result<Vec<PhotonRow>, PhotonError> {
     let cancel = AtomicBool::new(false);
-    let mut batch = trace_photons(scene, options)?;
-    batch.sort_spatially();
+    let batch = trace_photons(scene, options)?;
     let run = |ratio: f64| -> Result<(PhotonMap, PhotonImage, f64), PhotonError> {
         let t0 = Instant::now();
         let compression = SpectralCompression {
@@ -782,6 +780,7 @@ pub fn ratio_report(
     for ((&r, (map, image, build)), timing) in ratios.iter().zip(entries).zip(timings) {
         let de = image_delta_e(&exposed(&image.xyz), &reference_exposed);
         let memory = map.memory();
+        let reference = MemoryUse::dense_reference(map.len(), map.n_samples());
         rows.push(PhotonRow {
             ratio_percent: r,
             kept_fraction: map.kept_fraction(),
@@ -789,9 +788,8 @@ pub fn ratio_report(
             photons_stored: map.len(),
             memory_bytes: memory.total(),
             memory,
-            reference_bytes: MemoryUse::dense_reference(map.len(), map.n_samples()),
-            memory_ratio: MemoryUse::dense_reference(map.len(), map.n_samples()) as f64
-                / memory.total().max(1) as f64,
+            reference_bytes: reference,
+            memory_ratio: reference as f64 / memory.total().max(1) as f64,
             gather_seconds: timing.total_secs(),
             knn_seconds: timing.knn_secs,
             accumulate_seconds: timing.accumulate_secs,
