@@ -38,6 +38,7 @@ mod mie;
 #[cfg(test)]
 mod quad;
 mod spec;
+mod spectral;
 mod tabulated;
 
 use std::f64::consts::PI;
@@ -51,6 +52,10 @@ pub use analytic::{
 pub use complex::Complex64;
 pub use mie::{MieAmplitudes, MieError, MieParticle, MieSolution, MieTable, mie_terms};
 pub use spec::{MODELS as PHASE_MODELS, PhaseSpecError};
+pub use spectral::{
+    MAX_SIZE_PARAMETER, MieAtWavelength, ParticleMaterial, RadiusNode, SizeDistribution,
+    SpectralMie, angular_functions, phase_matrix,
+};
 pub use tabulated::{PhaseTable, PhaseTableError};
 
 /// One importance-sampled scattering direction, relative to the incident direction.

@@ -6,6 +6,7 @@ pub mod compress;
 pub mod dwt;
 pub mod index;
 pub mod lifting;
+pub mod line;
 pub mod nested;
 pub mod octa;
 pub mod packet;

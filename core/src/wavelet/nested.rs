@@ -17,6 +17,7 @@ use std::sync::Arc;
 
 use super::dwt::Plan;
 use super::lifting::{VertexCoeffs, VertexSpace};
+use super::line::LineCoeffs;
 use super::space::CoeffSpace;
 use super::sphere::PathWeight;
 use super::sphere::SphereCoeffs;
@@ -362,6 +363,12 @@ directional_compressible!(
     /// The spherical Haar space (orthonormal: every basis function has norm 1).
     SphereCoeffs,
     |_s| None
+);
+directional_compressible!(
+    /// The angular space of a μ-only phase function (module [`super::line`]): each
+    /// coefficient weighted by the solid-angle norm of its atom.
+    LineCoeffs,
+    |s| Some(s.space.atom_norms())
 );
 directional_compressible!(
     /// A vertex space (DESIGN §3.2): as the Haar space, with each coefficient weighted by the

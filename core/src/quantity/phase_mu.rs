@@ -1,0 +1,376 @@
+//! μ-only spectral phase functions in wavelet form (DESIGN §3.3 "μ-only phase functions"):
+//! the cell averages of p(μ, λ) over 2^J bands of scattering angle, transformed by the 1D
+//! angular space of [`crate::wavelet::line`] whose coefficients are spectra, compressed by
+//! the generic nested thresholds (angular space first, then every kept coefficient's
+//! spectrum) and evaluated from the compressed form.
+//!
+//! The errors (DESIGN §3.5) are those of the directional quantities with the cells as leaves:
+//! weights ΔΩᵢ, the reconstruction clamped at zero, over every cell and wavelength (overall)
+//! and over every cell at each wavelength (per wavelength). They compare with the sphere ×
+//! sphere form's, whose pair weights ΔΩ(ωi)ΔΩ(ωo) give the same relative figures for a
+//! function of ωi·ωo up to the tabulation of each.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::directional::{Settings, Stats};
+use crate::phase::{MieAtWavelength, phase_matrix};
+use crate::spectrum::WavelengthGrid;
+use crate::wavelet::compress::{ErrorSums, RelativeErrors};
+use crate::wavelet::dwt::Plan;
+use crate::wavelet::line::{LineCoeffs, LineSpace};
+use crate::wavelet::nested::{
+    Compressible, FlatTree, SparseSphere, ThresholdMode, compress_quantity, critical_histogram,
+};
+
+/// Gauss–Legendre points per cell in μ for the cell averages.
+pub const CELL_POINTS: usize = 2;
+
+/// Cell averages of a spectral phase function over the θ bands of an angular space.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MuTable {
+    /// The wavelengths.
+    pub grid: WavelengthGrid,
+    /// `cells[i][j]`: the average over cell i at wavelength j, 1/sr.
+    pub cells: Vec<Vec<f64>>,
+}
+
+impl MuTable {
+    /// The cell averages of `p(μ)` (one spectrum per cosine, on `grid`), by
+    /// [`CELL_POINTS`]-point Gauss–Legendre in μ over each cell, the cosines evaluated in one
+    /// batch.
+    #[must_use]
+    pub fn from_batch(
+        space: &LineSpace,
+        grid: WavelengthGrid,
+        batch: impl Fn(&[f64]) -> Vec<Vec<f64>>,
+    ) -> MuTable {
+        const GL2: [(f64, f64); 2] = [
+            (-0.577_350_269_189_625_8, 1.0),
+            (0.577_350_269_189_625_8, 1.0),
+        ];
+        let mus: Vec<f64> = (0..space.cells())
+            .flat_map(|i| {
+                let (hi, lo) = space.cell_mu(i);
+                GL2.map(|(t, _)| 0.5 * (hi + lo) + 0.5 * (hi - lo) * t)
+            })
+            .collect();
+        let values = batch(&mus);
+        let cells = values
+            .chunks_exact(CELL_POINTS)
+            .map(|pts| {
+                let mut avg = vec![0.0; grid.len];
+                for (p, (_, w)) in pts.iter().zip(GL2) {
+                    for (a, v) in avg.iter_mut().zip(p) {
+                        *a += 0.5 * w * v;
+                    }
+                }
+                avg
+            })
+            .collect();
+        MuTable { grid, cells }
+    }
+
+    /// The cell averages of a solved spectral Mie ensemble (one entry per grid wavelength).
+    #[must_use]
+    pub fn from_mie(
+        space: &LineSpace,
+        grid: WavelengthGrid,
+        solved: &[MieAtWavelength],
+    ) -> MuTable {
+        Self::from_batch(space, grid, |mus| phase_matrix(solved, mus))
+    }
+
+    /// 2π∫p dμ at each wavelength from the cell averages (1 for a normalised phase function,
+    /// to the accuracy of the cell quadrature).
+    #[must_use]
+    pub fn integrals(&self, space: &LineSpace) -> Vec<f64> {
+        let mut s = vec![0.0; self.grid.len];
+        for (c, w) in self.cells.iter().zip(space.solid_angles()) {
+            for (a, v) in s.iter_mut().zip(c) {
+                *a += w * v;
+            }
+        }
+        s
+    }
+}
+
+/// The transformed table: one spectrum per angular coefficient.
+#[must_use]
+pub fn transform(table: &MuTable, space: &Arc<LineSpace>) -> LineCoeffs<Vec<f64>> {
+    LineCoeffs {
+        coeffs: space.analyze(&table.cells),
+        space: space.clone(),
+    }
+}
+
+/// A compressed μ-only spectral phase function.
+#[derive(Clone, Debug)]
+pub struct MuPhase {
+    /// The wavelengths.
+    pub grid: WavelengthGrid,
+    /// The angular space.
+    pub space: Arc<LineSpace>,
+    /// The spectral transform.
+    pub plan: Arc<Plan>,
+    /// Kept coefficients, flattened (one angular space, then the spectral leaves).
+    pub root: FlatTree,
+    /// The settings used.
+    pub settings: Settings,
+    /// Statistics (errors against the table, overall).
+    pub stats: Stats,
+    /// e(L1), e(L2) against the table at each wavelength.
+    pub per_wavelength: Vec<RelativeErrors>,
+}
+
+impl MuPhase {
+    /// Adds the spectral coefficients of cell `i` into `acc` (length `plan.coeff_len()`).
+    fn accumulate_cell(&self, i: usize, acc: &mut [f64]) {
+        self.root.accumulate(1.0, &[self.space.row(i)], acc);
+    }
+
+    /// The reconstructed spectrum of cell `i`, clamped at zero, into `out` (grid length).
+    pub fn cell_into(&self, i: usize, out: &mut [f64]) {
+        let mut acc = vec![0.0; self.plan.coeff_len()];
+        self.accumulate_cell(i, &mut acc);
+        out.copy_from_slice(&self.plan.synthesize(&acc));
+        for v in out.iter_mut() {
+            *v = v.max(0.0);
+        }
+    }
+
+    /// The phase spectrum at scattering cosine `mu` (1/sr per wavelength, clamped at zero):
+    /// the value of the cell holding μ.
+    #[must_use]
+    pub fn eval(&self, mu: f64) -> Vec<f64> {
+        let mut out = vec![0.0; self.grid.len];
+        self.cell_into(self.space.cell_of(mu), &mut out);
+        out
+    }
+
+    /// Every cell's reconstructed spectrum (clamped), cell-major.
+    #[must_use]
+    pub fn reconstruct(&self) -> Vec<Vec<f64>> {
+        (0..self.space.cells())
+            .into_par_iter()
+            .map(|i| {
+                let mut out = vec![0.0; self.grid.len];
+                self.cell_into(i, &mut out);
+                out
+            })
+            .collect()
+    }
+}
+
+/// Compresses a transformed table with `settings` (one threshold per space: angular, then
+/// spectral) and computes the errors against the table.
+///
+/// # Panics
+/// If `settings.eps` does not hold two thresholds.
+#[must_use]
+pub fn compress(
+    table: &MuTable,
+    q: &LineCoeffs<Vec<f64>>,
+    plan: &Arc<Plan>,
+    settings: &Settings,
+) -> MuPhase {
+    let t0 = Instant::now();
+    let sparse = compress_quantity(
+        q,
+        &settings.eps,
+        settings.adaptive,
+        settings.mode,
+        Some(plan.clone()),
+    )
+    .unwrap_or_else(|| SparseSphere::from_items(q.coeffs.len(), Vec::new()));
+    let kept = <LineCoeffs<Vec<f64>> as Compressible>::kept_scalars(&sparse);
+    let bytes = <LineCoeffs<Vec<f64>> as Compressible>::stored_bytes(&sparse);
+    let root = FlatTree::new::<LineCoeffs<Vec<f64>>>(&sparse);
+    let initial = table.cells.len() * table.grid.len;
+    let ratio = initial as f64 / kept.max(1) as f64;
+    let mut c = MuPhase {
+        grid: table.grid,
+        space: q.space.clone(),
+        plan: plan.clone(),
+        root,
+        settings: settings.clone(),
+        stats: Stats {
+            initial,
+            kept,
+            bytes,
+            ratio,
+            rate_percent: 100.0 * (1.0 - 1.0 / ratio),
+            ..Stats::default()
+        },
+        per_wavelength: Vec::new(),
+    };
+    let (overall, per) = errors(table, &c);
+    c.stats.e_l1_percent = overall.e_l1_percent;
+    c.stats.e_l2_percent = overall.e_l2_percent;
+    c.per_wavelength = per;
+    c.stats.analysis_secs = t0.elapsed().as_secs_f64();
+    c
+}
+
+/// Compresses to the kept count nearest `initial / target_ratio` along `base.eps` scaled:
+/// the scale is read from the histogram of critical scales (one pass over the transform),
+/// then the compression runs once.
+#[must_use]
+pub fn compress_to_ratio(
+    table: &MuTable,
+    q: &LineCoeffs<Vec<f64>>,
+    plan: &Arc<Plan>,
+    base: &Settings,
+    target_ratio: f64,
+) -> MuPhase {
+    let t0 = Instant::now();
+    let initial = table.cells.len() * table.grid.len;
+    let target = ((initial as f64 / target_ratio).round() as usize).max(1);
+    let hist = critical_histogram(q, &base.eps, base.adaptive, base.mode, Some(plan.clone()));
+    let scale = if hist.count() <= target {
+        0.0
+    } else {
+        hist.scale_for_count(target).0
+    };
+    let mut st = base.clone();
+    st.eps = base.eps.iter().map(|e| e * scale).collect();
+    let mut c = compress(table, q, plan, &st);
+    c.stats.analysis_secs = t0.elapsed().as_secs_f64();
+    c
+}
+
+/// The default base settings: both relative thresholds 1 (scaled by the ratio search),
+/// adaptive, generic.
+#[must_use]
+pub fn default_settings() -> Settings {
+    Settings {
+        eps: vec![1.0, 1.0],
+        adaptive: true,
+        mode: ThresholdMode::Generic,
+    }
+}
+
+/// e(L1), e(L2) of the compressed form against the table: overall and per wavelength.
+#[must_use]
+pub fn errors(table: &MuTable, c: &MuPhase) -> (RelativeErrors, Vec<RelativeErrors>) {
+    let rec = c.reconstruct();
+    let n = table.grid.len;
+    let mut per = vec![ErrorSums::default(); n];
+    let mut all = ErrorSums::default();
+    for ((orig, got), w) in table.cells.iter().zip(&rec).zip(c.space.solid_angles()) {
+        for j in 0..n {
+            per[j].add(orig[j], got[j], *w);
+            all.add(orig[j], got[j], *w);
+        }
+    }
+    (all.finish(), per.iter().map(ErrorSums::finish).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::phase::SpectralMie;
+    use crate::wavelet::{Mode, Planner};
+
+    fn small() -> (MuTable, Arc<LineSpace>, Arc<Plan>) {
+        let grid = WavelengthGrid::from_range(400.0, 700.0, 20.0).unwrap();
+        let space = LineSpace::new(8, "db4", Mode::Symmetric).unwrap();
+        let fog = SpectralMie {
+            sizes: crate::phase::SizeDistribution::LogNormal {
+                median_um: 0.6,
+                sigma: 0.3,
+            },
+            ..SpectralMie::fog()
+        };
+        let solved = fog.solve(grid).unwrap();
+        let table = MuTable::from_mie(&space, grid, &solved);
+        let plan = Planner::global()
+            .plan("db2", Mode::Symmetric, grid.len, 2)
+            .unwrap();
+        (table, space, plan)
+    }
+
+    #[test]
+    fn zero_thresholds_are_lossless_and_errors_fall_with_ratio() {
+        let (table, space, plan) = small();
+        for v in table.integrals(&space) {
+            assert!((v - 1.0).abs() < 1e-3, "{v}");
+        }
+        let q = transform(&table, &space);
+        let mut st = default_settings();
+        st.eps = vec![0.0, 0.0];
+        let c = compress(&table, &q, &plan, &st);
+        assert!(c.stats.e_l2_percent < 1e-9, "{}", c.stats.e_l2_percent);
+        // Point evaluation is the cell's value.
+        let (hi, lo) = space.cell_mu(17);
+        let v = c.eval(0.5 * (hi + lo));
+        for (a, b) in v.iter().zip(&table.cells[17]) {
+            assert!((a - b).abs() < 1e-9 * b.abs().max(1e-12));
+        }
+        let mut last = 0.0;
+        for r in [4.0, 16.0, 64.0] {
+            let c = compress_to_ratio(&table, &q, &plan, &default_settings(), r);
+            assert!(
+                (c.stats.ratio / r - 1.0).abs() < 0.05,
+                "{r}: {}",
+                c.stats.ratio
+            );
+            assert!(c.stats.e_l2_percent >= last, "{r}");
+            last = c.stats.e_l2_percent;
+            // Overall errors lie within the per-wavelength ones.
+            let (lo, hi) = c
+                .per_wavelength
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(a, b), e| {
+                    (a.min(e.e_l2_percent), b.max(e.e_l2_percent))
+                });
+            assert!(lo <= c.stats.e_l2_percent + 1e-9 && c.stats.e_l2_percent <= hi + 1e-9);
+        }
+        assert!(last > 0.0);
+    }
+
+    #[test]
+    fn errors_match_a_naive_recomputation() {
+        let (table, space, plan) = small();
+        let q = transform(&table, &space);
+        let c = compress_to_ratio(&table, &q, &plan, &default_settings(), 20.0);
+        // Naive: the kept coefficients again, each spectrum synthesised densely, then the
+        // angular synthesis of every wavelength's column by the 1D plan (no rows, no tree).
+        let sparse = compress_quantity(
+            &q,
+            &c.settings.eps,
+            c.settings.adaptive,
+            c.settings.mode,
+            Some(plan.clone()),
+        )
+        .unwrap();
+        let n = table.grid.len;
+        let mut coeff_spectra = vec![vec![0.0; n]; space.coeff_len()];
+        for (k, sp) in &sparse.items {
+            let mut full = vec![0.0; plan.coeff_len()];
+            for (i, v) in &sp.kept {
+                full[*i as usize] = *v;
+            }
+            coeff_spectra[*k as usize] = plan.synthesize(&full);
+        }
+        let mut rec = vec![vec![0.0; n]; space.cells()];
+        for j in 0..n {
+            let col: Vec<f64> = coeff_spectra.iter().map(|s| s[j]).collect();
+            for (r, v) in rec.iter_mut().zip(space.plan().synthesize(&col)) {
+                r[j] = v.max(0.0);
+            }
+        }
+        let (mut num, mut den) = (0.0, 0.0);
+        for (i, (o, g)) in table.cells.iter().zip(&rec).enumerate() {
+            let w = space.solid_angles()[i];
+            for (a, b) in o.iter().zip(g) {
+                num += w * (a - b) * (a - b);
+                den += w * a * a;
+            }
+        }
+        let e = 100.0 * (num / den).sqrt();
+        assert!((e - c.stats.e_l2_percent).abs() < 1e-9 * e.max(1.0));
+    }
+}
