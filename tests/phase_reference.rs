@@ -196,6 +196,46 @@ fn mie_series_matches_miepython_tables() {
     }
 }
 
+/// The spectral ensemble (one radius, the file's index as a constant material, solved at the
+/// file's wavelength among the grid's, the batch path with shared angular functions) against
+/// the same miepython tables: 1e-6 relative at every angle of every single-sphere file. The
+/// polystyrene case is in water: its vacuum wavelength is 550 nm with medium = 1.333.
+#[test]
+fn spectral_mie_matches_miepython_tables_at_their_wavelengths() {
+    use waverad::phase::{ParticleMaterial, SizeDistribution, SpectralMie, phase_matrix};
+    let Some(dir) = shared_phase() else { return };
+    for (stem, m, radius_um, wavelength_nm) in make_mie_cases() {
+        let f = read_mie_csv(&dir.join(format!("{stem}.csv")));
+        let medium = if stem.contains("in_water") {
+            1.333
+        } else {
+            1.0
+        };
+        let spec = SpectralMie {
+            // The file's m is relative (n − ik, miepython's sign); the material is absolute.
+            material: ParticleMaterial::Constant {
+                n: m.re * medium,
+                k: m.im.abs() * medium,
+            },
+            sizes: SizeDistribution::Single { radius_um },
+            medium,
+        };
+        let vacuum_nm = wavelength_nm * medium;
+        // Solved as one wavelength of a grid that starts below it (the grid's shortest
+        // wavelength sets the quadrature, irrelevant for one radius).
+        let solved = vec![spec.solve_at(vacuum_nm, 380.0).expect("solvable")];
+        let mus: Vec<f64> = f.angles_deg.iter().map(|a| a.to_radians().cos()).collect();
+        let batch = phase_matrix(&solved, &mus);
+        let mut max_rel = 0.0f64;
+        for ((row, &v), &mu) in batch.iter().zip(&f.values).zip(&mus) {
+            max_rel = max_rel.max((row[0] - v).abs() / v);
+            max_rel = max_rel.max((solved[0].phase(mu) - v).abs() / v);
+        }
+        println!("{stem}: spectral ensemble, max relative error {max_rel:.2e}");
+        assert!(max_rel <= 1e-6, "{stem}: {max_rel:e}");
+    }
+}
+
 /// 8-point Gauss–Legendre on [−1, 1] (Abramowitz & Stegun, table 25.4).
 const GL8: [(f64, f64); 4] = [
     (0.183_434_642_495_649_8, 0.362_683_783_378_362),

@@ -100,6 +100,16 @@ pub struct CompressArgs {
     /// (the most accuracy per µs of evaluation).
     #[arg(long, default_value = "haar", value_parser = parse_sphere_basis)]
     sphere_basis: SphereChoice,
+    /// Angular level of a μ-only phase function (`fog`, `cloud`, `smie:…`): 2^L cells
+    /// uniform in θ.
+    #[arg(value_parser = crate::cli::args::usize_in(1, 14), long, default_value_t = waverad::quantity::phase_mu::DEFAULT_ANGLE_LEVEL)]
+    angle_level: usize,
+    /// Basis of a μ-only phase function's angular space.
+    #[arg(long, default_value = "db2")]
+    angle_basis: String,
+    /// Extension mode of that angular space.
+    #[arg(long, value_parser = crate::cli::parse_mode, default_value = "periodization")]
+    angle_mode: Mode,
     /// Spectral boundary mode (with a named basis).
     #[arg(long, value_parser = crate::cli::parse_mode, default_value = "periodization")]
     mode: Mode,
@@ -278,6 +288,7 @@ where
         Asset::Spectral(d) => Box::new(d),
         Asset::Mono(d) => Box::new(d),
         Asset::Spectrum(_) => bail!("a spectrum asset has no directional table"),
+        Asset::PhaseMu(_) => bail!("a μ-only phase function has no directional table"),
     };
     let d = any
         .downcast::<Compressed<S>>()
@@ -460,6 +471,7 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
             stage.done();
             (r, bytes)
         }
+        KindWord::Phase if is_spectral_mie(&a.input) => compress_phase_mu(&a, tgt)?,
         KindWord::Phase => {
             let b = build_phase_fn(&a.input, a.level)?;
             let s = Settings {
@@ -542,6 +554,112 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// True for the spectral Mie specifications (`fog`, `cloud`, `smie:…`), which compress to
+/// the μ-only form.
+fn is_spectral_mie(input: &str) -> bool {
+    let t = input.trim();
+    t == "fog" || t == "cloud" || t.starts_with("smie:")
+}
+
+/// `waverad compress fog|cloud|smie:… --kind phase`: the spectral Mie phase function of an
+/// isotropic medium in the μ-only form (DESIGN §3.3): 2^`--angle-level` θ cells × the grid.
+fn compress_phase_mu(
+    a: &CompressArgs,
+    tgt: CompressionTarget,
+) -> anyhow::Result<(Report, Vec<u8>)> {
+    use crate::cli::Stage;
+    use waverad::quantity::phase_mu::{self, MuTable};
+    let mie = waverad::phase::SpectralMie::parse(&a.input)?;
+    mie.validate().map_err(anyhow::Error::msg)?;
+    let space =
+        waverad::wavelet::line::LineSpace::new(a.angle_level, &a.angle_basis, a.angle_mode)?;
+    let basis = if a.basis == "auto" {
+        "db2"
+    } else {
+        a.basis.as_str()
+    };
+    let spectral_mode = if a.basis == "auto" {
+        Mode::Symmetric
+    } else {
+        a.mode
+    };
+    let plan =
+        waverad::quantity::pipeline::named_spectral_plan(basis, spectral_mode, a.grid.len, None)?;
+    let stage = Stage::start(&format!(
+        "solving {} at {} wavelengths and averaging over {} θ cells",
+        mie.describe(),
+        a.grid.len,
+        space.cells()
+    ));
+    let t0 = std::time::Instant::now();
+    let solved = mie.solve(a.grid)?;
+    let table = MuTable::from_mie(&space, a.grid, &solved);
+    let tabulate_secs = t0.elapsed().as_secs_f64();
+    stage.done();
+    let t1 = std::time::Instant::now();
+    let q = phase_mu::transform(&table, &space);
+    let transform_secs = t1.elapsed().as_secs_f64();
+    let mut s = phase_mu::default_settings();
+    if a.generic || a.adaptive {
+        s.mode = ThresholdMode::Generic;
+        s.adaptive = a.adaptive && !a.no_adaptive;
+    }
+    let c = match tgt {
+        CompressionTarget::Ratio(r) => phase_mu::compress_to_ratio(&table, &q, &plan, &s, r),
+        CompressionTarget::ErrorL2Percent(_) => {
+            bail!("--error is not supported for the μ-only form yet; give --ratio or --eps-spec")
+        }
+        CompressionTarget::Thresholds => {
+            s.eps = vec![a.eps_out.unwrap_or(0.0), a.eps_spec.unwrap_or(1.0)];
+            phase_mu::compress(&table, &q, &plan, &s)
+        }
+    };
+    let bytes = asset::encode_phase_mu(&c, crate::cli::asset_metadata(&a.input));
+    let Asset::PhaseMu(d) = asset::decode(&bytes, "(written)")? else {
+        bail!("the written asset did not decode as a μ-only phase function");
+    };
+    let (written, _) = phase_mu::errors(&table, &d);
+    let report = Report {
+        input: a.input.clone(),
+        kind: "phase (μ-only)".into(),
+        levels: vec![a.angle_level],
+        spectral_basis: Some(plan.describe()),
+        adaptive: c.settings.adaptive,
+        mode: c.settings.mode,
+        eps: c.settings.eps.clone(),
+        ratio: c.stats.ratio,
+        ratio_samples: None,
+        kept: c.stats.kept,
+        initial: c.stats.initial,
+        bytes: c.stats.bytes,
+        e_l1_percent: c.stats.e_l1_percent,
+        e_l2_percent: c.stats.e_l2_percent,
+        tabulate_secs,
+        transform_secs,
+        analysis_secs: c.stats.analysis_secs,
+        eval_us: if a.timing_evals > 0 {
+            phase_mu::time_eval_us(&c, a.timing_evals)
+        } else {
+            f64::NAN
+        },
+        validity_scale: 1.0,
+        e_l2_coeff_percent: None,
+        e_l2_coeff_exact: false,
+        bytes_written: 0,
+        source_bytes: 0,
+        asset_errors: Some(written),
+        against_source: None,
+        sphere_bases: vec![format!(
+            "angle {} {} ({} cells)",
+            a.angle_basis,
+            a.angle_mode.name(),
+            space.cells()
+        )],
+        sphere_candidates: Vec::new(),
+    };
+    Ok((report, bytes))
+}
+
 /// Options of `waverad eval`.
 #[derive(clap::Args, Debug)]
 pub struct EvalArgs {
@@ -553,9 +671,19 @@ pub struct EvalArgs {
     /// Outgoing direction THETA,PHI in degrees (BRDF, phase).
     #[arg(long, value_parser = parse_angles)]
     wo: Option<DVec3>,
+    /// Scattering cosine μ = ωi·ωo (μ-only phase functions; 1 = forward).
+    #[arg(long, allow_negative_numbers = true, value_parser = parse_cosine)]
+    mu: Option<f64>,
     /// Only this wavelength (nm, the nearest grid sample).
     #[arg(value_parser = crate::cli::args::positive, long)]
     lambda: Option<f64>,
+}
+
+fn parse_cosine(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if (-1.0..=1.0).contains(&v) => Ok(v),
+        _ => Err(format!("'{s}' is not a cosine in [-1, 1]")),
+    }
 }
 
 /// Parses THETA,PHI in degrees into a unit direction.
@@ -605,6 +733,16 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
             let mut sc = c.scratch();
             c.eval_with_scratch(&dirs, &mut out, &mut sc);
             (out, None)
+        }
+        Asset::PhaseMu(c) => {
+            let mu = match (a.mu, a.wi, a.wo) {
+                (Some(mu), _, _) => mu,
+                (None, Some(wi), Some(wo)) => wi.dot(wo),
+                _ => bail!(
+                    "this asset is a phase function of the scattering cosine: give --mu M (or --wi and --wo)"
+                ),
+            };
+            (c.eval(mu), Some(c.grid))
         }
     };
     match (grid, a.lambda) {

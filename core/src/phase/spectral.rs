@@ -248,6 +248,26 @@ pub struct MieAtWavelength {
     pub g: f64,
     /// The solutions with their scattering weights wₖ C_sca,ₖ / ⟨C_sca⟩.
     solutions: Vec<(f64, MieSolution)>,
+    /// The same series for batch evaluation: per solution its factor weight/(2π x² Q_sca)
+    /// and (Re, Im) of cₙaₙ and cₙbₙ, cₙ = (2n+1)/(n(n+1)), interleaved per term.
+    series: Vec<(f64, Vec<[f64; 4]>)>,
+}
+
+/// The batch form of one solution's series (see `MieAtWavelength::series`).
+fn series_of(w: f64, s: &MieSolution) -> (f64, Vec<[f64; 4]>) {
+    let x = s.size_parameter();
+    let terms = s
+        .a()
+        .iter()
+        .zip(s.b())
+        .enumerate()
+        .map(|(i, (a, b))| {
+            let nf = (i + 1) as f64;
+            let c = (2.0 * nf + 1.0) / (nf * (nf + 1.0));
+            [a.re * c, a.im * c, b.re * c, b.im * c]
+        })
+        .collect();
+    (w / (2.0 * PI * x * x * s.q_sca()), terms)
 }
 
 impl MieAtWavelength {
@@ -284,17 +304,18 @@ impl MieAtWavelength {
     #[must_use]
     pub fn phase_with(&self, pi_tau: &[(f64, f64)]) -> f64 {
         let mut p = 0.0;
-        for (w, s) in &self.solutions {
-            let (mut s1, mut s2) = (Complex64::ZERO, Complex64::ZERO);
-            for (i, (a, b)) in s.a().iter().zip(s.b()).enumerate() {
-                let (pi, tau) = pi_tau[i];
-                let nf = (i + 1) as f64;
-                let c = (2.0 * nf + 1.0) / (nf * (nf + 1.0));
-                s1 += (*a * pi + *b * tau) * c;
-                s2 += (*a * tau + *b * pi) * c;
+        for (f, terms) in &self.series {
+            // Two interleaved partial sums per component (shorter dependency chains).
+            let mut acc = [[0.0f64; 4]; 2];
+            for (k, (t, &(pi, tau))) in terms.iter().zip(pi_tau).enumerate() {
+                let a = &mut acc[k & 1];
+                a[0] += t[0] * pi + t[2] * tau;
+                a[1] += t[1] * pi + t[3] * tau;
+                a[2] += t[0] * tau + t[2] * pi;
+                a[3] += t[1] * tau + t[3] * pi;
             }
-            let x = s.size_parameter();
-            p += w * (s1.norm_sqr() + s2.norm_sqr()) / (2.0 * PI * x * x * s.q_sca());
+            let s: [f64; 4] = std::array::from_fn(|c| acc[0][c] + acc[1][c]);
+            p += f * (s[0] * s[0] + s[1] * s[1] + s[2] * s[2] + s[3] * s[3]);
         }
         p
     }
@@ -319,6 +340,24 @@ pub fn angular_functions(mu: f64, terms: usize) -> Vec<(f64, f64)> {
 }
 
 impl SpectralMie {
+    /// Parses `fog`, `cloud` or `smie:FIELDS`: `material=water` or `n=N[:k=K]` (a constant
+    /// index), `radius=LEN` (one size) or `median=LEN:sigma=S` (log-normal), and optionally
+    /// `medium=N` (default 1, air). Lengths take a unit (`nm`, `um`, `mm`, `m`).
+    ///
+    /// ```
+    /// use waverad::phase::{SizeDistribution, SpectralMie};
+    /// let m = SpectralMie::parse("smie:material=water:median=3um:sigma=0.4").unwrap();
+    /// let SizeDistribution::LogNormal { median_um, sigma } = m.sizes else { panic!() };
+    /// assert!((median_um - 3.0).abs() < 1e-12 && sigma == 0.4);
+    /// assert!(SpectralMie::parse("smie:material=water").is_err());
+    /// ```
+    ///
+    /// # Errors
+    /// [`super::PhaseSpecError`] naming the field.
+    pub fn parse(spec: &str) -> Result<SpectralMie, super::PhaseSpecError> {
+        super::spec::parse_spectral_mie(spec)
+    }
+
     /// Checks the parameters.
     ///
     /// # Errors
@@ -349,7 +388,7 @@ impl SpectralMie {
     ) -> Result<MieAtWavelength, MieError> {
         let k_max = 2.0 * PI * self.medium * 1000.0 / lambda_min_nm;
         let x_max = k_max * self.sizes.max_radius_um();
-        if !(x_max <= MAX_SIZE_PARAMETER) {
+        if x_max.is_nan() || x_max > MAX_SIZE_PARAMETER {
             return Err(MieError::SizeParameter { x: x_max });
         }
         let nodes = self.sizes.nodes(k_max);
@@ -365,7 +404,7 @@ impl SpectralMie {
             .collect::<Result<_, MieError>>()?;
         let c_sca: f64 = solved.iter().map(|(a, s)| a * s.q_sca()).sum();
         let c_ext: f64 = solved.iter().map(|(a, s)| a * s.q_ext()).sum();
-        if !(c_sca > 0.0) {
+        if c_sca.is_nan() || c_sca <= 0.0 {
             return Err(MieError::NoScattering { q_sca: c_sca });
         }
         let g = solved
@@ -373,10 +412,11 @@ impl SpectralMie {
             .map(|(a, s)| a * s.q_sca() * s.asymmetry())
             .sum::<f64>()
             / c_sca;
-        let solutions = solved
+        let solutions: Vec<(f64, MieSolution)> = solved
             .into_iter()
             .map(|(a, s)| (a * s.q_sca() / c_sca, s))
             .collect();
+        let series = solutions.iter().map(|(w, s)| series_of(*w, s)).collect();
         Ok(MieAtWavelength {
             lambda_nm,
             index: (n, k),
@@ -384,6 +424,7 @@ impl SpectralMie {
             c_ext_um2: c_ext,
             g,
             solutions,
+            series,
         })
     }
 

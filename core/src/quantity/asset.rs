@@ -40,11 +40,13 @@ use std::sync::Arc;
 
 use crate::file::Limits;
 use crate::quantity::directional::{Compressed, QuantityKind, Settings, Stats};
+use crate::quantity::phase_mu::MuPhase;
 use crate::spectrum::WavelengthGrid;
 use crate::spectrum::colour::SRGB_BASIS;
 use crate::wavelet::Planner;
 use crate::wavelet::dwt::{Mode, Plan};
 use crate::wavelet::lifting::{SpaceBasis, VertexBasis, VertexSpace};
+use crate::wavelet::line::LineSpace;
 use crate::wavelet::nested::{Compressible, FlatTree, SparseSpectrum, SparseSphere};
 use crate::wavelet::octa::Domain;
 use crate::wavelet::sphere::SphereMesh;
@@ -293,6 +295,8 @@ pub enum Asset {
     Mono(Compressed<f64>),
     /// A compressed spectrum.
     Spectrum(CompressedSpectrum),
+    /// A μ-only spectral phase function (1D angular space × spectral space, DESIGN §3.3).
+    PhaseMu(MuPhase),
 }
 
 /// A compressed spectrum.
@@ -731,6 +735,47 @@ pub fn encode_spectrum(s: &CompressedSpectrum, metadata: Metadata) -> Vec<u8> {
     assemble(&header, &payload)
 }
 
+/// The space description of a μ-only phase function's angular space: `space: angle`,
+/// `support: weighted-cells` (hᵢ = p̄ᵢ√ΔΩᵢ transformed) or `cells` (p̄ᵢ), the 1D basis and
+/// mode, and the angular level J (2^J cells; the plan decomposes to its deepest level).
+fn angle_desc(space: &LineSpace) -> SpaceDesc {
+    SpaceDesc {
+        space: "angle".into(),
+        support: if space.is_weighted() {
+            "weighted-cells".into()
+        } else {
+            "cells".into()
+        },
+        basis: space.plan().basis_name().into(),
+        level: space.level(),
+        mode: Some(space.plan().mode()),
+    }
+}
+
+/// Encodes a μ-only phase function (kind `phase`, no `directional` spaces, `spaces` an
+/// `angle` space then the wavelength space; version-2 payload).
+#[must_use]
+pub fn encode_phase_mu(c: &MuPhase, metadata: Metadata) -> Vec<u8> {
+    let plan = Some(c.plan.clone());
+    let mut spaces = vec![angle_desc(&c.space)];
+    spaces.extend(space_descs(&[], &[], &plan));
+    let header = Header {
+        kind: AssetKind::Phase,
+        grid: Some(c.grid),
+        spectral: spectral_basis(&plan),
+        directional: Vec::new(),
+        scale: 1.0,
+        settings: Some(c.settings.clone()),
+        stats: Some(c.stats.clone()),
+        metadata,
+        spaces,
+        codec: Some("zstd".into()),
+        raw_payload_bytes: None,
+        quantisation_step: None,
+    };
+    encode_v2(&c.root, true, header)
+}
+
 /// Splits and validates the container; returns the header and the payload.
 ///
 /// # Errors
@@ -878,6 +923,12 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
             stats: header.stats.clone(),
         }));
     }
+    if header.kind == AssetKind::Phase
+        && header.directional.is_empty()
+        && header.spaces.first().is_some_and(|d| d.space == "angle")
+    {
+        return decode_phase_mu(header, payload, plan, path);
+    }
     let kind = header
         .kind
         .quantity()
@@ -941,44 +992,7 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
         .collect();
     check_spaces(header, &meshes, &bases, &plan).map_err(bad)?;
     let spectral_len = plan.as_ref().map(|p| p.coeff_len());
-    let root = match header.codec.as_deref() {
-        None => {
-            let root = decode_flat(&mut cur, &lens, spectral_len)
-                .map_err(|m| bad(format!("payload: {m}")))?;
-            if cur.remaining() != 0 {
-                return Err(bad(format!("payload has {} unread bytes", cur.remaining())));
-            }
-            root
-        }
-        Some("zstd") => {
-            let raw_len = header.raw_payload_bytes.ok_or_else(|| {
-                bad("header field 'raw_payload_bytes' is required with codec zstd".into())
-            })?;
-            // A bound before allocating: the tree streams never compress 1000:1.
-            let cap = DEFAULT_MAX_ASSET_BYTES.min((payload.len() as u64 * 1000).max(1 << 20));
-            if raw_len > cap {
-                return Err(bad(format!(
-                    "header field 'raw_payload_bytes': {raw_len} is more than {cap} for a {} byte payload",
-                    payload.len()
-                )));
-            }
-            let raw = zstd::bulk::decompress(payload, raw_len as usize)
-                .map_err(|e| bad(format!("payload: zstd: {e}")))?;
-            if raw.len() as u64 != raw_len {
-                return Err(bad(format!(
-                    "payload: {} bytes decompressed, the header declares {raw_len}",
-                    raw.len()
-                )));
-            }
-            super::codec::decode(&raw, &lens, spectral_len, header.quantisation_step)
-                .map_err(|m| bad(format!("payload: {m}")))?
-        }
-        Some(other) => {
-            return Err(bad(format!(
-                "header field 'codec': unknown codec '{other}' (zstd, or absent)"
-            )));
-        }
-    };
+    let root = decode_tree(header, payload, &mut cur, &lens, spectral_len, path)?;
     stats.quantisation_step = header.quantisation_step;
     Ok(match plan {
         Some(plan) => Asset::Spectral(Compressed {
@@ -1008,6 +1022,144 @@ fn decode_payload(header: &Header, payload: &[u8], path: &str) -> Result<Asset, 
             value: std::marker::PhantomData,
         }),
     })
+}
+
+/// The flat tree of a payload over directional spaces of `lens` coefficients (and a spectral
+/// space of `spectral_len`): the version-1 layout, or the version-2 streams in a zstd frame.
+fn decode_tree(
+    header: &Header,
+    payload: &[u8],
+    cur: &mut Cursor<'_>,
+    lens: &[usize],
+    spectral_len: Option<usize>,
+    path: &str,
+) -> Result<FlatTree, AssetError> {
+    let bad = |m: String| AssetError::Invalid {
+        path: path.into(),
+        message: m,
+    };
+    Ok(match header.codec.as_deref() {
+        None => {
+            let root =
+                decode_flat(cur, lens, spectral_len).map_err(|m| bad(format!("payload: {m}")))?;
+            if cur.remaining() != 0 {
+                return Err(bad(format!("payload has {} unread bytes", cur.remaining())));
+            }
+            root
+        }
+        Some("zstd") => {
+            let raw_len = header.raw_payload_bytes.ok_or_else(|| {
+                bad("header field 'raw_payload_bytes' is required with codec zstd".into())
+            })?;
+            // A bound before allocating: the tree streams never compress 1000:1.
+            let cap = DEFAULT_MAX_ASSET_BYTES.min((payload.len() as u64 * 1000).max(1 << 20));
+            if raw_len > cap {
+                return Err(bad(format!(
+                    "header field 'raw_payload_bytes': {raw_len} is more than {cap} for a {} byte payload",
+                    payload.len()
+                )));
+            }
+            let raw = zstd::bulk::decompress(payload, raw_len as usize)
+                .map_err(|e| bad(format!("payload: zstd: {e}")))?;
+            if raw.len() as u64 != raw_len {
+                return Err(bad(format!(
+                    "payload: {} bytes decompressed, the header declares {raw_len}",
+                    raw.len()
+                )));
+            }
+            super::codec::decode(&raw, lens, spectral_len, header.quantisation_step)
+                .map_err(|m| bad(format!("payload: {m}")))?
+        }
+        Some(other) => {
+            return Err(bad(format!(
+                "header field 'codec': unknown codec '{other}' (zstd, or absent)"
+            )));
+        }
+    })
+}
+
+/// Decodes a μ-only phase function (see [`encode_phase_mu`]), checking every field of its
+/// header against what this reader evaluates.
+fn decode_phase_mu(
+    header: &Header,
+    payload: &[u8],
+    plan: Option<Arc<Plan>>,
+    path: &str,
+) -> Result<Asset, AssetError> {
+    let bad = |m: String| AssetError::Invalid {
+        path: path.into(),
+        message: m,
+    };
+    let plan = plan.ok_or_else(|| {
+        bad("a μ-only phase function needs 'grid' and 'spectral' (it is spectral)".into())
+    })?;
+    if header.spaces.len() != 2 {
+        return Err(bad(format!(
+            "header field 'spaces': {} spaces, a μ-only phase function has 2 (angle, wavelength)",
+            header.spaces.len()
+        )));
+    }
+    let d = &header.spaces[0];
+    let weighted = match d.support.as_str() {
+        "weighted-cells" => true,
+        "cells" => false,
+        other => {
+            return Err(bad(format!(
+                "header field 'spaces'[0]: angle support '{other}' (weighted-cells or cells)"
+            )));
+        }
+    };
+    let mode = d
+        .mode
+        .ok_or_else(|| bad("header field 'spaces'[0]: an angle space needs its 'mode'".into()))?;
+    let space = if weighted {
+        LineSpace::new(d.level, &d.basis, mode)
+    } else {
+        LineSpace::unweighted(d.level, &d.basis, mode)
+    }
+    .map_err(|e| bad(format!("header field 'spaces'[0]: {e}")))?;
+    let want = space_descs(&[], &[], &Some(plan.clone()));
+    if header.spaces[1] != want[0] {
+        let g = &header.spaces[1];
+        return Err(bad(format!(
+            "header field 'spaces'[1]: {} {} basis '{}' level {} does not match the 'spectral' field",
+            g.space, g.support, g.basis, g.level
+        )));
+    }
+    let settings = header.settings.clone().unwrap_or(Settings {
+        eps: vec![0.0; 2],
+        adaptive: false,
+        mode: crate::wavelet::nested::ThresholdMode::Global,
+    });
+    if settings.eps.len() != 2 || settings.eps.iter().any(|e| !(e.is_finite() && *e >= 0.0)) {
+        return Err(bad(format!(
+            "header field 'settings.eps': {:?} (expected two finite thresholds ≥ 0: angle, wavelength)",
+            settings.eps
+        )));
+    }
+    let mut cur = Cursor {
+        bytes: payload,
+        pos: 0,
+    };
+    let root = decode_tree(
+        header,
+        payload,
+        &mut cur,
+        &[space.coeff_len()],
+        Some(plan.coeff_len()),
+        path,
+    )?;
+    let mut stats = header.stats.clone().unwrap_or_default();
+    stats.quantisation_step = header.quantisation_step;
+    Ok(Asset::PhaseMu(MuPhase {
+        grid: header.grid.expect("a plan implies a grid"),
+        space,
+        plan,
+        root,
+        settings,
+        stats,
+        per_wavelength: Vec::new(),
+    }))
 }
 
 /// Checks a version-2 header's space descriptions against its directional and spectral
@@ -1244,6 +1396,80 @@ mod tests {
         );
         let e = refused(&|h| h.directional[0].domain = Domain::Hemisphere);
         assert!(e.contains("'spaces'[0]") && e.contains("Hemisphere"), "{e}");
+    }
+
+    #[test]
+    fn a_mu_only_phase_function_round_trips_and_bad_headers_are_named() {
+        use crate::quantity::phase_mu::{self, MuTable};
+        let grid = WavelengthGrid::from_range(400.0, 700.0, 50.0).unwrap();
+        let space = LineSpace::new(6, "db2", Mode::Periodization).unwrap();
+        // A smooth spectral lobe (HG with g varying over the grid).
+        let table = MuTable::from_batch(&space, grid, |mus| {
+            mus.iter()
+                .map(|&mu| {
+                    (0..grid.len)
+                        .map(|j| crate::phase::henyey_greenstein(mu, 0.5 + 0.05 * j as f64))
+                        .collect()
+                })
+                .collect()
+        });
+        let plan = Planner::global()
+            .plan("db2", Mode::Symmetric, grid.len, 1)
+            .unwrap();
+        let q = phase_mu::transform(&table, &space);
+        let c = phase_mu::compress_to_ratio(&table, &q, &plan, &phase_mu::default_settings(), 8.0);
+        let bytes = encode_phase_mu(&c, Metadata::default());
+        let Asset::PhaseMu(back) = decode(&bytes, "p.wvr").unwrap() else {
+            panic!("a μ-only phase function")
+        };
+        assert_eq!(back.space.cells(), 64);
+        assert_eq!(back.stats.kept, c.stats.kept);
+        let (e, _) = phase_mu::errors(&table, &back);
+        // Quantised to the error budget: within a few percent of the unquantised figure.
+        assert!(
+            (e.e_l2_percent - c.stats.e_l2_percent).abs() < 0.05 * c.stats.e_l2_percent + 1e-6,
+            "{} vs {}",
+            e.e_l2_percent,
+            c.stats.e_l2_percent
+        );
+        let (header, payload) = parse_container(&bytes, "p.wvr").unwrap();
+        assert_eq!(header.spaces[0].space, "angle");
+        let refused = |edit: &dyn Fn(&mut Header)| match decode(
+            &assemble(
+                &{
+                    let mut h = header.clone();
+                    edit(&mut h);
+                    h
+                },
+                payload,
+            ),
+            "p.wvr",
+        ) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("refused"),
+        };
+        let e = refused(&|h| h.spaces[0].support = "vertices".into());
+        assert!(
+            e.contains("'spaces'[0]") && e.contains("weighted-cells"),
+            "{e}"
+        );
+        let e = refused(&|h| h.spaces[0].level = 40);
+        assert!(
+            e.contains("'spaces'[0]") && e.contains("out of range"),
+            "{e}"
+        );
+        let e = refused(&|h| h.spaces[0].basis = "nope".into());
+        assert!(e.contains("'spaces'[0]") && e.contains("nope"), "{e}");
+        let e = refused(&|h| h.spaces[0].mode = None);
+        assert!(e.contains("'mode'"), "{e}");
+        let e = refused(&|h| h.spaces.truncate(1));
+        assert!(e.contains("'spaces'") && e.contains("has 2"), "{e}");
+        let e = refused(&|h| h.settings.as_mut().unwrap().eps.push(0.0));
+        assert!(e.contains("'settings.eps'"), "{e}");
+        // A coarser angular level than the payload was written for: indices past its
+        // coefficients.
+        let e = refused(&|h| h.spaces[0].level = 3);
+        assert!(e.contains("payload"), "{e}");
     }
 
     /// The flat writer and reader give the bytes and the tree of the nested form's

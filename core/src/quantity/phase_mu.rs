@@ -131,14 +131,33 @@ impl MuPhase {
         self.root.accumulate(1.0, &[self.space.row(i)], acc);
     }
 
+    /// Scratch for [`MuPhase::cell_with`] (no allocation per evaluation).
+    #[must_use]
+    pub fn scratch(&self) -> MuScratch {
+        MuScratch {
+            acc: vec![0.0; self.plan.coeff_len()],
+            dwt: vec![0.0; self.plan.scratch_len()],
+        }
+    }
+
     /// The reconstructed spectrum of cell `i`, clamped at zero, into `out` (grid length).
     pub fn cell_into(&self, i: usize, out: &mut [f64]) {
-        let mut acc = vec![0.0; self.plan.coeff_len()];
-        self.accumulate_cell(i, &mut acc);
-        out.copy_from_slice(&self.plan.synthesize(&acc));
+        self.cell_with(i, out, &mut self.scratch());
+    }
+
+    /// As [`MuPhase::cell_into`] with caller-held scratch.
+    pub fn cell_with(&self, i: usize, out: &mut [f64], s: &mut MuScratch) {
+        s.acc.fill(0.0);
+        self.accumulate_cell(i, &mut s.acc);
+        self.plan.synthesize_with_scratch(&s.acc, out, &mut s.dwt);
         for v in out.iter_mut() {
             *v = v.max(0.0);
         }
+    }
+
+    /// The phase spectrum at `mu` into `out`, with caller-held scratch.
+    pub fn eval_with(&self, mu: f64, out: &mut [f64], s: &mut MuScratch) {
+        self.cell_with(self.space.cell_of(mu), out, s);
     }
 
     /// The phase spectrum at scattering cosine `mu` (1/sr per wavelength, clamped at zero):
@@ -162,6 +181,34 @@ impl MuPhase {
             })
             .collect()
     }
+}
+
+/// Scratch of a μ-only evaluation.
+#[derive(Clone, Debug)]
+pub struct MuScratch {
+    acc: Vec<f64>,
+    dwt: Vec<f64>,
+}
+
+/// Mean µs per spectrum evaluation at `evals` seeded random cosines (uniform over the
+/// sphere, 2¹⁶ distinct ones cycled, DESIGN §3.5 `eval_us`), one thread.
+#[must_use]
+pub fn time_eval_us(c: &MuPhase, evals: usize) -> f64 {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(0x5EED);
+    let mus: Vec<f64> = (0..1 << 16)
+        .map(|_| rng.random::<f64>() * 2.0 - 1.0)
+        .collect();
+    let mut out = vec![0.0; c.grid.len];
+    let mut s = c.scratch();
+    let mut sink = 0.0;
+    let t0 = Instant::now();
+    for k in 0..evals {
+        c.eval_with(mus[k & 0xFFFF], &mut out, &mut s);
+        sink += out[0];
+    }
+    std::hint::black_box(sink);
+    t0.elapsed().as_secs_f64() * 1e6 / evals.max(1) as f64
 }
 
 /// Compresses a transformed table with `settings` (one threshold per space: angular, then
@@ -241,16 +288,35 @@ pub fn compress_to_ratio(
     c
 }
 
-/// The default base settings: both relative thresholds 1 (scaled by the ratio search),
-/// adaptive, generic.
+/// The default base settings: global thresholds (one threshold on every spectral
+/// coefficient; the angular space keeps every coefficient with a kept spectral one), scaled by
+/// the ratio search. With the weighted angular space in periodization mode and an orthogonal
+/// angular basis, the composite basis is orthonormal except for the spectral plan's boundary
+/// atoms, so this is the L2-optimal choice of kept coefficients; it measured 3–20× lower
+/// e(L2) than the adaptive generic thresholds at 16–256:1 (DESIGN §3.3).
 #[must_use]
 pub fn default_settings() -> Settings {
     Settings {
         eps: vec![1.0, 1.0],
-        adaptive: true,
-        mode: ThresholdMode::Generic,
+        adaptive: false,
+        mode: ThresholdMode::Global,
     }
 }
+
+/// The default angular space: [`DEFAULT_ANGLE_LEVEL`], `db2` in periodization mode, weighted.
+///
+/// # Errors
+/// Never for the built-in basis; the type is [`LineSpace::new`]'s.
+pub fn default_space() -> Result<Arc<LineSpace>, crate::wavelet::line::LineError> {
+    LineSpace::new(
+        DEFAULT_ANGLE_LEVEL,
+        "db2",
+        crate::wavelet::Mode::Periodization,
+    )
+}
+
+/// The default angular level: 2^10 cells, 0.18° wide.
+pub const DEFAULT_ANGLE_LEVEL: usize = 10;
 
 /// e(L1), e(L2) of the compressed form against the table: overall and per wavelength.
 #[must_use]
@@ -358,8 +424,9 @@ mod tests {
         let mut rec = vec![vec![0.0; n]; space.cells()];
         for j in 0..n {
             let col: Vec<f64> = coeff_spectra.iter().map(|s| s[j]).collect();
-            for (r, v) in rec.iter_mut().zip(space.plan().synthesize(&col)) {
-                r[j] = v.max(0.0);
+            let h = space.plan().synthesize(&col);
+            for ((r, v), w) in rec.iter_mut().zip(h).zip(space.solid_angles()) {
+                r[j] = (v / w.sqrt()).max(0.0);
             }
         }
         let (mut num, mut den) = (0.0, 0.0);

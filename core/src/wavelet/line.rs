@@ -9,13 +9,16 @@
 //! cos θᵢ₊₁). Cells uniform in θ rather than μ resolve the forward lobe (width ~1/x rad for a
 //! sphere of size parameter x) with 2^J cells instead of ~x²·2^J.
 //!
-//! The cell averages p̄ᵢ themselves are transformed, by any 1D plan (basis and extension
-//! mode): p̄ is smooth and even about θ = 0 and θ = π, which the half-sample symmetric
-//! extension continues exactly. The transform is not orthonormal in the solid-angle inner
-//! product Σ ΔΩᵢ aᵢbᵢ, so each coefficient is weighted in the thresholds by the solid-angle
-//! norm of its synthesis atom, ‖φₖ‖_Ω = (Σᵢ ΔΩᵢ φₖ(i)²)^{1/2}: dropping coefficient k alone
-//! then changes the function by exactly |cₖ|·‖φₖ‖_Ω in L2 over the sphere, as for the other
-//! non-orthonormal spaces.
+//! What is transformed is hᵢ = p̄ᵢ·√ΔΩᵢ, by any 1D plan (basis and extension mode). Then
+//! Σᵢ hᵢ² = ∫ p̄² dΩ, so an orthogonal basis in periodization mode is orthonormal in the
+//! solid-angle inner product of the sphere: Parseval holds, dropping coefficient k alone costs
+//! exactly |cₖ| in L2 over the sphere, and thresholding is L2-optimal, as for the spherical
+//! Haar space. h vanishes at both ends (ΔΩ → 0 at θ = 0 and π), so the periodic extension
+//! joins it continuously. Other bases and modes are weighted in the thresholds by the norm of
+//! each synthesis atom, as the spectral space is. [`LineSpace::unweighted`] transforms p̄
+//! itself instead (each atom weighted by its solid-angle norm (Σᵢ ΔΩᵢ φₖ(i)²)^{1/2}, the atoms
+//! then not orthogonal in that product), kept for comparison in `waverad report
+//! phase-spectral --angle-unweighted`.
 //!
 //! Evaluation at μ reads the synthesis row of μ's cell (the kept coefficients whose atoms are
 //! non-zero there: about F·J of them for a filter of length F), as the spherical spaces read a
@@ -28,14 +31,14 @@ use super::dwt::{Mode, Plan, PlanError, Planner};
 use super::space::CoeffSpace;
 use super::sphere::PathWeight;
 
-/// The largest angular level (2^16 cells: 0.0027° wide).
-pub const MAX_LINE_LEVEL: usize = 16;
+/// The largest angular level (2^14 cells, 0.011° wide; building the space is O(4^J) time).
+pub const MAX_LINE_LEVEL: usize = 14;
 
 /// Why an angular space cannot be made.
 #[derive(Debug, thiserror::Error)]
 pub enum LineError {
     /// The level is outside 1..=[`MAX_LINE_LEVEL`].
-    #[error("angular level {0} is out of range (expected 1 to 16)")]
+    #[error("angular level {0} is out of range (expected 1 to 14)")]
     Level(usize),
     /// The 1D plan cannot be made.
     #[error(transparent)]
@@ -51,8 +54,11 @@ pub struct LineSpace {
     /// Synthesis row of cell i: `rows[starts[i]..starts[i + 1]]`.
     starts: Vec<u32>,
     rows: Vec<PathWeight>,
-    /// ‖φₖ‖_Ω per coefficient.
+    /// The weight of each coefficient in the thresholds: the L2 norm over the sphere of the
+    /// function its unit value adds.
     norms: Vec<f64>,
+    /// True when hᵢ = p̄ᵢ√ΔΩᵢ is transformed (module documentation).
+    weighted: bool,
 }
 
 impl LineSpace {
@@ -63,16 +69,34 @@ impl LineSpace {
     /// [`LineError::Level`] outside 1..=[`MAX_LINE_LEVEL`]; [`LineError::Plan`] for an
     /// unknown basis.
     pub fn new(level: usize, basis: &str, mode: Mode) -> Result<Arc<LineSpace>, LineError> {
+        Self::make(level, basis, mode, true)
+    }
+
+    /// As [`LineSpace::new`], transforming the cell averages p̄ᵢ without the √ΔΩᵢ weight
+    /// (module documentation).
+    ///
+    /// # Errors
+    /// As [`LineSpace::new`].
+    pub fn unweighted(level: usize, basis: &str, mode: Mode) -> Result<Arc<LineSpace>, LineError> {
+        Self::make(level, basis, mode, false)
+    }
+
+    fn make(
+        level: usize,
+        basis: &str,
+        mode: Mode,
+        weighted: bool,
+    ) -> Result<Arc<LineSpace>, LineError> {
         if level == 0 || level > MAX_LINE_LEVEL {
             return Err(LineError::Level(level));
         }
         let n = 1usize << level;
         let deepest = super::dwt::deepest_level(n);
         let plan = Planner::global().plan(basis, mode, n, deepest)?;
-        Ok(Arc::new(Self::with_plan(level, plan)))
+        Ok(Arc::new(Self::with_plan(level, plan, weighted)))
     }
 
-    fn with_plan(level: usize, plan: Arc<Plan>) -> LineSpace {
+    fn with_plan(level: usize, plan: Arc<Plan>, weighted: bool) -> LineSpace {
         let n = 1usize << level;
         let h = PI / n as f64;
         let solid_angles: Vec<f64> = (0..n)
@@ -83,30 +107,53 @@ impl LineSpace {
             })
             .collect();
         let m = plan.coeff_len();
-        let by_sample = plan.atoms_by_sample();
-        let mut starts = Vec::with_capacity(n + 1);
-        let mut rows = Vec::new();
+        // Atom by atom (O(n) memory: a dense atoms-by-sample matrix would be n·m values), the
+        // non-zero samples of each atom go to their cells' rows, in coefficient order.
+        let mut per_cell: Vec<Vec<PathWeight>> = vec![Vec::new(); n];
+        let mut unit = vec![0.0; m];
+        let mut atom = vec![0.0; n];
+        let mut scratch = vec![0.0; plan.scratch_len()];
         let mut sq = vec![0.0; m];
-        starts.push(0);
-        for (i, row) in by_sample.chunks_exact(m).enumerate() {
-            for (k, &w) in row.iter().enumerate() {
+        for k in 0..m {
+            unit[k] = 1.0;
+            plan.synthesize_with_scratch(&unit, &mut atom, &mut scratch);
+            unit[k] = 0.0;
+            for (i, &w) in atom.iter().enumerate() {
                 if w != 0.0 {
-                    rows.push(PathWeight {
+                    // p̄ᵢ = hᵢ/√ΔΩᵢ when weighted.
+                    let w = if weighted {
+                        w / solid_angles[i].sqrt()
+                    } else {
+                        w
+                    };
+                    per_cell[i].push(PathWeight {
                         index: k as u32,
                         weight: w,
                     });
                     sq[k] += solid_angles[i] * w * w;
                 }
             }
+        }
+        let mut starts = Vec::with_capacity(n + 1);
+        starts.push(0);
+        let mut rows = Vec::with_capacity(per_cell.iter().map(Vec::len).sum());
+        for r in per_cell {
+            rows.extend(r);
             starts.push(rows.len() as u32);
         }
+        let norms = if weighted {
+            plan.atom_norms().to_vec()
+        } else {
+            sq.into_iter().map(f64::sqrt).collect()
+        };
         LineSpace {
             level,
             plan,
             solid_angles,
             starts,
             rows,
-            norms: sq.into_iter().map(f64::sqrt).collect(),
+            norms,
+            weighted,
         }
     }
 
@@ -162,7 +209,14 @@ impl LineSpace {
         &self.rows[self.starts[i] as usize..self.starts[i + 1] as usize]
     }
 
-    /// ‖φₖ‖_Ω of every coefficient (module documentation).
+    /// True when the space transforms p̄ᵢ√ΔΩᵢ (module documentation).
+    #[must_use]
+    pub fn is_weighted(&self) -> bool {
+        self.weighted
+    }
+
+    /// The weight of every coefficient in the thresholds: the L2 norm over the sphere of the
+    /// function its unit value adds (module documentation).
     #[must_use]
     pub fn atom_norms(&self) -> &[f64] {
         &self.norms
@@ -179,9 +233,14 @@ impl LineSpace {
         let k = cells.first().map_or(0, Vec::len);
         let mut out = vec![vec![0.0; k]; self.coeff_len()];
         let mut column = vec![0.0; self.cells()];
+        let scale: Vec<f64> = if self.weighted {
+            self.solid_angles.iter().map(|w| w.sqrt()).collect()
+        } else {
+            vec![1.0; self.cells()]
+        };
         for j in 0..k {
-            for (c, v) in column.iter_mut().zip(cells) {
-                *c = v[j];
+            for ((c, v), s) in column.iter_mut().zip(cells).zip(&scale) {
+                *c = v[j] * s;
             }
             for (o, c) in out.iter_mut().zip(self.plan.analyze(&column)) {
                 o[j] = c;
@@ -294,29 +353,40 @@ mod tests {
             ("db4", Mode::Symmetric),
             ("bior2.2", Mode::Symmetric),
         ] {
-            let s = LineSpace::new(7, basis, mode).unwrap();
-            let cells: Vec<Vec<f64>> = (0..s.cells())
-                .map(|i| vec![(i as f64 * 0.1).sin() + 2.0, (i % 5) as f64])
-                .collect();
-            let c = s.analyze(&cells);
-            let back = s.synthesize(&c);
-            for (a, b) in cells.iter().zip(&back) {
-                for (x, y) in a.iter().zip(b) {
-                    assert!((x - y).abs() < 1e-10, "{basis}: {x} {y}");
+            for weighted in [true, false] {
+                let s = if weighted {
+                    LineSpace::new(7, basis, mode).unwrap()
+                } else {
+                    LineSpace::unweighted(7, basis, mode).unwrap()
+                };
+                let cells: Vec<Vec<f64>> = (0..s.cells())
+                    .map(|i| vec![(i as f64 * 0.1).sin() + 2.0, (i % 5) as f64])
+                    .collect();
+                let c = s.analyze(&cells);
+                let back = s.synthesize(&c);
+                for (a, b) in cells.iter().zip(&back) {
+                    for (x, y) in a.iter().zip(b) {
+                        assert!((x - y).abs() < 1e-10, "{basis}: {x} {y}");
+                    }
                 }
-            }
-            // The norm of atom k by direct synthesis of a unit coefficient.
-            for k in [0, 3, s.coeff_len() / 2, s.coeff_len() - 1] {
-                let mut unit = vec![0.0; s.coeff_len()];
-                unit[k] = 1.0;
-                let atom = s.plan().synthesize(&unit);
-                let want: f64 = atom
-                    .iter()
-                    .zip(s.solid_angles())
-                    .map(|(a, w)| w * a * a)
-                    .sum::<f64>()
-                    .sqrt();
-                assert!((s.atom_norms()[k] - want).abs() < 1e-12 * want.max(1e-300));
+                // The sphere norm of the cell function a unit coefficient k adds, by direct
+                // synthesis (the weighted space divides by √ΔΩ).
+                for k in [0, 3, s.coeff_len() / 2, s.coeff_len() - 1] {
+                    let mut unit = vec![0.0; s.coeff_len()];
+                    unit[k] = 1.0;
+                    let atom = s.plan().synthesize(&unit);
+                    let want: f64 = atom
+                        .iter()
+                        .zip(s.solid_angles())
+                        .map(|(a, w)| if weighted { a * a } else { w * a * a })
+                        .sum::<f64>()
+                        .sqrt();
+                    let got = s.atom_norms()[k];
+                    assert!(
+                        (got - want).abs() < 1e-9 * want.max(1e-300),
+                        "{basis} {k}: {got} {want}"
+                    );
+                }
             }
         }
     }

@@ -2,6 +2,7 @@
 
 pub mod directional;
 pub mod edf;
+pub mod phase_spectral;
 pub mod plot;
 pub mod sampling;
 pub mod spectra;
@@ -19,6 +20,9 @@ pub enum Command {
     Brdf(directional::DirArgs),
     /// Phase functions (one wavelength, sphere × sphere): as `report brdf`.
     Phase(directional::DirArgs),
+    /// Spectral phase functions of isotropic media (fog, cloud, any `smie:`), μ-only form:
+    /// ratio vs e(L1)/e(L2), overall and per wavelength.
+    PhaseSpectral(phase_spectral::Args),
     /// Luminaires: EDF ratio vs e(L1)/e(L2) for several SPDs.
     Edf(edf::EdfReportArgs),
     /// Sampling: variance and time of uniform, cosine and wavelet sampling.
@@ -37,6 +41,7 @@ pub fn run(c: Command) -> anyhow::Result<()> {
         Command::Spectra(a) => spectra::run(a),
         Command::Brdf(a) => directional::brdf(a),
         Command::Phase(a) => directional::phase(a),
+        Command::PhaseSpectral(a) => phase_spectral::run(a),
         Command::Edf(a) => edf::run(a),
         Command::Sampling(a) => sampling::run(a),
         Command::Time(a) => time::run(a),

@@ -170,6 +170,7 @@ impl Built {
             Source::Asset(Asset::Spectral(c)) => c.stats.initial,
             Source::Asset(Asset::Mono(c)) => c.stats.initial,
             Source::Asset(Asset::Spectrum(s)) => s.grid.len,
+            Source::Asset(Asset::PhaseMu(c)) => c.stats.initial,
         }
     }
 
@@ -182,6 +183,7 @@ impl Built {
             Source::Mono(t) => t.table.meshes.iter().map(|m| m.level).collect(),
             Source::Asset(Asset::Spectral(c)) => c.meshes.iter().map(|m| m.level).collect(),
             Source::Asset(Asset::Mono(c)) => c.meshes.iter().map(|m| m.level).collect(),
+            Source::Asset(Asset::PhaseMu(c)) => vec![c.space.level()],
         }
     }
 }
@@ -247,6 +249,12 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
     let parsed = Input::parse(input)?;
     if let Input::Asset(path) = &parsed {
         let (header, a) = asset::read(path, &waverad::io::Limits::for_assets())?;
+        if matches!(a, Asset::PhaseMu(_)) {
+            bail!(
+                "{input}: a μ-only phase function (isotropic medium) is not shown by the inspector yet; \
+                 `waverad eval {input} --mu M` and `waverad info` read it"
+            );
+        }
         let kind = match header.kind {
             asset::AssetKind::Spectrum => Kind::Spectrum,
             asset::AssetKind::Edf => Kind::Edf,

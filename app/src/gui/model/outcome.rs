@@ -243,6 +243,9 @@ pub fn compute_live(
         Source::Asset(Asset::Mono(c)) => {
             directional_outcome::<f64>(built, None, &Arc::new(c.clone()), params, view, None, true)
         }
+        Source::Asset(Asset::PhaseMu(_)) => {
+            anyhow::bail!("a μ-only phase function is not shown by the inspector yet")
+        }
         Source::Asset(Asset::Spectrum(s)) => {
             let recon = s.reconstruct();
             let st = s.stats.clone().unwrap_or_default();
