@@ -218,15 +218,26 @@ fn haar() -> String {
     "haar".into()
 }
 
-/// A homogeneous medium.
+/// A homogeneous medium. Its coefficients are `sigma_a` and `sigma_s` (grey), plus, with
+/// `particles`, those of spheres at `density_per_cm3`: σ = N⟨C⟩ per wavelength from the
+/// spectral Mie solution of the particles (`fog`, `cloud`, `smie:…`; DESIGN §1.1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Medium {
-    /// Absorption coefficient (m⁻¹).
+    /// Absorption coefficient (m⁻¹), added to the particles'.
+    #[serde(default)]
     pub sigma_a: f64,
-    /// Scattering coefficient (m⁻¹).
+    /// Scattering coefficient (m⁻¹), added to the particles'.
+    #[serde(default)]
     pub sigma_s: f64,
-    /// Phase function: an asset path (.wvr) or an analytic specification (`hg:g=0.8` …).
+    /// Spheres suspended in the medium: a spectral Mie specification.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub particles: Option<String>,
+    /// Their number density, per cm³ (required with `particles`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density_per_cm3: Option<f64>,
+    /// Phase function: a μ-only spectral asset path (.wvr) or an analytic specification
+    /// (`hg:g=0.8` …).
     pub phase: String,
 }
 
@@ -549,6 +560,33 @@ fn validate(l: &LoadedScene) -> Result<(), SceneError> {
                 format!("media[{i}]"),
                 "coefficients must be finite and non-negative".into(),
             ));
+        }
+        match (&m.particles, m.density_per_cm3) {
+            (Some(p), Some(n)) => {
+                let spec = crate::phase::SpectralMie::parse(p)
+                    .map_err(|e| err(format!("media[{i}].particles"), e.to_string()))?;
+                spec.validate()
+                    .map_err(|e| err(format!("media[{i}].particles"), e))?;
+                if !(n.is_finite() && n > 0.0 && n <= 1e12) {
+                    return Err(err(
+                        format!("media[{i}].density_per_cm3"),
+                        format!("{n} is not a density in (0, 1e12] per cm³"),
+                    ));
+                }
+            }
+            (Some(_), None) => {
+                return Err(err(
+                    format!("media[{i}].density_per_cm3"),
+                    "required with `particles` (particles per cm³)".into(),
+                ));
+            }
+            (None, Some(_)) => {
+                return Err(err(
+                    format!("media[{i}].particles"),
+                    "`density_per_cm3` is given without `particles`".into(),
+                ));
+            }
+            (None, None) => {}
         }
         if m.phase.ends_with(".wvr") {
             file_exists(format!("media[{i}].phase"), &m.phase)?;

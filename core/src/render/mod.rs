@@ -3,7 +3,8 @@
 //! - [`scene`]: a scene file built for rendering ([`RenderScene`]): BVH geometry, materials
 //!   (wavelet-compressed BRDFs evaluated from their compressed form, analytic spectral BRDFs,
 //!   spectral Lambertians, smooth dielectrics), lights (area emitters; IES luminaires as point
-//!   lights with a compressed spectral EDF), homogeneous media with a phase function.
+//!   lights with a compressed spectral EDF), homogeneous media ([`medium`]: spectral σ_s, σ_a
+//!   and analytic or compressed μ-only spectral phase functions).
 //! - [`path`]: the progressive spectral path tracer ([`Renderer`]): hero wavelengths or the
 //!   full grid ([`SpectralMode`]), BRDF sampling through the wavelet hierarchy or cosine
 //!   ([`BsdfSampling`]), next-event estimation with MIS, Russian roulette on the spectral
@@ -33,6 +34,7 @@
 pub mod film;
 pub mod geometry;
 pub mod material;
+pub mod medium;
 pub mod pack;
 pub mod path;
 pub mod photon;

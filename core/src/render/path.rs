@@ -20,6 +20,7 @@ use rayon::prelude::*;
 use super::film::Film;
 use super::geometry::{Ray, offset_point, offset_ray};
 use super::material::{BsdfSampling, Frame, MaterialModel, MaterialScratch};
+use super::medium::Flight;
 use super::scene::RenderScene;
 use super::spectral::{SpectralMode, SpectralSampler, Wavelengths};
 
@@ -358,30 +359,25 @@ impl Renderer {
             let hit = scene.intersect(&ray, f64::INFINITY);
             if let Some(mi) = medium {
                 let med = &scene.media[mi];
-                let sigma_t = med.sigma_a + med.sigma_s;
-                if sigma_t > 0.0 {
-                    let t_s = -(1.0 - rng.random::<f64>()).ln() / sigma_t;
-                    if t_s < hit.map_or(f64::INFINITY, |h| h.t) {
-                        // A scattering event (the free-flight pdf cancels the transmittance).
-                        let albedo = med.sigma_s / sigma_t;
-                        for b in &mut s.beta[..m] {
-                            *b *= albedo;
-                        }
-                        if depth == max_depth {
-                            break;
-                        }
-                        let Some(ps) = med.phase.sample([rng.random(), rng.random()]) else {
-                            break;
-                        };
-                        let p = ray.at(t_s);
-                        ray = Ray {
-                            o: p,
-                            d: ps.direction(ray.d).normalize(),
-                        };
-                        prev = None;
-                        depth += 1;
-                        continue;
+                let t_hit = hit.map_or(f64::INFINITY, |h| h.t);
+                let u = [rng.random(), rng.random()];
+                if let Flight::Scatter(t_s) = med.fly(&s.w, t_hit, u, &mut s.beta[..m]) {
+                    // A scattering event; `fly` weighted the throughputs.
+                    if depth == max_depth {
+                        break;
                     }
+                    let u = [rng.random(), rng.random(), rng.random()];
+                    let Some(ps) = med.scatter(&s.w, u, &mut s.beta[..m]) else {
+                        break;
+                    };
+                    let p = ray.at(t_s);
+                    ray = Ray {
+                        o: p,
+                        d: ps.direction(ray.d).normalize(),
+                    };
+                    prev = None;
+                    depth += 1;
+                    continue;
                 }
             }
             let Some(hit) = hit else { break };

@@ -129,16 +129,7 @@ pub enum LightModel {
     },
 }
 
-/// A homogeneous medium.
-#[derive(Debug)]
-pub struct MediumModel {
-    /// Absorption coefficient, m⁻¹.
-    pub sigma_a: f64,
-    /// Scattering coefficient, m⁻¹.
-    pub sigma_s: f64,
-    /// Phase function.
-    pub phase: PhaseFunction,
-}
+pub use super::medium::{MediumModel, MediumPhase};
 
 /// A renderable scene.
 #[derive(Debug)]
@@ -254,6 +245,61 @@ pub struct Overrides {
     pub materials: BTreeMap<String, Arc<MaterialModel>>,
     /// Luminaire EDFs by light index, replacing the scene's IES or asset.
     pub edfs: BTreeMap<usize, SpectralAsset>,
+}
+
+/// Builds medium `i` of a scene on the render grid (DESIGN §5 "media").
+fn load_medium(
+    m: &crate::io::scene::Medium,
+    i: usize,
+    grid: WavelengthGrid,
+    loaded: &LoadedScene,
+    err: &dyn Fn(String, String) -> RenderError,
+) -> Result<MediumModel, RenderError> {
+    let phase = if m.phase.ends_with(".wvr") {
+        let p = loaded.resolve(&m.phase);
+        let (_, a) = crate::quantity::asset::read(&p, &crate::io::Limits::for_assets())
+            .map_err(|e| err(format!("media[{i}].phase"), e.to_string()))?;
+        match a {
+            crate::quantity::asset::Asset::PhaseMu(c) => {
+                MediumPhase::Spectral(super::medium::MuSampler::new(&c, grid).map_err(|e| {
+                    err(format!("media[{i}].phase"), format!("{}: {e}", p.display()))
+                })?)
+            }
+            _ => {
+                return Err(err(
+                    format!("media[{i}].phase"),
+                    format!(
+                        "{}: not a μ-only phase function asset (make one with `waverad compress fog --kind phase`); a sphere × sphere phase asset (an oriented medium) is not rendered",
+                        p.display()
+                    ),
+                ));
+            }
+        }
+    } else {
+        MediumPhase::Grey(
+            PhaseFunction::parse(&m.phase)
+                .map_err(|e| err(format!("media[{i}].phase"), e.to_string()))?,
+        )
+    };
+    let mut sigma_a = vec![m.sigma_a; grid.len];
+    let mut sigma_s = vec![m.sigma_s; grid.len];
+    if let (Some(spec), Some(n)) = (&m.particles, m.density_per_cm3) {
+        let mie = crate::phase::SpectralMie::parse(spec)
+            .map_err(|e| err(format!("media[{i}].particles"), e.to_string()))?;
+        let solved = mie
+            .solve(grid)
+            .map_err(|e| err(format!("media[{i}].particles"), e.to_string()))?;
+        // N per cm³ × ⟨C⟩ in µm²: N·10⁶ m⁻³ × C·10⁻¹² m² = N·C·10⁻⁶ m⁻¹.
+        for (k, s) in solved.iter().enumerate() {
+            sigma_s[k] += n * s.c_sca_um2 * 1e-6;
+            sigma_a[k] += n * s.c_abs_um2() * 1e-6;
+        }
+    }
+    Ok(MediumModel {
+        sigma_a,
+        sigma_s,
+        phase,
+    })
 }
 
 impl RenderScene {
@@ -445,20 +491,7 @@ impl RenderScene {
                 let k = *media_index.entry(i).or_insert(next);
                 if k == next {
                     let m = &s.media[i];
-                    let phase = if m.phase.ends_with(".wvr") {
-                        return Err(err(
-                            format!("media[{i}].phase"),
-                            "compressed phase-function assets are not rendered yet; use an analytic or Mie specification".into(),
-                        ));
-                    } else {
-                        PhaseFunction::parse(&m.phase)
-                            .map_err(|e| err(format!("media[{i}].phase"), e.to_string()))?
-                    };
-                    media.push(MediumModel {
-                        sigma_a: m.sigma_a,
-                        sigma_s: m.sigma_s,
-                        phase,
-                    });
+                    media.push(load_medium(m, i, grid, &loaded, &err)?);
                 }
                 *interior = Some(k);
             }
