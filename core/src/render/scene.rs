@@ -491,7 +491,7 @@ impl RenderScene {
                 let k = *media_index.entry(i).or_insert(next);
                 if k == next {
                     let m = &s.media[i];
-                    media.push(load_medium(m, i, grid, &loaded, &err)?);
+                    media.push(load_medium(m, i, grid, loaded, &err)?);
                 }
                 *interior = Some(k);
             }
