@@ -351,3 +351,205 @@ fn absorbing_medium_attenuates_by_beer_lambert() {
         "absorbing: {absorbing} vs {want}"
     );
 }
+
+/// The white furnace filled with a scattering fog: a non-absorbing medium leaves a uniform,
+/// isotropic radiance field unchanged, whatever its phase function and however σ_s varies
+/// with wavelength. Here σ_s is the spectral Mie extinction of water-like spheres (k = 0, so
+/// σ_a = 0) at an optical depth of about 2 across the box, plus a grey part, and the phase
+/// function is a compressed μ-only asset of the same spheres: the free flights, the phase
+/// sampling through the asset's cells, their MIS weights over the path's wavelengths and the
+/// medium's next-event estimation must together give Y = 2 (to the asset's own ∫p̃ dΩ ≠ 1,
+/// which is within 1e-3 here).
+#[test]
+fn furnace_filled_with_spectral_fog_stays_white() {
+    use waverad::phase::SpectralMie;
+    use waverad::quantity::phase_mu::{self, MuTable};
+    let particles = "smie:n=1.33:radius=0.5um";
+    let mie = SpectralMie::parse(particles).unwrap();
+    let grid = WavelengthGrid::parse("380:780:20").unwrap();
+    let space =
+        waverad::wavelet::line::LineSpace::new(8, "db2", waverad::wavelet::Mode::Periodization)
+            .unwrap();
+    let table = MuTable::from_mie(&space, grid, &mie.solve(grid).unwrap());
+    let plan = waverad::quantity::pipeline::named_spectral_plan(
+        "db2",
+        waverad::wavelet::Mode::Symmetric,
+        grid.len,
+        None,
+    )
+    .unwrap();
+    let q = phase_mu::transform(&table, &space);
+    let c = phase_mu::compress_to_ratio(&table, &q, &plan, &phase_mu::default_settings(), 8.0);
+    let dir = std::env::temp_dir().join(format!("waverad-fog-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let asset = dir.join("fog.wvr");
+    let bytes = waverad::quantity::asset::encode_phase_mu(&c, Default::default());
+    waverad::quantity::asset::write(&asset, &bytes).unwrap();
+    // ⟨C_sca⟩ ≈ 2 µm² here: 10⁶ per cm³ give σ_s ≈ 2 m⁻¹.
+    let json = furnace(r#"{"type":"lambertian","reflectance":0.5}"#).replacen(
+        r#""render":"#,
+        &format!(
+            r#""media":[{{"sigma_s":0.3,"particles":"{particles}","density_per_cm3":1e6,"phase":{:?}}}],"medium":0,"render":"#,
+            asset.display().to_string()
+        ),
+        1,
+    );
+    let scene = RenderScene::build(&parse(&json), &Overrides::default()).unwrap();
+    let m = &scene.media[0];
+    let waverad::render::scene::MediumPhase::Spectral(sampler) = &m.phase else {
+        panic!("the μ-only asset is a spectral phase function")
+    };
+    for i in 0..scene.grid.len {
+        assert!(
+            (sampler.integral(i) - 1.0).abs() < 3e-3,
+            "{}",
+            sampler.integral(i)
+        );
+    }
+    assert!(m.sigma_a.iter().all(|a| *a < 1e-9), "{:?}", m.sigma_a);
+    let (lo, hi) = m
+        .sigma_s
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), s| (a.min(*s), b.max(*s)));
+    assert!(lo > 1.0 && hi > 1.05 * lo, "σ_s from {lo} to {hi}");
+    for spectral in [SpectralMode::Hero, SpectralMode::Full] {
+        let s = RenderScene::build(&parse(&json), &Overrides::default()).unwrap();
+        let img = render(
+            s,
+            RenderOptions {
+                spectral,
+                seed: 3,
+                ..RenderOptions::default()
+            },
+            64,
+        );
+        let y = mean_y(&img);
+        println!("fog furnace {spectral:?}: mean Y {y:.5} (expected 2)");
+        assert!((y - 2.0).abs() < 0.02 * 2.0, "{spectral:?}: mean Y {y}");
+        let (sx, sy, sz) = img
+            .iter()
+            .fold((0.0, 0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1], a.2 + p[2]));
+        let x = sx / (sx + sy + sz);
+        assert!((x - 1.0 / 3.0).abs() < 3e-3, "{spectral:?}: x {x}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Packing the fog scene keeps its medium (the scene sits in it) with the μ-only phase asset
+/// cut from its 10 nm grid to the render grid (5 nm): still μ-only, at the asset's ratio,
+/// normalised, and the phase values at the grid wavelengths the two share agree.
+#[test]
+fn packed_fog_scene_keeps_the_mu_only_phase_on_the_render_grid() {
+    use waverad::quantity::asset::{Asset, read};
+    let dir = std::env::temp_dir().join(format!("waverad-pack-fog-{}", std::process::id()));
+    let src = root().join("assets/scenes/ies_room_fog.json");
+    let report = waverad::render::pack::pack(&src, &dir).unwrap();
+    println!("{}", report.text());
+    assert!(
+        report.left_out.iter().any(|l| l.contains("media[0].phase")),
+        "{:?}",
+        report.left_out
+    );
+    let packed = waverad::io::scene::read(&report.scene, &Default::default()).unwrap();
+    assert_eq!(packed.scene.medium, Some(0));
+    let phase = packed.resolve(&packed.scene.media[0].phase);
+    let (h, a) = read(&phase, &waverad::io::Limits::for_assets()).unwrap();
+    let Asset::PhaseMu(cut) = a else {
+        panic!("the packed phase function is μ-only")
+    };
+    assert_eq!(h.grid.unwrap().step_nm, 5.0);
+    let (_, orig) = read(
+        &root().join("assets/scenes/fog_phase.wvr"),
+        &waverad::io::Limits::for_assets(),
+    )
+    .unwrap();
+    let Asset::PhaseMu(orig) = orig else {
+        panic!("μ-only")
+    };
+    assert!((cut.stats.ratio / orig.stats.ratio - 1.0).abs() < 0.05);
+    // At 550 nm (in both grids): the scattered fraction into bands of scattering angle agrees
+    // to the two compressions' errors (a single cell of a few µsr, such as the exact
+    // backward one, weighs nothing in e(L2) and may be dropped by either).
+    let (j_cut, j_orig) = (34, 17);
+    let bands = |c: &waverad::quantity::phase_mu::MuPhase, j: usize| {
+        let mut b = [0.0f64; 6];
+        for (i, w) in c.space.solid_angles().iter().enumerate() {
+            let (hi, lo) = c.space.cell_mu(i);
+            let theta = (0.5 * (hi + lo)).acos().to_degrees();
+            let k = [1.0, 5.0, 20.0, 60.0, 120.0, 181.0]
+                .iter()
+                .position(|&e| theta < e)
+                .unwrap();
+            let mut out = vec![0.0; c.grid.len];
+            c.cell_into(i, &mut out);
+            b[k] += out[j] * w;
+        }
+        b
+    };
+    let (a, b) = (bands(&cut, j_cut), bands(&orig, j_orig));
+    for k in 0..6 {
+        assert!(
+            (a[k] - b[k]).abs() <= 0.02 * b[k] + 1e-4,
+            "band {k}: {} vs {}",
+            a[k],
+            b[k]
+        );
+    }
+    let scene = RenderScene::build(&packed, &Overrides::default()).unwrap();
+    assert!(matches!(
+        scene.media[0].phase,
+        waverad::render::scene::MediumPhase::Spectral(_)
+    ));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Single scattering from a point luminaire in fog by two unbiased estimators: equiangular
+/// samples along every segment, and light samples from the free-flight events alone. Their
+/// image means agree within their standard errors (each pixel's variance from two
+/// independent renders), and equiangular sampling is the less noisy.
+#[test]
+fn equiangular_and_free_flight_light_sampling_agree_in_fog() {
+    let src = root().join("assets/scenes/ies_room_fog.json");
+    let mut l = waverad::io::scene::read(&src, &Default::default()).unwrap();
+    l.scene.render.width = 48;
+    l.scene.render.height = 36;
+    let scene = Arc::new(RenderScene::build(&l, &Overrides::default()).unwrap());
+    let run = |equiangular: bool, seed: u64| {
+        let mut r = Renderer::new(
+            scene.clone(),
+            RenderOptions {
+                seed,
+                max_depth: Some(3),
+                equiangular,
+                ..RenderOptions::default()
+            },
+        );
+        r.pass(64, &AtomicBool::new(false));
+        r.film().mean_xyz()
+    };
+    // (mean Y of both renders, standard error of that mean, mean per-pixel noise variance).
+    let stats = |equiangular: bool| {
+        let (a, b) = (run(equiangular, 21), run(equiangular, 22));
+        let n = a.len() as f64;
+        let mean = (mean_y(&a) + mean_y(&b)) / 2.0;
+        // Var of one render's pixel ≈ (a − b)²/2; of the two renders' mean, half that.
+        let noise: f64 = a
+            .iter()
+            .zip(&b)
+            .map(|(p, q)| (p[1] - q[1]).powi(2) / 2.0)
+            .sum::<f64>()
+            / n;
+        (mean, (noise / 2.0 / n).sqrt(), noise)
+    };
+    let (ya, sa, na) = stats(true);
+    let (yb, sb, nb) = stats(false);
+    println!(
+        "fog: equiangular mean Y {ya:.5e} ± {sa:.1e} (pixel noise variance {na:.3e}), \
+         free flight {yb:.5e} ± {sb:.1e} ({nb:.3e})"
+    );
+    assert!(
+        (ya - yb).abs() < 4.0 * (sa * sa + sb * sb).sqrt(),
+        "{ya} ± {sa} vs {yb} ± {sb}"
+    );
+    assert!(na < nb, "equiangular noise {na} vs free flight {nb}");
+}

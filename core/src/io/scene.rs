@@ -40,6 +40,10 @@ pub struct Scene {
     /// Homogeneous media.
     #[serde(default)]
     pub media: Vec<Medium>,
+    /// The medium around everything (the camera's, and outside every shape's interior):
+    /// index into `media`; none for vacuum.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub medium: Option<usize>,
     /// Render settings.
     #[serde(default)]
     pub render: RenderSettings,
@@ -552,6 +556,14 @@ fn validate(l: &LoadedScene) -> Result<(), SceneError> {
                     .map_err(|e| err(format!("{field}.edf_basis"), e))?;
             }
         }
+    }
+    if let Some(k) = s.medium
+        && k >= s.media.len()
+    {
+        return Err(err(
+            "medium".into(),
+            format!("medium {k} does not exist ({} media)", s.media.len()),
+        ));
     }
     for (i, m) in s.media.iter().enumerate() {
         if !(m.sigma_a >= 0.0 && m.sigma_s >= 0.0 && m.sigma_a.is_finite() && m.sigma_s.is_finite())

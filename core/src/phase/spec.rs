@@ -109,13 +109,13 @@ pub enum PhaseSpecError {
 }
 
 /// The `field=value` items of one specification, checked against the fields a kind takes.
-struct Fields<'a> {
+pub(crate) struct Fields<'a> {
     kind: &'static str,
     items: Vec<(&'a str, &'a str)>,
 }
 
 impl<'a> Fields<'a> {
-    fn new(
+    pub(crate) fn new(
         kind: &'static str,
         rest: &'a str,
         allowed: &[&'static str],
@@ -148,14 +148,14 @@ impl<'a> Fields<'a> {
         Ok(Fields { kind, items })
     }
 
-    fn raw(&self, field: &'static str) -> Option<&'a str> {
+    pub(crate) fn raw(&self, field: &'static str) -> Option<&'a str> {
         self.items
             .iter()
             .find(|(f, _)| *f == field)
             .map(|(_, v)| *v)
     }
 
-    fn number(&self, field: &'static str) -> Result<Option<f64>, PhaseSpecError> {
+    pub(crate) fn number(&self, field: &'static str) -> Result<Option<f64>, PhaseSpecError> {
         let Some(v) = self.raw(field) else {
             return Ok(None);
         };
@@ -169,7 +169,7 @@ impl<'a> Fields<'a> {
         }
     }
 
-    fn required(&self, field: &'static str) -> Result<f64, PhaseSpecError> {
+    pub(crate) fn required(&self, field: &'static str) -> Result<f64, PhaseSpecError> {
         self.number(field)?.ok_or(PhaseSpecError::MissingField {
             kind: self.kind,
             field,
@@ -177,7 +177,7 @@ impl<'a> Fields<'a> {
     }
 
     /// A length with a unit suffix, in metres.
-    fn length_m(&self, field: &'static str) -> Result<f64, PhaseSpecError> {
+    pub(crate) fn length_m(&self, field: &'static str) -> Result<f64, PhaseSpecError> {
         let v = self.raw(field).ok_or(PhaseSpecError::MissingField {
             kind: self.kind,
             field,
@@ -222,7 +222,11 @@ fn open_unit(kind: &'static str, field: &'static str, v: f64) -> Result<f64, Pha
     }
 }
 
-fn positive(kind: &'static str, field: &'static str, v: f64) -> Result<f64, PhaseSpecError> {
+pub(crate) fn positive(
+    kind: &'static str,
+    field: &'static str,
+    v: f64,
+) -> Result<f64, PhaseSpecError> {
     if v > 0.0 {
         Ok(v)
     } else {
@@ -386,105 +390,4 @@ pub(crate) fn parse(spec: &str) -> Result<PhaseFunction, PhaseSpecError> {
         }
     };
     Ok(p)
-}
-
-/// See [`super::SpectralMie::parse`].
-pub(crate) fn parse_spectral_mie(spec: &str) -> Result<super::SpectralMie, PhaseSpecError> {
-    use super::spectral::{ParticleMaterial, SizeDistribution, SpectralMie};
-    let spec = spec.trim();
-    match spec {
-        "" => return Err(PhaseSpecError::Empty),
-        "fog" => return Ok(SpectralMie::fog()),
-        "cloud" => return Ok(SpectralMie::cloud()),
-        _ => {}
-    }
-    let (kind, rest) = spec.split_once(':').unwrap_or((spec, ""));
-    if kind.trim() != "smie" {
-        return Err(PhaseSpecError::UnknownKind {
-            kind: kind.trim().to_string(),
-        });
-    }
-    const KIND: &str = "smie";
-    let f = Fields::new(
-        KIND,
-        rest,
-        &["material", "n", "k", "radius", "median", "sigma", "medium"],
-        "`material` or `n`/`k`, `radius` or `median` and `sigma`, and `medium`",
-    )?;
-    let material = match (f.raw("material"), f.number("n")?) {
-        (Some(_), Some(_)) => {
-            return Err(PhaseSpecError::Conflict {
-                kind: KIND,
-                first: "material",
-                second: "n",
-            });
-        }
-        (Some("water"), None) => ParticleMaterial::Water,
-        (Some(other), None) => {
-            return Err(PhaseSpecError::UnknownField {
-                kind: KIND,
-                field: format!("material={other}"),
-                expected: "material=water, or n= and k= for a constant index",
-            });
-        }
-        (None, Some(n)) => {
-            let k = f.number("k")?.unwrap_or(0.0);
-            if k < 0.0 {
-                return Err(PhaseSpecError::OutOfRange {
-                    kind: KIND,
-                    field: "k",
-                    value: k,
-                    expected: "k >= 0 (absorption index)",
-                });
-            }
-            ParticleMaterial::Constant {
-                n: positive(KIND, "n", n)?,
-                k,
-            }
-        }
-        (None, None) => {
-            return Err(PhaseSpecError::MissingField {
-                kind: KIND,
-                field: "material",
-            });
-        }
-    };
-    let sizes = match (f.raw("radius"), f.raw("median")) {
-        (Some(_), Some(_)) => {
-            return Err(PhaseSpecError::Conflict {
-                kind: KIND,
-                first: "radius",
-                second: "median",
-            });
-        }
-        (Some(_), None) => SizeDistribution::Single {
-            radius_um: positive(KIND, "radius", f.length_m("radius")?)? * 1e6,
-        },
-        (None, Some(_)) => {
-            let sigma = f.required("sigma")?;
-            if !(sigma > 0.0 && sigma <= 1.5) {
-                return Err(PhaseSpecError::OutOfRange {
-                    kind: KIND,
-                    field: "sigma",
-                    value: sigma,
-                    expected: "0 < sigma <= 1.5",
-                });
-            }
-            SizeDistribution::LogNormal {
-                median_um: positive(KIND, "median", f.length_m("median")?)? * 1e6,
-                sigma,
-            }
-        }
-        (None, None) => {
-            return Err(PhaseSpecError::MissingField {
-                kind: KIND,
-                field: "radius",
-            });
-        }
-    };
-    Ok(SpectralMie {
-        material,
-        sizes,
-        medium: positive(KIND, "medium", f.number("medium")?.unwrap_or(1.0))?,
-    })
 }

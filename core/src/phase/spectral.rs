@@ -34,6 +34,7 @@ use rayon::prelude::*;
 
 use super::Complex64;
 use super::mie::{MieError, MieSolution};
+use super::spec::{Fields, PhaseSpecError, positive};
 use crate::file::Limits;
 use crate::spectrum::file::parse_csv;
 use crate::spectrum::{Tabulated, WavelengthGrid};
@@ -355,7 +356,7 @@ impl SpectralMie {
     /// # Errors
     /// [`super::PhaseSpecError`] naming the field.
     pub fn parse(spec: &str) -> Result<SpectralMie, super::PhaseSpecError> {
-        super::spec::parse_spectral_mie(spec)
+        parse_spectral_mie(spec)
     }
 
     /// Checks the parameters.
@@ -503,6 +504,106 @@ pub fn phase_matrix(solved: &[MieAtWavelength], mus: &[f64]) -> Vec<Vec<f64>> {
             solved.iter().map(|s| s.phase_with(&pt)).collect()
         })
         .collect()
+}
+
+/// See [`SpectralMie::parse`].
+fn parse_spectral_mie(spec: &str) -> Result<SpectralMie, PhaseSpecError> {
+    let spec = spec.trim();
+    match spec {
+        "" => return Err(PhaseSpecError::Empty),
+        "fog" => return Ok(SpectralMie::fog()),
+        "cloud" => return Ok(SpectralMie::cloud()),
+        _ => {}
+    }
+    let (kind, rest) = spec.split_once(':').unwrap_or((spec, ""));
+    if kind.trim() != "smie" {
+        return Err(PhaseSpecError::UnknownKind {
+            kind: kind.trim().to_string(),
+        });
+    }
+    const KIND: &str = "smie";
+    let f = Fields::new(
+        KIND,
+        rest,
+        &["material", "n", "k", "radius", "median", "sigma", "medium"],
+        "`material` or `n`/`k`, `radius` or `median` and `sigma`, and `medium`",
+    )?;
+    let material = match (f.raw("material"), f.number("n")?) {
+        (Some(_), Some(_)) => {
+            return Err(PhaseSpecError::Conflict {
+                kind: KIND,
+                first: "material",
+                second: "n",
+            });
+        }
+        (Some("water"), None) => ParticleMaterial::Water,
+        (Some(other), None) => {
+            return Err(PhaseSpecError::UnknownField {
+                kind: KIND,
+                field: format!("material={other}"),
+                expected: "material=water, or n= and k= for a constant index",
+            });
+        }
+        (None, Some(n)) => {
+            let k = f.number("k")?.unwrap_or(0.0);
+            if k < 0.0 {
+                return Err(PhaseSpecError::OutOfRange {
+                    kind: KIND,
+                    field: "k",
+                    value: k,
+                    expected: "k >= 0 (absorption index)",
+                });
+            }
+            ParticleMaterial::Constant {
+                n: positive(KIND, "n", n)?,
+                k,
+            }
+        }
+        (None, None) => {
+            return Err(PhaseSpecError::MissingField {
+                kind: KIND,
+                field: "material",
+            });
+        }
+    };
+    let sizes = match (f.raw("radius"), f.raw("median")) {
+        (Some(_), Some(_)) => {
+            return Err(PhaseSpecError::Conflict {
+                kind: KIND,
+                first: "radius",
+                second: "median",
+            });
+        }
+        (Some(_), None) => SizeDistribution::Single {
+            radius_um: positive(KIND, "radius", f.length_m("radius")?)? * 1e6,
+        },
+        (None, Some(_)) => {
+            let sigma = f.required("sigma")?;
+            if !(sigma > 0.0 && sigma <= 1.5) {
+                return Err(PhaseSpecError::OutOfRange {
+                    kind: KIND,
+                    field: "sigma",
+                    value: sigma,
+                    expected: "0 < sigma <= 1.5",
+                });
+            }
+            SizeDistribution::LogNormal {
+                median_um: positive(KIND, "median", f.length_m("median")?)? * 1e6,
+                sigma,
+            }
+        }
+        (None, None) => {
+            return Err(PhaseSpecError::MissingField {
+                kind: KIND,
+                field: "radius",
+            });
+        }
+    };
+    Ok(SpectralMie {
+        material,
+        sizes,
+        medium: positive(KIND, "medium", f.number("medium")?.unwrap_or(1.0))?,
+    })
 }
 
 #[cfg(test)]

@@ -195,6 +195,12 @@ impl MediumModel {
         at(&self.sigma_a, w, j) + at(&self.sigma_s, w, j)
     }
 
+    /// σ_s at the path's wavelength j.
+    #[must_use]
+    pub fn sigma_s_at(&self, w: &Wavelengths, j: usize) -> f64 {
+        at(&self.sigma_s, w, j)
+    }
+
     /// One free flight towards a surface at distance `t_hit` (∞ when none): `u` chooses the
     /// wavelength and the distance. `beta` (one throughput per path wavelength) is weighted
     /// as the module documentation says.
@@ -231,6 +237,28 @@ impl MediumModel {
                 }
             }
             Flight::Through
+        }
+    }
+
+    /// The phase function at `mu` for each live path wavelength into `out`, and the density
+    /// with which [`MediumModel::scatter`] samples that cosine (for MIS).
+    pub fn phase_values(&self, w: &Wavelengths, mu: f64, out: &mut [f64]) -> f64 {
+        match &self.phase {
+            MediumPhase::Grey(p) => {
+                out.fill(p.eval(mu));
+                p.pdf(mu)
+            }
+            MediumPhase::Spectral(s) => {
+                let m = alive(w);
+                for (k, o) in out.iter_mut().enumerate() {
+                    *o = if k < m {
+                        spectral_eval(s, w, k, mu)
+                    } else {
+                        0.0
+                    };
+                }
+                mixture_pdf(s, w, m, mu)
+            }
         }
     }
 

@@ -1,6 +1,9 @@
 //! `waverad pack`: writes only what a scene uses.
 //!
-//! - Materials no shape uses and media no shape encloses are dropped from the scene.
+//! - Materials no shape uses and media no shape encloses (nor the scene sits in) are dropped
+//!   from the scene; the media left are renumbered.
+//! - A medium's μ-only phase asset keeps its form (1D angular space × spectra) and is cut to
+//!   the render grid: reconstructed, resampled and recompressed at its own ratio.
 //! - Spectrum files (reflectances, SPDs, indices) are written cut to the render grid.
 //! - BRDF assets are reconstructed, cut to the render grid's wavelengths (when their grid is
 //!   wider or finer) and recompressed at their own e(L2); the reflection hemispheres are what
@@ -26,6 +29,45 @@ use crate::quantity::directional::{Settings, Tabulated, reconstruct_all, transfo
 use crate::quantity::pipeline::{CompressionTarget, best_spectral_plan, compress_to};
 use crate::spectrum::WavelengthGrid;
 use crate::wavelet::nested::ThresholdMode;
+
+/// A μ-only phase function on another grid: its cells reconstructed, each spectrum read at
+/// the grid's wavelengths (linear, constant beyond the asset's range), recompressed with the
+/// same bases and thresholds at the asset's own ratio.
+fn cut_phase_mu(
+    c: &crate::quantity::phase_mu::MuPhase,
+    grid: WavelengthGrid,
+) -> Result<crate::quantity::phase_mu::MuPhase, PackError> {
+    use crate::quantity::phase_mu::{self, MuTable};
+    let cells = c
+        .reconstruct()
+        .into_iter()
+        .map(|v| {
+            let sp = crate::spectrum::Spectrum::new(c.grid, v);
+            (0..grid.len).map(|i| sp.at(grid.wavelength(i))).collect()
+        })
+        .collect();
+    let table = MuTable { grid, cells };
+    let plan = crate::quantity::pipeline::named_spectral_plan(
+        c.plan.basis_name(),
+        c.plan.mode(),
+        grid.len,
+        None,
+    )
+    .map_err(|e| PackError::Item(e.to_string()))?;
+    let q = phase_mu::transform(&table, &c.space);
+    let base = crate::quantity::directional::Settings {
+        eps: vec![1.0, 1.0],
+        adaptive: c.settings.adaptive,
+        mode: c.settings.mode,
+    };
+    Ok(phase_mu::compress_to_ratio(
+        &table,
+        &q,
+        &plan,
+        &base,
+        c.stats.ratio.max(1.0),
+    ))
+}
 
 /// Why packing failed.
 #[derive(Debug, thiserror::Error)]
@@ -262,6 +304,67 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
             }
             _ => {}
         }
+    }
+    // Media: those a shape encloses or the scene sits in, renumbered in first-use order; a
+    // μ-only phase asset cut to the render grid.
+    let mut keep: Vec<usize> = Vec::new();
+    let mut renumber = |k: usize| -> usize {
+        keep.iter().position(|&x| x == k).unwrap_or_else(|| {
+            keep.push(k);
+            keep.len() - 1
+        })
+    };
+    if let Some(k) = scene.medium {
+        scene.medium = Some(renumber(k));
+    }
+    for sh in &mut scene.shapes {
+        if let Shape::Sphere {
+            interior: Some(k), ..
+        } = sh
+        {
+            *k = renumber(*k);
+        }
+    }
+    let old_media = std::mem::take(&mut scene.media);
+    for (k, _) in old_media.iter().enumerate() {
+        if !keep.contains(&k) {
+            report.left_out.push(format!(
+                "media[{k}] (no shape encloses it and the scene is not in it)"
+            ));
+        }
+    }
+    for &k in &keep {
+        let mut m = old_media[k].clone();
+        if m.phase.ends_with(".wvr") {
+            let p = loaded.resolve(&m.phase);
+            report.bytes_before += file_len(&p);
+            let (h, a) = crate::quantity::asset::read(&p, &crate::io::Limits::for_assets())
+                .map_err(|e| PackError::Item(e.to_string()))?;
+            let crate::quantity::asset::Asset::PhaseMu(c) = a else {
+                return Err(PackError::Item(format!(
+                    "{}: not a μ-only phase function",
+                    p.display()
+                )));
+            };
+            let bytes = if c.grid == grid {
+                std::fs::read(&p).map_err(|e| io(&p, e))?
+            } else {
+                report.left_out.push(format!(
+                    "media[{k}].phase: wavelengths outside {}–{} nm and between its grid samples ({} → {} samples)",
+                    grid.start_nm,
+                    grid.end_nm(),
+                    c.grid.len,
+                    grid.len
+                ));
+                crate::quantity::asset::encode_phase_mu(
+                    &cut_phase_mu(&c, grid)?,
+                    h.metadata.clone(),
+                )
+            };
+            counter.set(counter.get() + 1);
+            m.phase = write(&format!("phase_{}.wvr", counter.get()), &bytes, &mut report)?;
+        }
+        scene.media.push(m);
     }
     // Lights.
     let edf_level = scene.render.edf_level.min(7);

@@ -20,7 +20,7 @@ use rayon::prelude::*;
 use super::film::Film;
 use super::geometry::{Ray, offset_point, offset_ray};
 use super::material::{BsdfSampling, Frame, MaterialModel, MaterialScratch};
-use super::medium::Flight;
+use super::medium::{Flight, MediumModel};
 use super::scene::RenderScene;
 use super::spectral::{SpectralMode, SpectralSampler, Wavelengths};
 
@@ -42,6 +42,14 @@ pub struct RenderOptions {
     pub keep_spectral: bool,
     /// Next-event estimation and MIS (off: BSDF sampling only; for tests).
     pub nee: bool,
+    /// Single scattering from point lights in media by equiangular sampling along each
+    /// segment (on, with NEE), instead of light samples from the free-flight events alone.
+    #[serde(default = "yes")]
+    pub equiangular: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for RenderOptions {
@@ -53,6 +61,7 @@ impl Default for RenderOptions {
             max_depth: None,
             keep_spectral: false,
             nee: true,
+            equiangular: true,
         }
     }
 }
@@ -134,6 +143,7 @@ pub(crate) fn next_event(
     mat: &MaterialModel,
     u: [f64; 4],
     mis: Option<BsdfSampling>,
+    medium: Option<&MediumModel>,
     s: &mut PathScratch,
 ) {
     let m = s.w.lambda.len();
@@ -154,7 +164,104 @@ pub(crate) fn next_event(
     };
     let k = wi.z * weight / ls.pdf;
     for j in 0..m {
-        s.l[j] += s.beta[j] * s.f[j] * s.le[j] * k;
+        // The medium the shading point sits in attenuates the whole shadow segment.
+        let t = medium.map_or(1.0, |md| (-md.sigma_t(&s.w, j) * ls.dist).exp());
+        s.l[j] += s.beta[j] * s.f[j] * s.le[j] * k * t;
+    }
+}
+
+/// Next-event estimation from a scattering event at `p` in medium `med`, the path travelling
+/// along `d_in` (DESIGN §5 "media"): one light sample, the phase function at the cosine
+/// between `d_in` and the light direction, the medium's transmittance over the distance, and
+/// the power heuristic against phase sampling when `mis` (area lights).
+fn medium_next_event(
+    scene: &RenderScene,
+    med: &MediumModel,
+    p: DVec3,
+    d_in: DVec3,
+    u: [f64; 4],
+    mis: bool,
+    skip_point_lights: bool,
+    s: &mut PathScratch,
+) {
+    let m = s.w.lambda.len();
+    let Some(ls) = scene.sample_light(p, u, &s.w, &mut s.le, &mut s.edf, &mut s.full) else {
+        return;
+    };
+    if !s.le[..m].iter().any(|v| *v > 0.0) || scene.occluded(p, ls.p) {
+        return;
+    }
+    if ls.delta && skip_point_lights {
+        // Point lights are sampled along the segment by `equiangular`.
+        return;
+    }
+    let pdf_phase = med.phase_values(&s.w, d_in.dot(ls.wi), &mut s.f[..m]);
+    let weight = if mis && !ls.delta {
+        power_heuristic(ls.pdf, pdf_phase)
+    } else {
+        1.0
+    };
+    let k = weight / ls.pdf;
+    for j in 0..m {
+        let t = (-med.sigma_t(&s.w, j) * ls.dist).exp();
+        s.l[j] += s.beta[j] * s.f[j] * s.le[j] * k * t;
+    }
+}
+
+/// Single scattering from every point light along the segment `o + t·d`, t ∈ [0, t_max), in
+/// medium `med`, by equiangular sampling (Kulla & Fajardo 2012, "Importance sampling
+/// techniques for path tracing in participating media"): t = Δ + D tan θ, θ uniform between
+/// the angles that the segment's ends subtend at the light (Δ the light's projection on the
+/// ray, D its distance from the ray), density D / ((θ_b − θ_a)(D² + (t − Δ)²)). Each path
+/// wavelength k gains β_k e^{−σ_t,k t} σ_s,k p_k(μ) e^{−σ_t,k r} I_k/r² / pdf(t) (r the
+/// distance from the point to the light). The throughputs are those at the segment's origin;
+/// `u` gives one uniform per point light.
+fn equiangular(
+    scene: &RenderScene,
+    med: &MediumModel,
+    o: DVec3,
+    d: DVec3,
+    t_max: f64,
+    rng: &mut rand_pcg::Pcg64Mcg,
+    s: &mut PathScratch,
+) {
+    let m = s.w.lambda.len();
+    for li in 0..scene.lights.len() {
+        let Some(c) = scene.point_light_position(li) else {
+            continue;
+        };
+        let delta = (c - o).dot(d);
+        let dd = (c - o - d * delta).length();
+        if dd <= 1e-9 {
+            continue;
+        }
+        let ta = (-delta / dd).atan();
+        let tb = if t_max.is_finite() {
+            ((t_max - delta) / dd).atan()
+        } else {
+            0.5 * std::f64::consts::PI
+        };
+        if tb <= ta {
+            continue;
+        }
+        let th = ta + rng.random::<f64>() * (tb - ta);
+        let t = (delta + dd * th.tan()).clamp(0.0, t_max);
+        let pdf = dd / ((tb - ta) * (dd * dd + (t - delta) * (t - delta)));
+        let x = o + d * t;
+        let Some(ls) = scene.luminaire_sample(li, x, &s.w, &mut s.le, &mut s.edf, &mut s.full)
+        else {
+            continue;
+        };
+        if !s.le[..m].iter().any(|v| *v > 0.0) || scene.occluded(x, ls.p) {
+            continue;
+        }
+        med.phase_values(&s.w, d.dot(ls.wi), &mut s.f[..m]);
+        for j in 0..m {
+            let st = med.sigma_t(&s.w, j);
+            let ss = med.sigma_s_at(&s.w, j);
+            let tr = (-st * (t + ls.dist)).exp();
+            s.l[j] += s.beta[j] * ss * s.f[j] * s.le[j] * tr / pdf;
+        }
     }
 }
 
@@ -349,7 +456,7 @@ impl Renderer {
             y as f64 + rng.random::<f64>(),
         );
         let max_depth = self.options.max_depth.unwrap_or(scene.max_depth);
-        let mut medium: Option<usize> = None;
+        let mut medium: Option<usize> = scene.ambient_medium;
         // The previous vertex: its BSDF density and position, or None when no light sample
         // was taken there (camera, specular, medium): emission found then counts fully.
         let mut prev: Option<(f64, DVec3)> = None;
@@ -360,22 +467,31 @@ impl Renderer {
             if let Some(mi) = medium {
                 let med = &scene.media[mi];
                 let t_hit = hit.map_or(f64::INFINITY, |h| h.t);
+                let equi = self.options.nee && self.options.equiangular;
+                if equi && depth < max_depth {
+                    equiangular(scene, med, ray.o, ray.d, t_hit, rng, s);
+                }
                 let u = [rng.random(), rng.random()];
                 if let Flight::Scatter(t_s) = med.fly(&s.w, t_hit, u, &mut s.beta[..m]) {
                     // A scattering event; `fly` weighted the throughputs.
                     if depth == max_depth {
                         break;
                     }
+                    let p = ray.at(t_s);
+                    if self.options.nee {
+                        let u = [rng.random(), rng.random(), rng.random(), rng.random()];
+                        medium_next_event(scene, med, p, ray.d, u, true, equi, s);
+                    }
                     let u = [rng.random(), rng.random(), rng.random()];
                     let Some(ps) = med.scatter(&s.w, u, &mut s.beta[..m]) else {
                         break;
                     };
-                    let p = ray.at(t_s);
                     ray = Ray {
                         o: p,
                         d: ps.direction(ray.d).normalize(),
                     };
-                    prev = None;
+                    // Emission found next is weighted against the light sample just taken.
+                    prev = self.options.nee.then_some((ps.pdf, p));
                     depth += 1;
                     continue;
                 }
@@ -470,7 +586,7 @@ impl Renderer {
                     medium = if d.dot(hit.n) < 0.0 {
                         scene.shape_interior[hit.shape]
                     } else {
-                        None
+                        scene.ambient_medium
                     };
                 }
                 ray = offset_ray(hit.p, hit.n, d);
@@ -482,7 +598,8 @@ impl Renderer {
             if self.options.nee {
                 let u = [rng.random(), rng.random(), rng.random(), rng.random()];
                 let mis = Some(self.options.bsdf_sampling);
-                next_event(scene, hit.p, hit.n, &frame, wo, mat, u, mis, s);
+                let med = medium.map(|mi| &scene.media[mi]);
+                next_event(scene, hit.p, hit.n, &frame, wo, mat, u, mis, med, s);
             }
             // BSDF sampling.
             let Some(bs) = mat.scatter(

@@ -90,6 +90,7 @@ pub fn material_sphere(
             scale: 0.08,
         }],
         media: Vec::new(),
+        medium: None,
         render: settings(grid, width, height),
     };
     let loaded = LoadedScene {
@@ -141,6 +142,7 @@ pub fn luminaire_room(
             scale: 1.0,
         }],
         media: Vec::new(),
+        medium: None,
         render: settings(grid, width, height),
     };
     let loaded = LoadedScene {

@@ -152,6 +152,8 @@ pub struct RenderScene {
     pub light_pmf: Vec<f64>,
     /// Media.
     pub media: Vec<MediumModel>,
+    /// The medium around everything (the camera's), index into `media`.
+    pub ambient_medium: Option<usize>,
     /// The camera.
     pub camera: CameraModel,
     /// The render grid.
@@ -485,6 +487,14 @@ impl RenderScene {
         // Media enclosed by shapes.
         let mut media = Vec::new();
         let mut media_index: BTreeMap<usize, usize> = BTreeMap::new();
+        let ambient_medium = match s.medium {
+            Some(i) => {
+                media.push(load_medium(&s.media[i], i, grid, loaded, &err)?);
+                media_index.insert(i, 0);
+                Some(0)
+            }
+            None => None,
+        };
         for interior in shape_interior.iter_mut() {
             if let Some(i) = *interior {
                 let next = media.len();
@@ -603,6 +613,7 @@ impl RenderScene {
             lights,
             light_pmf,
             media,
+            ambient_medium,
             camera,
             grid,
             spp: s.render.spp,
@@ -703,46 +714,76 @@ impl RenderScene {
                     delta: false,
                 })
             }
-            LightModel::Luminaire {
-                position,
-                to_world,
-                edf,
-                grid,
-                scale,
-                ..
-            } => {
-                let d = *position - p;
-                let dist = d.length();
-                if dist <= 1e-9 {
-                    return None;
-                }
-                let wi = d / dist;
-                // Emission direction (luminaire → point) in the luminaire frame.
-                let local = to_world.transpose() * (-wi);
-                full.resize(grid.len, 0.0);
-                let sc = scratch[li].get_or_insert_with(|| edf.scratch());
-                edf.eval_with_scratch(&[local], full, sc);
-                let g = *grid;
-                let k = scale / (dist * dist);
-                for j in 0..w.lambda.len() {
-                    let x = ((w.lambda[j] - g.start_nm) / g.step_nm).clamp(0.0, (g.len - 1) as f64);
-                    let i = (x.floor() as usize).min(g.len.saturating_sub(2));
-                    let t = x - i as f64;
-                    le[j] = k * if g.len == 1 {
-                        full[0]
-                    } else {
-                        full[i] * (1.0 - t) + full[i + 1] * t
-                    };
-                }
-                Some(LightSample {
-                    p: *position,
-                    wi,
-                    dist,
-                    pdf: pl,
-                    delta: true,
-                })
+            LightModel::Luminaire { .. } => {
+                let mut ls = self.luminaire_sample(li, p, w, le, scratch, full)?;
+                ls.pdf = pl;
+                Some(ls)
             }
         }
+    }
+
+    /// The position of light `li` when it is a point light (a luminaire).
+    #[must_use]
+    pub fn point_light_position(&self, li: usize) -> Option<DVec3> {
+        match &self.lights[li] {
+            LightModel::Luminaire { position, .. } => Some(*position),
+            LightModel::Area { .. } => None,
+        }
+    }
+
+    /// Point light `li` seen from `p`: its intensity over the squared distance at the path's
+    /// wavelengths into `le`, with pdf 1 (no light choice). None for an area light or at the
+    /// light's position.
+    pub fn luminaire_sample(
+        &self,
+        li: usize,
+        p: DVec3,
+        w: &super::spectral::Wavelengths,
+        le: &mut [f64],
+        scratch: &mut [Option<crate::quantity::directional::EvalScratch>],
+        full: &mut Vec<f64>,
+    ) -> Option<LightSample> {
+        let LightModel::Luminaire {
+            position,
+            to_world,
+            edf,
+            grid,
+            scale,
+            ..
+        } = &self.lights[li]
+        else {
+            return None;
+        };
+        let d = *position - p;
+        let dist = d.length();
+        if dist <= 1e-9 {
+            return None;
+        }
+        let wi = d / dist;
+        // Emission direction (luminaire → point) in the luminaire frame.
+        let local = to_world.transpose() * (-wi);
+        full.resize(grid.len, 0.0);
+        let sc = scratch[li].get_or_insert_with(|| edf.scratch());
+        edf.eval_with_scratch(&[local], full, sc);
+        let g = *grid;
+        let k = scale / (dist * dist);
+        for j in 0..w.lambda.len() {
+            let x = ((w.lambda[j] - g.start_nm) / g.step_nm).clamp(0.0, (g.len - 1) as f64);
+            let i = (x.floor() as usize).min(g.len.saturating_sub(2));
+            let t = x - i as f64;
+            le[j] = k * if g.len == 1 {
+                full[0]
+            } else {
+                full[i] * (1.0 - t) + full[i + 1] * t
+            };
+        }
+        Some(LightSample {
+            p: *position,
+            wi,
+            dist,
+            pdf: 1.0,
+            delta: true,
+        })
     }
 
     /// Density (per solid angle at `p`, including the light choice) with which

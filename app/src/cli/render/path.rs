@@ -73,6 +73,7 @@ pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
         max_depth: a.max_depth,
         keep_spectral: a.exr_spectral.is_some(),
         nee: true,
+        equiangular: true,
     };
     let spp = a.spp.unwrap_or(scene.spp).max(1);
     let mut r = Renderer::new(scene.clone(), options);

@@ -472,7 +472,9 @@ fn camera_sample(
         // Next-event estimation (except for map-lit Lambertian hits).
         if reflectance.is_none() || options.direct == DirectLighting::NextEvent {
             let u = [rng.random(), rng.random(), rng.random(), rng.random()];
-            next_event(scene, hit.p, hit.n, &frame, wo, mat, u, None, &mut s.p);
+            next_event(
+                scene, hit.p, hit.n, &frame, wo, mat, u, None, None, &mut s.p,
+            );
         }
         if let Some(rho) = reflectance {
             // The photon map: L = ρ/π · E.
