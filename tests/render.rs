@@ -553,3 +553,109 @@ fn equiangular_and_free_flight_light_sampling_agree_in_fog() {
     );
     assert!(na < nb, "equiangular noise {na} vs free flight {nb}");
 }
+
+/// In the fog-filled Cornell box, light sampling (NEE from surfaces and from medium events,
+/// MIS against BSDF and phase sampling) and pure path tracing (emitters found by BSDF and
+/// phase sampling alone) are two unbiased estimators of one image: their means over each
+/// quarter of the image agree within four standard errors (estimated from two seeds each;
+/// an estimate from two samples is itself loose, so at least 2 % is allowed).
+#[test]
+fn fog_light_sampling_and_pure_path_tracing_agree() {
+    let src = root().join("assets/scenes/cornell_box_fog.json");
+    let mut l = waverad::io::scene::read(&src, &Default::default()).unwrap();
+    l.scene.render.width = 32;
+    l.scene.render.height = 32;
+    let scene = Arc::new(RenderScene::build(&l, &Overrides::default()).unwrap());
+    let run = |nee: bool, seed: u64| {
+        let mut r = Renderer::new(
+            scene.clone(),
+            RenderOptions {
+                seed,
+                nee,
+                ..RenderOptions::default()
+            },
+        );
+        r.pass(if nee { 512 } else { 2048 }, &AtomicBool::new(false));
+        r.film().mean_xyz()
+    };
+    let quarters = |img: &[[f64; 3]]| {
+        let mut q = [0.0f64; 4];
+        for (i, p) in img.iter().enumerate() {
+            let (x, y) = (i % 32, i / 32);
+            q[(y / 16) * 2 + x / 16] += p[1] / 256.0;
+        }
+        q
+    };
+    let (a1, a2) = (quarters(&run(true, 1)), quarters(&run(true, 2)));
+    let (b1, b2) = (quarters(&run(false, 1)), quarters(&run(false, 2)));
+    for k in 0..4 {
+        let (ma, mb) = ((a1[k] + a2[k]) / 2.0, (b1[k] + b2[k]) / 2.0);
+        // The mean of two renders differing by d has standard error ≈ |d|/2.
+        let se = (((a1[k] - a2[k]) / 2.0).powi(2) + ((b1[k] - b2[k]) / 2.0).powi(2)).sqrt();
+        println!(
+            "quarter {k}: NEE {ma:.5} pure {mb:.5} (se {se:.1e}, ratio {:.4})",
+            ma / mb
+        );
+        assert!(
+            (ma - mb).abs() < (4.0 * se).max(0.02 * mb),
+            "quarter {k}: {ma} vs {mb}"
+        );
+    }
+}
+
+/// The fog-filled Cornell box against Mitsuba 3 (`volpath`, `scalar_spectral`, the same
+/// homogeneous medium around everything: tools/mitsuba/scene.py translates it; reference by
+/// tools/mitsuba/reference.py, see tests/data/mitsuba/README.md). Converged (8192 spp), waverad
+/// is 1.2 % darker than Mitsuba everywhere (0.6–1.6 % per 16 × 16 region, mean ΔE2000 1.04, of
+/// which the two renders' noise is most): a miss of issue 15's 0.5 % per region whose cause is
+/// not found (not the depth limit: 16 → 64 bounces adds 0.5 %). At the 1024 spp a test
+/// affords, this guards that offset: the image mean within 2.5 %, every region within 4 %.
+#[test]
+fn cornell_fog_matches_mitsuba() {
+    let reference = root().join("tests/data/mitsuba/cornell_fog_64.exr");
+    let (w, h, rf) = waverad::render::film::read_exr_xyz(&reference).unwrap();
+    let mut loaded = waverad::io::scene::read(
+        &root().join("assets/scenes/cornell_box_fog.json"),
+        &Default::default(),
+    )
+    .unwrap();
+    loaded.scene.render.width = w;
+    loaded.scene.render.height = h;
+    let scene = RenderScene::build(&loaded, &Overrides::default()).unwrap();
+    let img = render(
+        scene,
+        RenderOptions {
+            seed: 1,
+            ..RenderOptions::default()
+        },
+        1024,
+    );
+    let d = image_delta_e(&img, &rf);
+    let (w, h) = (w as usize, h as usize);
+    let mut worst = 0.0f64;
+    for ry in (0..h).step_by(16) {
+        for rx in (0..w).step_by(16) {
+            let (mut a, mut b) = ([0.0f64; 3], [0.0f64; 3]);
+            for y in ry..(ry + 16).min(h) {
+                for x in rx..(rx + 16).min(w) {
+                    for c in 0..3 {
+                        a[c] += img[y * w + x][c];
+                        b[c] += rf[y * w + x][c];
+                    }
+                }
+            }
+            for c in 0..3 {
+                worst = worst.max((a[c] / b[c] - 1.0).abs());
+            }
+        }
+    }
+    let ratio = mean_y(&img) / mean_y(&rf);
+    println!(
+        "fog Cornell box 64², 1024 spp vs Mitsuba: ΔE2000 mean {:.3} p99 {:.3}; worst region XYZ {:.2} %; Y ratio {ratio:.4}",
+        d.mean_2000,
+        d.p99_2000,
+        100.0 * worst
+    );
+    assert!((ratio - 1.0).abs() < 0.025, "mean luminance ratio {ratio}");
+    assert!(worst < 0.04, "worst region {worst}");
+}

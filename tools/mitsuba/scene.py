@@ -290,15 +290,38 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
     spp, max_depth = spp or r["spp"], max_depth or r["max_depth"]
     grid = parse_grid(r["grid"])
     notes = [f"scene {scene_path}", f"grid {r['grid']} ({len(grid)} wavelengths)"]
-    if s.get("media"):
-        raise SceneError(f"{scene_path}: field 'media': media are not translated")
+    # The medium around everything (scene field `medium`): a homogeneous medium with grey
+    # coefficients and a Henyey-Greenstein phase function, the sensor's medium and every
+    # shape's exterior. Media inside shapes are not translated.
+    fog = None
+    if s.get("medium") is not None:
+        m = s["media"][s["medium"]]
+        if m.get("particles") is not None:
+            raise SceneError(f"{scene_path}: field 'media[{s['medium']}].particles': not translated")
+        phase = m["phase"]
+        if not phase.startswith("hg:g="):
+            raise SceneError(
+                f"{scene_path}: field 'media[{s['medium']}].phase': only hg:g=G is translated"
+            )
+        sa, ss = float(m.get("sigma_a", 0.0)), float(m.get("sigma_s", 0.0))
+        fog = {
+            "type": "homogeneous",
+            "id": "fog",
+            "sigma_t": sa + ss,
+            "albedo": ss / (sa + ss) if sa + ss > 0 else 0.0,
+            "phase": {"type": "hg", "g": float(phase.split("=", 1)[1])},
+        }
+        notes.append(
+            f"medium around everything: homogeneous sigma_t {sa + ss}, albedo "
+            f"{fog['albedo']:.6g}, hg g {fog['phase']['g']}; volpath integrator"
+        )
 
     cam = s["camera"]
     fov = cam.get("fov_deg", 40.0)
     up = cam.get("up", [0, 1, 0])
     out = {
         "type": "scene",
-        "integrator": {"type": "path", "max_depth": int(max_depth)},
+        "integrator": {"type": "volpath" if fog else "path", "max_depth": int(max_depth)},
         "sensor": {
             "type": "perspective",
             "fov": float(fov),
@@ -322,6 +345,10 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
         f"up {up}; film {width}x{height} xyz box filter; path max_depth {max_depth}; "
         f"{sampler} sampler {spp} spp"
     )
+
+    if fog is not None:
+        out["fog"] = fog
+        out["sensor"]["medium"] = {"type": "ref", "id": "fog"}
 
     bsdfs = {}
     for name, m in s.get("materials", {}).items():
@@ -391,6 +418,13 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
             shape["bsdf"] = bsdf
             if emitter is not None:
                 shape["emitter"] = emitter
+        if fog is not None:
+            if not isinstance(shape, dict):
+                raise SceneError(f"{scene_path}: field '{field}': a mesh quad in a medium is not translated")
+            # Both sides: a two-sided wall's normal may point either way, and the light it
+            # reflects travels in the fog on whichever side it leaves.
+            shape["exterior"] = {"type": "ref", "id": "fog"}
+            shape["interior"] = {"type": "ref", "id": "fog"}
         out[f"shape_{i:03d}"] = shape
         notes.append(f"shape {i}: {desc}, material {sh['material']}" + (" + emitter" if i in emitters else ""))
 
