@@ -155,28 +155,35 @@ fn white_furnace_for_every_diffuse_material_and_mode() {
     }
 }
 
-/// Against Mitsuba 3 `scalar_spectral` on the shipped Cornell box at 64² (reference made by
-/// tools/mitsuba/reference.py, 24 576 spp; its own noise is about ΔE2000 0.13).
-#[test]
-fn cornell_box_matches_mitsuba() {
-    let reference = root().join("tests/data/mitsuba/cornell_64.exr");
+/// waverad's render (seed 1, `spp`) of `assets/scenes/SCENE` at the size of the Mitsuba
+/// reference `tests/data/mitsuba/REFERENCE`, with that reference: (image, reference, w, h).
+fn against_reference(
+    scene: &str,
+    reference: &str,
+    spp: u32,
+) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, usize, usize) {
+    let reference = root().join("tests/data/mitsuba").join(reference);
     let (w, h, rf) = waverad::render::film::read_exr_xyz(&reference).unwrap();
     let mut loaded = waverad::io::scene::read(
-        &root().join("assets/scenes/cornell_box.json"),
+        &root().join("assets/scenes").join(scene),
         &Default::default(),
     )
     .unwrap();
     loaded.scene.render.width = w;
     loaded.scene.render.height = h;
-    let scene = RenderScene::build(&loaded, &Overrides::default()).unwrap();
-    let img = render(
-        scene,
-        RenderOptions {
-            seed: 1,
-            ..RenderOptions::default()
-        },
-        3072,
-    );
+    let built = RenderScene::build(&loaded, &Overrides::default()).unwrap();
+    let opts = RenderOptions {
+        seed: 1,
+        ..RenderOptions::default()
+    };
+    (render(built, opts, spp), rf, w as usize, h as usize)
+}
+
+/// Against Mitsuba 3 `scalar_spectral` on the shipped Cornell box at 64² (reference made by
+/// tools/mitsuba/reference.py, 24 576 spp; its own noise is about ΔE2000 0.13).
+#[test]
+fn cornell_box_matches_mitsuba() {
+    let (img, rf, _, _) = against_reference("cornell_box.json", "cornell_64.exr", 3072);
     let d = image_delta_e(&img, &rf);
     let ratio = mean_y(&img) / mean_y(&rf);
     println!(
@@ -612,26 +619,8 @@ fn fog_light_sampling_and_pure_path_tracing_agree() {
 /// affords, this guards that offset: the image mean within 2.5 %, every region within 4 %.
 #[test]
 fn cornell_fog_matches_mitsuba() {
-    let reference = root().join("tests/data/mitsuba/cornell_fog_64.exr");
-    let (w, h, rf) = waverad::render::film::read_exr_xyz(&reference).unwrap();
-    let mut loaded = waverad::io::scene::read(
-        &root().join("assets/scenes/cornell_box_fog.json"),
-        &Default::default(),
-    )
-    .unwrap();
-    loaded.scene.render.width = w;
-    loaded.scene.render.height = h;
-    let scene = RenderScene::build(&loaded, &Overrides::default()).unwrap();
-    let img = render(
-        scene,
-        RenderOptions {
-            seed: 1,
-            ..RenderOptions::default()
-        },
-        1024,
-    );
+    let (img, rf, w, h) = against_reference("cornell_box_fog.json", "cornell_fog_64.exr", 1024);
     let d = image_delta_e(&img, &rf);
-    let (w, h) = (w as usize, h as usize);
     let mut worst = 0.0f64;
     for ry in (0..h).step_by(16) {
         for rx in (0..w).step_by(16) {
