@@ -1,6 +1,7 @@
 //! `waverad export`: interoperable text forms of an asset. Spectra as CSV or `.spd`; phase
 //! functions as the `values` list of Mitsuba 3's `tabphase` (regularly spaced in μ from −1
-//! to 1, μ = 1 forward, the convention waverad's phase tables share) or as `mu,value` CSV;
+//! to 1, μ = 1 forward, the convention waverad's phase tables share; a μ-only spectral one at
+//! `--lambda`) or as CSV (`mu,value`, or `mu` and one column per wavelength);
 //! EDF and BRDF slices (at `--wi`) as CSV, one row per finest-level triangle with its centroid
 //! direction and the reconstructed values.
 
@@ -36,9 +37,28 @@ pub struct ExportArgs {
     /// Table points for `tabphase` and phase CSV.
     #[arg(value_parser = crate::cli::args::usize_in(2, 1_000_000), long, default_value_t = 181)]
     samples: usize,
+    /// The wavelength (nm, the nearest grid sample) of a spectral phase function's tabphase.
+    #[arg(value_parser = crate::cli::args::positive, long)]
+    lambda: Option<f64>,
     /// Output file.
     #[arg(short = 'o', long)]
     output: PathBuf,
+}
+
+/// The Mitsuba 3 `tabphase` element of `(μ, p)` pairs regularly spaced from −1 to 1. Its
+/// regular grid in μ resolves a forward lobe only with enough `--samples` (the lobe of a
+/// droplet of size parameter x is ~1/x² wide in μ).
+fn tabphase(vals: &[(f64, f64)], source: &str, at: &str) -> String {
+    let list = vals
+        .iter()
+        .map(|(_, p)| format!("{p:.9e}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    format!(
+        "<!-- Mitsuba 3 tabphase from {source}{at} ({} points, mu = -1..1, mu = 1 forward) -->\n\
+         <phase type=\"tabphase\">\n    <string name=\"values\" value=\"{list}\"/>\n</phase>\n",
+        vals.len()
+    )
 }
 
 fn angles(d: DVec3) -> (f64, f64) {
@@ -77,25 +97,52 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
                 })
                 .collect();
             if a.format == Format::Tabphase {
-                let list = vals
-                    .iter()
-                    .map(|(_, p)| format!("{p:.9e}"))
-                    .collect::<Vec<_>>()
-                    .join(", ");
-                let _ = writeln!(
-                    out,
-                    "<!-- Mitsuba 3 tabphase from {} ({} points, mu = -1..1, mu = 1 forward) -->",
-                    a.asset.display(),
-                    a.samples
-                );
-                let _ = writeln!(
-                    out,
-                    "<phase type=\"tabphase\">\n    <string name=\"values\" value=\"{list}\"/>\n</phase>"
-                );
+                out = tabphase(&vals, &a.asset.display().to_string(), "");
             } else {
                 out.push_str("mu,value\n");
                 for (mu, p) in vals {
                     let _ = writeln!(out, "{mu},{p}");
+                }
+            }
+        }
+        (Asset::PhaseMu(c), Format::Tabphase | Format::Csv) => {
+            let mus: Vec<f64> = (0..a.samples)
+                .map(|i| -1.0 + 2.0 * i as f64 / (a.samples - 1) as f64)
+                .collect();
+            let spectra: Vec<Vec<f64>> = mus.iter().map(|&mu| c.eval(mu)).collect();
+            if a.format == Format::Tabphase {
+                // Mitsuba's tabphase has no wavelength dependence: one wavelength of the grid.
+                let l = a
+                    .lambda
+                    .context("a spectral phase function exports to tabphase at one --lambda NM")?;
+                let g = c.grid;
+                let (lo, hi) = (g.start_nm, g.wavelength(g.len - 1));
+                if !(l >= lo - 0.5 * g.step_nm && l <= hi + 0.5 * g.step_nm) {
+                    bail!("--lambda {l}: outside the asset's grid {lo}…{hi} nm");
+                }
+                let j = (((l - lo) / g.step_nm).round().max(0.0) as usize).min(g.len - 1);
+                let vals: Vec<(f64, f64)> = mus
+                    .iter()
+                    .zip(&spectra)
+                    .map(|(&mu, s)| (mu, s[j]))
+                    .collect();
+                out = tabphase(
+                    &vals,
+                    &a.asset.display().to_string(),
+                    &format!(" at {} nm", g.wavelength(j)),
+                );
+            } else {
+                out.push_str("mu");
+                for j in 0..c.grid.len {
+                    let _ = write!(out, ",{}", c.grid.wavelength(j));
+                }
+                out.push('\n');
+                for (mu, sp) in mus.iter().zip(&spectra) {
+                    let _ = write!(out, "{mu}");
+                    for v in sp {
+                        let _ = write!(out, ",{v}");
+                    }
+                    out.push('\n');
                 }
             }
         }

@@ -73,6 +73,8 @@ fn flags() -> Vec<(&'static [&'static str], &'static str, Meaning)> {
         (COMPRESS, "--eps-spec", Threshold),
         (COMPRESS, "--timing-evals", Int(0, 1_000_000_000)),
         (COMPRESS, "--source-samples", Int(0, 10_000_000)),
+        (COMPRESS, "--angle-level", Int(1, 14)),
+        (EXPORT, "--lambda", Positive),
         (SPECTRUM, "--keep", Int(1, 1 << 20)),
         (SPECTRUM, "--ratio", Ratio),
         (SPECTRUM, "--error", ErrorPercent),
