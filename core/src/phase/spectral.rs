@@ -387,12 +387,25 @@ impl SpectralMie {
         lambda_nm: f64,
         lambda_min_nm: f64,
     ) -> Result<MieAtWavelength, MieError> {
+        self.solve_with(lambda_nm, &self.nodes_for(lambda_min_nm)?)
+    }
+
+    /// The quadrature nodes for a grid whose shortest wavelength is `lambda_min_nm`.
+    fn nodes_for(&self, lambda_min_nm: f64) -> Result<Vec<RadiusNode>, MieError> {
         let k_max = 2.0 * PI * self.medium * 1000.0 / lambda_min_nm;
         let x_max = k_max * self.sizes.max_radius_um();
         if x_max.is_nan() || x_max > MAX_SIZE_PARAMETER {
             return Err(MieError::SizeParameter { x: x_max });
         }
-        let nodes = self.sizes.nodes(k_max);
+        Ok(self.sizes.nodes(k_max))
+    }
+
+    /// The ensemble at one vacuum wavelength over given quadrature nodes.
+    fn solve_with(
+        &self,
+        lambda_nm: f64,
+        nodes: &[RadiusNode],
+    ) -> Result<MieAtWavelength, MieError> {
         let (n, k) = self.material.index(lambda_nm);
         let m = Complex64::new(n / self.medium, k / self.medium);
         let wavenumber = 2.0 * PI * self.medium * 1000.0 / lambda_nm;
@@ -436,9 +449,10 @@ impl SpectralMie {
     pub fn solve(&self, grid: WavelengthGrid) -> Result<Vec<MieAtWavelength>, MieError> {
         let lambdas = grid.wavelengths();
         let lambda_min = lambdas.iter().copied().fold(f64::INFINITY, f64::min);
+        let nodes = self.nodes_for(lambda_min)?;
         lambdas
             .iter()
-            .map(|&l| self.solve_at(l, lambda_min))
+            .map(|&l| self.solve_with(l, &nodes))
             .collect()
     }
 

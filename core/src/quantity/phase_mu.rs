@@ -174,11 +174,14 @@ impl MuPhase {
     pub fn reconstruct(&self) -> Vec<Vec<f64>> {
         (0..self.space.cells())
             .into_par_iter()
-            .map(|i| {
-                let mut out = vec![0.0; self.grid.len];
-                self.cell_into(i, &mut out);
-                out
-            })
+            .map_init(
+                || self.scratch(),
+                |s, i| {
+                    let mut out = vec![0.0; self.grid.len];
+                    self.cell_with(i, &mut out, s);
+                    out
+                },
+            )
             .collect()
     }
 }

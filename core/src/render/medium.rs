@@ -152,15 +152,22 @@ pub struct MediumModel {
     pub phase: MediumPhase,
 }
 
-/// Linear interpolation of a render-grid array at the path's wavelength j.
+/// `value(i)` of a render-grid quantity (`len` grid samples) read at the path's wavelength
+/// j: linear between its two grid neighbours, the last sample beyond the end.
+#[inline]
+fn blend(w: &Wavelengths, j: usize, len: usize, value: impl Fn(usize) -> f64) -> f64 {
+    let (i, t) = (w.index[j], w.frac[j]);
+    if t == 0.0 || i + 1 >= len {
+        value(i.min(len - 1))
+    } else {
+        value(i) * (1.0 - t) + value(i + 1) * t
+    }
+}
+
+/// A render-grid array at the path's wavelength j.
 #[inline]
 fn at(values: &[f64], w: &Wavelengths, j: usize) -> f64 {
-    let (i, t) = (w.index[j], w.frac[j]);
-    if t == 0.0 || i + 1 >= values.len() {
-        values[i.min(values.len() - 1)]
-    } else {
-        values[i] * (1.0 - t) + values[i + 1] * t
-    }
+    blend(w, j, values.len(), |i| values[i])
 }
 
 /// How many of the path's wavelengths are alive (1 after a dispersive event).
@@ -297,29 +304,16 @@ impl MediumModel {
 
 /// p̃(μ) at the path's wavelength k (linear between grid wavelengths).
 fn spectral_eval(s: &MuSampler, w: &Wavelengths, k: usize, mu: f64) -> f64 {
-    let (i, t) = (w.index[k], w.frac[k]);
-    let last = s.integrals.len() - 1;
-    if t == 0.0 || i >= last {
-        s.eval_at(mu, i.min(last))
-    } else {
-        s.eval_at(mu, i) * (1.0 - t) + s.eval_at(mu, i + 1) * t
-    }
+    blend(w, k, s.integrals.len(), |i| s.eval_at(mu, i))
 }
 
 /// The density of [`MediumModel::scatter`]'s direction: the mixture over the `m` live
 /// wavelengths of each one's two-neighbour blend of normalised grid densities.
 #[must_use]
 pub fn mixture_pdf(s: &MuSampler, w: &Wavelengths, m: usize, mu: f64) -> f64 {
-    let last = s.integrals.len() - 1;
-    let mut p = 0.0;
-    for k in 0..m {
-        let (i, t) = (w.index[k], w.frac[k]);
-        p += if t == 0.0 || i >= last {
-            s.pdf_at(mu, i.min(last))
-        } else {
-            s.pdf_at(mu, i) * (1.0 - t) + s.pdf_at(mu, i + 1) * t
-        };
-    }
+    let p: f64 = (0..m)
+        .map(|k| blend(w, k, s.integrals.len(), |i| s.pdf_at(mu, i)))
+        .sum();
     p / m as f64
 }
 

@@ -173,14 +173,13 @@ pub(crate) fn next_event(
 /// Next-event estimation from a scattering event at `p` in medium `med`, the path travelling
 /// along `d_in` (DESIGN §5 "media"): one light sample, the phase function at the cosine
 /// between `d_in` and the light direction, the medium's transmittance over the distance, and
-/// the power heuristic against phase sampling when `mis` (area lights).
+/// the power heuristic against phase sampling (area lights).
 fn medium_next_event(
     scene: &RenderScene,
     med: &MediumModel,
     p: DVec3,
     d_in: DVec3,
     u: [f64; 4],
-    mis: bool,
     skip_point_lights: bool,
     s: &mut PathScratch,
 ) {
@@ -196,10 +195,10 @@ fn medium_next_event(
         return;
     }
     let pdf_phase = med.phase_values(&s.w, d_in.dot(ls.wi), &mut s.f[..m]);
-    let weight = if mis && !ls.delta {
-        power_heuristic(ls.pdf, pdf_phase)
-    } else {
+    let weight = if ls.delta {
         1.0
+    } else {
+        power_heuristic(ls.pdf, pdf_phase)
     };
     let k = weight / ls.pdf;
     for j in 0..m {
@@ -480,7 +479,7 @@ impl Renderer {
                     let p = ray.at(t_s);
                     if self.options.nee {
                         let u = [rng.random(), rng.random(), rng.random(), rng.random()];
-                        medium_next_event(scene, med, p, ray.d, u, true, equi, s);
+                        medium_next_event(scene, med, p, ray.d, u, equi, s);
                     }
                     let u = [rng.random(), rng.random(), rng.random()];
                     let Some(ps) = med.scatter(&s.w, u, &mut s.beta[..m]) else {
