@@ -436,6 +436,104 @@ fn export_interop_formats() {
 }
 
 #[test]
+fn an_edf_exports_to_an_lm63_2019_file_with_its_sources_flux() {
+    let dir = tmpdir("export-ies");
+    let flux = |path: &std::path::Path| -> f64 {
+        let o = waverad(&["info", path.to_str().unwrap(), "--json"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["flux_lm"].as_f64().unwrap()
+    };
+    let luminaires = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/luminaires");
+    for name in ["waverad_downlight.ies", "waverad_spot.ies"] {
+        let src = luminaires.join(name);
+        let asset = dir.join(format!("{name}.wvr"));
+        let o = waverad(&[
+            "compress",
+            src.to_str().unwrap(),
+            "--kind",
+            "edf",
+            "--level",
+            "5",
+            "--ratio",
+            "20",
+            "--timing-evals",
+            "0",
+            "-o",
+            asset.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let out = dir.join(format!("{name}.out.ies"));
+        let o = waverad(&[
+            "export",
+            asset.to_str().unwrap(),
+            "--format",
+            "ies",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert!(text.starts_with("IES:LM-63-2019"), "{}", &text[..40]);
+        // The reader reads it back (info parses it), at the source's angles and flux.
+        let (a, b) = (flux(&src), flux(&out));
+        assert!((b / a - 1.0).abs() < 0.005, "{name}: {b} lm against {a} lm");
+        let info = |p: &std::path::Path| -> serde_json::Value {
+            serde_json::from_slice(&waverad(&["info", p.to_str().unwrap(), "--json"]).stdout)
+                .unwrap()
+        };
+        let (si, oi) = (info(&src), info(&out));
+        assert_eq!(si["vertical_angles_deg"], oi["vertical_angles_deg"]);
+        assert_eq!(si["horizontal_angles_deg"], oi["horizontal_angles_deg"]);
+        assert_eq!(oi["version"], "Lm63_2019");
+    }
+    // A BRDF is not an EDF; an EDF whose source is gone needs --source.
+    let gone = dir.join("gone.wvr");
+    let moved = dir.join("moved.ies");
+    std::fs::copy(luminaires.join("waverad_spot.ies"), &moved).unwrap();
+    assert!(
+        waverad(&[
+            "compress",
+            moved.to_str().unwrap(),
+            "--kind",
+            "edf",
+            "--level",
+            "3",
+            "--timing-evals",
+            "0",
+            "-o",
+            gone.to_str().unwrap()
+        ])
+        .status
+        .success()
+    );
+    std::fs::remove_file(&moved).unwrap();
+    let o = waverad(&[
+        "export",
+        gone.to_str().unwrap(),
+        "--format",
+        "ies",
+        "-o",
+        dir.join("x.ies").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("--source") && e.contains("moved.ies"), "{e}");
+    let o = waverad(&[
+        "export",
+        gone.to_str().unwrap(),
+        "--format",
+        "ies",
+        "--source",
+        luminaires.join("waverad_spot.ies").to_str().unwrap(),
+        "-o",
+        dir.join("x.ies").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn report_sphere_bases_prints_the_rows_the_checks_read_and_the_samples() {
     // `{"rows": [{input, terms, basis, e_l2_percent, e_l1_percent, eval_us}]}`: one row per
     // basis tried plus "sh", per input and term count; --samples-dir writes the per-triangle

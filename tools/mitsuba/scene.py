@@ -27,6 +27,9 @@ Mapping (waverad -> Mitsuba 3, variant scalar_spectral):
   wavelengths), given as explicit wavelength:value pairs. Mitsuba interpolates linearly
   between them (as waverad's `Spectrum::at`) and returns 0 outside the grid's range.
 * dielectric with a constant index -> `dielectric` (int_ior, ext_ior = 1).
+* asset (a compressed BRDF .wvr) -> `waverad_bsdf` and a luminaire with an `asset` (an EDF
+  .wvr) -> `waverad_luminaire`, the waverad Python package's plugins (python/, registered
+  with `waverad.mitsuba.register()`): the same asset, evaluated and sampled by the same core.
 * area light -> `area` emitter on its shape (one-sided: Mitsuba emits on the side of the
   normal, edge_u x edge_v), radiance = scale x SPD as tabulated (D65 is 100 at 560 nm, the CIE
   table in assets/cie/illuminants/D65.csv, not Mitsuba's `d65` which is normalised to Y = 1),
@@ -363,6 +366,12 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
                 f"material {name}: two-sided diffuse, {label} "
                 f"(min {values.min():.4g}, max {values.max():.4g})"
             )
+        elif kind == "asset":
+            # A compressed BRDF through the waverad package's plugin (waverad.mitsuba): the
+            # same asset, evaluated and sampled by the same core.
+            path = (scene_dir / m["path"]).resolve()
+            bsdfs[name] = {"type": "waverad_bsdf", "filename": str(path)}
+            notes.append(f"material {name}: waverad_bsdf {path} (the waverad package's plugin)")
         elif kind == "dielectric" and isinstance(m.get("ior"), (int, float)):
             bsdfs[name] = {"type": "dielectric", "int_ior": float(m["ior"]), "ext_ior": 1.0}
             notes.append(f"material {name}: dielectric ior {m['ior']}")
@@ -374,8 +383,36 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
 
     emitters = {}
     for i, light in enumerate(s.get("lights", [])):
+        if light.get("type") == "luminaire" and light.get("asset"):
+            # An EDF asset through the waverad package's point luminaire, placed as waverad
+            # places it (core/src/render/scene.rs `luminaire_frame`: the photometric nadir
+            # down the world's -y, then rotation_deg about x, y, z in that order).
+            rx, ry, rz = (math.radians(a) for a in light.get("rotation_deg", [0, 0, 0]))
+            def rot(axis, a):
+                c, s_ = math.cos(a), math.sin(a)
+                m = np.eye(3)
+                j, k = [(1, 2), (2, 0), (0, 1)][axis]
+                m[j, j], m[j, k], m[k, j], m[k, k] = c, -s_, s_, c
+                return m
+            frame = rot(2, rz) @ rot(1, ry) @ rot(0, rx) @ np.array(
+                [[1.0, 0, 0], [0, 0, 1], [0, -1, 0]]
+            )
+            m4 = np.eye(4)
+            m4[:3, :3], m4[:3, 3] = frame, light["position"]
+            path = (scene_dir / light["asset"]).resolve()
+            out[f"luminaire_{i:03d}"] = {
+                "type": "waverad_luminaire",
+                "filename": str(path),
+                "scale": float(light.get("scale", 1.0)),
+                "to_world": mi.ScalarTransform4f(m4.tolist()),
+            }
+            notes.append(f"light {i}: waverad_luminaire {path} at {light['position']}")
+            continue
         if light.get("type") != "area":
-            raise SceneError(f"{scene_path}: field 'lights[{i}]': only area lights are translated")
+            raise SceneError(
+                f"{scene_path}: field 'lights[{i}]': only area lights and luminaires with an "
+                "asset are translated"
+            )
         label, values = resolve_spd(light["spd"], grid, scene_dir)
         scale = float(light.get("scale", 1.0))
         emitters[light["shape"]] = {"type": "area", "radiance": irregular(grid, scale * values)}
@@ -429,6 +466,8 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
         notes.append(f"shape {i}: {desc}, material {sh['material']}" + (" + emitter" if i in emitters else ""))
 
     for i, light in enumerate(s.get("lights", [])):
+        if light.get("type") != "area":
+            continue
         sh = s["shapes"][light["shape"]]
         if sh.get("type") == "quad":
             n = np.cross(sh["edge_u"], sh["edge_v"])

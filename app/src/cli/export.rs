@@ -3,7 +3,8 @@
 //! to 1, μ = 1 forward, the convention waverad's phase tables share; a μ-only spectral one at
 //! `--lambda`) or as CSV (`mu,value`, or `mu` and one column per wavelength);
 //! EDF and BRDF slices (at `--wi`) as CSV, one row per finest-level triangle with its centroid
-//! direction and the reconstructed values.
+//! direction and the reconstructed values; an EDF as an IES LM-63-2019 file at the angles of
+//! its source IES file.
 
 use std::fmt::Write;
 use std::path::PathBuf;
@@ -21,6 +22,8 @@ pub enum Format {
     Spd,
     /// Mitsuba 3 `tabphase` (phase functions).
     Tabphase,
+    /// IES LM-63-2019 (EDFs), at the angles of the source IES file.
+    Ies,
 }
 
 /// Options of `waverad export`.
@@ -40,9 +43,65 @@ pub struct ExportArgs {
     /// The wavelength (nm, the nearest grid sample) of a spectral phase function's tabphase.
     #[arg(value_parser = crate::cli::args::positive, long)]
     lambda: Option<f64>,
+    /// The IES file whose angles an EDF is written at (default: the asset's source, as its
+    /// header names it).
+    #[arg(long)]
+    source: Option<PathBuf>,
     /// Output file.
     #[arg(short = 'o', long)]
     output: PathBuf,
+}
+
+/// An EDF asset as an LM-63-2019 file at the angles of its source IES file (absolute
+/// photometry: candela from the compressed spectra by K_m Σ I_e V Δλ).
+fn ies_text(
+    c: &waverad::quantity::directional::Compressed<Vec<f64>>,
+    header: &asset::Header,
+    asset_path: &std::path::Path,
+    source: Option<&std::path::Path>,
+) -> anyhow::Result<String> {
+    use waverad::io::ies::{IesOut, write_lm63_2019};
+    let grid = header
+        .grid
+        .context("an EDF asset without a wavelength grid")?;
+    let src = source.map_or_else(|| PathBuf::from(&header.metadata.source), PathBuf::from);
+    let (ies, _) =
+        waverad::io::ies::read(&src, &waverad::io::Limits::default()).with_context(|| {
+            format!(
+                "the source IES file gives the angles to write at; give --source FILE.ies \
+                 (the asset names {})",
+                header.metadata.source
+            )
+        })?;
+    let table = waverad::quantity::edf::candela_at_source_angles(c, grid, &ies);
+    let mut keywords: Vec<(String, String)> = ies
+        .keywords
+        .iter()
+        .filter(|k| !k.key.is_empty() && !k.key.eq_ignore_ascii_case("OTHER"))
+        .map(|k| (k.key.clone(), k.value.replace('\n', " ")))
+        .collect();
+    let stats = header.stats.as_ref();
+    keywords.push((
+        "OTHER".into(),
+        format!(
+            "Written by waverad {} from the compressed EDF {} ({}; source {})",
+            env!("CARGO_PKG_VERSION"),
+            asset_path.display(),
+            stats.map_or_else(String::new, |s| format!(
+                "ratio {:.1}:1, e(L2) {:.3} %",
+                s.ratio, s.e_l2_percent
+            )),
+            src.display()
+        ),
+    ));
+    Ok(write_lm63_2019(&IesOut {
+        keywords,
+        photometric_type: ies.photometric_type,
+        units: ies.units,
+        luminous_opening: ies.luminous_opening,
+        input_watts: ies.input_watts,
+        table,
+    }))
 }
 
 /// The Mitsuba 3 `tabphase` element of `(μ, p)` pairs regularly spaced from −1 to 1. Its
@@ -146,6 +205,11 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
                 }
             }
         }
+        (Asset::Spectral(c), Format::Ies)
+            if header.kind == waverad::quantity::asset::AssetKind::Edf =>
+        {
+            out = ies_text(c, &header, &a.asset, a.source.as_deref())?;
+        }
         (Asset::Spectral(c), Format::Csv) => {
             let outer = match header.directional.len() {
                 1 => None,
@@ -175,7 +239,7 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
             }
         }
         _ => bail!(
-            "{}: a {} asset cannot be exported as {:?} (spectra: csv, spd; phase: tabphase, csv; EDF/BRDF: csv)",
+            "{}: a {} asset cannot be exported as {:?} (spectra: csv, spd; phase: tabphase, csv; EDF: csv, ies; BRDF: csv)",
             a.asset.display(),
             header.kind,
             a.format

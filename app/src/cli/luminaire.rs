@@ -7,7 +7,6 @@ use anyhow::Context;
 use glam::DVec3;
 use waverad::io::Limits;
 use waverad::io::ies::Ies;
-use waverad::quantity::pipeline::CompressionTarget;
 use waverad::spectrum::WavelengthGrid;
 
 use crate::cli::polar::{Curve, svg};
@@ -192,101 +191,4 @@ pub fn info(path: &Path, json: bool) -> anyhow::Result<()> {
         println!("  lint        {l}");
     }
     Ok(())
-}
-
-/// `waverad compress FILE.ies --kind edf`.
-pub fn compress_edf(
-    path: &Path,
-    spd: &str,
-    level: usize,
-    grid: WavelengthGrid,
-    settings: &waverad::quantity::directional::Settings,
-    target: CompressionTarget,
-    sphere: waverad::quantity::sphere_basis::SphereChoice,
-    timing_evals: usize,
-) -> anyhow::Result<(crate::cli::quantity::Report, Vec<u8>)> {
-    let e = load_edf(path, spd, level, grid, 0)?;
-    let (c, candidates) = e.compress(settings, target, sphere);
-    let input = format!(
-        "{} ({} lm, {:.4} W radiant on the grid, SPD {})",
-        path.display(),
-        fmt2(e.flux_lm),
-        e.radiant_power_w,
-        e.spd.label()
-    );
-    let mut r =
-        crate::cli::quantity::report_of(&input, "edf", &c, f64::NAN, f64::NAN, timing_evals);
-    if candidates.len() > 1 {
-        r.sphere_candidates = candidates;
-    }
-    let meta = crate::cli::asset_metadata(&path.display().to_string());
-    let bytes = waverad::quantity::asset::encode_directional(&c, Some(grid), meta);
-    r.asset_errors = Some(crate::cli::quantity::written_errors(&e.table, &bytes)?);
-    Ok((r, bytes))
-}
-
-fn fmt2(v: f64) -> String {
-    format!("{v:.2}")
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use waverad::quantity::sphere_basis::{SphereChoice, SphereCriterion};
-
-    #[test]
-    fn compress_edf_reports_the_spherical_bases_it_tried() {
-        let ies = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../assets/luminaires/waverad_downlight.ies");
-        let settings = waverad::quantity::pipeline::default_settings(2);
-        let grid = WavelengthGrid::parse("400:700:10").unwrap();
-        let (r, bytes) = compress_edf(
-            &ies,
-            "D65",
-            3,
-            grid,
-            &settings,
-            CompressionTarget::Ratio(20.0),
-            SphereChoice::Auto(SphereCriterion::Accuracy),
-            0,
-        )
-        .unwrap();
-        let tried: Vec<&str> = r
-            .sphere_candidates
-            .iter()
-            .map(|c| c.basis.as_str())
-            .collect();
-        assert_eq!(tried, ["haar", "linear", "butterfly"]);
-        let best = r
-            .sphere_candidates
-            .iter()
-            .min_by(|a, b| a.e_l2_percent.total_cmp(&b.e_l2_percent))
-            .unwrap();
-        assert_eq!(r.sphere_bases, std::slice::from_ref(&best.basis));
-        assert_eq!(r.e_l2_percent, best.e_l2_percent);
-        // The written asset carries the basis, and its errors are the report's to quantisation.
-        let text = String::from_utf8_lossy(&bytes);
-        assert!(
-            text.contains(&format!("\"basis\":\"{}\"", best.basis)),
-            "{}",
-            best.basis
-        );
-        let written = r.asset_errors.unwrap();
-        assert!((written.e_l2_percent - r.e_l2_percent).abs() < 0.1 * r.e_l2_percent + 1e-3);
-        let json = serde_json::to_value(&r).unwrap();
-        assert_eq!(json["sphere_candidates"].as_array().unwrap().len(), 3);
-        // One basis asked for: no candidates listed.
-        let (one, _) = compress_edf(
-            &ies,
-            "D65",
-            3,
-            grid,
-            &settings,
-            CompressionTarget::Ratio(20.0),
-            SphereChoice::Haar,
-            0,
-        )
-        .unwrap();
-        assert!(one.sphere_candidates.is_empty() && one.sphere_bases == ["haar"]);
-    }
 }

@@ -134,12 +134,5 @@ impl Stage {
 /// Provenance for an asset made from `input` (a file, whose bytes are checksummed, or an
 /// analytic specification, whose text is) by this command line.
 pub(crate) fn asset_metadata(input: &str) -> waverad::quantity::asset::Metadata {
-    use waverad::quantity::asset::crc32_hex;
-    let crc = std::fs::read(input).map_or_else(|_| crc32_hex(input.as_bytes()), |b| crc32_hex(&b));
-    waverad::quantity::asset::Metadata {
-        source: input.to_string(),
-        source_crc32: crc,
-        tool_version: env!("CARGO_PKG_VERSION").into(),
-        settings: std::env::args().collect::<Vec<_>>().join(" "),
-    }
+    waverad::quantity::job::metadata_for(input, &std::env::args().collect::<Vec<_>>().join(" "))
 }

@@ -5,17 +5,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use glam::DVec3;
 use waverad::quantity::asset::{self, Asset};
-use waverad::quantity::directional::{
-    Compressed, Settings, errors_against_table, index_from_table,
-};
-use waverad::quantity::pipeline::{
-    BuiltBrdf, BuiltPhase, CompressionTarget, build_phase, compress_to, compress_with_index,
-    errors_against_source, time_eval_us,
-};
+use waverad::quantity::job::{self, CompressJob, JobKind, Progress};
+use waverad::quantity::pipeline::{BuiltBrdf, BuiltPhase, CompressionTarget, build_phase};
 use waverad::quantity::sphere_basis::SphereChoice;
 use waverad::spectrum::WavelengthGrid;
 use waverad::wavelet::Mode;
-use waverad::wavelet::nested::{Compressible, ThresholdMode};
+use waverad::wavelet::nested::ThresholdMode;
 
 /// What is being compressed.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -130,55 +125,7 @@ pub struct CompressArgs {
     json: bool,
 }
 
-/// What `compress` reports.
-#[derive(serde::Serialize, Debug, Clone)]
-pub struct Report {
-    pub input: String,
-    pub kind: String,
-    pub levels: Vec<usize>,
-    pub spectral_basis: Option<String>,
-    pub adaptive: bool,
-    pub mode: ThresholdMode,
-    pub eps: Vec<f64>,
-    pub ratio: f64,
-    /// For an RGB source (ratio counted in its own 3-dimensional spectral space): the ratio
-    /// against the same table expanded to the grid's wavelengths.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub ratio_samples: Option<f64>,
-    pub kept: usize,
-    pub initial: usize,
-    pub bytes: usize,
-    pub e_l1_percent: f64,
-    pub e_l2_percent: f64,
-    pub tabulate_secs: f64,
-    pub transform_secs: f64,
-    pub analysis_secs: f64,
-    pub eval_us: f64,
-    pub validity_scale: f64,
-    /// e(L2) before the clamp at zero and the albedo scale, from the coefficients (the search's
-    /// figure), and whether it is exact (orthonormal composite basis) or an estimate.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub e_l2_coeff_percent: Option<f64>,
-    pub e_l2_coeff_exact: bool,
-    /// Bytes of the asset as encoded (written with -o), and of the input file (0 for an
-    /// analytic specification).
-    pub bytes_written: usize,
-    pub source_bytes: u64,
-    /// e(L1), e(L2) against the table of the asset as written (decoded: quantised values,
-    /// f32), for directional quantities.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub asset_errors: Option<waverad::wavelet::compress::RelativeErrors>,
-    /// e(L1), e(L2) of the table and of the compressed form against the source's own
-    /// evaluation at random direction pairs (BRDFs).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub against_source: Option<waverad::quantity::pipeline::SourceErrors>,
-    /// The spherical basis of each directional space, outer first (`haar`, `linear`,
-    /// `butterfly`).
-    pub sphere_bases: Vec<String>,
-    /// Every spherical basis a search tried, with its figures (empty without a search).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub sphere_candidates: Vec<waverad::quantity::sphere_basis::Candidate>,
-}
+pub use waverad::quantity::job::Report;
 
 fn parse_sphere_basis(s: &str) -> Result<SphereChoice, String> {
     s.parse()
@@ -197,16 +144,6 @@ pub fn target(
         _ if any_eps => CompressionTarget::Thresholds,
         _ => CompressionTarget::Ratio(32.0),
     })
-}
-
-fn eps_vec(a: &CompressArgs, depth: usize) -> Vec<f64> {
-    let pick = |v: Option<f64>| v.unwrap_or(1.0);
-    match depth {
-        3 => vec![pick(a.eps_in), pick(a.eps_out), pick(a.eps_spec)],
-        2 if a.kind == KindWord::Phase => vec![pick(a.eps_in), pick(a.eps_out)],
-        2 => vec![pick(a.eps_out), pick(a.eps_spec)],
-        _ => vec![pick(a.eps_out)],
-    }
 }
 
 /// Builds a BRDF from an input: a measured file (.bsdf, MERL .binary) or an analytic
@@ -231,69 +168,55 @@ pub fn build_phase_fn(input: &str, level: usize) -> anyhow::Result<BuiltPhase> {
     Ok(build_phase(input.to_string(), move |mu| p.eval(mu), level))
 }
 
-/// The report of a compression (no source bytes, asset errors or source errors yet).
-pub(crate) fn report_of<S: Compressible>(
-    input: &str,
-    kind: &str,
-    c: &Compressed<S>,
-    tab: f64,
-    tr: f64,
-    evals: usize,
-) -> Report {
-    Report {
-        input: input.to_string(),
-        kind: kind.to_string(),
-        levels: c.meshes.iter().map(|m| m.level).collect(),
-        spectral_basis: c.plan.as_ref().map(|p| p.describe()),
-        adaptive: c.settings.adaptive,
-        mode: c.settings.mode,
-        eps: c.settings.eps.clone(),
-        ratio: c.stats.ratio,
-        ratio_samples: c.stats.ratio_samples,
-        kept: c.stats.kept,
-        initial: c.stats.initial,
-        bytes: c.stats.bytes,
-        e_l1_percent: c.stats.e_l1_percent,
-        e_l2_percent: c.stats.e_l2_percent,
-        tabulate_secs: tab,
-        transform_secs: tr,
-        analysis_secs: c.stats.analysis_secs,
-        eval_us: if evals > 0 {
-            time_eval_us(c, evals)
-        } else {
-            f64::NAN
-        },
-        validity_scale: c.scale,
-        e_l2_coeff_percent: c.stats.e_l2_coeff_percent,
-        e_l2_coeff_exact: c.stats.e_l2_coeff_exact,
-        bytes_written: 0,
-        source_bytes: 0,
-        against_source: None,
-        asset_errors: None,
-        sphere_bases: c.bases.iter().map(|b| b.name().to_string()).collect(),
-        sphere_candidates: Vec::new(),
-    }
+/// The job `waverad compress` runs for its arguments (every kind but spectra).
+fn job_of(a: &CompressArgs, tgt: CompressionTarget) -> CompressJob {
+    let kind = match a.kind {
+        KindWord::Brdf => JobKind::Brdf,
+        KindWord::Phase => JobKind::Phase,
+        KindWord::Edf | KindWord::Spectrum => JobKind::Edf,
+    };
+    let mut j = CompressJob::new(&a.input, kind);
+    j.level = a.level;
+    j.level_in = a.level_in;
+    j.grid = a.grid;
+    j.target = tgt;
+    j.eps_in = a.eps_in;
+    j.eps_out = a.eps_out;
+    j.eps_spec = a.eps_spec;
+    j.adaptive = a.adaptive && !a.no_adaptive;
+    j.mode = if a.global {
+        ThresholdMode::Global
+    } else {
+        ThresholdMode::Generic
+    };
+    j.generic_requested = a.generic;
+    j.basis = a.basis.clone();
+    j.spectral_mode = a.mode;
+    j.spd = a.spd.clone();
+    j.sphere_basis = a.sphere_basis;
+    j.angle_level = a.angle_level;
+    j.angle_basis = a.angle_basis.clone();
+    j.angle_mode = a.angle_mode;
+    j.timing_evals = a.timing_evals;
+    j.source_samples = a.source_samples;
+    j.settings_text = std::env::args().collect::<Vec<_>>().join(" ");
+    j
 }
 
-/// e(L1), e(L2) against `table` of the asset `bytes` as written (decoded: quantised values).
-pub fn written_errors<S>(
-    table: &waverad::quantity::directional::Tabulated<S>,
-    bytes: &[u8],
-) -> anyhow::Result<waverad::wavelet::compress::RelativeErrors>
-where
-    S: Compressible + waverad::quantity::directional::Samples + 'static,
-{
-    use std::any::Any;
-    let any: Box<dyn Any> = match asset::decode(bytes, "(encoded)")? {
-        Asset::Spectral(d) => Box::new(d),
-        Asset::Mono(d) => Box::new(d),
-        Asset::Spectrum(_) => bail!("a spectrum asset has no directional table"),
-        Asset::PhaseMu(_) => bail!("a μ-only phase function has no directional table"),
-    };
-    let d = any
-        .downcast::<Compressed<S>>()
-        .map_err(|_| anyhow::anyhow!("the written asset's value type is not the table's"))?;
-    Ok(errors_against_table(table, &d))
+/// The job's stages as spinners on stderr ([`crate::cli::Stage`]).
+#[derive(Default)]
+struct Stages(Option<crate::cli::Stage>);
+
+impl Progress for Stages {
+    fn stage(&mut self, name: &str) {
+        self.done();
+        self.0 = Some(crate::cli::Stage::start(name));
+    }
+    fn done(&mut self) {
+        if let Some(s) = self.0.take() {
+            s.done();
+        }
+    }
 }
 
 fn save(path: &Path, bytes: &[u8], sidecar: bool) -> anyhow::Result<()> {
@@ -408,128 +331,24 @@ fn print_report(r: &Report) {
 pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
     let any_eps = a.eps_in.is_some() || a.eps_out.is_some() || a.eps_spec.is_some();
     let tgt = target(a.ratio, a.error, any_eps)?;
-    let adaptive = a.adaptive && !a.no_adaptive;
-    let mode = if a.global {
-        ThresholdMode::Global
-    } else {
-        ThresholdMode::Generic
-    };
-    let level_in = a.level_in.unwrap_or(a.level);
-    for l in [a.level, level_in] {
-        if l > 7 {
-            bail!("level {l} is too deep for a tabulated directional quantity here (at most 7)");
-        }
+    if a.kind == KindWord::Spectrum {
+        let options =
+            waverad::quantity::spectrum::SearchOptions::new(a.criterion.into(), &a.illuminant)
+                .map_err(anyhow::Error::msg)?;
+        return crate::cli::spectrum::compress_to_asset(
+            &a.input,
+            a.grid,
+            crate::cli::spectrum::target_of(None, a.ratio, a.error)?,
+            &a.basis,
+            &options,
+            a.output.as_deref(),
+            a.json,
+        );
     }
-    let (report, bytes) = match a.kind {
-        KindWord::Brdf => {
-            use crate::cli::Stage;
-            let stage = Stage::start(&format!(
-                "tabulating {} at levels {level_in}×{} ({} wavelengths)",
-                a.input, a.level, a.grid.len
-            ));
-            let b = waverad::quantity::pipeline::tabulate_brdf(
-                &a.input, a.grid, level_in, a.level, &a.basis, a.mode,
-            )?;
-            stage.done();
-            let s = Settings {
-                eps: eps_vec(&a, 3),
-                adaptive,
-                mode,
-            };
-            // The index is built from the table one outer coefficient at a time: the whole
-            // transform never exists beside the table (the peak memory is the table and the
-            // index). Its time, transform included, counts in analysis_secs.
-            let stage = Stage::start(&format!(
-                "transforming and indexing ({})",
-                b.plan.describe()
-            ));
-            let t_index = std::time::Instant::now();
-            let index = index_from_table(&b.table, &s, Some(b.plan.clone()));
-            let index_secs = t_index.elapsed().as_secs_f64();
-            stage.done();
-            let stage = Stage::start("meeting the target and the exact pass");
-            let mut c = compress_with_index(&b.table, &index, &s, Some(b.plan.clone()), tgt);
-            drop(index);
-            c.stats.analysis_secs += index_secs;
-            stage.done();
-            let stage = Stage::start("timing and errors against the source");
-            let mut r = report_of(&a.input, "brdf", &c, b.tabulate_secs, 0.0, a.timing_evals);
-            if let (Some(src), true) = (&b.source, a.source_samples > 0) {
-                r.against_source = Some(errors_against_source(
-                    &b.table,
-                    &c,
-                    src,
-                    a.source_samples,
-                    0x5EED,
-                ));
-            }
-            stage.done();
-            let stage = Stage::start("encoding and checking the asset");
-            let bytes =
-                asset::encode_directional(&c, Some(a.grid), crate::cli::asset_metadata(&a.input));
-            r.asset_errors = Some(written_errors(&b.table, &bytes)?);
-            stage.done();
-            (r, bytes)
-        }
-        KindWord::Phase if is_spectral_mie(&a.input) => compress_phase_mu(&a, tgt)?,
-        KindWord::Phase => {
-            let b = build_phase_fn(&a.input, a.level)?;
-            let s = Settings {
-                eps: eps_vec(&a, 2),
-                adaptive,
-                mode,
-            };
-            let c = compress_to(&b.table, &b.transformed, &s, None, tgt);
-            let mut r = report_of(
-                &a.input,
-                "phase",
-                &c,
-                b.tabulate_secs,
-                b.transform_secs,
-                a.timing_evals,
-            );
-            let bytes = asset::encode_directional(&c, None, crate::cli::asset_metadata(&a.input));
-            r.asset_errors = Some(written_errors(&b.table, &bytes)?);
-            (r, bytes)
-        }
-        KindWord::Edf => {
-            let s = Settings {
-                eps: eps_vec(&a, 2),
-                adaptive,
-                mode,
-            };
-            crate::cli::luminaire::compress_edf(
-                Path::new(&a.input),
-                &a.spd,
-                a.level,
-                a.grid,
-                &s,
-                tgt,
-                a.sphere_basis,
-                a.timing_evals,
-            )?
-        }
-        KindWord::Spectrum => {
-            let options =
-                waverad::quantity::spectrum::SearchOptions::new(a.criterion.into(), &a.illuminant)
-                    .map_err(anyhow::Error::msg)?;
-            return crate::cli::spectrum::compress_to_asset(
-                &a.input,
-                a.grid,
-                crate::cli::spectrum::target_of(None, a.ratio, a.error)?,
-                &a.basis,
-                &options,
-                a.output.as_deref(),
-                a.json,
-            );
-        }
-    };
+    let (report, bytes) = job::run(&job_of(&a, tgt), &mut Stages::default())?;
     if let Some(out) = &a.output {
         save(out, &bytes, a.sidecar).with_context(|| format!("writing {}", out.display()))?;
     }
-    let mut report = report;
-    report.bytes_written = bytes.len();
-    report.source_bytes = std::fs::metadata(&a.input).map_or(0, |m| m.len());
     if let CompressionTarget::Ratio(r) = tgt
         && (report.ratio - r).abs() > 0.01 * r
     {
@@ -552,112 +371,6 @@ pub fn compress(a: CompressArgs) -> anyhow::Result<()> {
         println!("  written     {} ({} bytes)", out.display(), bytes.len());
     }
     Ok(())
-}
-
-/// True for the spectral Mie specifications (`fog`, `cloud`, `smie:…`), which compress to
-/// the μ-only form.
-fn is_spectral_mie(input: &str) -> bool {
-    let t = input.trim();
-    t == "fog" || t == "cloud" || t.starts_with("smie:")
-}
-
-/// `waverad compress fog|cloud|smie:… --kind phase`: the spectral Mie phase function of an
-/// isotropic medium in the μ-only form (DESIGN §3.3): 2^`--angle-level` θ cells × the grid.
-fn compress_phase_mu(
-    a: &CompressArgs,
-    tgt: CompressionTarget,
-) -> anyhow::Result<(Report, Vec<u8>)> {
-    use crate::cli::Stage;
-    use waverad::quantity::phase_mu::{self, MuTable};
-    let mie = waverad::phase::SpectralMie::parse(&a.input)?;
-    mie.validate().map_err(anyhow::Error::msg)?;
-    let space =
-        waverad::wavelet::line::LineSpace::new(a.angle_level, &a.angle_basis, a.angle_mode)?;
-    let basis = if a.basis == "auto" {
-        "db2"
-    } else {
-        a.basis.as_str()
-    };
-    let spectral_mode = if a.basis == "auto" {
-        Mode::Symmetric
-    } else {
-        a.mode
-    };
-    let plan =
-        waverad::quantity::pipeline::named_spectral_plan(basis, spectral_mode, a.grid.len, None)?;
-    let stage = Stage::start(&format!(
-        "solving {} at {} wavelengths and averaging over {} θ cells",
-        mie.describe(),
-        a.grid.len,
-        space.cells()
-    ));
-    let t0 = std::time::Instant::now();
-    let solved = mie.solve(a.grid)?;
-    let table = MuTable::from_mie(&space, a.grid, &solved);
-    let tabulate_secs = t0.elapsed().as_secs_f64();
-    stage.done();
-    let t1 = std::time::Instant::now();
-    let q = phase_mu::transform(&table, &space);
-    let transform_secs = t1.elapsed().as_secs_f64();
-    let mut s = phase_mu::default_settings();
-    if a.generic || a.adaptive {
-        s.mode = ThresholdMode::Generic;
-        s.adaptive = a.adaptive && !a.no_adaptive;
-    }
-    let c = match tgt {
-        CompressionTarget::Ratio(r) => phase_mu::compress_to_ratio(&table, &q, &plan, &s, r),
-        CompressionTarget::ErrorL2Percent(_) => {
-            bail!("--error is not supported for the μ-only form yet; give --ratio or --eps-spec")
-        }
-        CompressionTarget::Thresholds => {
-            s.eps = vec![a.eps_out.unwrap_or(0.0), a.eps_spec.unwrap_or(1.0)];
-            phase_mu::compress(&table, &q, &plan, &s)
-        }
-    };
-    let bytes = asset::encode_phase_mu(&c, crate::cli::asset_metadata(&a.input));
-    let Asset::PhaseMu(d) = asset::decode(&bytes, "(written)")? else {
-        bail!("the written asset did not decode as a μ-only phase function");
-    };
-    let (written, _) = phase_mu::errors(&table, &d);
-    let report = Report {
-        input: a.input.clone(),
-        kind: "phase (μ-only)".into(),
-        levels: vec![a.angle_level],
-        spectral_basis: Some(plan.describe()),
-        adaptive: c.settings.adaptive,
-        mode: c.settings.mode,
-        eps: c.settings.eps.clone(),
-        ratio: c.stats.ratio,
-        ratio_samples: None,
-        kept: c.stats.kept,
-        initial: c.stats.initial,
-        bytes: c.stats.bytes,
-        e_l1_percent: c.stats.e_l1_percent,
-        e_l2_percent: c.stats.e_l2_percent,
-        tabulate_secs,
-        transform_secs,
-        analysis_secs: c.stats.analysis_secs,
-        eval_us: if a.timing_evals > 0 {
-            phase_mu::time_eval_us(&c, a.timing_evals)
-        } else {
-            f64::NAN
-        },
-        validity_scale: 1.0,
-        e_l2_coeff_percent: None,
-        e_l2_coeff_exact: false,
-        bytes_written: 0,
-        source_bytes: 0,
-        asset_errors: Some(written),
-        against_source: None,
-        sphere_bases: vec![format!(
-            "angle {} {} ({} cells)",
-            a.angle_basis,
-            a.angle_mode.name(),
-            space.cells()
-        )],
-        sphere_candidates: Vec::new(),
-    };
-    Ok((report, bytes))
 }
 
 /// Options of `waverad eval`.

@@ -328,21 +328,10 @@ pub fn compress_to_asset(
 ) -> anyhow::Result<()> {
     use waverad::quantity::asset;
     let (name, s) = load_spectrum(input, grid, &Limits::default())?;
-    let kind = SpectrumKind::guess(&s.values);
-    let planner = Planner::global();
     let spec = basis_spec(basis, None, None);
-    let r = compress_spectrum_with(planner, &s, kind, &spec, target, options)?;
-    let plan = planner.plan(&r.basis, r.mode, r.n_samples, r.level)?;
-    let cs = asset::CompressedSpectrum {
-        grid: s.grid,
-        plan,
-        sparse: waverad::wavelet::nested::SparseSpectrum {
-            kept: r.coefficients.iter().map(|&(i, v)| (i as u16, v)).collect(),
-        },
-        stats: None,
-    };
-    let meta = crate::cli::asset_metadata(input);
-    let bytes = asset::encode_spectrum(&cs, meta);
+    let argv = std::env::args().collect::<Vec<_>>().join(" ");
+    let (r, bytes) =
+        waverad::quantity::job::spectrum_asset(input, &s, target, &spec, options, &argv)?;
     if let Some(out) = output {
         asset::write(out, &bytes)?;
     }

@@ -791,6 +791,103 @@ fn applied_multiplier(version: IesVersion, candela: f64, ballast: f64, ballast_l
     candela * ballast * blf
 }
 
+/// What an LM-63-2019 file written by [`write_lm63_2019`] holds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IesOut {
+    /// `[KEY] value` header lines, in order (values without line breaks).
+    pub keywords: Vec<(String, String)>,
+    /// Photometric type.
+    pub photometric_type: PhotometricType,
+    /// Units of the luminous opening.
+    pub units: Units,
+    /// Luminous opening.
+    pub luminous_opening: LuminousOpening,
+    /// Input watts.
+    pub input_watts: f64,
+    /// Absolute candela values (one lamp, lumens −1, multipliers 1, `TILT=NONE`).
+    pub table: CandelaTable,
+}
+
+/// Values per line in the angle and candela lists (LM-63 lines stay under 132 characters).
+const PER_LINE: usize = 8;
+
+/// An LM-63-2019 file with absolute photometry: version line, keywords (the four the
+/// edition requires are added when absent), `TILT=NONE`, one lamp of −1 lm, candela
+/// multiplier, ballast factor and file-generation type 1, then the angles and the candela
+/// values plane by plane. [`parse`] reads it back to the same table (angles exactly; candela
+/// values are rounded to 10⁻⁴ cd).
+#[must_use]
+pub fn write_lm63_2019(f: &IesOut) -> String {
+    use std::fmt::Write;
+    let mut s = String::from("IES:LM-63-2019\r\n");
+    let mut keys: Vec<(String, String)> = f.keywords.clone();
+    for k in ["TEST", "TESTLAB", "ISSUEDATE", "MANUFAC"] {
+        if !keys.iter().any(|(key, _)| key.eq_ignore_ascii_case(k)) {
+            keys.push((k.to_string(), "unknown".to_string()));
+        }
+    }
+    for (k, v) in &keys {
+        let v: String = v
+            .chars()
+            .map(|c| if c.is_control() { ' ' } else { c })
+            .collect();
+        // Lines stay under 132 characters: a long value goes on in [MORE] lines, split at
+        // spaces where it has them.
+        let mut key = format!("[{k}]");
+        let mut rest = v.trim();
+        loop {
+            let room = 120 - key.len().min(60);
+            let cut = if rest.chars().count() <= room {
+                rest.len()
+            } else {
+                let hard = rest.char_indices().nth(room).map_or(rest.len(), |(i, _)| i);
+                rest[..hard].rfind(' ').filter(|&i| i > 0).unwrap_or(hard)
+            };
+            let _ = write!(s, "{key} {}\r\n", rest[..cut].trim_end());
+            rest = rest[cut..].trim_start();
+            if rest.is_empty() {
+                break;
+            }
+            key = "[MORE]".into();
+        }
+    }
+    s.push_str("TILT=NONE\r\n");
+    let t = &f.table;
+    let code = match f.photometric_type {
+        PhotometricType::C => 1,
+        PhotometricType::B => 2,
+        PhotometricType::A => 3,
+    };
+    let units = match f.units {
+        Units::Feet => 1,
+        Units::Metres => 2,
+    };
+    let o = f.luminous_opening;
+    let _ = write!(
+        s,
+        "1 -1 1 {} {} {code} {units} {} {} {}\r\n1 1 {}\r\n",
+        t.vertical_deg.len(),
+        t.horizontal_deg.len(),
+        o.width,
+        o.length,
+        o.height,
+        f.input_watts
+    );
+    let list = |s: &mut String, v: &[f64]| {
+        for chunk in v.chunks(PER_LINE) {
+            let line: Vec<String> = chunk.iter().map(|x| format!("{x}")).collect();
+            let _ = write!(s, "{}\r\n", line.join(" "));
+        }
+    };
+    list(&mut s, &t.vertical_deg);
+    list(&mut s, &t.horizontal_deg);
+    for h in 0..t.horizontal_deg.len() {
+        let plane: Vec<f64> = t.plane(h).iter().map(|v| (v * 1e4).round() / 1e4).collect();
+        list(&mut s, &plane);
+    }
+    s
+}
+
 /// Reads an IES file: [`parse`] of its bytes (refusing a file over
 /// [`Limits::max_file_bytes`] before reading it).
 ///
@@ -1711,6 +1808,44 @@ mod tests {
         assert!(e.to_string().starts_with("blank.ies: "), "{e}");
     }
     use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn a_written_lm63_2019_file_reads_back_to_its_table() {
+        let src = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../assets/luminaires/waverad_spot.ies"
+        );
+        let (ies, _) = read(Path::new(src), &Limits::default()).unwrap();
+        let out = IesOut {
+            keywords: vec![
+                ("TEST".into(), "round trip".into()),
+                ("OTHER".into(), "line one\nline two".into()),
+                ("LUMINAIRE".into(), "a long description ".repeat(20)),
+            ],
+            photometric_type: ies.photometric_type,
+            units: ies.units,
+            luminous_opening: ies.luminous_opening,
+            input_watts: ies.input_watts,
+            table: ies.table.clone(),
+        };
+        let text = write_lm63_2019(&out);
+        assert!(text.lines().all(|l| l.len() < 132));
+        let (back, lint) = parse_str(&text).unwrap();
+        assert_eq!(back.version, IesVersion::Lm63_2019);
+        assert!(lint.is_empty(), "{lint:?}");
+        assert_eq!(back.table.horizontal_deg, ies.table.horizontal_deg);
+        assert_eq!(back.table.vertical_deg, ies.table.vertical_deg);
+        for (a, b) in back.table.candela_cd.iter().zip(&ies.table.candela_cd) {
+            assert!((a - b).abs() <= 5e-5 + 1e-12 * b.abs(), "{a} vs {b}");
+        }
+        assert_eq!(back.keyword("OTHER"), Some("line one line two"));
+        // The long value comes back whole, its [MORE] lines joined by line breaks.
+        let long = back.keyword("LUMINAIRE").unwrap().replace('\n', " ");
+        assert_eq!(long, "a long description ".repeat(20).trim());
+        assert!(back.keyword("ISSUEDATE").is_some() && back.keyword("TESTLAB").is_some());
+        assert!((back.flux_lm() - ies.flux_lm()).abs() < 1e-6 * ies.flux_lm());
+        assert_eq!(back.declared_lumens(), None, "absolute photometry");
+    }
 
     fn parse_str(text: &str) -> Result<(Ies, Vec<Lint>), IesError> {
         parse(text.as_bytes(), Path::new("mem.ies"), &Limits::default())

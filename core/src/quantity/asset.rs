@@ -1236,6 +1236,15 @@ pub fn read(path: &Path, limits: &Limits) -> Result<(Header, Asset), AssetError>
     decode_with_header(&bytes, &p)
 }
 
+/// An asset file's bytes, unchecked, within `limits` (for a reader that keeps them beside the
+/// decoded asset, as the Python package does; [`decode_with_header`] checks them).
+///
+/// # Errors
+/// See [`AssetError`].
+pub fn read_bytes(path: &Path, limits: &Limits) -> Result<Vec<u8>, AssetError> {
+    read_file(path, &path.display().to_string(), limits)
+}
+
 /// The file's bytes within `limits` (a size over the limit is [`AssetError::Invalid`], as a
 /// malformed file is; a FIFO or device is refused before it is opened).
 fn read_file(path: &Path, p: &str, limits: &Limits) -> Result<Vec<u8>, AssetError> {

@@ -191,6 +191,101 @@ pub fn luminous_flux_lm(t: &Tabulated<Vec<f64>>, grid: WavelengthGrid) -> f64 {
         * grid.step_nm
 }
 
+/// Luminous intensity (cd) of a spectral intensity I_e(λ) on `grid` (W·sr⁻¹·nm⁻¹):
+/// K_m Σ_λ I_e V Δλ, the inverse of the scaling [`build_from_ies`] applies.
+#[must_use]
+pub fn luminous_intensity_cd(spectrum: &[f64], grid: WavelengthGrid) -> f64 {
+    let v = photopic_v();
+    KM_LM_PER_W
+        * spectrum
+            .iter()
+            .enumerate()
+            .map(|(i, x)| x * v.at(grid.wavelength(i)))
+            .sum::<f64>()
+        * grid.step_nm
+}
+
+/// Sub-samples per angle of an IES grid point's cell in [`candela_at_source_angles`].
+const CELL_SAMPLES: usize = 16;
+
+/// The cell of grid point `i` of increasing `angles` (degrees): from the midpoint with the
+/// previous angle to the midpoint with the next, the ends closed at the first and last angle;
+/// a single angle spans `whole` (an axially symmetric file's one plane).
+fn cell_of(angles: &[f64], i: usize, whole: (f64, f64)) -> (f64, f64) {
+    if angles.len() == 1 {
+        return whole;
+    }
+    let lo = if i == 0 {
+        angles[0]
+    } else {
+        0.5 * (angles[i - 1] + angles[i])
+    };
+    let hi = if i + 1 == angles.len() {
+        angles[i]
+    } else {
+        0.5 * (angles[i] + angles[i + 1])
+    };
+    (lo, hi)
+}
+
+/// The candela table of a compressed EDF at the angles of an IES file: what `waverad export
+/// --format ies` writes. Each (H, V) of `source`'s table as read gets the EDF's mean
+/// luminous intensity over that grid point's cell (from the midpoints with its neighbours,
+/// [`CELL_SAMPLES`]² points weighted by the photometric type's solid-angle element: type C
+/// sin V, type A cos V, type B cos H), each point's spectrum evaluated (clamped) and converted
+/// by K_m Σ I_e V Δλ. A cell mean rather than the value at the point: the EDF is piecewise
+/// constant on its triangles, so its point values at a beam's edge take a whole triangle's
+/// value, and the file's flux (LM-63's trapezoids) would miss the EDF's by several percent.
+#[must_use]
+pub fn candela_at_source_angles(
+    c: &super::directional::Compressed<Vec<f64>>,
+    grid: WavelengthGrid,
+    source: &crate::io::ies::Ies,
+) -> crate::io::ies::CandelaTable {
+    use crate::io::ies::{PhotometricAngles, PhotometricType};
+    use rayon::prelude::*;
+    let t = &source.table;
+    let (nh, nv) = (t.horizontal_deg.len(), t.vertical_deg.len());
+    let ty = source.photometric_type;
+    let candela_cd: Vec<f64> = (0..nh * nv)
+        .into_par_iter()
+        .map_init(
+            || (c.scratch(), vec![0.0; c.value_len()]),
+            |(sc, out), k| {
+                let (hi, vi) = (k / nv, k % nv);
+                let (h0, h1) = cell_of(&t.horizontal_deg, hi, (0.0, 360.0));
+                let (v0, v1) = cell_of(&t.vertical_deg, vi, (t.vertical_deg[0], t.vertical_deg[0]));
+                let (mut sum, mut weight) = (0.0, 0.0);
+                for a in 0..CELL_SAMPLES {
+                    let h = h0 + (h1 - h0) * (a as f64 + 0.5) / CELL_SAMPLES as f64;
+                    for b in 0..CELL_SAMPLES {
+                        let v = v0 + (v1 - v0) * (b as f64 + 0.5) / CELL_SAMPLES as f64;
+                        let w = match ty {
+                            PhotometricType::C => v.to_radians().sin().abs(),
+                            PhotometricType::A => v.to_radians().cos().abs(),
+                            PhotometricType::B => h.to_radians().cos().abs(),
+                        }
+                        .max(1e-12);
+                        let d = source.direction(PhotometricAngles {
+                            horizontal_deg: h,
+                            vertical_deg: v,
+                        });
+                        c.eval_with_scratch(&[d], out, sc);
+                        sum += w * luminous_intensity_cd(out, grid);
+                        weight += w;
+                    }
+                }
+                sum / weight
+            },
+        )
+        .collect();
+    crate::io::ies::CandelaTable {
+        horizontal_deg: t.horizontal_deg.clone(),
+        vertical_deg: t.vertical_deg.clone(),
+        candela_cd,
+    }
+}
+
 /// A luminaire's EDF, tabulated and transformed, ready for compression.
 pub struct BuiltEdf {
     /// The file name.

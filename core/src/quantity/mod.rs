@@ -8,6 +8,7 @@ pub mod directional;
 pub mod edf;
 pub mod harmonics;
 pub mod input;
+pub mod job;
 pub mod phase_mu;
 pub mod pipeline;
 pub mod sources;
