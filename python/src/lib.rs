@@ -136,10 +136,66 @@ fn at_wavelength(values: &[f64], grid: WavelengthGrid, lambda: f64) -> f64 {
     if grid.len == 1 {
         return values[0];
     }
+    let (i, t) = grid_position(grid, lambda);
+    values[i] * (1.0 - t) + values[i + 1] * t
+}
+
+/// The lower grid sample of `lambda` and the weight of the upper one (grids of ≥ 2 samples).
+fn grid_position(grid: WavelengthGrid, lambda: f64) -> (usize, f64) {
     let x = ((lambda - grid.start_nm) / grid.step_nm).clamp(0.0, (grid.len - 1) as f64);
     let i = (x.floor() as usize).min(grid.len - 2);
-    let t = x - i as f64;
-    values[i] * (1.0 - t) + values[i + 1] * t
+    (i, x - i as f64)
+}
+
+/// Wavelengths per row at most this many are read from the two grid samples each needs
+/// (`Compressed::eval_at_with_scratch`), not from the whole synthesised spectrum: the
+/// renderer's hero-wavelength evaluation, and Mitsuba's four wavelengths per lane.
+const FEW_WAVELENGTHS: usize = 4;
+
+/// The values at a few wavelengths per row without the full synthesis, or None when the
+/// rows ask for more (or the grid has one sample).
+fn eval_rows_at(
+    c: &Compressed<Vec<f64>>,
+    grid: WavelengthGrid,
+    dirs: &[Vec<DVec3>],
+    at: &At,
+) -> Option<Array2<f64>> {
+    let (values, per_row, shared) = match at {
+        At::Shared(w) => (w.as_slice(), w.len(), true),
+        At::PerRow { values, per_row } => (values.as_slice(), *per_row, false),
+        At::All => return None,
+    };
+    if per_row > FEW_WAVELENGTHS || grid.len < 2 {
+        return None;
+    }
+    let rows: Vec<f64> = dirs
+        .par_iter()
+        .enumerate()
+        .map_init(
+            || (c.scratch(), Vec::new(), Vec::new()),
+            |(s, samples, vals), (r, d)| {
+                let w = if shared {
+                    values
+                } else {
+                    &values[r * per_row..(r + 1) * per_row]
+                };
+                samples.clear();
+                let mut frac = [0.0; FEW_WAVELENGTHS];
+                for (f, l) in frac.iter_mut().zip(w) {
+                    let (i, t) = grid_position(grid, *l);
+                    *f = t;
+                    samples.extend([i, i + 1]);
+                }
+                vals.resize(samples.len(), 0.0);
+                c.eval_at_with_scratch(d, samples, vals, s);
+                (0..w.len())
+                    .map(|j| vals[2 * j] * (1.0 - frac[j]) + vals[2 * j + 1] * frac[j])
+                    .collect::<Vec<f64>>()
+            },
+        )
+        .flatten()
+        .collect();
+    Some(Array2::from_shape_vec((dirs.len(), per_row), rows).expect("rows of equal length"))
 }
 
 fn check_wavelengths(w: &[f64]) -> PyResult<()> {
@@ -320,6 +376,11 @@ impl PyAsset {
                 None => vec![a[i]],
             })
             .collect();
+        if let (Asset::Spectral(c), Some(g)) = (&self.inner.asset, self.grid())
+            && let Some(a) = py.detach(|| eval_rows_at(c, g, &dirs, &at))
+        {
+            return Ok(a.into_pyarray(py));
+        }
         let inner = self.inner.clone();
         let rows = py.detach(move || match &inner.asset {
             Asset::Spectral(c) => eval_rows(c, &dirs),

@@ -152,6 +152,12 @@ def test_eval_is_vectorised_and_reads_wavelengths_between_samples(rng):
     want = np.stack([np.interp(lam, grid, row) for row in full])
     np.testing.assert_allclose(at, want, rtol=1e-12, atol=1e-15)
     assert (full >= 0).all()
+    # Four wavelengths per row (Mitsuba's lanes) take the two-samples-each path: the same
+    # values as the full spectrum read there.
+    lam4 = rng.uniform(380.0, 720.0, size=(n, 4))
+    at4 = asset.eval(wi, wo, wavelengths=lam4)
+    want4 = np.stack([np.interp(l, grid, row) for l, row in zip(lam4, full)])
+    np.testing.assert_allclose(at4, want4, rtol=1e-9, atol=1e-12)
 
 
 def test_brdf_from_an_array_reproduces_a_lambertian(tmp_path):

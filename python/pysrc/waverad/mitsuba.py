@@ -206,14 +206,14 @@ def register() -> None:
             local = (-d) @ self.to_local.T
             value = self.asset.eval(local, wavelengths=lam) * (self.scale / dist**2)[:, None]
             value[~act] = 0.0
-            ds = dr.zeros(mi.DirectionSample3f, n) if wide else dr.zeros(mi.DirectionSample3f)
+            ds = dr.zeros(mi.DirectionSample3f, n) if wide else mi.DirectionSample3f()
             ds.p = vector(np.broadcast_to(self.position, p.shape))
             ds.n = vector(np.zeros_like(p))
             ds.d = vector(d)
             ds.dist = floats(dist)
             ds.pdf = floats(np.ones(n))
             ds.delta = True
-            ds.emitter = mi.EmitterPtr(self)
+            ds.emitter = mi.EmitterPtr(self) if wide else self
             return ds, spectrum(value)
 
         def pdf_direction(self, it, ds, active=True):
