@@ -180,6 +180,35 @@ def test_a_lamp_lights_a_floor_as_in_waverads_renderer(downlight, tmp_path):
         assert abs(b / a - 1) < 0.01, (y, x, a, b)
 
 
+def test_light_tracing_from_the_luminaire_agrees_with_path_tracing(downlight, tmp_path):
+    """ptracer (rays started by the plugin's sample_ray, directions from the EDF's tree)
+    against path (the plugin's sample_direction) on the lit floor: the mean luminance
+    within 1 %."""
+    use(LLVM)
+    s = {
+        "camera": {"position": [0, 4.0, 0.0001], "look_at": [0, 0, 0], "up": [0, 0, -1],
+                   "fov_deg": 70},
+        "render": {"width": 32, "height": 32, "spp": 64, "grid": "380:780:5",
+                   "max_depth": 2},
+        "materials": {"white": {"type": "lambertian", "reflectance": 0.8}},
+        "shapes": [{"type": "quad", "corner": [-3, 0, 3], "edge_u": [6, 0, 0],
+                    "edge_v": [0, 0, -6], "material": "white"}],
+        "lights": [{"type": "luminaire", "asset": downlight, "position": [0.3, 2.5, -0.2],
+                    "rotation_deg": [20, 0, 10]}],
+    }
+    path = tmp_path / "floor.json"
+    path.write_text(json.dumps(s))
+    sc, _ = mscene.build(path)
+    y = {}
+    for integrator in ("path", "ptracer"):
+        d = dict(sc, integrator={"type": integrator, "max_depth": 2})
+        scene = mi.load_dict(d)
+        img = sum(np.array(mi.render(scene, spp=512, seed=k), dtype=float) for k in range(2))
+        y[integrator] = img[..., 1].mean()
+    assert y["path"] > 0
+    assert abs(y["ptracer"] / y["path"] - 1) < 0.01, y
+
+
 def test_a_compressed_sphere_renders_as_in_waverad(plastic, tmp_path):
     """A compressed plastic sphere on a grey floor under an area light: mean ΔE2000 ≤ 1
     between Mitsuba with the plugin and waverad's renderer."""

@@ -9,7 +9,9 @@
 - ``{"type": "waverad_luminaire", "filename": "lamp.wvr", "to_world": T, "scale": s}``: a
   point luminaire emitting the compressed spectral EDF (W·sr⁻¹·nm⁻¹, from an IES file), so
   IES data reaches Mitsuba. The EDF's directions are in the IES frame (nadir −z, C0 plane
-  along +x); ``to_world`` places and turns it.
+  along +x); ``to_world`` places and turns it. Path tracers reach it by ``sample_direction``
+  (a delta light); light tracers (``ptracer``) start rays with ``sample_ray``, directions
+  drawn from the EDF's luminance tree.
 
 Both work in the ``*_spectral`` variants, scalar and vectorised (``llvm_ad_spectral``,
 ``cuda_ad_spectral``). The plugins call into numpy, so vectorised variants need evaluated,
@@ -223,10 +225,27 @@ def register() -> None:
             return spectrum(np.zeros((len(_np3(it.p)), 4)))
 
         def sample_ray(self, time, sample1, sample2, sample3, active=True):
-            raise WaveradError(
-                "waverad_luminaire is a delta light for path tracers (path, volpath); it "
-                "does not start light paths yet (ptracer, particle tracing)"
-            )
+            # Light tracing (ptracer): wavelengths as Mitsuba samples them for spectral
+            # emitters without a spectrum of their own, the direction from the EDF's
+            # luminance tree (its third number from the unused position sample).
+            lam, lam_weight = mi.sample_rgb_spectrum(mi.sample_shifted(sample1))
+            s3 = _np3(mi.Vector3f(sample3.x, sample3.y, 0.0))
+            s2 = _np3(mi.Vector3f(sample2.x, sample2.y, 0.0))
+            lam_np, lw, act = _lambdas(lam, self.grid), _np_spec(lam_weight), _np1(active)
+            n = max(len(s3), len(s2), len(lam_np), len(lw), len(act))
+            s3, s2, lam_np, lw, act = _rows(n, s3, s2, lam_np, lw, act.astype(bool))
+            u = np.nan_to_num(np.column_stack([s2[:, 0], s3[:, 0], s3[:, 1]]))
+            local, pdf = self.asset.sample(u)
+            ok = act & (pdf > 0)
+            local = np.where(ok[:, None], local, [[0.0, 0.0, -1.0]])
+            value = self.asset.eval(local, wavelengths=lam_np) * self.scale
+            weight = np.zeros_like(value)
+            weight[ok] = value[ok] / pdf[ok, None] * lw[ok]
+            d = local @ self.to_world[:3, :3].T
+            d /= np.linalg.norm(d, axis=1, keepdims=True)
+            o = np.broadcast_to(self.position, d.shape)
+            ray = mi.Ray3f(vector(o), vector(d), time, lam)
+            return ray, spectrum(weight)
 
         def bbox(self):
             return mi.ScalarBoundingBox3f(mi.ScalarPoint3f(*self.position))
