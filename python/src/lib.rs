@@ -705,6 +705,45 @@ fn check_eps(v: Option<f64>, what: &str) -> PyResult<Option<f64>> {
     }
 }
 
+/// The thresholds and target of a job from the keyword arguments every `compress` takes.
+struct Thresholds {
+    ratio: Option<f64>,
+    error: Option<f64>,
+    eps: [Option<f64>; 3],
+    adaptive: bool,
+    global: bool,
+}
+
+impl Thresholds {
+    /// Checks the values and sets them on `j` (incoming, outgoing, spectral ε).
+    fn apply(self, j: &mut CompressJob) -> PyResult<()> {
+        let [a, b, c] = self.eps;
+        j.target = target_of(self.ratio, self.error, self.eps.iter().any(Option::is_some))?;
+        j.eps_in = check_eps(a, "eps_in")?;
+        j.eps_out = check_eps(b, "eps_out")?;
+        j.eps_spec = check_eps(c, "eps_spec")?;
+        j.adaptive = self.adaptive;
+        j.mode = if self.global {
+            ThresholdMode::Global
+        } else {
+            ThresholdMode::Generic
+        };
+        Ok(())
+    }
+}
+
+/// A finished job's asset (decoded from its bytes) and its report as JSON.
+fn asset_and_report(
+    bytes: Vec<u8>,
+    name: &str,
+    report: &impl serde::Serialize,
+) -> PyResult<(PyAsset, String)> {
+    Ok((
+        PyAsset::from_bytes(bytes, name)?,
+        serde_json::to_string(report).map_err(err)?,
+    ))
+}
+
 /// Compresses a directional quantity given as the command line takes it (`waverad
 /// compress INPUT --kind KIND …`): the asset and the report's JSON (the command line's
 /// `--json`, key for key).
@@ -749,21 +788,18 @@ fn compress_job(
             )));
         }
     };
-    let any_eps = eps_in.is_some() || eps_out.is_some() || eps_spec.is_some();
     let mut j = CompressJob::new(input, kind);
     j.level = level;
     j.level_in = level_in;
     j.grid = parse_grid(grid)?;
-    j.target = target_of(ratio, error, any_eps)?;
-    j.eps_in = check_eps(eps_in, "eps_in")?;
-    j.eps_out = check_eps(eps_out, "eps_out")?;
-    j.eps_spec = check_eps(eps_spec, "eps_spec")?;
-    j.adaptive = adaptive;
-    j.mode = if global_thresholds {
-        ThresholdMode::Global
-    } else {
-        ThresholdMode::Generic
-    };
+    Thresholds {
+        ratio,
+        error,
+        eps: [eps_in, eps_out, eps_spec],
+        adaptive,
+        global: global_thresholds,
+    }
+    .apply(&mut j)?;
     j.generic_requested = generic;
     j.basis = basis.to_string();
     j.spectral_mode = parse_mode(mode, "mode")?;
@@ -779,8 +815,7 @@ fn compress_job(
     j.source_samples = source_samples;
     j.settings_text = format!("waverad (Python) compress {input} --kind {}", kind.name());
     let (report, bytes) = py.detach(|| job::run(&j, &mut ())).map_err(err)?;
-    let asset = PyAsset::from_bytes(bytes, input)?;
-    Ok((asset, serde_json::to_string(&report).map_err(err)?))
+    asset_and_report(bytes, input, &report)
 }
 
 fn spectrum_target(
@@ -906,10 +941,7 @@ fn compress_spectrum(
     let (r, bytes) = py
         .detach(|| job::spectrum_asset(&name, &s, target, &spec, &options, &settings))
         .map_err(err)?;
-    Ok((
-        PyAsset::from_bytes(bytes, &name)?,
-        serde_json::to_string(&r).map_err(err)?,
-    ))
+    asset_and_report(bytes, &name, &r)
 }
 
 fn hemisphere_level(n: usize, what: &str) -> PyResult<usize> {
@@ -976,21 +1008,18 @@ fn compress_brdf_array(
         ],
         leaves,
     };
-    let any_eps = eps_in.is_some() || eps_out.is_some() || eps_spec.is_some();
     let mut j = CompressJob::new(name, JobKind::Brdf);
     j.level = lo;
     j.level_in = Some(li);
     j.grid = grid;
-    j.target = target_of(ratio, error, any_eps)?;
-    j.eps_in = check_eps(eps_in, "eps_in")?;
-    j.eps_out = check_eps(eps_out, "eps_out")?;
-    j.eps_spec = check_eps(eps_spec, "eps_spec")?;
-    j.adaptive = adaptive;
-    j.mode = if global_thresholds {
-        ThresholdMode::Global
-    } else {
-        ThresholdMode::Generic
-    };
+    Thresholds {
+        ratio,
+        error,
+        eps: [eps_in, eps_out, eps_spec],
+        adaptive,
+        global: global_thresholds,
+    }
+    .apply(&mut j)?;
     j.basis = basis.to_string();
     j.spectral_mode = parse_mode(mode, "mode")?;
     j.timing_evals = timing_evals;
@@ -1014,10 +1043,7 @@ fn compress_brdf_array(
             job::brdf_table(&j, &b, job::metadata_for(name, &j.settings_text), &mut ())
         })
         .map_err(err)?;
-    Ok((
-        PyAsset::from_bytes(bytes, name)?,
-        serde_json::to_string(&report).map_err(err)?,
-    ))
+    asset_and_report(bytes, name, &report)
 }
 
 /// Compresses a phase function given as samples p(μ) (1/sr) at increasing cosines `mu`
@@ -1065,18 +1091,16 @@ fn compress_phase_array(
         )));
     }
     waverad::quantity::pipeline::check_phase_table_size(level).map_err(err)?;
-    let any_eps = eps_in.is_some() || eps_out.is_some();
     let mut j = CompressJob::new(name, JobKind::Phase);
     j.level = level;
-    j.target = target_of(ratio, error, any_eps)?;
-    j.eps_in = check_eps(eps_in, "eps_in")?;
-    j.eps_out = check_eps(eps_out, "eps_out")?;
-    j.adaptive = adaptive;
-    j.mode = if global_thresholds {
-        ThresholdMode::Global
-    } else {
-        ThresholdMode::Generic
-    };
+    Thresholds {
+        ratio,
+        error,
+        eps: [eps_in, eps_out, None],
+        adaptive,
+        global: global_thresholds,
+    }
+    .apply(&mut j)?;
     j.timing_evals = timing_evals;
     j.settings_text = format!("waverad (Python) compress_phase_array {name}");
     let (report, bytes) = py
@@ -1090,10 +1114,7 @@ fn compress_phase_array(
             job::phase_table(&j, &b, job::metadata_for(name, &j.settings_text), &mut ())
         })
         .map_err(err)?;
-    Ok((
-        PyAsset::from_bytes(bytes, name)?,
-        serde_json::to_string(&report).map_err(err)?,
-    ))
+    asset_and_report(bytes, name, &report)
 }
 
 /// The centroids (N, 3) of the finest triangles of a `domain` (`hemisphere` or `sphere`) at

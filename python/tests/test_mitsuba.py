@@ -26,6 +26,7 @@ import drjit as dr  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "tools" / "mitsuba"))
 import images  # noqa: E402
+import plugin_scenes  # noqa: E402
 import scene as mscene  # noqa: E402
 
 import waverad.mitsuba  # noqa: E402
@@ -155,17 +156,7 @@ def render_mitsuba(scene_path, spp, width, height, passes):
 def test_a_lamp_lights_a_floor_as_in_waverads_renderer(downlight, tmp_path):
     """Direct light only on a white floor under the compressed downlight: illuminance at 10
     points (5×5-pixel patches) within 1 % of waverad's render."""
-    s = {
-        "camera": {"position": [0, 4.0, 0.0001], "look_at": [0, 0, 0], "up": [0, 0, -1],
-                   "fov_deg": 70},
-        "render": {"width": 64, "height": 64, "spp": 256, "grid": "380:780:5",
-                   "max_depth": 2},
-        "materials": {"white": {"type": "lambertian", "reflectance": 0.8}},
-        "shapes": [{"type": "quad", "corner": [-3, 0, 3], "edge_u": [6, 0, 0],
-                    "edge_v": [0, 0, -6], "material": "white"}],
-        "lights": [{"type": "luminaire", "asset": downlight, "position": [0.3, 2.5, -0.2],
-                    "rotation_deg": [20, 0, 10]}],
-    }
+    s = plugin_scenes.lit_floor(downlight, 64, 256)
     path = tmp_path / "floor.json"
     path.write_text(json.dumps(s))
     ours = render_waverad(path, 1024, 64, 64, tmp_path)
@@ -185,17 +176,7 @@ def test_light_tracing_from_the_luminaire_agrees_with_path_tracing(downlight, tm
     against path (the plugin's sample_direction) on the lit floor: the mean luminance
     within 1 %."""
     use(LLVM)
-    s = {
-        "camera": {"position": [0, 4.0, 0.0001], "look_at": [0, 0, 0], "up": [0, 0, -1],
-                   "fov_deg": 70},
-        "render": {"width": 32, "height": 32, "spp": 64, "grid": "380:780:5",
-                   "max_depth": 2},
-        "materials": {"white": {"type": "lambertian", "reflectance": 0.8}},
-        "shapes": [{"type": "quad", "corner": [-3, 0, 3], "edge_u": [6, 0, 0],
-                    "edge_v": [0, 0, -6], "material": "white"}],
-        "lights": [{"type": "luminaire", "asset": downlight, "position": [0.3, 2.5, -0.2],
-                    "rotation_deg": [20, 0, 10]}],
-    }
+    s = plugin_scenes.lit_floor(downlight, 32, 64)
     path = tmp_path / "floor.json"
     path.write_text(json.dumps(s))
     sc, _ = mscene.build(path)
@@ -212,25 +193,7 @@ def test_light_tracing_from_the_luminaire_agrees_with_path_tracing(downlight, tm
 def test_a_compressed_sphere_renders_as_in_waverad(plastic, tmp_path):
     """A compressed plastic sphere on a grey floor under an area light: mean ΔE2000 ≤ 1
     between Mitsuba with the plugin and waverad's renderer."""
-    s = {
-        "camera": {"position": [0, 1.2, 4.0], "look_at": [0, 0.8, 0], "fov_deg": 30},
-        "render": {"width": 48, "height": 48, "spp": 64, "grid": "380:780:5",
-                   "max_depth": 3},
-        "materials": {
-            "grey": {"type": "lambertian", "reflectance": 0.5},
-            "red": {"type": "asset", "path": plastic},
-            "lamp": {"type": "lambertian", "reflectance": 0.0},
-        },
-        "shapes": [
-            {"type": "sphere", "center": [0, 0.8, 0], "radius": 0.8, "material": "red"},
-            {"type": "quad", "corner": [-4, 0, 4], "edge_u": [8, 0, 0], "edge_v": [0, 0, -8],
-             "material": "grey"},
-            # edge_u × edge_v points down (-y): the lamp emits onto the scene.
-            {"type": "quad", "corner": [-1, 3, -1], "edge_u": [2, 0, 0], "edge_v": [0, 0, 2],
-             "material": "lamp"},
-        ],
-        "lights": [{"type": "area", "shape": 2, "spd": "D65", "scale": 0.05}],
-    }
+    s = plugin_scenes.sphere_on_floor(plastic, 48, 64)
     path = tmp_path / "sphere.json"
     path.write_text(json.dumps(s))
     ours = render_waverad(path, 4096, 48, 48, tmp_path)

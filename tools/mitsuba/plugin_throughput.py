@@ -40,30 +40,14 @@ def main():
 
     mi.set_variant("llvm_ad_spectral")
     waverad.mitsuba.register()
+    import plugin_scenes
     import scene as mscene
 
     tmp = pathlib.Path(tempfile.mkdtemp())
     asset, report = waverad.compress("plastic:color=cc:red:ks=0.15:n=40", "brdf", level=4,
                                      ratio=20.0, timing_evals=0, source_samples=0)
     asset.write(tmp / "plastic.wvr")
-    s = {
-        "camera": {"position": [0, 1.2, 4.0], "look_at": [0, 0.8, 0], "fov_deg": 30},
-        "render": {"width": a.size, "height": a.size, "spp": a.spp, "grid": "380:780:5",
-                   "max_depth": 3},
-        "materials": {
-            "grey": {"type": "lambertian", "reflectance": 0.5},
-            "red": {"type": "asset", "path": str(tmp / "plastic.wvr")},
-            "lamp": {"type": "lambertian", "reflectance": 0.0},
-        },
-        "shapes": [
-            {"type": "sphere", "center": [0, 0.8, 0], "radius": 0.8, "material": "red"},
-            {"type": "quad", "corner": [-4, 0, 4], "edge_u": [8, 0, 0], "edge_v": [0, 0, -8],
-             "material": "grey"},
-            {"type": "quad", "corner": [-1, 3, -1], "edge_u": [2, 0, 0], "edge_v": [0, 0, 2],
-             "material": "lamp"},
-        ],
-        "lights": [{"type": "area", "shape": 2, "spd": "D65", "scale": 0.05}],
-    }
+    s = plugin_scenes.sphere_on_floor(tmp / "plastic.wvr", a.size, a.spp)
     path = tmp / "sphere.json"
     path.write_text(json.dumps(s))
     sc, _ = mscene.build(path)
