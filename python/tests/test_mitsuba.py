@@ -190,6 +190,24 @@ def test_light_tracing_from_the_luminaire_agrees_with_path_tracing(downlight, tm
     assert abs(y["ptracer"] / y["path"] - 1) < 0.01, y
 
 
+def test_scalar_spectral_renders_what_llvm_renders(downlight, plastic, tmp_path):
+    """Whole renders through both plugins in scalar_spectral (one Python call per ray) and
+    llvm_ad_spectral: the lit floor and the sphere, mean luminance within 2 %."""
+    for name, s, scalar_spp in [("floor", plugin_scenes.lit_floor(downlight, 12, 16), 64),
+                                ("sphere", plugin_scenes.sphere_on_floor(plastic, 12, 16), 256)]:
+        path = tmp_path / f"{name}.json"
+        path.write_text(json.dumps(s))
+        y = {}
+        for variant in ("scalar_spectral", LLVM):
+            use(variant)
+            sc, _ = mscene.build(path)
+            scene = mi.load_dict(sc)
+            spp = 1024 if variant == LLVM else scalar_spp
+            y[variant] = np.array(mi.render(scene, spp=spp, seed=5), dtype=float)[..., 1].mean()
+        assert y[LLVM] > 0
+        assert abs(y["scalar_spectral"] / y[LLVM] - 1) < 0.02, (name, y)
+
+
 def test_a_compressed_sphere_renders_as_in_waverad(plastic, tmp_path):
     """A compressed plastic sphere on a grey floor under an area light: mean ΔE2000 ≤ 1
     between Mitsuba with the plugin and waverad's renderer."""
