@@ -130,23 +130,6 @@ fn directions(a: ArrayView2<'_, f64>, what: &str) -> PyResult<Vec<DVec3>> {
         .collect()
 }
 
-/// Linear interpolation of `values` on `grid` at `lambda` nm (constant beyond the ends), as
-/// the renderer reads a spectrum at its sampled wavelengths.
-fn at_wavelength(values: &[f64], grid: WavelengthGrid, lambda: f64) -> f64 {
-    if grid.len == 1 {
-        return values[0];
-    }
-    let (i, t) = grid_position(grid, lambda);
-    values[i] * (1.0 - t) + values[i + 1] * t
-}
-
-/// The lower grid sample of `lambda` and the weight of the upper one (grids of ≥ 2 samples).
-fn grid_position(grid: WavelengthGrid, lambda: f64) -> (usize, f64) {
-    let x = ((lambda - grid.start_nm) / grid.step_nm).clamp(0.0, (grid.len - 1) as f64);
-    let i = (x.floor() as usize).min(grid.len - 2);
-    (i, x - i as f64)
-}
-
 /// Wavelengths per row at most this many are read from the two grid samples each needs
 /// (`Compressed::eval_at_with_scratch`), not from the whole synthesised spectrum: the
 /// renderer's hero-wavelength evaluation, and Mitsuba's four wavelengths per lane.
@@ -182,7 +165,7 @@ fn eval_rows_at(
                 samples.clear();
                 let mut frac = [0.0; FEW_WAVELENGTHS];
                 for (f, l) in frac.iter_mut().zip(w) {
-                    let (i, t) = grid_position(grid, *l);
+                    let (i, t) = grid.position(*l);
                     *f = t;
                     samples.extend([i, i + 1]);
                 }
@@ -244,12 +227,12 @@ fn finish_rows(rows: Vec<Vec<f64>>, grid: Option<WavelengthGrid>, at: &At) -> Ar
     let rows: Vec<Vec<f64>> = match (grid, at) {
         (Some(g), At::Shared(w)) => rows
             .iter()
-            .map(|r| w.iter().map(|l| at_wavelength(r, g, *l)).collect())
+            .map(|r| w.iter().map(|l| g.read(r, *l)).collect())
             .collect(),
         (Some(g), At::PerRow { values, per_row }) => rows
             .iter()
             .zip(values.chunks_exact(*per_row))
-            .map(|(r, w)| w.iter().map(|l| at_wavelength(r, g, *l)).collect())
+            .map(|(r, w)| w.iter().map(|l| g.read(r, *l)).collect())
             .collect(),
         _ => rows,
     };

@@ -164,11 +164,12 @@ def test_a_lamp_lights_a_floor_as_in_waverads_renderer(downlight, tmp_path):
     rng = np.random.default_rng(7)
     ys = rng.integers(6, 58, size=10)
     xs = rng.integers(6, 58, size=10)
-    for y, x in zip(ys, xs):
-        a = ours[y - 2 : y + 3, x - 2 : x + 3, 1].mean()
-        b = theirs[y - 2 : y + 3, x - 2 : x + 3, 1].mean()
-        assert a > 0
-        assert abs(b / a - 1) < 0.01, (y, x, a, b)
+    a = np.array([ours[y - 2 : y + 3, x - 2 : x + 3, 1].mean() for y, x in zip(ys, xs)])
+    b = np.array([theirs[y - 2 : y + 3, x - 2 : x + 3, 1].mean() for y, x in zip(ys, xs)])
+    # Printed for the record (pytest -s): the Mitsuba / waverad ratios at the 10 points.
+    print("illuminance ratios", " ".join(f"{r:.4f}" for r in b / a))
+    assert (a > 0).all()
+    assert (np.abs(b / a - 1) < 0.01).all(), (ys, xs, a, b)
 
 
 def test_light_tracing_from_the_luminaire_agrees_with_path_tracing(downlight, tmp_path):
@@ -186,6 +187,7 @@ def test_light_tracing_from_the_luminaire_agrees_with_path_tracing(downlight, tm
         scene = mi.load_dict(d)
         img = sum(np.array(mi.render(scene, spp=512, seed=k), dtype=float) for k in range(2))
         y[integrator] = img[..., 1].mean()
+    print("ptracer / path mean luminance", y["ptracer"] / y["path"])
     assert y["path"] > 0
     assert abs(y["ptracer"] / y["path"] - 1) < 0.01, y
 
@@ -220,4 +222,6 @@ def test_a_compressed_sphere_renders_as_in_waverad(plastic, tmp_path):
     assert ours[..., 1].mean() > 0.02 and theirs[..., 1].mean() > 0.02
     assert ours[..., 1].max() > 0.1 and theirs[..., 1].max() > 0.1
     de = images.delta_e2000(theirs, ours)
+    print(f"sphere mean ΔE2000 {de.mean():.3f}, p95 {np.percentile(de, 95):.2f}, "
+          f"Y ratio {theirs[..., 1].mean() / ours[..., 1].mean():.4f}")
     assert de.mean() <= 1.0, de.mean()

@@ -110,11 +110,7 @@ impl CompressJob {
             kind,
             level: 4,
             level_in: None,
-            grid: WavelengthGrid {
-                start_nm: 380.0,
-                step_nm: 5.0,
-                len: 80,
-            },
+            grid: WavelengthGrid::VISIBLE_80,
             target: CompressionTarget::Ratio(32.0),
             eps_in: None,
             eps_out: None,

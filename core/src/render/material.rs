@@ -172,24 +172,10 @@ const ANALYTIC_INNER_LEVEL: usize = 4;
 /// Outer key level of the tabulated trees of analytic BRDFs.
 const ANALYTIC_OUTER_LEVEL: usize = 3;
 
-/// Where a wavelength falls on a grid of at least two samples: the lower sample `i` and the
-/// linear weight `t` of sample `i + 1` (clamped to the grid's ends).
-fn grid_position(lambda: f64, grid: WavelengthGrid) -> (usize, f64) {
-    let n = grid.len;
-    let x = ((lambda - grid.start_nm) / grid.step_nm).clamp(0.0, (n - 1) as f64);
-    let i = (x.floor() as usize).min(n.saturating_sub(2));
-    (i, x - i as f64)
-}
-
-/// Reads grid values at sampled wavelengths for any grid.
+/// Reads grid values at sampled wavelengths for any grid ([`WavelengthGrid::read`]).
 fn lookup_any(values: &[f64], grid: WavelengthGrid, w: &Wavelengths, out: &mut [f64]) {
-    for j in 0..w.lambda.len() {
-        out[j] = if grid.len == 1 {
-            values[0]
-        } else {
-            let (i, t) = grid_position(w.lambda[j], grid);
-            values[i] * (1.0 - t) + values[i + 1] * t
-        };
+    for (o, l) in out.iter_mut().zip(&w.lambda) {
+        *o = grid.read(values, *l);
     }
 }
 
@@ -310,7 +296,7 @@ impl MaterialModel {
                 let mut frac = [0.0; HERO_SAMPLES / 2];
                 s.samples.clear();
                 for (j, t) in frac.iter_mut().enumerate().take(m) {
-                    let (i, f) = grid_position(w.lambda[j], *grid);
+                    let (i, f) = grid.position(w.lambda[j]);
                     *t = f;
                     s.samples.extend([i, i + 1]);
                 }

@@ -765,17 +765,9 @@ impl RenderScene {
         full.resize(grid.len, 0.0);
         let sc = scratch[li].get_or_insert_with(|| edf.scratch());
         edf.eval_with_scratch(&[local], full, sc);
-        let g = *grid;
         let k = scale / (dist * dist);
-        for j in 0..w.lambda.len() {
-            let x = ((w.lambda[j] - g.start_nm) / g.step_nm).clamp(0.0, (g.len - 1) as f64);
-            let i = (x.floor() as usize).min(g.len.saturating_sub(2));
-            let t = x - i as f64;
-            le[j] = k * if g.len == 1 {
-                full[0]
-            } else {
-                full[i] * (1.0 - t) + full[i + 1] * t
-            };
+        for (l, lambda) in le.iter_mut().zip(&w.lambda) {
+            *l = k * grid.read(full, *lambda);
         }
         Some(LightSample {
             p: *position,

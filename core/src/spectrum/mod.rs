@@ -40,6 +40,28 @@ impl WavelengthGrid {
         len: 80,
     };
 
+    /// Where `lambda_nm` falls on a grid of at least two samples: the lower sample `i` and
+    /// the linear weight `t` of sample `i + 1`, clamped to the grid's ends.
+    #[must_use]
+    pub fn position(&self, lambda_nm: f64) -> (usize, f64) {
+        let n = self.len;
+        let x = ((lambda_nm - self.start_nm) / self.step_nm).clamp(0.0, (n - 1) as f64);
+        let i = (x.floor() as usize).min(n.saturating_sub(2));
+        (i, x - i as f64)
+    }
+
+    /// `values` (one per sample) read at `lambda_nm`: linear between samples, the end values
+    /// beyond them; a one-sample grid's value everywhere. How the renderer reads a spectrum
+    /// at its sampled wavelengths.
+    #[must_use]
+    pub fn read(&self, values: &[f64], lambda_nm: f64) -> f64 {
+        if self.len == 1 {
+            return values[0];
+        }
+        let (i, t) = self.position(lambda_nm);
+        values[i] * (1.0 - t) + values[i + 1] * t
+    }
+
     /// A grid from its first and last wavelengths and step.
     ///
     /// # Errors
