@@ -147,6 +147,68 @@ fn every_shared_file_parses_and_matches_summary_flux() {
     );
 }
 
+/// `waverad export --format ies` on every shared file (and the bundled two): the EDF asset
+/// `waverad compress F --kind edf` makes with its defaults (level 4, 32:1, 80 λ), written at the
+/// source's angles as LM-63-2019 and parsed back, has the source's LM-63 trapezoid flux within
+/// 0.5 %. On a coarse grid a beam's node value is well above its cell's mean, so this needs
+/// the export to invert the reading (`edf::candela_at_source_angles`); the cell means alone
+/// missed by up to 1.4 %.
+#[test]
+fn every_shared_file_exports_back_with_its_flux() {
+    use waverad::quantity::asset::{Asset, decode};
+    use waverad::quantity::edf::candela_at_source_angles;
+    use waverad::quantity::job::{CompressJob, JobKind, run};
+    use waverad::spectrum::WavelengthGrid;
+    let bundled = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/luminaires");
+    let mut files: Vec<PathBuf> = [Some(bundled), shared_ies()]
+        .into_iter()
+        .flatten()
+        .flat_map(|d| std::fs::read_dir(d).unwrap().map(|e| e.unwrap().path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "ies"))
+        .collect();
+    files.sort();
+    if files.len() < 45 {
+        eprintln!("../shared/data/ies is absent: the export is checked on the bundled files only");
+    }
+    let mut worst = (0.0f64, String::new());
+    for path in &files {
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let mut job = CompressJob::new(&path.to_string_lossy(), JobKind::Edf);
+        job.timing_evals = 0;
+        let (_, bytes) = run(&job, &mut ()).unwrap_or_else(|err| panic!("{name}: {err}"));
+        let Ok(Asset::Spectral(c)) = decode(&bytes, &name) else {
+            panic!("{name}: not a spectral EDF asset");
+        };
+        let (source, _) = read(path);
+        let table = candela_at_source_angles(&c, WavelengthGrid::VISIBLE_80, &source);
+        let text = ies::write_lm63_2019(&ies::IesOut {
+            keywords: vec![("TEST".into(), format!("export of {name}"))],
+            photometric_type: source.photometric_type,
+            units: source.units,
+            luminous_opening: source.luminous_opening,
+            input_watts: source.input_watts,
+            table,
+        });
+        let (back, _) = ies::parse(text.as_bytes(), Path::new(&name), &Limits::default())
+            .unwrap_or_else(|err| panic!("{name}: the export does not read back: {err}"));
+        let rel = back.flux_lm() / source.flux_lm() - 1.0;
+        assert!(
+            rel.abs() < 5e-3,
+            "{name}: exported flux off by {:.3} %",
+            100.0 * rel
+        );
+        if rel.abs() > worst.0.abs() {
+            worst = (rel, name);
+        }
+    }
+    eprintln!(
+        "{} files; the largest flux difference {:+.3} % ({})",
+        files.len(),
+        100.0 * worst.0,
+        worst.1
+    );
+}
+
 #[test]
 fn photometric_toolbox_figures() {
     let Some(dir) = shared_ies() else { return };

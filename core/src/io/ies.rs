@@ -498,19 +498,26 @@ impl CandelaTable {
 
     /// Bilinear interpolation at (`h_deg`, `v_deg`); zero outside the grid.
     fn bilinear(&self, h_deg: f64, v_deg: f64) -> f64 {
-        let (Some((ih, th)), Some((iv, tv))) = (
-            bracket(&self.horizontal_deg, h_deg),
-            bracket(&self.vertical_deg, v_deg),
-        ) else {
-            return 0.0;
-        };
-        let nv = self.vertical_deg.len();
+        self.corners(h_deg, v_deg).map_or(0.0, |c| {
+            c.iter()
+                .map(|&(h, v, w)| w * self.candela_cd[h * self.vertical_deg.len() + v])
+                .sum()
+        })
+    }
+
+    /// The four (plane, vertical index, weight) corners of the bilinear interpolation at
+    /// (`h_deg`, `v_deg`), or `None` outside the grid.
+    fn corners(&self, h_deg: f64, v_deg: f64) -> Option<[(usize, usize, f64); 4]> {
+        let (ih, th) = bracket(&self.horizontal_deg, h_deg)?;
+        let (iv, tv) = bracket(&self.vertical_deg, v_deg)?;
         let ih1 = (ih + 1).min(self.horizontal_deg.len() - 1);
-        let iv1 = (iv + 1).min(nv - 1);
-        let c = |h: usize, v: usize| self.candela_cd[h * nv + v];
-        let lo = c(ih, iv) + tv * (c(ih, iv1) - c(ih, iv));
-        let hi = c(ih1, iv) + tv * (c(ih1, iv1) - c(ih1, iv));
-        lo + th * (hi - lo)
+        let iv1 = (iv + 1).min(self.vertical_deg.len() - 1);
+        Some([
+            (ih, iv, (1.0 - th) * (1.0 - tv)),
+            (ih, iv1, (1.0 - th) * tv),
+            (ih1, iv, th * (1.0 - tv)),
+            (ih1, iv1, th * tv),
+        ])
     }
 }
 
@@ -772,6 +779,76 @@ impl Ies {
             }
         };
         flux * self.tilt_factor(0.0)
+    }
+}
+
+impl Ies {
+    /// How each plane of [`Ies::expanded`] is made from the planes of [`Ies::table`]: its
+    /// `(table plane, weight)` terms, a copy or, for a 90°–270° file without a 180° plane,
+    /// the interpolation between two. Found by unfolding an indicator of each table plane, so
+    /// it is the unfolding [`read`] applied, whatever the symmetry.
+    #[must_use]
+    pub fn plane_sources(&self) -> Vec<Vec<(usize, f64)>> {
+        let t = &self.table;
+        let nh = t.horizontal_deg.len();
+        let ne = self.expanded.horizontal_deg.len();
+        let mut out = vec![Vec::new(); ne];
+        let (v_lines, h_lines) = ([0usize], vec![0usize; nh]);
+        let ctx = GridContext {
+            path: Path::new(""),
+            v_lines: &v_lines,
+            h_lines: &h_lines,
+        };
+        for i in 0..nh {
+            let probe = CandelaTable {
+                horizontal_deg: t.horizontal_deg.clone(),
+                vertical_deg: t.vertical_deg[..1].to_vec(),
+                candela_cd: (0..nh).map(|j| if i == j { 1.0 } else { 0.0 }).collect(),
+            };
+            let mut lints = Vec::new();
+            let unfolded = match self.photometric_type {
+                PhotometricType::C => expand_c(&probe, &ctx, &mut lints),
+                PhotometricType::A | PhotometricType::B => {
+                    expand_ab(&probe, self.photometric_type, &ctx, &mut lints)
+                }
+            };
+            // The angles unfolded when the file was read, so they unfold the same way here.
+            let Ok((_, e)) = unfolded else { continue };
+            for (p, &w) in e.candela_cd.iter().enumerate().take(ne) {
+                if w != 0.0 {
+                    out[p].push((i, w));
+                }
+            }
+        }
+        out
+    }
+
+    /// The weights of [`Ies::candela`] at rest, without the tilt factor, over the values of
+    /// [`Ies::table`]: `candela(dir) = tilt_factor(0) · Σ w · table.candela_cd[k]` over the
+    /// `(k, w)` written to `out` (cleared first; an index may appear more than once). `planes`
+    /// is [`Ies::plane_sources`]. Nothing is written outside the tabulated range.
+    pub fn table_weights(
+        &self,
+        planes: &[Vec<(usize, f64)>],
+        dir: DVec3,
+        out: &mut Vec<(usize, f64)>,
+    ) {
+        out.clear();
+        let Some(a) = self.angles(dir) else {
+            return;
+        };
+        let Some(corners) = self.expanded.corners(a.horizontal_deg, a.vertical_deg) else {
+            return;
+        };
+        let nv = self.table.vertical_deg.len();
+        for (p, v, w) in corners {
+            if w == 0.0 {
+                continue;
+            }
+            for &(i, m) in &planes[p] {
+                out.push((i * nv + v, w * m));
+            }
+        }
     }
 }
 
@@ -1985,6 +2062,48 @@ mod tests {
             }
             // The reference flux rule and the expanded-grid integral agree.
             assert!((ies.flux_lm() - ies.flux_frame_lm()).abs() < 1e-9 * ies.flux_lm());
+        }
+    }
+
+    /// `table_weights` is `candela` as a linear map of the table, for every symmetry (the
+    /// interpolated 180° plane of a 90°–270° file included) and for types A and B: seeded
+    /// random values, random directions.
+    #[test]
+    fn table_weights_reproduce_candela_for_every_symmetry() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let cases: [(Vec<f64>, Vec<f64>, u32); 8] = [
+            (vec![0.0], steps(0.0, 180.0, 10.0), 1),
+            (steps(0.0, 90.0, 22.5), steps(0.0, 90.0, 10.0), 1),
+            (steps(0.0, 180.0, 30.0), steps(0.0, 180.0, 5.0), 1),
+            (vec![90.0, 150.0, 210.0, 270.0], steps(0.0, 180.0, 15.0), 1),
+            (steps(0.0, 360.0, 45.0), steps(0.0, 180.0, 15.0), 1),
+            (steps(0.0, 90.0, 15.0), steps(-90.0, 90.0, 15.0), 3),
+            (steps(-90.0, 90.0, 30.0), steps(-90.0, 90.0, 10.0), 2),
+            (steps(0.0, 90.0, 30.0), steps(-90.0, 90.0, 10.0), 2),
+        ];
+        for (h, v, ty) in cases {
+            let values: Vec<f64> = (0..h.len() * v.len())
+                .map(|_| rng.random_range(0.0..1000.0))
+                .collect();
+            let at = |hh: f64, vv: f64| {
+                let i = h.iter().position(|&x| x == hh).unwrap();
+                values[i * v.len() + v.iter().position(|&x| x == vv).unwrap()]
+            };
+            let text = type_c(&h, &v, at).replacen(" 1 2 0 0 0\n", &format!(" {ty} 2 0 0 0\n"), 1);
+            let (ies, _) = parse_str(&text).unwrap();
+            assert_eq!(ies.table.candela_cd, values);
+            let planes = ies.plane_sources();
+            let mut w = Vec::new();
+            for _ in 0..2000 {
+                let d = random_dir(&mut rng);
+                ies.table_weights(&planes, d, &mut w);
+                let linear: f64 = w.iter().map(|&(i, x)| x * values[i]).sum();
+                let c = ies.candela(d);
+                assert!(
+                    (linear - c).abs() < 1e-9 * c.max(1.0),
+                    "type {ty} {h:?}: {linear} vs {c}"
+                );
+            }
         }
     }
 

@@ -39,7 +39,7 @@ impl Default for Quadrature {
 }
 
 /// The quadrature points of every leaf triangle of `mesh`, k×k each.
-fn leaf_points(mesh: &SphereMesh, k: usize) -> Vec<Vec<DVec3>> {
+pub(crate) fn leaf_points(mesh: &SphereMesh, k: usize) -> Vec<Vec<DVec3>> {
     mesh.leaf_triangles()
         .iter()
         .map(|t| stratified_points(t, k))
