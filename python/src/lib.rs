@@ -1100,6 +1100,86 @@ fn compress_phase_array(
     asset_and_report(bytes, name, &report)
 }
 
+/// Compresses an EDF tabulated on the finest triangles of the sphere: `values` (n, K), the
+/// spectral radiant intensity (W·sr⁻¹·nm⁻¹) of triangle i (the order of `leaf_directions`,
+/// `sphere`) at the K wavelengths of the grid `start_nm`, `step_nm`; n = 8·4^L. Haar on the
+/// sphere. The asset and the report's JSON.
+#[pyfunction]
+#[pyo3(signature = (values, start_nm, step_nm, *, ratio = None, error = None, eps_out = None,
+    eps_spec = None, adaptive = false, global_thresholds = false, basis = "auto",
+    mode = "periodization", timing_evals = 0, name = "(array)"))]
+fn compress_edf_array(
+    py: Python<'_>,
+    values: PyReadonlyArray2<'_, f64>,
+    start_nm: f64,
+    step_nm: f64,
+    ratio: Option<f64>,
+    error: Option<f64>,
+    eps_out: Option<f64>,
+    eps_spec: Option<f64>,
+    adaptive: bool,
+    global_thresholds: bool,
+    basis: &str,
+    mode: &str,
+    timing_evals: usize,
+    name: &str,
+) -> PyResult<(PyAsset, String)> {
+    let v = values.as_array();
+    let (n, m) = v.dim();
+    let level = (0..=job::MAX_JOB_LEVEL)
+        .find(|&l| Domain::Sphere.base_count() << (2 * l) == n)
+        .ok_or_else(|| {
+            err(format!(
+                "axis 0 has {n} rows: expected 8·4^L (the sphere's finest triangles at a level \
+                 L ≤ {})",
+                job::MAX_JOB_LEVEL
+            ))
+        })?;
+    if m < 2 || !(start_nm.is_finite() && start_nm > 0.0 && step_nm.is_finite() && step_nm > 0.0) {
+        return Err(err(
+            "axis 1 holds the spectra: at least 2 samples, on a grid with positive start_nm and step_nm",
+        ));
+    }
+    if let Some(((i, k), x)) = v.indexed_iter().find(|(_, x)| !x.is_finite()) {
+        return Err(err(format!("values[{i}, {k}] = {x}: not finite")));
+    }
+    let table = Tabulated {
+        kind: QuantityKind::Edf,
+        meshes: vec![SphereMesh::shared(Domain::Sphere, level)],
+        leaves: v.axis_iter(Axis(0)).map(|s| s.to_vec()).collect(),
+    };
+    let mut j = CompressJob::new(name, JobKind::Edf);
+    j.level = level;
+    j.grid = WavelengthGrid {
+        start_nm,
+        step_nm,
+        len: m,
+    };
+    Thresholds {
+        ratio,
+        error,
+        eps: [None, eps_out, eps_spec],
+        adaptive,
+        global: global_thresholds,
+    }
+    .apply(&mut j)?;
+    j.basis = basis.to_string();
+    j.spectral_mode = parse_mode(mode, "mode")?;
+    j.timing_evals = timing_evals;
+    j.settings_text = format!("waverad (Python) compress_edf_array {name}");
+    let (report, bytes) = py
+        .detach(|| {
+            job::edf_table(
+                &j,
+                &table,
+                job::metadata_for(name, &j.settings_text),
+                &mut (),
+            )
+        })
+        .map_err(err)?;
+    asset_and_report(bytes, name, &report)
+}
+
 /// The centroids (N, 3) of the finest triangles of a `domain` (`hemisphere` or `sphere`) at
 /// `level`, in the order of a table's rows.
 #[pyfunction]
@@ -1142,6 +1222,7 @@ fn _waverad(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(compress_spectrum, m)?)?;
     m.add_function(wrap_pyfunction!(compress_brdf_array, m)?)?;
     m.add_function(wrap_pyfunction!(compress_phase_array, m)?)?;
+    m.add_function(wrap_pyfunction!(compress_edf_array, m)?)?;
     m.add_function(wrap_pyfunction!(leaf_directions, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

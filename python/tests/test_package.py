@@ -250,6 +250,28 @@ def test_a_compressed_edf_keeps_its_flux():
     assert abs(got / flux - 1) < 0.01, (got, flux)
 
 
+def test_an_edf_from_an_array_compresses_like_its_ies_file():
+    """The downlight's table, read back losslessly at the leaf centroids and given as an
+    array, compresses as `compress(DOWNLIGHT, "edf")` does: same ratio, error and values."""
+    grid = "400:700:10"
+    common = dict(level=3, grid=grid, timing_evals=0, sphere_basis="haar")
+    exact, _ = waverad.compress(str(DOWNLIGHT), "edf", eps_out=0.0, eps_spec=0.0, **common)
+    d = waverad.leaf_directions("sphere", 3)
+    table = exact.eval(d)
+    asset, report = waverad.compress_edf(table, exact.wavelengths, ratio=20.0)
+    spec, want = waverad.compress(str(DOWNLIGHT), "edf", ratio=20.0, **common)
+    assert report["kind"] == "edf" and report["levels"] == [3]
+    assert abs(report["ratio"] - want["ratio"]) < 1e-6 * want["ratio"]
+    assert abs(report["e_l2_percent"] - want["e_l2_percent"]) < 1e-4 * want["e_l2_percent"]
+    np.testing.assert_allclose(asset.eval(d), spec.eval(d), rtol=1e-5, atol=1e-9)
+    with pytest.raises(waverad.WaveradError, match="axis 0"):
+        waverad.compress_edf(np.ones((100, 31)), exact.wavelengths)
+    with pytest.raises(waverad.WaveradError, match=r"values\[2, 0\]"):
+        bad = table.copy()
+        bad[2, 0] = np.inf
+        waverad.compress_edf(bad, exact.wavelengths)
+
+
 @pytest.mark.parametrize(
     "call,needle",
     [

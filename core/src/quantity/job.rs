@@ -521,12 +521,55 @@ fn edf(
         e.radiant_power_w,
         e.spd.label()
     );
-    let mut r = report_of(&input, "edf", &c, f64::NAN, f64::NAN, job.timing_evals);
+    finish_edf(job, &input, &c, candidates, &e.table, meta)
+}
+
+/// Compresses an EDF already tabulated on the finest triangles of the sphere (spectral
+/// radiant intensity on `job.grid`, W·sr⁻¹·nm⁻¹): the Python package's arrays. The spherical
+/// basis is Haar: the vertex bases need the source's point values, which a table lacks.
+///
+/// # Errors
+/// A spectral basis that cannot be planned on the grid; an asset that does not decode.
+pub fn edf_table(
+    job: &CompressJob,
+    table: &Tabulated<Vec<f64>>,
+    meta: Metadata,
+    progress: &mut dyn Progress,
+) -> Result<(Report, Vec<u8>), JobError> {
+    progress.stage("transforming and compressing");
+    let plan = super::pipeline::spectral_plan(table, &job.basis, job.spectral_mode, None)?;
+    let transformed = super::directional::transform(table);
+    let c = compress_to(
+        table,
+        &transformed,
+        &job.settings(2),
+        Some(plan),
+        job.target,
+    );
+    let input = format!(
+        "{} ({:.2} lm, {:.4} W radiant on the grid)",
+        job.input,
+        super::edf::luminous_flux_lm(table, job.grid),
+        super::edf::radiant_power_w(table, job.grid)
+    );
+    finish_edf(job, &input, &c, Vec::new(), table, meta)
+}
+
+/// An EDF job's report and asset bytes.
+fn finish_edf(
+    job: &CompressJob,
+    input: &str,
+    c: &Compressed<Vec<f64>>,
+    candidates: Vec<Candidate>,
+    table: &Tabulated<Vec<f64>>,
+    meta: Metadata,
+) -> Result<(Report, Vec<u8>), JobError> {
+    let mut r = report_of(input, "edf", c, f64::NAN, f64::NAN, job.timing_evals);
     if candidates.len() > 1 {
         r.sphere_candidates = candidates;
     }
-    let bytes = asset::encode_directional(&c, Some(job.grid), meta);
-    r.asset_errors = Some(written_errors(&e.table, &bytes)?);
+    let bytes = asset::encode_directional(c, Some(job.grid), meta);
+    r.asset_errors = Some(written_errors(table, &bytes)?);
     Ok((r, bytes))
 }
 

@@ -33,6 +33,7 @@ __all__ = [
     "compress",
     "compress_spectrum",
     "compress_brdf",
+    "compress_edf",
     "compress_phase",
     "leaf_directions",
     "to_colour",
@@ -264,6 +265,26 @@ def compress_brdf(
     if arr.shape[2] != len(_vec(wavelengths, "wavelengths")):
         raise WaveradError("values' last axis and wavelengths must have the same length")
     return _report(_waverad.compress_brdf_array(arr, start, step, **options))
+
+
+def compress_edf(
+    values: Any, wavelengths: Any, **options: Any
+) -> tuple[Asset, dict[str, Any]]:
+    """Compresses an EDF tabulated on the finest triangles of the sphere.
+
+    ``values`` has shape (n, len(wavelengths)), n = 8·4^L: the spectral radiant intensity
+    (W·sr⁻¹·nm⁻¹) of the triangle whose centroid is ``leaf_directions("sphere", L)[i]``.
+    Haar on the sphere (the vertex bases need point values). Options: ``ratio``, ``error``,
+    ``eps_out`` (directional), ``eps_spec``, ``adaptive``, ``global_thresholds``, ``basis``,
+    ``mode``, ``timing_evals``, ``name``.
+    """
+    arr = np.ascontiguousarray(np.asarray(values, dtype=np.float64))
+    if arr.ndim != 2:
+        raise WaveradError(f"values: expected shape (n, n_lambda), got {arr.shape}")
+    start, step = _grid_of(wavelengths)
+    if arr.shape[1] != len(_vec(wavelengths, "wavelengths")):
+        raise WaveradError("values' last axis and wavelengths must have the same length")
+    return _report(_waverad.compress_edf_array(arr, start, step, **options))
 
 
 def compress_phase(mu: Any, p: Any, **options: Any) -> tuple[Asset, dict[str, Any]]:
