@@ -13,6 +13,8 @@
 //!
 //! The raw payload is `varint(structure length) · structure · values`.
 
+use rayon::prelude::*;
+
 use crate::wavelet::nested::FlatTree;
 
 /// Appends `v` as an unsigned LEB128 varint.
@@ -234,33 +236,97 @@ pub fn decode(
     Ok(t)
 }
 
+/// Value-stream bytes per parallel task of [`decode_values`].
+const VALUE_CHUNK: usize = 1 << 18;
+
 /// Reads every value of the value stream `v` (quantised with `step`, or f32), at most `max`.
+///
+/// The stream is cut into chunks at value boundaries (a varint ends at a byte below 0x80, so
+/// a chunk ends just after one), each chunk's values are counted, the output is allocated
+/// once at the exact total, and the chunks are decoded into their own parts of it on all
+/// cores. A varint cut by the stream's end is an error of the last chunk.
 fn decode_values(v: &[u8], step: Option<f64>, max: usize) -> Result<Vec<f64>, String> {
-    let mut out = Vec::with_capacity(max);
-    match step {
-        // Finite: |integer| < 2⁶³ and the step is checked small enough (`decode`).
-        Some(d) => {
-            let mut pos = 0;
-            while pos < v.len() {
-                out.push(unzigzag(get_varint(v, &mut pos)?) as f64 * d);
-            }
-        }
-        None => {
-            if !v.len().is_multiple_of(4) {
-                return Err(format!(
-                    "value stream of {} bytes is not a whole number of f32 values",
-                    v.len()
-                ));
-            }
-            for (i, b) in v.chunks_exact(4).enumerate() {
-                let x = f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]));
-                if !x.is_finite() {
-                    return Err(format!("non-finite value {i} in the value stream"));
-                }
-                out.push(x);
-            }
-        }
+    decode_values_in_chunks(v, step, max, VALUE_CHUNK)
+}
+
+/// [`decode_values`] with chunks of at least `chunk` bytes.
+fn decode_values_in_chunks(
+    v: &[u8],
+    step: Option<f64>,
+    max: usize,
+    chunk: usize,
+) -> Result<Vec<f64>, String> {
+    let width = if step.is_some() { 1 } else { 4 };
+    if step.is_none() && !v.len().is_multiple_of(4) {
+        return Err(format!(
+            "value stream of {} bytes is not a whole number of f32 values",
+            v.len()
+        ));
     }
+    // Chunk ends: at least `chunk` bytes apart, each just after a value's last byte.
+    let mut ends = Vec::with_capacity(v.len() / VALUE_CHUNK + 1);
+    let mut at = 0;
+    while at < v.len() {
+        let mut end = (at + chunk).min(v.len());
+        end -= end % width;
+        if step.is_some() {
+            while end < v.len() && v[end - 1] >= 0x80 {
+                end += 1;
+            }
+        }
+        ends.push(end.max(at + width).min(v.len()));
+        at = *ends.last().expect("pushed");
+    }
+    let starts: Vec<usize> = std::iter::once(0).chain(ends.iter().copied()).collect();
+    let counts: Vec<usize> = starts
+        .iter()
+        .zip(&ends)
+        .map(|(&a, &b)| match step {
+            // Every value ends at one byte below 0x80 (a cut final varint is caught below).
+            Some(_) => {
+                v[a..b].iter().filter(|&&x| x < 0x80).count() + usize::from(v[b - 1] >= 0x80)
+            }
+            None => (b - a) / 4,
+        })
+        .collect();
+    let total: usize = counts.iter().sum();
+    if total > max {
+        return Err(format!("value stream holds more than {max} values"));
+    }
+    let mut out = vec![0.0; total];
+    let mut parts = Vec::with_capacity(counts.len());
+    let mut rest = out.as_mut_slice();
+    for (i, &n) in counts.iter().enumerate() {
+        let (part, tail) = rest.split_at_mut(n);
+        parts.push((starts[i], ends[i], part));
+        rest = tail;
+    }
+    parts
+        .into_par_iter()
+        .try_for_each(|(a, b, part)| -> Result<(), String> {
+            match step {
+                // Finite: |integer| < 2⁶³ and the step is checked small enough (`decode`).
+                Some(d) => {
+                    let mut pos = a;
+                    for o in part.iter_mut() {
+                        *o = unzigzag(get_varint(v, &mut pos)?) as f64 * d;
+                    }
+                    debug_assert!(pos == b);
+                }
+                None => {
+                    for (i, (o, x)) in part.iter_mut().zip(v[a..b].chunks_exact(4)).enumerate() {
+                        *o = f64::from(f32::from_le_bytes([x[0], x[1], x[2], x[3]]));
+                        if !o.is_finite() {
+                            return Err(format!(
+                                "non-finite value {} in the value stream",
+                                a / 4 + i
+                            ));
+                        }
+                    }
+                }
+            }
+            Ok(())
+        })?;
     Ok(out)
 }
 
@@ -342,6 +408,7 @@ pub fn quantisation_step(t: &FlatTree, e_l2_percent: f64) -> Option<f64> {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+    use rand::{RngExt, SeedableRng};
 
     proptest! {
         #[test]
@@ -430,5 +497,68 @@ mod tests {
         }
         assert!(decode(&raw, &[10, 20], Some(16), Some(f64::NAN)).is_err());
         assert!(decode(&raw, &[2, 20], Some(16), Some(1e-3)).is_err());
+    }
+
+    /// The value stream read one value after another: the reference for the chunked reader.
+    fn values_one_by_one(v: &[u8], step: Option<f64>) -> Result<Vec<f64>, String> {
+        let mut out = Vec::new();
+        let mut pos = 0;
+        while pos < v.len() {
+            out.push(match step {
+                Some(d) => unzigzag(get_varint(v, &mut pos)?) as f64 * d,
+                None => {
+                    let b = v.get(pos..pos + 4).ok_or("cut f32")?;
+                    pos += 4;
+                    let x = f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+                    if !x.is_finite() {
+                        return Err("non-finite".into());
+                    }
+                    x
+                }
+            });
+        }
+        Ok(out)
+    }
+
+    #[test]
+    fn chunked_values_equal_the_values_read_one_by_one() {
+        // Values of 1 to 4 varint bytes, so chunk ends fall inside varints and are moved;
+        // chunks of 1 byte up to one chunk for the whole stream; then every truncation and
+        // byte change is an error exactly when the one-by-one reading is.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(23);
+        let values: Vec<f64> = (0..400)
+            .map(|i| rng.random_range(-1.0..1.0) * 10f64.powi(i % 4 * 2 - 3))
+            .collect();
+        for step in [Some(1e-3), None] {
+            let mut v = Vec::new();
+            for &x in &values {
+                put_value(&mut v, x, step);
+            }
+            let want = values_one_by_one(&v, step).unwrap();
+            assert_eq!(want.len(), values.len());
+            for chunk in [1, 2, 3, 5, 7, 64, usize::MAX / 2] {
+                let got = decode_values_in_chunks(&v, step, v.len(), chunk).unwrap();
+                assert_eq!(got, want, "chunk {chunk}");
+            }
+            let mut damaged = vec![v[..v.len() - 1].to_vec(), v[..v.len() / 2 + 1].to_vec()];
+            for i in (0..v.len()).step_by(13) {
+                for b in [0x80u8, 0xff, 0x00] {
+                    let mut d = v.clone();
+                    d[i] = b;
+                    damaged.push(d);
+                }
+            }
+            for d in &damaged {
+                let want = values_one_by_one(d, step);
+                for chunk in [1, 3, 7] {
+                    let got = decode_values_in_chunks(d, step, d.len(), chunk);
+                    match (&got, &want) {
+                        (Ok(a), Ok(b)) => assert_eq!(a, b),
+                        (Err(_), Err(_)) => {}
+                        _ => panic!("chunk {chunk}: {got:?} against {want:?}"),
+                    }
+                }
+            }
+        }
     }
 }
