@@ -935,6 +935,39 @@ fn hemisphere_level(n: usize, what: &str) -> PyResult<usize> {
     })
 }
 
+/// The wavelength grid of an array's spectral axis `axis` (`m` samples from `start_nm` in
+/// steps of `step_nm`), checked.
+fn array_grid(axis: usize, m: usize, start_nm: f64, step_nm: f64) -> PyResult<WavelengthGrid> {
+    if m < 2 || !(start_nm.is_finite() && start_nm > 0.0 && step_nm.is_finite() && step_nm > 0.0) {
+        return Err(err(format!(
+            "axis {axis} holds the spectra: at least 2 samples, on a grid with positive start_nm and step_nm"
+        )));
+    }
+    Ok(WavelengthGrid {
+        start_nm,
+        step_nm,
+        len: m,
+    })
+}
+
+/// The settings an array compression shares with the command line's: thresholds or target,
+/// spectral basis and boundary mode, timing, and the provenance text naming `function`.
+fn array_settings(
+    j: &mut CompressJob,
+    thresholds: Thresholds,
+    basis: &str,
+    mode: &str,
+    timing_evals: usize,
+    function: &str,
+) -> PyResult<()> {
+    thresholds.apply(j)?;
+    j.basis = basis.to_string();
+    j.spectral_mode = parse_mode(mode, "mode")?;
+    j.timing_evals = timing_evals;
+    j.settings_text = format!("waverad (Python) {function} {}", j.input);
+    Ok(())
+}
+
 /// Compresses a BRDF tabulated on the finest triangles of two hemispheres: `values` of shape
 /// (n_in, n_out, len) where n = 4·4^L ([`leaf_directions`] gives the triangles' centroids in
 /// this order), on the grid `start_nm`, `step_nm`. The asset and the report's JSON.
@@ -965,20 +998,11 @@ fn compress_brdf_array(
         hemisphere_level(ni, "axis 0")?,
         hemisphere_level(no, "axis 1")?,
     );
-    if m < 2 || !(start_nm.is_finite() && start_nm > 0.0 && step_nm.is_finite() && step_nm > 0.0) {
-        return Err(err(
-            "axis 2 holds the spectra: at least 2 samples, on a grid with positive start_nm and step_nm",
-        ));
-    }
+    let grid = array_grid(2, m, start_nm, step_nm)?;
     waverad::quantity::pipeline::check_brdf_table_size(li, lo, m).map_err(err)?;
     if let Some(((i, o, k), x)) = v.indexed_iter().find(|(_, x)| !x.is_finite()) {
         return Err(err(format!("values[{i}, {o}, {k}] = {x}: not finite")));
     }
-    let grid = WavelengthGrid {
-        start_nm,
-        step_nm,
-        len: m,
-    };
     let leaves: Vec<Vec<f64>> = v
         .axis_iter(Axis(0))
         .flat_map(|a| a.axis_iter(Axis(0)).map(|s| s.to_vec()).collect::<Vec<_>>())
@@ -995,19 +1019,15 @@ fn compress_brdf_array(
     j.level = lo;
     j.level_in = Some(li);
     j.grid = grid;
-    Thresholds {
+    j.source_samples = 0;
+    let t = Thresholds {
         ratio,
         error,
         eps: [eps_in, eps_out, eps_spec],
         adaptive,
         global: global_thresholds,
-    }
-    .apply(&mut j)?;
-    j.basis = basis.to_string();
-    j.spectral_mode = parse_mode(mode, "mode")?;
-    j.timing_evals = timing_evals;
-    j.source_samples = 0;
-    j.settings_text = format!("waverad (Python) compress_brdf_array {name}");
+    };
+    array_settings(&mut j, t, basis, mode, timing_evals, "compress_brdf_array")?;
     let (report, bytes) = py
         .detach(|| -> Result<_, job::JobError> {
             let plan = waverad::quantity::pipeline::spectral_plan(
@@ -1135,11 +1155,7 @@ fn compress_edf_array(
                 job::MAX_JOB_LEVEL
             ))
         })?;
-    if m < 2 || !(start_nm.is_finite() && start_nm > 0.0 && step_nm.is_finite() && step_nm > 0.0) {
-        return Err(err(
-            "axis 1 holds the spectra: at least 2 samples, on a grid with positive start_nm and step_nm",
-        ));
-    }
+    let grid = array_grid(1, m, start_nm, step_nm)?;
     if let Some(((i, k), x)) = v.indexed_iter().find(|(_, x)| !x.is_finite()) {
         return Err(err(format!("values[{i}, {k}] = {x}: not finite")));
     }
@@ -1150,23 +1166,15 @@ fn compress_edf_array(
     };
     let mut j = CompressJob::new(name, JobKind::Edf);
     j.level = level;
-    j.grid = WavelengthGrid {
-        start_nm,
-        step_nm,
-        len: m,
-    };
-    Thresholds {
+    j.grid = grid;
+    let t = Thresholds {
         ratio,
         error,
         eps: [None, eps_out, eps_spec],
         adaptive,
         global: global_thresholds,
-    }
-    .apply(&mut j)?;
-    j.basis = basis.to_string();
-    j.spectral_mode = parse_mode(mode, "mode")?;
-    j.timing_evals = timing_evals;
-    j.settings_text = format!("waverad (Python) compress_edf_array {name}");
+    };
+    array_settings(&mut j, t, basis, mode, timing_evals, "compress_edf_array")?;
     let (report, bytes) = py
         .detach(|| {
             job::edf_table(

@@ -248,6 +248,18 @@ def compress_spectrum(
     )
 
 
+def _spectral_array(values: Any, wavelengths: Any, shape: str) -> tuple[Any, float, float]:
+    """``values`` as a contiguous float64 array of ``shape`` (spectra on its last axis) and
+    the grid of ``wavelengths``, checked against each other."""
+    arr = np.ascontiguousarray(np.asarray(values, dtype=np.float64))
+    if arr.ndim != shape.count(",") + 1:
+        raise WaveradError(f"values: expected shape {shape}, got {arr.shape}")
+    start, step = _grid_of(wavelengths)
+    if arr.shape[-1] != len(_vec(wavelengths, "wavelengths")):
+        raise WaveradError("values' last axis and wavelengths must have the same length")
+    return arr, start, step
+
+
 def compress_brdf(
     values: Any, wavelengths: Any, **options: Any
 ) -> tuple[Asset, dict[str, Any]]:
@@ -258,12 +270,7 @@ def compress_brdf(
     ``ratio``, ``error``, ``eps_in``, ``eps_out``, ``eps_spec``, ``adaptive``,
     ``global_thresholds``, ``basis``, ``mode``, ``timing_evals``, ``name``.
     """
-    arr = np.ascontiguousarray(np.asarray(values, dtype=np.float64))
-    if arr.ndim != 3:
-        raise WaveradError(f"values: expected shape (n_in, n_out, n_lambda), got {arr.shape}")
-    start, step = _grid_of(wavelengths)
-    if arr.shape[2] != len(_vec(wavelengths, "wavelengths")):
-        raise WaveradError("values' last axis and wavelengths must have the same length")
+    arr, start, step = _spectral_array(values, wavelengths, "(n_in, n_out, n_lambda)")
     return _report(_waverad.compress_brdf_array(arr, start, step, **options))
 
 
@@ -278,12 +285,7 @@ def compress_edf(
     ``eps_out`` (directional), ``eps_spec``, ``adaptive``, ``global_thresholds``, ``basis``,
     ``mode``, ``timing_evals``, ``name``.
     """
-    arr = np.ascontiguousarray(np.asarray(values, dtype=np.float64))
-    if arr.ndim != 2:
-        raise WaveradError(f"values: expected shape (n, n_lambda), got {arr.shape}")
-    start, step = _grid_of(wavelengths)
-    if arr.shape[1] != len(_vec(wavelengths, "wavelengths")):
-        raise WaveradError("values' last axis and wavelengths must have the same length")
+    arr, start, step = _spectral_array(values, wavelengths, "(n, n_lambda)")
     return _report(_waverad.compress_edf_array(arr, start, step, **options))
 
 
