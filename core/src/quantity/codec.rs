@@ -264,7 +264,7 @@ fn decode_values_in_chunks(
         ));
     }
     // Chunk ends: at least `chunk` bytes apart, each just after a value's last byte.
-    let mut ends = Vec::with_capacity(v.len() / VALUE_CHUNK + 1);
+    let mut ends = Vec::with_capacity(v.len() / chunk.max(1) + 1);
     let mut at = 0;
     while at < v.len() {
         let mut end = (at + chunk).min(v.len());
