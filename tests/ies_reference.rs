@@ -166,10 +166,8 @@ fn every_shared_file_exports_back_with_its_flux() {
         .flat_map(|d| std::fs::read_dir(d).unwrap().map(|e| e.unwrap().path()))
         .filter(|p| p.extension().is_some_and(|x| x == "ies"))
         .collect();
+    // Without ../shared/data, `shared_ies` has said so: the bundled files alone are checked.
     files.sort();
-    if files.len() < 45 {
-        eprintln!("../shared/data/ies is absent: the export is checked on the bundled files only");
-    }
     let mut worst = (0.0f64, String::new());
     for path in &files {
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
@@ -181,14 +179,11 @@ fn every_shared_file_exports_back_with_its_flux() {
         };
         let (source, _) = read(path);
         let table = candela_at_source_angles(&c, WavelengthGrid::VISIBLE_80, &source);
-        let text = ies::write_lm63_2019(&ies::IesOut {
-            keywords: vec![("TEST".into(), format!("export of {name}"))],
-            photometric_type: source.photometric_type,
-            units: source.units,
-            luminous_opening: source.luminous_opening,
-            input_watts: source.input_watts,
+        let text = ies::write_lm63_2019(&ies::IesOut::like(
+            &source,
             table,
-        });
+            vec![("TEST".into(), format!("export of {name}"))],
+        ));
         let (back, _) = ies::parse(text.as_bytes(), Path::new(&name), &Limits::default())
             .unwrap_or_else(|err| panic!("{name}: the export does not read back: {err}"));
         let rel = back.flux_lm() / source.flux_lm() - 1.0;

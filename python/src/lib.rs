@@ -927,12 +927,25 @@ fn compress_spectrum(
     asset_and_report(bytes, &name, &r)
 }
 
-fn hemisphere_level(n: usize, what: &str) -> PyResult<usize> {
-    (0..=7).find(|l| 4usize << (2 * l) == n).ok_or_else(|| {
-        err(format!(
-            "{what}: {n} rows; a hemisphere level L has 4·4^L triangles (4, 16, 64, 256, …)"
-        ))
-    })
+/// The level L whose finest triangles of `domain` number `n` (rows of an array's axis
+/// `what`), at most [`job::MAX_JOB_LEVEL`].
+fn leaf_level(domain: Domain, n: usize, what: &str) -> PyResult<usize> {
+    (0..=job::MAX_JOB_LEVEL)
+        .find(|&l| domain.count(l) == n)
+        .ok_or_else(|| {
+            let (name, b) = match domain {
+                Domain::Hemisphere => ("a hemisphere", 4),
+                Domain::Sphere => ("the sphere", 8),
+            };
+            err(format!(
+                "{what}: {n} rows; {name} at level L has {b}·4^L triangles ({}, {}, {}, …), \
+                 L ≤ {}",
+                domain.count(0),
+                domain.count(1),
+                domain.count(2),
+                job::MAX_JOB_LEVEL
+            ))
+        })
 }
 
 /// The wavelength grid of an array's spectral axis `axis` (`m` samples from `start_nm` in
@@ -995,8 +1008,8 @@ fn compress_brdf_array(
     let v = values.as_array();
     let (ni, no, m) = v.dim();
     let (li, lo) = (
-        hemisphere_level(ni, "axis 0")?,
-        hemisphere_level(no, "axis 1")?,
+        leaf_level(Domain::Hemisphere, ni, "axis 0")?,
+        leaf_level(Domain::Hemisphere, no, "axis 1")?,
     );
     let grid = array_grid(2, m, start_nm, step_nm)?;
     waverad::quantity::pipeline::check_brdf_table_size(li, lo, m).map_err(err)?;
@@ -1146,15 +1159,7 @@ fn compress_edf_array(
 ) -> PyResult<(PyAsset, String)> {
     let v = values.as_array();
     let (n, m) = v.dim();
-    let level = (0..=job::MAX_JOB_LEVEL)
-        .find(|&l| Domain::Sphere.base_count() << (2 * l) == n)
-        .ok_or_else(|| {
-            err(format!(
-                "axis 0 has {n} rows: expected 8·4^L (the sphere's finest triangles at a level \
-                 L ≤ {})",
-                job::MAX_JOB_LEVEL
-            ))
-        })?;
+    let level = leaf_level(Domain::Sphere, n, "axis 0")?;
     let grid = array_grid(1, m, start_nm, step_nm)?;
     if let Some(((i, k), x)) = v.indexed_iter().find(|(_, x)| !x.is_finite()) {
         return Err(err(format!("values[{i}, {k}] = {x}: not finite")));

@@ -94,14 +94,7 @@ fn ies_text(
             src.display()
         ),
     ));
-    Ok(write_lm63_2019(&IesOut {
-        keywords,
-        photometric_type: ies.photometric_type,
-        units: ies.units,
-        luminous_opening: ies.luminous_opening,
-        input_watts: ies.input_watts,
-        table,
-    }))
+    Ok(write_lm63_2019(&IesOut::like(&ies, table, keywords)))
 }
 
 /// The Mitsuba 3 `tabphase` element of `(μ, p)` pairs regularly spaced from −1 to 1. Its

@@ -780,9 +780,7 @@ impl Ies {
         };
         flux * self.tilt_factor(0.0)
     }
-}
 
-impl Ies {
     /// How each plane of [`Ies::expanded`] is made from the planes of [`Ies::table`]: its
     /// `(table plane, weight)` terms, a copy or, for a 90°–270° file without a 180° plane,
     /// the interpolation between two. Found by unfolding an indicator of each table plane, so
@@ -883,6 +881,23 @@ pub struct IesOut {
     pub input_watts: f64,
     /// Absolute candela values (one lamp, lumens −1, multipliers 1, `TILT=NONE`).
     pub table: CandelaTable,
+}
+
+impl IesOut {
+    /// A file with `source`'s photometric type, units, luminous opening and input watts, and
+    /// `table` and `keywords` in place of its own: what an export at the source's angles
+    /// writes.
+    #[must_use]
+    pub fn like(source: &Ies, table: CandelaTable, keywords: Vec<(String, String)>) -> IesOut {
+        IesOut {
+            keywords,
+            photometric_type: source.photometric_type,
+            units: source.units,
+            luminous_opening: source.luminous_opening,
+            input_watts: source.input_watts,
+            table,
+        }
+    }
 }
 
 /// Values per line in the angle and candela lists (LM-63 lines stay under 132 characters).
@@ -1893,18 +1908,15 @@ mod tests {
             "/../assets/luminaires/waverad_spot.ies"
         );
         let (ies, _) = read(Path::new(src), &Limits::default()).unwrap();
-        let out = IesOut {
-            keywords: vec![
+        let out = IesOut::like(
+            &ies,
+            ies.table.clone(),
+            vec![
                 ("TEST".into(), "round trip".into()),
                 ("OTHER".into(), "line one\nline two".into()),
                 ("LUMINAIRE".into(), "a long description ".repeat(20)),
             ],
-            photometric_type: ies.photometric_type,
-            units: ies.units,
-            luminous_opening: ies.luminous_opening,
-            input_watts: ies.input_watts,
-            table: ies.table.clone(),
-        };
+        );
         let text = write_lm63_2019(&out);
         assert!(text.lines().all(|l| l.len() < 132));
         let (back, lint) = parse_str(&text).unwrap();

@@ -210,7 +210,7 @@ pub fn decode(
     // many, bounded by the (already bounded) payload.
     let max_values = if step.is_some() { v.len() } else { v.len() / 4 };
     // The structure (indices only) and the value stream (every value, in structure order)
-    // are independent: both are read at once, on two threads where there are two.
+    // are independent: both are read at once, the value stream in chunks on every core.
     let (tree, values) = rayon::join(
         || -> Result<FlatTree, String> {
             let mut t = FlatTree::with_spaces(lens);
@@ -222,7 +222,7 @@ pub fn decode(
             }
             Ok(t)
         },
-        || decode_values(v, step, max_values),
+        || decode_values(v, step),
     );
     let (mut t, values) = (tree?, values?);
     let n = t.stored_indices();
@@ -239,23 +239,18 @@ pub fn decode(
 /// Value-stream bytes per parallel task of [`decode_values`].
 const VALUE_CHUNK: usize = 1 << 18;
 
-/// Reads every value of the value stream `v` (quantised with `step`, or f32), at most `max`.
+/// Reads every value of the value stream `v` (quantised with `step`, or f32).
 ///
 /// The stream is cut into chunks at value boundaries (a varint ends at a byte below 0x80, so
 /// a chunk ends just after one), each chunk's values are counted, the output is allocated
 /// once at the exact total, and the chunks are decoded into their own parts of it on all
 /// cores. A varint cut by the stream's end is an error of the last chunk.
-fn decode_values(v: &[u8], step: Option<f64>, max: usize) -> Result<Vec<f64>, String> {
-    decode_values_in_chunks(v, step, max, VALUE_CHUNK)
+fn decode_values(v: &[u8], step: Option<f64>) -> Result<Vec<f64>, String> {
+    decode_values_in_chunks(v, step, VALUE_CHUNK)
 }
 
 /// [`decode_values`] with chunks of at least `chunk` bytes.
-fn decode_values_in_chunks(
-    v: &[u8],
-    step: Option<f64>,
-    max: usize,
-    chunk: usize,
-) -> Result<Vec<f64>, String> {
+fn decode_values_in_chunks(v: &[u8], step: Option<f64>, chunk: usize) -> Result<Vec<f64>, String> {
     let width = if step.is_some() { 1 } else { 4 };
     if step.is_none() && !v.len().is_multiple_of(4) {
         return Err(format!(
@@ -289,11 +284,8 @@ fn decode_values_in_chunks(
             None => (b - a) / 4,
         })
         .collect();
-    let total: usize = counts.iter().sum();
-    if total > max {
-        return Err(format!("value stream holds more than {max} values"));
-    }
-    let mut out = vec![0.0; total];
+    // At most one value per byte: bounded by the (bounded) payload.
+    let mut out = vec![0.0; counts.iter().sum()];
     let mut parts = Vec::with_capacity(counts.len());
     let mut rest = out.as_mut_slice();
     for (i, &n) in counts.iter().enumerate() {
@@ -537,7 +529,7 @@ mod tests {
             let want = values_one_by_one(&v, step).unwrap();
             assert_eq!(want.len(), values.len());
             for chunk in [1, 2, 3, 5, 7, 64, usize::MAX / 2] {
-                let got = decode_values_in_chunks(&v, step, v.len(), chunk).unwrap();
+                let got = decode_values_in_chunks(&v, step, chunk).unwrap();
                 assert_eq!(got, want, "chunk {chunk}");
             }
             let mut damaged = vec![v[..v.len() - 1].to_vec(), v[..v.len() / 2 + 1].to_vec()];
@@ -551,7 +543,7 @@ mod tests {
             for d in &damaged {
                 let want = values_one_by_one(d, step);
                 for chunk in [1, 3, 7] {
-                    let got = decode_values_in_chunks(d, step, d.len(), chunk);
+                    let got = decode_values_in_chunks(d, step, chunk);
                     match (&got, &want) {
                         (Ok(a), Ok(b)) => assert_eq!(a, b),
                         (Err(_), Err(_)) => {}

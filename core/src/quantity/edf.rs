@@ -640,14 +640,11 @@ mod tests {
         for (x, y) in out.candela_cd.iter().zip(&ies.table.candela_cd) {
             assert!((x - y).abs() <= 2e-3 * peak, "{x} vs {y}");
         }
-        let written = write_lm63_2019(&IesOut {
-            keywords: vec![("TEST".into(), "export".into())],
-            photometric_type: ies.photometric_type,
-            units: ies.units,
-            luminous_opening: ies.luminous_opening,
-            input_watts: ies.input_watts,
-            table: out,
-        });
+        let written = write_lm63_2019(&IesOut::like(
+            &ies,
+            out,
+            vec![("TEST".into(), "export".into())],
+        ));
         let (back, _) = parse(written.as_bytes(), path, &limits).unwrap();
         let (want, got) = (ies.flux_lm(), back.flux_lm());
         assert!((got / want - 1.0).abs() < 5e-4, "flux {got} vs {want}");

@@ -508,8 +508,8 @@ fn edf(
         &job.spd,
         job.level,
         job.grid,
-        "auto",
-        Mode::Periodization,
+        &job.basis,
+        job.spectral_mode,
         None,
     )?;
     progress.stage("compressing");
@@ -774,6 +774,11 @@ mod tests {
         let (one, _) = run(&j, &mut ()).unwrap();
         assert!(one.sphere_candidates.is_empty() && one.sphere_bases == ["haar"]);
         assert!(one.input.contains("lm") && one.source_bytes > 0);
+        // A named spectral basis is the one used.
+        j.basis = "db4".into();
+        let (named, _) = run(&j, &mut ()).unwrap();
+        let basis = named.spectral_basis.unwrap_or_default();
+        assert!(basis.starts_with("db4"), "{basis}");
     }
 
     #[test]

@@ -248,12 +248,14 @@ def compress_spectrum(
     )
 
 
-def _spectral_array(values: Any, wavelengths: Any, shape: str) -> tuple[Any, float, float]:
-    """``values`` as a contiguous float64 array of ``shape`` (spectra on its last axis) and
-    the grid of ``wavelengths``, checked against each other."""
+def _spectral_array(
+    values: Any, wavelengths: Any, axes: tuple[str, ...]
+) -> tuple[Any, float, float]:
+    """``values`` as a contiguous float64 array with one axis per name in ``axes`` (spectra
+    on the last) and the grid of ``wavelengths``, checked against each other."""
     arr = np.ascontiguousarray(np.asarray(values, dtype=np.float64))
-    if arr.ndim != shape.count(",") + 1:
-        raise WaveradError(f"values: expected shape {shape}, got {arr.shape}")
+    if arr.ndim != len(axes):
+        raise WaveradError(f"values: expected shape ({', '.join(axes)}), got {arr.shape}")
     start, step = _grid_of(wavelengths)
     if arr.shape[-1] != len(_vec(wavelengths, "wavelengths")):
         raise WaveradError("values' last axis and wavelengths must have the same length")
@@ -270,7 +272,7 @@ def compress_brdf(
     ``ratio``, ``error``, ``eps_in``, ``eps_out``, ``eps_spec``, ``adaptive``,
     ``global_thresholds``, ``basis``, ``mode``, ``timing_evals``, ``name``.
     """
-    arr, start, step = _spectral_array(values, wavelengths, "(n_in, n_out, n_lambda)")
+    arr, start, step = _spectral_array(values, wavelengths, ("n_in", "n_out", "n_lambda"))
     return _report(_waverad.compress_brdf_array(arr, start, step, **options))
 
 
@@ -285,7 +287,7 @@ def compress_edf(
     ``eps_out`` (directional), ``eps_spec``, ``adaptive``, ``global_thresholds``, ``basis``,
     ``mode``, ``timing_evals``, ``name``.
     """
-    arr, start, step = _spectral_array(values, wavelengths, "(n, n_lambda)")
+    arr, start, step = _spectral_array(values, wavelengths, ("n", "n_lambda"))
     return _report(_waverad.compress_edf_array(arr, start, step, **options))
 
 
