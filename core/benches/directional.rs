@@ -2,14 +2,17 @@
 //! reconstructed at a random direction pair from a 95 %-compressed level-4 spectral BRDF, at
 //! a random direction from a 95 %-compressed level-4 EDF, and the analysis (generic transform)
 //! of a level-4 × level-4 × 80 λ BRDF on all cores. Also the phases of an evaluation (the
-//! path walks of both directions; one 1D synthesis) and the decoding of the BRDF's asset.
+//! path walks of both directions; one 1D synthesis), the decoding of the BRDF's asset, and
+//! the re-threshold of the BRDF from its kept threshold index at 8:1, 20:1 and 64:1.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::DVec3;
 use waverad::quantity::asset;
-use waverad::quantity::directional::{QuantityKind, transform};
+use waverad::quantity::directional::{
+    QuantityKind, index_for, ratio_from_index, rethreshold, transform,
+};
 use waverad::quantity::pipeline::{
     CompressionTarget, build_analytic_brdf, compress_to, default_settings,
 };
@@ -111,6 +114,26 @@ fn brdf(c: &mut Criterion) {
         |bch| bch.iter(|| black_box(asset::decode(black_box(&bytes), "bench.wvr").unwrap())),
     );
     g.finish();
+    // Re-threshold from a kept index (issue 12: ≤ 50 ms at 8:1 and above).
+    let settings = default_settings(3);
+    let index = index_for(&b.transformed, &settings, Some(plan.clone()));
+    let mut g = c.benchmark_group("rethreshold");
+    g.sample_size(20);
+    for r in [8.0, 20.0, 64.0] {
+        let probe = ratio_from_index(&b.table, &index, &settings, Some(plan.clone()), r);
+        g.bench_function(format!("re-threshold L4xL4x80 from the index at {r}:1"), |bch| {
+            bch.iter(|| {
+                black_box(rethreshold(
+                    &b.table,
+                    &index,
+                    &probe.settings,
+                    Some(plan.clone()),
+                ))
+            })
+        });
+    }
+    g.finish();
+    drop(index);
     let mut g = c.benchmark_group("analysis");
     g.sample_size(10);
     g.bench_function("generic transform of a L4xL4x80 BRDF (all cores)", |bch| {

@@ -29,7 +29,8 @@ use rayon::prelude::*;
 
 use super::dwt::Plan;
 use super::nested::{
-    Compressible, DIRECTIONAL_COEFF_BYTES, FlatTree, SPECTRAL_COEFF_BYTES, ThresholdMode,
+    Compressible, DIRECTIONAL_COEFF_BYTES, FlatPart, FlatTree, PartSize, SPECTRAL_COEFF_BYTES,
+    ThresholdMode,
 };
 use super::space::CoeffSpace;
 use super::sphere::SphereCoeffs;
@@ -813,16 +814,47 @@ impl ThresholdIndex {
         lens.into_iter().map(IndexOrder::new).collect()
     }
 
+    /// What [`ThresholdIndex::emit`] of group `a..b` of level `lvl` adds, into `size` (whose
+    /// set counts start at space `from`).
+    fn size_group(
+        &self,
+        lvl: usize,
+        (a, b): (usize, usize),
+        inv: f64,
+        eps: &[f64],
+        from: usize,
+        size: &mut PartSize,
+    ) {
+        if lvl == self.nodes.len() {
+            let k = self.leaf_prefix(a, b, inv, eps[lvl]);
+            if self.spectral {
+                size.leaves += 1;
+            } else {
+                size.sets[lvl - from] += 1;
+                size.leaves += k;
+            }
+            size.values += k;
+            return;
+        }
+        let n = &self.nodes[lvl];
+        size.sets[lvl - from] += 1;
+        let k = self.node_prefix(lvl, a, b, eps[lvl]);
+        for e in (a..a + k).filter(|&e| self.node_nonempty(lvl, e, eps)) {
+            let range = (n.child[e] as usize, n.child[e + 1] as usize);
+            self.size_group(lvl + 1, range, n.child_inv[e], eps, from, size);
+        }
+    }
+
     /// Emits group `a..b` of level `lvl` as a set of directional space `lvl` (or, at the leaf
-    /// level of a spectral quantity, as one leaf) into `flat`, depth first, and counts what it
-    /// keeps. `buf` is reused scratch for the kept leaves.
+    /// level of a spectral quantity, as one leaf) into `part`, depth first, and counts what it
+    /// keeps (what [`ThresholdIndex::size_group`] sized). `order` is reused scratch.
     fn emit(
         &self,
         lvl: usize,
         (a, b): (usize, usize),
         inv: f64,
         eps: &[f64],
-        flat: &mut FlatTree,
+        part: &mut FlatPart<'_>,
         order: &mut [IndexOrder],
     ) -> Tally {
         if lvl == self.nodes.len() {
@@ -831,19 +863,21 @@ impl ThresholdIndex {
             // The group's entries are sorted by magnitude; the tree takes them by index.
             let sorted = order[lvl].sort((a..a + k).map(|e| (self.leaf.index_of(e), e as u32)));
             let bytes = if self.spectral {
-                flat.push_leaf(
-                    sorted
-                        .iter()
-                        .map(|&(i, e)| (i as u16, f64::from(self.leaf.value[e as usize]))),
-                );
+                let (index, value) = part.leaf_slots(k);
+                for ((&(i, e), di), dv) in sorted.iter().zip(index).zip(value) {
+                    *di = i as u16;
+                    *dv = f64::from(self.leaf.value[e as usize]);
+                }
                 k * SPECTRAL_COEFF_BYTES
             } else {
-                let set = flat.open_set(lvl);
+                let set = part.open_set(lvl);
                 for &(i, e) in sorted {
-                    flat.mark(lvl, set, i);
-                    flat.push_leaf([(0, f64::from(self.leaf.value[e as usize]))]);
+                    part.mark(lvl, set, i);
+                    let (index, value) = part.leaf_slots(1);
+                    index[0] = 0;
+                    value[0] = f64::from(self.leaf.value[e as usize]);
                 }
-                flat.close_set(lvl, set);
+                part.close_set(lvl, set);
                 k * SCALAR_LEAF_BYTES
             };
             return Tally {
@@ -861,23 +895,24 @@ impl ThresholdIndex {
                     .map(|e| (n.index[e], e as u32)),
             )
             .to_vec();
-        let set = flat.open_set(lvl);
+        let set = part.open_set(lvl);
         let mut t = Tally::default();
         for (i, e) in kept {
             let e = e as usize;
-            flat.mark(lvl, set, i);
+            part.mark(lvl, set, i);
             let range = (n.child[e] as usize, n.child[e + 1] as usize);
-            t = t + self.emit(lvl + 1, range, n.child_inv[e], eps, flat, order);
+            t = t + self.emit(lvl + 1, range, n.child_inv[e], eps, part, order);
             t.bytes += DIRECTIONAL_COEFF_BYTES;
         }
-        flat.close_set(lvl, set);
+        part.close_set(lvl, set);
         t
     }
 
     /// The compression at relative thresholds `eps` (one per space, outer first): the
     /// evaluation form, kept scalars, stored bytes and e(L2) before the clamp. Equivalent to
     /// [`super::nested::compress_quantity`] with the same thresholds and adaptivity (values
-    /// rounded to f32). One pass over the kept groups.
+    /// rounded to f32). Two passes over the kept groups: one sizes every outer coefficient's
+    /// subtree, the other writes them in parallel into the tree's final arrays.
     ///
     /// # Panics
     /// If `eps` does not have [`ThresholdIndex::depth`] thresholds.
@@ -885,15 +920,27 @@ impl ThresholdIndex {
     pub fn select(&self, eps: &[f64]) -> Selection {
         assert_eq!(eps.len(), self.depth(), "one threshold per space");
         let mut flat = FlatTree::with_spaces(&self.space_lens);
+        let depth = self.space_lens.len();
         let t = match self.nodes.first() {
             None => {
-                let mut order = self.emit_scratch();
                 let len = self.leaf.value.len();
-                self.emit(0, (0, len), self.root_inv, eps, &mut flat, &mut order)
+                let mut size = PartSize {
+                    sets: vec![0; depth],
+                    ..PartSize::default()
+                };
+                self.size_group(0, (0, len), self.root_inv, eps, 0, &mut size);
+                flat.fill_parts(
+                    0,
+                    &[size],
+                    || self.emit_scratch(),
+                    |order, _, part| self.emit(0, (0, len), self.root_inv, eps, part, order),
+                )
+                .into_iter()
+                .fold(Tally::default(), |a, b| a + b)
             }
             Some(n) => {
-                // The outermost set here; each kept outer coefficient's subtree in parallel,
-                // joined in index order.
+                // The outermost set here; each kept outer coefficient's subtree sized, then
+                // written in parallel, in index order.
                 let k = self.node_prefix(0, 0, n.index.len(), eps[0]);
                 let mut kept: Vec<usize> =
                     (0..k).filter(|&e| self.node_nonempty(0, e, eps)).collect();
@@ -903,21 +950,29 @@ impl ThresholdIndex {
                     flat.mark(0, set, n.index[e]);
                 }
                 flat.close_set(0, set);
-                let parts: Vec<(FlatTree, Tally)> = kept
+                let range = |e: usize| (n.child[e] as usize, n.child[e + 1] as usize);
+                let sizes: Vec<PartSize> = kept
                     .par_iter()
-                    .map_init(
-                        || self.emit_scratch(),
-                        |order, &e| {
-                            let mut f = FlatTree::with_spaces(&self.space_lens);
-                            let range = (n.child[e] as usize, n.child[e + 1] as usize);
-                            let t = self.emit(1, range, n.child_inv[e], eps, &mut f, order);
-                            (f, t)
-                        },
-                    )
+                    .map(|&e| {
+                        let mut size = PartSize {
+                            sets: vec![0; depth - 1],
+                            ..PartSize::default()
+                        };
+                        self.size_group(1, range(e), n.child_inv[e], eps, 1, &mut size);
+                        size
+                    })
                     .collect();
+                let tallies = flat.fill_parts(
+                    1,
+                    &sizes,
+                    || self.emit_scratch(),
+                    |order, p, part| {
+                        let e = kept[p];
+                        self.emit(1, range(e), n.child_inv[e], eps, part, order)
+                    },
+                );
                 let mut t = Tally::default();
-                for (f, sub) in parts {
-                    flat.append_from(f, 1);
+                for sub in tallies {
                     t = t + sub;
                     t.bytes += DIRECTIONAL_COEFF_BYTES;
                 }

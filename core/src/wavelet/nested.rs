@@ -736,6 +736,119 @@ impl FlatTree {
         self.value.extend_from_slice(&other.value);
     }
 
+    /// Appends parts filled in place and in parallel: part p opens `sizes[p].sets[d − from]`
+    /// sets of space d (for each space from `from` on) and adds `sizes[p].leaves` leaves of
+    /// `sizes[p].values` pairs in all, through the [`FlatPart`] that `fill(scratch, p, …)` is
+    /// given (`scratch` made by `init`, one per parallel job, as rayon's `map_init`).
+    /// The parts come after everything already here, in order: the same tree as filling them
+    /// one after another with [`FlatTree::open_set`], [`FlatTree::mark`],
+    /// [`FlatTree::close_set`] and [`FlatTree::push_leaf`], or as [`FlatTree::append_from`] of
+    /// each, but every array is allocated once at its final size and nothing is copied.
+    /// Returns what each `fill` returned, in part order.
+    ///
+    /// # Panics
+    /// If `from` is not below the depth, a size has not one set count per space from `from`
+    /// on, or a part does not fill exactly its size.
+    pub(crate) fn fill_parts<T, S, I, F>(
+        &mut self,
+        from: usize,
+        sizes: &[PartSize],
+        init: I,
+        fill: F,
+    ) -> Vec<T>
+    where
+        T: Send,
+        I: Fn() -> S + Sync + Send,
+        F: Fn(&mut S, usize, &mut FlatPart<'_>) -> T + Sync + Send,
+    {
+        use rayon::prelude::*;
+        let depth = self.spaces.len();
+        assert!(from < depth, "parts start inside the tree");
+        assert!(
+            sizes.iter().all(|s| s.sets.len() == depth - from),
+            "one set count per space from {from} on"
+        );
+        // Kept coefficients of space d in a part: the sets of space d + 1 it opens, or its
+        // leaves for the innermost space.
+        let kept = |s: &PartSize, d: usize| -> usize {
+            if d + 1 < depth {
+                s.sets[d + 1 - from]
+            } else {
+                s.leaves
+            }
+        };
+        let total_leaves: usize = sizes.iter().map(|s| s.leaves).sum();
+        let total_values: usize = sizes.iter().map(|s| s.values).sum();
+        let leaf0 = self.starts.len();
+        let value0 = self.value.len();
+        self.starts.resize(leaf0 + total_leaves, 0);
+        // Fresh pair arrays come zeroed from the allocator: their pages are first touched by
+        // the parallel fill, not here.
+        if self.index.is_empty() {
+            self.index = vec![0; total_values];
+            self.value = vec![0.0; total_values];
+        } else {
+            self.index.resize(value0 + total_values, 0);
+            self.value.resize(value0 + total_values, 0.0);
+        }
+        // Each space's new words, split per part, with the part's first global number.
+        let mut space_parts: Vec<Vec<PartSpace<'_>>> = (0..sizes.len()).map(|_| Vec::new()).collect();
+        for (d, rs) in self.spaces.iter_mut().enumerate().skip(from) {
+            let wps = rs.words_per_set;
+            let sets: usize = sizes.iter().map(|s| s.sets[d - from]).sum();
+            let old = rs.words.len();
+            rs.words.resize(old + sets * wps, RankWord::default());
+            let mut rest = &mut rs.words[old..];
+            let mut count = rs.count;
+            for (p, s) in sizes.iter().enumerate() {
+                let (mine, tail) = rest.split_at_mut(s.sets[d - from] * wps);
+                rest = tail;
+                space_parts[p].push(PartSpace {
+                    words: mine,
+                    words_per_set: wps,
+                    len: rs.len,
+                    next_set: 0,
+                    count,
+                });
+                count += kept(s, d) as u32;
+            }
+            rs.count = count;
+        }
+        let mut parts = Vec::with_capacity(sizes.len());
+        let (mut starts, mut index, mut value) = (
+            &mut self.starts[leaf0..],
+            &mut self.index[value0..],
+            &mut self.value[value0..],
+        );
+        let mut base = value0;
+        for (s, spaces) in sizes.iter().zip(space_parts) {
+            let (st, st_rest) = starts.split_at_mut(s.leaves);
+            let (ix, ix_rest) = index.split_at_mut(s.values);
+            let (va, va_rest) = value.split_at_mut(s.values);
+            (starts, index, value) = (st_rest, ix_rest, va_rest);
+            parts.push(FlatPart {
+                from,
+                spaces,
+                starts: st,
+                leaf: 0,
+                index: ix,
+                value: va,
+                base: base as u32,
+                at: 0,
+            });
+            base += s.values;
+        }
+        parts
+            .par_iter_mut()
+            .enumerate()
+            .map_init(init, |scratch, (p, part)| {
+                let t = fill(scratch, p, part);
+                part.assert_full();
+                t
+            })
+            .collect()
+    }
+
     /// Reserves room for `values` more leaf pairs.
     pub fn reserve_leaf_values(&mut self, values: usize) {
         self.index.reserve(values);
@@ -907,6 +1020,102 @@ impl FlatTree {
                 }
             }
         }
+    }
+}
+
+/// The size of one part of a [`FlatTree`] filled in place ([`FlatTree::fill_parts`]).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub(crate) struct PartSize {
+    /// Sets opened in each space, from the part's first space on.
+    pub sets: Vec<usize>,
+    /// Leaves added.
+    pub leaves: usize,
+    /// Leaf pairs added.
+    pub values: usize,
+}
+
+/// One space's share of a [`FlatPart`].
+struct PartSpace<'a> {
+    words: &'a mut [RankWord],
+    words_per_set: usize,
+    len: usize,
+    /// The next set this part opens (numbered within the part).
+    next_set: usize,
+    /// Global number of the next kept coefficient.
+    count: u32,
+}
+
+/// One part of a [`FlatTree`] filled in place ([`FlatTree::fill_parts`]): the same calls as
+/// on the tree, writing into the part's own slices of its final arrays.
+pub(crate) struct FlatPart<'a> {
+    from: usize,
+    spaces: Vec<PartSpace<'a>>,
+    /// The end offsets of this part's leaves (the tree's `starts[1..]` share).
+    starts: &'a mut [u32],
+    leaf: usize,
+    index: &'a mut [u16],
+    value: &'a mut [f64],
+    /// Global position of this part's first pair.
+    base: u32,
+    at: usize,
+}
+
+impl FlatPart<'_> {
+    /// Opens the next set of space `depth`; returns its number within the part.
+    pub(crate) fn open_set(&mut self, depth: usize) -> u32 {
+        let s = &mut self.spaces[depth - self.from];
+        s.next_set += 1;
+        (s.next_set - 1) as u32
+    }
+
+    /// Marks coefficient `index` kept in the part's open set `set` of space `depth`
+    /// (increasing order, as [`FlatTree::mark`]).
+    ///
+    /// # Panics
+    /// If `index` is not below the space's coefficient count.
+    #[inline]
+    pub(crate) fn mark(&mut self, depth: usize, set: u32, index: u32) {
+        let s = &mut self.spaces[depth - self.from];
+        assert!(
+            (index as usize) < s.len,
+            "coefficient index {index} out of range"
+        );
+        s.words[set as usize * s.words_per_set + index as usize / 64].bits |=
+            1u64 << (index % 64);
+    }
+
+    /// Closes set `set` of space `depth` (the last one opened there).
+    pub(crate) fn close_set(&mut self, depth: usize, set: u32) {
+        let s = &mut self.spaces[depth - self.from];
+        let base = set as usize * s.words_per_set;
+        for w in &mut s.words[base..base + s.words_per_set] {
+            w.first = s.count;
+            s.count += w.bits.count_ones();
+        }
+    }
+
+    /// Adds a leaf of `n` pairs and returns their index and value slots, to be written in
+    /// increasing index order (as [`FlatTree::push_leaf`]'s pairs).
+    #[inline]
+    pub(crate) fn leaf_slots(&mut self, n: usize) -> (&mut [u16], &mut [f64]) {
+        let a = self.at;
+        self.at += n;
+        self.starts[self.leaf] = self.base + self.at as u32;
+        self.leaf += 1;
+        (&mut self.index[a..self.at], &mut self.value[a..self.at])
+    }
+
+    /// Panics unless the part was filled exactly to its size.
+    fn assert_full(&self) {
+        assert!(
+            self.leaf == self.starts.len()
+                && self.at == self.value.len()
+                && self
+                    .spaces
+                    .iter()
+                    .all(|s| s.next_set * s.words_per_set == s.words.len()),
+            "a part of a flat tree filled to its size"
+        );
     }
 }
 
