@@ -352,6 +352,75 @@ impl IndexOrder {
         }
         &self.out
     }
+
+    /// Calls `f(index, entry)` for the (index, entry) pairs in increasing index (indices
+    /// distinct): [`IndexOrder::sort`] without the list.
+    #[inline]
+    fn for_each_sorted(
+        &mut self,
+        items: impl Iterator<Item = (u32, u32)>,
+        mut f: impl FnMut(u32, u32),
+    ) {
+        if self.bits.is_empty() {
+            for &(i, e) in self.sort(items) {
+                f(i, e);
+            }
+            return;
+        }
+        let (bits, slot) = (&mut self.bits, &mut self.slot);
+        if bits.len() <= 2 {
+            // Up to 128 coefficients (a spectrum): the set lives in a register.
+            let mut set = 0u128;
+            for (i, e) in items {
+                set |= 1 << i;
+                slot[i as usize] = e;
+            }
+            while set != 0 {
+                let i = set.trailing_zeros() as usize;
+                f(i as u32, slot[i]);
+                set &= set - 1;
+            }
+            return;
+        }
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for (i, e) in items {
+            let w = i as usize / 64;
+            bits[w] |= 1 << (i % 64);
+            slot[i as usize] = e;
+            lo = lo.min(w);
+            hi = hi.max(w);
+        }
+        for w in lo..hi.saturating_add(1) {
+            let mut b = std::mem::take(&mut bits[w]);
+            while b != 0 {
+                let i = w * 64 + b.trailing_zeros() as usize;
+                f(i as u32, slot[i]);
+                b &= b - 1;
+            }
+        }
+    }
+}
+
+/// Σ f(e) over e in `a..b`, in four interleaved partial sums (element j of the range goes to
+/// sum j mod 4 up to the last full four; the rest to the first), added as (s0 + s1) + (s2 +
+/// s3): one fixed order that every energy sum of the index uses, so counts and selections
+/// agree bitwise, without one long chain of dependent additions.
+#[inline]
+fn sum4(a: usize, b: usize, f: impl Fn(usize) -> f64) -> f64 {
+    let mut s = [0.0; 4];
+    let mut e = a;
+    while e + 4 <= b {
+        s[0] += f(e);
+        s[1] += f(e + 1);
+        s[2] += f(e + 2);
+        s[3] += f(e + 3);
+        e += 4;
+    }
+    while e < b {
+        s[0] += f(e);
+        e += 1;
+    }
+    (s[0] + s[1]) + (s[2] + s[3])
 }
 
 /// True when the plan's synthesis atoms are orthonormal to 1e-9 (then dropping a coefficient
@@ -630,7 +699,7 @@ impl ThresholdIndex {
         if lvl == self.nodes.len() {
             let k = self.leaf_prefix(a, b, inv, eps[lvl]);
             let kept_energy = if energy {
-                (a..a + k).map(|e| self.leaf_energy(e)).sum()
+                sum4(a, a + k, |e| self.leaf_energy(e))
             } else {
                 0.0
             };
@@ -859,19 +928,21 @@ impl ThresholdIndex {
     ) -> Tally {
         if lvl == self.nodes.len() {
             let k = self.leaf_prefix(a, b, inv, eps[lvl]);
-            let kept_energy = (a..a + k).map(|e| self.leaf_energy(e)).sum();
+            let kept_energy = sum4(a, a + k, |e| self.leaf_energy(e));
             // The group's entries are sorted by magnitude; the tree takes them by index.
-            let sorted = order[lvl].sort((a..a + k).map(|e| (self.leaf.index_of(e), e as u32)));
+            let items = (a..a + k).map(|e| (self.leaf.index_of(e), e as u32));
             let bytes = if self.spectral {
                 let (index, value) = part.leaf_slots(k);
-                for ((&(i, e), di), dv) in sorted.iter().zip(index).zip(value) {
-                    *di = i as u16;
-                    *dv = f64::from(self.leaf.value[e as usize]);
-                }
+                let mut at = 0;
+                order[lvl].for_each_sorted(items, |i, e| {
+                    index[at] = i as u16;
+                    value[at] = f64::from(self.leaf.value[e as usize]);
+                    at += 1;
+                });
                 k * SPECTRAL_COEFF_BYTES
             } else {
                 let set = part.open_set(lvl);
-                for &(i, e) in sorted {
+                for &(i, e) in order[lvl].sort(items) {
                     part.mark(lvl, set, i);
                     let (index, value) = part.leaf_slots(1);
                     index[0] = 0;
@@ -1145,21 +1216,68 @@ mod tests {
                     type Q = SphereCoeffs<SphereCoeffs<Vec<f64>>>;
                     assert_eq!(sel.kept, <Q as Compressible>::kept_scalars(&want));
                     assert_eq!(sel.bytes, <Q as Compressible>::stored_bytes(&want));
-                    let reference = FlatTree::new::<Q>(&want);
-                    assert_eq!(sel.root.kept_scalars(), reference.kept_scalars());
-                    for d in 0..2 {
-                        assert_eq!(sel.root.space(d).kept(), reference.space(d).kept());
-                    }
-                    // Same leaves, values equal to f32 rounding.
-                    for n in 0..reference.leaves() as u32 {
-                        let (ia, va) = sel.root.leaf(n);
-                        let (ib, vb) = reference.leaf(n);
-                        assert_eq!(ia, ib);
-                        for (a, b) in va.iter().zip(vb) {
-                            assert!((a - b).abs() <= 1e-6 * b.abs(), "{a} vs {b}");
-                        }
-                    }
+                    assert_same_tree(&sel.root, &FlatTree::new::<Q>(&want));
                 }
+            }
+        }
+    }
+
+    /// The same tree: equal sets in every space, equal leaves, values equal to f32 rounding.
+    fn assert_same_tree(got: &FlatTree, want: &FlatTree) {
+        assert_eq!(got.depth(), want.depth());
+        for d in 0..want.depth() {
+            assert_eq!(got.space(d), want.space(d), "space {d}");
+        }
+        assert_eq!(got.leaves(), want.leaves());
+        assert_eq!(got.kept_scalars(), want.kept_scalars());
+        for n in 0..want.leaves() as u32 {
+            let (ia, va) = got.leaf(n);
+            let (ib, vb) = want.leaf(n);
+            assert_eq!(ia, ib, "leaf {n}");
+            for (a, b) in va.iter().zip(vb) {
+                assert!((a - b).abs() <= 1e-6 * b.abs(), "{a} vs {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn one_space_spectral_selection_keeps_what_the_nested_compression_keeps() {
+        // An EDF-like quantity: one directional space (the sphere), 16 spectral values.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let mesh = SphereMesh::shared(Domain::Sphere, 2);
+        let rows: Vec<Vec<f64>> = mesh
+            .leaf_triangles()
+            .iter()
+            .map(|t| {
+                let lobe = t.centroid().z.max(0.0).powi(4);
+                (0..16)
+                    .map(|k| 0.05 + lobe * (1.0 + 0.2 * k as f64) + rng.random_range(0.0..0.01))
+                    .collect()
+            })
+            .collect();
+        let q = SphereCoeffs {
+            coeffs: mesh.analyze(&rows),
+            mesh: mesh.clone(),
+        };
+        let plan = Planner::global()
+            .plan("haar", Mode::Periodization, 16, 2)
+            .unwrap();
+        for adaptive in [false, true] {
+            let index = ThresholdIndex::build(&q, adaptive, Some(plan.clone()));
+            for eps in [[0.0, 0.0], [1e-3, 1e-2], [0.05, 0.1]] {
+                let want = compress_quantity(
+                    &q,
+                    &eps,
+                    adaptive,
+                    ThresholdMode::Generic,
+                    Some(plan.clone()),
+                )
+                .unwrap();
+                let sel = index.select(&eps);
+                type Q = SphereCoeffs<Vec<f64>>;
+                assert_eq!(sel.kept, <Q as Compressible>::kept_scalars(&want));
+                assert_eq!(sel.bytes, <Q as Compressible>::stored_bytes(&want));
+                assert_same_tree(&sel.root, &FlatTree::new::<Q>(&want));
             }
         }
     }
@@ -1324,6 +1442,7 @@ mod tests {
                 sel.bytes,
                 <SphereCoeffs<f64> as Compressible>::stored_bytes(&want)
             );
+            assert_same_tree(&sel.root, &FlatTree::new::<SphereCoeffs<f64>>(&want));
             let i2 = ThresholdIndex::build(&q2, adaptive, None);
             let want =
                 compress_quantity(&q2, &[0.01, 0.02], adaptive, ThresholdMode::Generic, None)
@@ -1332,8 +1451,7 @@ mod tests {
             type Q2 = SphereCoeffs<SphereCoeffs<f64>>;
             assert_eq!(sel.kept, <Q2 as Compressible>::kept_scalars(&want));
             assert_eq!(sel.bytes, <Q2 as Compressible>::stored_bytes(&want));
-            let r = FlatTree::new::<Q2>(&want);
-            assert_eq!(sel.root.space(1).kept(), r.space(1).kept());
+            assert_same_tree(&sel.root, &FlatTree::new::<Q2>(&want));
         }
     }
 }

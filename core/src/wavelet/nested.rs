@@ -763,7 +763,7 @@ impl FlatTree {
     {
         use rayon::prelude::*;
         let depth = self.spaces.len();
-        assert!(from < depth, "parts start inside the tree");
+        assert!(from <= depth, "parts start inside the tree or at its leaves");
         assert!(
             sizes.iter().all(|s| s.sets.len() == depth - from),
             "one set count per space from {from} on"
