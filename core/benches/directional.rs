@@ -121,16 +121,19 @@ fn brdf(c: &mut Criterion) {
     g.sample_size(20);
     for r in [8.0, 20.0, 64.0] {
         let probe = ratio_from_index(&b.table, &index, &settings, Some(plan.clone()), r);
-        g.bench_function(format!("re-threshold L4xL4x80 from the index at {r}:1"), |bch| {
-            bch.iter(|| {
-                black_box(rethreshold(
-                    &b.table,
-                    &index,
-                    &probe.settings,
-                    Some(plan.clone()),
-                ))
-            })
-        });
+        g.bench_function(
+            format!("re-threshold L4xL4x80 from the index at {r}:1"),
+            |bch| {
+                bch.iter(|| {
+                    black_box(rethreshold(
+                        &b.table,
+                        &index,
+                        &probe.settings,
+                        Some(plan.clone()),
+                    ))
+                })
+            },
+        );
     }
     g.finish();
     drop(index);

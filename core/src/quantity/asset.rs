@@ -1624,9 +1624,11 @@ mod tests {
         // most half a step per value, and about 10 % of the compression error in norm.
         let (mut d2, mut f2) = (0.0, 0.0);
         for n in 0..c.root.leaves() as u32 {
-            for (x, y) in c.root.leaf(n).1.iter().zip(b.root.leaf(n).1) {
+            for (&x, &y) in c.root.leaf(n).1.iter().zip(b.root.leaf(n).1) {
+                let (x, y) = (f64::from(x), f64::from(y));
+                // Half a step, and the f32 rounding of the decoded value.
                 assert!(
-                    (x - y).abs() <= 0.5 * step * (1.0 + 1e-9),
+                    (x - y).abs() <= 0.5 * step * (1.0 + 1e-9) + y.abs() * f64::from(f32::EPSILON),
                     "{x} vs {y}, step {step}"
                 );
                 d2 += (x - y).powi(2);

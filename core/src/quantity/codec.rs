@@ -85,10 +85,10 @@ pub fn encode(t: &FlatTree, spectral: bool, step: Option<f64>) -> Vec<u8> {
     out
 }
 
-fn put_value(values: &mut Vec<u8>, v: f64, step: Option<f64>) {
+fn put_value(values: &mut Vec<u8>, v: f32, step: Option<f64>) {
     match step {
-        Some(d) => put_varint(values, zigzag((v / d).round() as i64)),
-        None => values.extend_from_slice(&(v as f32).to_le_bytes()),
+        Some(d) => put_varint(values, zigzag((f64::from(v) / d).round() as i64)),
+        None => values.extend_from_slice(&v.to_le_bytes()),
     }
 }
 
@@ -245,12 +245,12 @@ const VALUE_CHUNK: usize = 1 << 18;
 /// a chunk ends just after one), each chunk's values are counted, the output is allocated
 /// once at the exact total, and the chunks are decoded into their own parts of it on all
 /// cores. A varint cut by the stream's end is an error of the last chunk.
-fn decode_values(v: &[u8], step: Option<f64>) -> Result<Vec<f64>, String> {
+fn decode_values(v: &[u8], step: Option<f64>) -> Result<Vec<f32>, String> {
     decode_values_in_chunks(v, step, VALUE_CHUNK)
 }
 
 /// [`decode_values`] with chunks of at least `chunk` bytes.
-fn decode_values_in_chunks(v: &[u8], step: Option<f64>, chunk: usize) -> Result<Vec<f64>, String> {
+fn decode_values_in_chunks(v: &[u8], step: Option<f64>, chunk: usize) -> Result<Vec<f32>, String> {
     let width = if step.is_some() { 1 } else { 4 };
     if step.is_none() && !v.len().is_multiple_of(4) {
         return Err(format!(
@@ -301,13 +301,21 @@ fn decode_values_in_chunks(v: &[u8], step: Option<f64>, chunk: usize) -> Result<
                 Some(d) => {
                     let mut pos = a;
                     for o in part.iter_mut() {
-                        *o = unzigzag(get_varint(v, &mut pos)?) as f64 * d;
+                        // The tree stores f32: a quantised value beyond its range is an error.
+                        *o = (unzigzag(get_varint(v, &mut pos)?) as f64 * d) as f32;
+                        if !o.is_finite() {
+                            return Err(format!(
+                                "quantised value at byte {} of the value stream is beyond \
+                                 the f32 range",
+                                pos
+                            ));
+                        }
                     }
                     debug_assert!(pos == b);
                 }
                 None => {
                     for (i, (o, x)) in part.iter_mut().zip(v[a..b].chunks_exact(4)).enumerate() {
-                        *o = f64::from(f32::from_le_bytes([x[0], x[1], x[2], x[3]]));
+                        *o = f32::from_le_bytes([x[0], x[1], x[2], x[3]]);
                         if !o.is_finite() {
                             return Err(format!(
                                 "non-finite value {} in the value stream",
@@ -385,7 +393,8 @@ pub fn quantisation_step(t: &FlatTree, e_l2_percent: f64) -> Option<f64> {
     }
     let (mut energy, mut top) = (0.0f64, 0.0f64);
     for n in 0..t.leaves() as u32 {
-        for v in t.leaf(n).1 {
+        for &v in t.leaf(n).1 {
+            let v = f64::from(v);
             energy += v * v;
             top = top.max(v.abs());
         }
@@ -492,22 +501,22 @@ mod tests {
     }
 
     /// The value stream read one value after another: the reference for the chunked reader.
-    fn values_one_by_one(v: &[u8], step: Option<f64>) -> Result<Vec<f64>, String> {
+    fn values_one_by_one(v: &[u8], step: Option<f64>) -> Result<Vec<f32>, String> {
         let mut out = Vec::new();
         let mut pos = 0;
         while pos < v.len() {
-            out.push(match step {
-                Some(d) => unzigzag(get_varint(v, &mut pos)?) as f64 * d,
+            let x = match step {
+                Some(d) => (unzigzag(get_varint(v, &mut pos)?) as f64 * d) as f32,
                 None => {
                     let b = v.get(pos..pos + 4).ok_or("cut f32")?;
                     pos += 4;
-                    let x = f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]));
-                    if !x.is_finite() {
-                        return Err("non-finite".into());
-                    }
-                    x
+                    f32::from_le_bytes([b[0], b[1], b[2], b[3]])
                 }
-            });
+            };
+            if !x.is_finite() {
+                return Err("non-finite".into());
+            }
+            out.push(x);
         }
         Ok(out)
     }
@@ -518,8 +527,8 @@ mod tests {
         // chunks of 1 byte up to one chunk for the whole stream; then every truncation and
         // byte change is an error exactly when the one-by-one reading is.
         let mut rng = rand_pcg::Pcg64::seed_from_u64(23);
-        let values: Vec<f64> = (0..400)
-            .map(|i| rng.random_range(-1.0..1.0) * 10f64.powi(i % 4 * 2 - 3))
+        let values: Vec<f32> = (0..400)
+            .map(|i| (rng.random_range(-1.0..1.0) * 10f64.powi(i % 4 * 2 - 3)) as f32)
             .collect();
         for step in [Some(1e-3), None] {
             let mut v = Vec::new();

@@ -1049,7 +1049,8 @@ mod tests {
             mode: ThresholdMode::Generic,
         };
         let c = compress_table(&t, &q, &s, Some(plan));
-        assert!(c.stats.e_l2_percent < 1e-10, "{}", c.stats.e_l2_percent);
+        // The tree stores f32 values: lossless to their rounding (~1e-7 relative).
+        assert!(c.stats.e_l2_percent < 1e-4, "{}", c.stats.e_l2_percent);
         // Evaluation reads the f32 values of the block layout: exact to f32 rounding.
         let mut sc = c.scratch();
         let mut out = vec![0.0; 16];
@@ -1219,7 +1220,8 @@ mod error_map_tests {
             },
             Some(plan.clone()),
         );
-        assert!(error_map(&t, &exact, None).iter().all(|e| *e < 1e-12));
+        // Lossless up to the f32 rounding of the stored values.
+        assert!(error_map(&t, &exact, None).iter().all(|e| *e < 1e-6));
         let lossy = compress_to_ratio(
             &t,
             &q,

@@ -371,12 +371,13 @@ mod tests {
         let mut st = default_settings();
         st.eps = vec![0.0, 0.0];
         let c = compress(&table, &q, &plan, &st);
-        assert!(c.stats.e_l2_percent < 1e-9, "{}", c.stats.e_l2_percent);
+        // Lossless up to the f32 rounding of the stored values.
+        assert!(c.stats.e_l2_percent < 1e-4, "{}", c.stats.e_l2_percent);
         // Point evaluation is the cell's value.
         let (hi, lo) = space.cell_mu(17);
         let v = c.eval(0.5 * (hi + lo));
         for (a, b) in v.iter().zip(&table.cells[17]) {
-            assert!((a - b).abs() < 1e-9 * b.abs().max(1e-12));
+            assert!((a - b).abs() < 1e-6 * b.abs().max(1e-12));
         }
         let mut last = 0.0;
         for r in [4.0, 16.0, 64.0] {
@@ -419,8 +420,9 @@ mod tests {
         let mut coeff_spectra = vec![vec![0.0; n]; space.coeff_len()];
         for (k, sp) in &sparse.items {
             let mut full = vec![0.0; plan.coeff_len()];
+            // The values as the tree stores them (f32).
             for (i, v) in &sp.kept {
-                full[*i as usize] = *v;
+                full[*i as usize] = f64::from(*v as f32);
             }
             coeff_spectra[*k as usize] = plan.synthesize(&full);
         }

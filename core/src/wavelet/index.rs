@@ -936,7 +936,7 @@ impl ThresholdIndex {
                 let mut at = 0;
                 order[lvl].for_each_sorted(items, |i, e| {
                     index[at] = i as u16;
-                    value[at] = f64::from(self.leaf.value[e as usize]);
+                    value[at] = self.leaf.value[e as usize];
                     at += 1;
                 });
                 k * SPECTRAL_COEFF_BYTES
@@ -946,7 +946,7 @@ impl ThresholdIndex {
                     part.mark(lvl, set, i);
                     let (index, value) = part.leaf_slots(1);
                     index[0] = 0;
-                    value[0] = f64::from(self.leaf.value[e as usize]);
+                    value[0] = self.leaf.value[e as usize];
                 }
                 part.close_set(lvl, set);
                 k * SCALAR_LEAF_BYTES

@@ -157,7 +157,8 @@ impl Compressible for f64 {
     }
     #[inline]
     fn accumulate(s: &f64, w: f64, _paths: &[&[PathWeight]], acc: &mut [f64]) {
-        acc[0] += w * s;
+        // Rounded to f32 as the flat tree stores it.
+        acc[0] += w * f64::from(*s as f32);
     }
     fn flatten(s: &f64, _depth: usize, flat: &mut FlatTree) {
         flat.push_leaf([(0, *s)]);
@@ -212,7 +213,7 @@ impl Compressible for Vec<f64> {
     #[inline]
     fn accumulate(s: &SparseSpectrum, w: f64, _paths: &[&[PathWeight]], acc: &mut [f64]) {
         for &(i, v) in &s.kept {
-            acc[i as usize] += w * v;
+            acc[i as usize] += w * f64::from(v as f32);
         }
     }
     fn flatten(s: &SparseSpectrum, _depth: usize, flat: &mut FlatTree) {
@@ -624,9 +625,10 @@ impl RankSets {
 /// A compressed quantity flattened for evaluation: per directional space, outer first, the
 /// kept sets of its nodes as [`RankSets`]; then every innermost value (a sparse spectrum, or
 /// one scalar with index 0) as a run of (index, value) pairs in three flat arrays, in the
-/// numbering of the last space. [`FlatTree::accumulate`] adds exactly the same products in
-/// the same order as [`Compressible::accumulate`] on the nested form, so the two agree
-/// bitwise, but it chases no pointers and reads a few contiguous arrays instead of one small
+/// numbering of the last space. Values are stored as f32. [`FlatTree::accumulate`] adds
+/// exactly the same products in the same order as [`Compressible::accumulate`] on the nested
+/// form (which rounds its values to f32 as it adds them), so the two agree bitwise, but it
+/// chases no pointers and reads a few contiguous arrays instead of one small
 /// allocation per node and a 4-byte slot per coefficient of every node.
 #[derive(Clone, Default, PartialEq)]
 pub struct FlatTree {
@@ -634,7 +636,9 @@ pub struct FlatTree {
     /// Leaf n's pairs are `index[starts[n]..starts[n + 1]]`, `value[..]` likewise.
     starts: Vec<u32>,
     index: Vec<u16>,
-    value: Vec<f64>,
+    /// Stored as f32 (DESIGN §3.4b): half the bytes of a selection to write and of a
+    /// path's leaves to read; sums are formed in f64.
+    value: Vec<f32>,
 }
 
 impl std::fmt::Debug for FlatTree {
@@ -670,7 +674,8 @@ impl FlatTree {
     /// flat.accumulate(1.0, &[&w[..n]], &mut a);
     /// SphereCoeffs::<f64>::accumulate(&s, 1.0, &[&w[..n]], &mut b);
     /// assert_eq!(a, b);
-    /// assert!((a[0] - f[5]).abs() < 1e-12);
+    /// // Exact up to the f32 rounding of the stored coefficients.
+    /// assert!((a[0] - f[5]).abs() < 1e-5);
     /// ```
     #[must_use]
     pub fn new<Q: Compressible>(s: &Q::Sparse) -> FlatTree {
@@ -763,7 +768,10 @@ impl FlatTree {
     {
         use rayon::prelude::*;
         let depth = self.spaces.len();
-        assert!(from <= depth, "parts start inside the tree or at its leaves");
+        assert!(
+            from <= depth,
+            "parts start inside the tree or at its leaves"
+        );
         assert!(
             sizes.iter().all(|s| s.sets.len() == depth - from),
             "one set count per space from {from} on"
@@ -792,7 +800,8 @@ impl FlatTree {
             self.value.resize(value0 + total_values, 0.0);
         }
         // Each space's new words, split per part, with the part's first global number.
-        let mut space_parts: Vec<Vec<PartSpace<'_>>> = (0..sizes.len()).map(|_| Vec::new()).collect();
+        let mut space_parts: Vec<Vec<PartSpace<'_>>> =
+            (0..sizes.len()).map(|_| Vec::new()).collect();
         for (d, rs) in self.spaces.iter_mut().enumerate().skip(from) {
             let wps = rs.words_per_set;
             let sets: usize = sizes.iter().map(|s| s.sets[d - from]).sum();
@@ -897,7 +906,7 @@ impl FlatTree {
 
     /// The value array, for a decoder that fills it after the structure
     /// ([`FlatTree::end_leaf_indices`]): resized to one value per stored index.
-    pub(crate) fn values_mut(&mut self) -> &mut Vec<f64> {
+    pub(crate) fn values_mut(&mut self) -> &mut Vec<f32> {
         &mut self.value
     }
 
@@ -916,7 +925,7 @@ impl FlatTree {
     pub fn push_leaf(&mut self, pairs: impl IntoIterator<Item = (u16, f64)>) {
         for (i, v) in pairs {
             self.index.push(i);
-            self.value.push(v);
+            self.value.push(v as f32);
         }
         self.starts.push(self.value.len() as u32);
     }
@@ -941,7 +950,7 @@ impl FlatTree {
     /// # Panics
     /// If `n` is not below [`FlatTree::leaves`].
     #[must_use]
-    pub fn leaf(&self, n: u32) -> (&[u16], &[f64]) {
+    pub fn leaf(&self, n: u32) -> (&[u16], &[f32]) {
         let (a, b) = (
             self.starts[n as usize] as usize,
             self.starts[n as usize + 1] as usize,
@@ -964,7 +973,7 @@ impl FlatTree {
     pub fn add_leaf(&self, n: u32, w: f64, acc: &mut [f64]) {
         let (index, value) = self.leaf(n);
         for (&i, &v) in index.iter().zip(value) {
-            acc[i as usize] += w * v;
+            acc[i as usize] += w * f64::from(v);
         }
     }
 
@@ -1054,7 +1063,7 @@ pub(crate) struct FlatPart<'a> {
     starts: &'a mut [u32],
     leaf: usize,
     index: &'a mut [u16],
-    value: &'a mut [f64],
+    value: &'a mut [f32],
     /// Global position of this part's first pair.
     base: u32,
     at: usize,
@@ -1080,8 +1089,7 @@ impl FlatPart<'_> {
             (index as usize) < s.len,
             "coefficient index {index} out of range"
         );
-        s.words[set as usize * s.words_per_set + index as usize / 64].bits |=
-            1u64 << (index % 64);
+        s.words[set as usize * s.words_per_set + index as usize / 64].bits |= 1u64 << (index % 64);
     }
 
     /// Closes set `set` of space `depth` (the last one opened there).
@@ -1097,7 +1105,7 @@ impl FlatPart<'_> {
     /// Adds a leaf of `n` pairs and returns their index and value slots, to be written in
     /// increasing index order (as [`FlatTree::push_leaf`]'s pairs).
     #[inline]
-    pub(crate) fn leaf_slots(&mut self, n: usize) -> (&mut [u16], &mut [f64]) {
+    pub(crate) fn leaf_slots(&mut self, n: usize) -> (&mut [u16], &mut [f32]) {
         let a = self.at;
         self.at += n;
         self.starts[self.leaf] = self.base + self.at as u32;
@@ -1368,8 +1376,9 @@ mod tests {
         let tris = mesh.leaf_triangles();
         for (t, leaf) in tris.iter().zip(&leaves).step_by(17) {
             let got = reconstruct(&s, &mesh, &plan, t.centroid());
+            // Values are added as the f32 the flat tree stores.
             for (a, b) in got.iter().zip(leaf) {
-                assert!((a - b).abs() < 1e-12);
+                assert!((a - b).abs() < 1e-6 * b.abs().max(1.0), "{a} vs {b}");
             }
         }
     }
