@@ -482,10 +482,10 @@ fn encode_flat(t: &FlatTree, spectral: bool, depth: usize, set: u32, out: &mut V
                 out.extend_from_slice(&(index.len() as u16).to_le_bytes());
                 for (i, v) in index.iter().zip(value) {
                     out.extend_from_slice(&i.to_le_bytes());
-                    out.extend_from_slice(&(*v as f32).to_le_bytes());
+                    out.extend_from_slice(&v.to_le_bytes());
                 }
             } else {
-                out.extend_from_slice(&(value[0] as f32).to_le_bytes());
+                out.extend_from_slice(&value[0].to_le_bytes());
             }
         }
     }

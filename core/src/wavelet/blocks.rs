@@ -140,7 +140,7 @@ impl BlockTree {
                 let (idx, val) = flat.leaf(leaf);
                 t.entry_code.push(code);
                 t.index.extend_from_slice(idx);
-                t.value.extend(val.iter().map(|v| *v as f32));
+                t.value.extend_from_slice(val);
                 t.entry_start.push(t.value.len() as u32);
                 next += 1;
             }

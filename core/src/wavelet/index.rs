@@ -1204,22 +1204,25 @@ mod tests {
             for adaptive in [false, true] {
                 let index = ThresholdIndex::build(&q, adaptive, Some(plan.clone()));
                 for eps in [[0.0, 0.0, 0.0], [1e-3, 1e-2, 1e-2], [0.02, 0.05, 0.1]] {
-                    let want = compress_quantity(
-                        &q,
-                        &eps,
-                        adaptive,
-                        ThresholdMode::Generic,
-                        Some(plan.clone()),
-                    )
-                    .unwrap();
-                    let sel = index.select(&eps);
-                    type Q = SphereCoeffs<SphereCoeffs<Vec<f64>>>;
-                    assert_eq!(sel.kept, <Q as Compressible>::kept_scalars(&want));
-                    assert_eq!(sel.bytes, <Q as Compressible>::stored_bytes(&want));
-                    assert_same_tree(&sel.root, &FlatTree::new::<Q>(&want));
+                    assert_selects_as_nested(&index, &q, &eps, adaptive, Some(plan.clone()));
                 }
             }
         }
+    }
+
+    /// `index.select(eps)` keeps what `compress_quantity` of `q` keeps: counts, bytes, tree.
+    fn assert_selects_as_nested<Q: Compressible>(
+        index: &ThresholdIndex,
+        q: &Q,
+        eps: &[f64],
+        adaptive: bool,
+        plan: Option<Arc<Plan>>,
+    ) {
+        let want = compress_quantity(q, eps, adaptive, ThresholdMode::Generic, plan).unwrap();
+        let sel = index.select(eps);
+        assert_eq!(sel.kept, Q::kept_scalars(&want));
+        assert_eq!(sel.bytes, Q::stored_bytes(&want));
+        assert_same_tree(&sel.root, &FlatTree::new::<Q>(&want));
     }
 
     /// The same tree: equal sets in every space, equal leaves, values equal to f32 rounding.
@@ -1265,19 +1268,7 @@ mod tests {
         for adaptive in [false, true] {
             let index = ThresholdIndex::build(&q, adaptive, Some(plan.clone()));
             for eps in [[0.0, 0.0], [1e-3, 1e-2], [0.05, 0.1]] {
-                let want = compress_quantity(
-                    &q,
-                    &eps,
-                    adaptive,
-                    ThresholdMode::Generic,
-                    Some(plan.clone()),
-                )
-                .unwrap();
-                let sel = index.select(&eps);
-                type Q = SphereCoeffs<Vec<f64>>;
-                assert_eq!(sel.kept, <Q as Compressible>::kept_scalars(&want));
-                assert_eq!(sel.bytes, <Q as Compressible>::stored_bytes(&want));
-                assert_same_tree(&sel.root, &FlatTree::new::<Q>(&want));
+                assert_selects_as_nested(&index, &q, &eps, adaptive, Some(plan.clone()));
             }
         }
     }
@@ -1431,27 +1422,9 @@ mod tests {
         };
         for adaptive in [false, true] {
             let i1 = ThresholdIndex::build(&q1, adaptive, None);
-            let want =
-                compress_quantity(&q1, &[0.01], adaptive, ThresholdMode::Generic, None).unwrap();
-            let sel = i1.select(&[0.01]);
-            assert_eq!(
-                sel.kept,
-                <SphereCoeffs<f64> as Compressible>::kept_scalars(&want)
-            );
-            assert_eq!(
-                sel.bytes,
-                <SphereCoeffs<f64> as Compressible>::stored_bytes(&want)
-            );
-            assert_same_tree(&sel.root, &FlatTree::new::<SphereCoeffs<f64>>(&want));
+            assert_selects_as_nested(&i1, &q1, &[0.01], adaptive, None);
             let i2 = ThresholdIndex::build(&q2, adaptive, None);
-            let want =
-                compress_quantity(&q2, &[0.01, 0.02], adaptive, ThresholdMode::Generic, None)
-                    .unwrap();
-            let sel = i2.select(&[0.01, 0.02]);
-            type Q2 = SphereCoeffs<SphereCoeffs<f64>>;
-            assert_eq!(sel.kept, <Q2 as Compressible>::kept_scalars(&want));
-            assert_eq!(sel.bytes, <Q2 as Compressible>::stored_bytes(&want));
-            assert_same_tree(&sel.root, &FlatTree::new::<Q2>(&want));
+            assert_selects_as_nested(&i2, &q2, &[0.01, 0.02], adaptive, None);
         }
     }
 }
