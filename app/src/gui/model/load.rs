@@ -16,8 +16,10 @@ use waverad::quantity::directional::{
 };
 use waverad::quantity::input::Input;
 
+use waverad::quantity::edf::BuiltEdf;
 use waverad::quantity::pipeline::{CompressionTarget, build_phase, tabulate_brdf};
 use waverad::quantity::spectrum::SpectrumKind;
+use waverad::quantity::sphere_basis::SphereChoice;
 use waverad::spectrum::Spectrum;
 use waverad::spectrum::load::load_spectrum;
 use waverad::wavelet::Mode;
@@ -54,6 +56,9 @@ pub struct Table<S: Compressible> {
     pub albedo: std::sync::OnceLock<f64>,
     /// Every coefficient kept ([`Table::lossless`]), built on first use.
     pub lossless: std::sync::OnceLock<Arc<Compressed<S>>>,
+    /// An EDF's luminaire, for the vertex bases (their coefficients come from the candela
+    /// function's hat averages, not from the triangle table); None for other quantities.
+    pub edf: Option<Arc<BuiltEdf>>,
 }
 
 impl<S: Compressible + Samples> Table<S> {
@@ -123,6 +128,20 @@ impl<S: Compressible + Samples + Indexable> Table<S> {
                 .get_or_init(|| max_table_albedo(&self.table, self.plan.as_deref()))
         });
         finish_exact_with(&self.table, c, albedo);
+    }
+}
+
+impl Table<Vec<f64>> {
+    /// [`Table::compress_live`], or for an EDF in a vertex basis (or the automatic choice
+    /// among Haar, linear and butterfly) the compression in that basis
+    /// ([`BuiltEdf::compress`]: no threshold index there, so the exact pass is done too).
+    pub fn compress_spectral_live(&self, params: &Params) -> Compressed<Vec<f64>> {
+        match (&self.edf, params.sphere_choice()) {
+            (Some(edf), choice) if choice != SphereChoice::Haar => {
+                edf.compress(&params.settings(), params.target(), choice).0
+            }
+            _ => self.compress_live(params),
+        }
     }
 }
 
@@ -305,6 +324,7 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
                     indices: Default::default(),
                     albedo: Default::default(),
                     lossless: Default::default(),
+                    edf: None,
                 }),
             )
         }
@@ -321,6 +341,7 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
                     indices: Default::default(),
                     albedo: Default::default(),
                     lossless: Default::default(),
+                    edf: None,
                 }),
             )
         }
@@ -335,14 +356,15 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
                 None,
             )?; // The reader's errors name the file and line.
             (
-                e.name,
+                e.name.clone(),
                 Source::Spectral(Table {
-                    table: e.table,
-                    index_from: IndexFrom::Transform(e.transformed),
-                    plan: Some(e.plan),
+                    table: e.table.clone(),
+                    index_from: IndexFrom::Transform(e.transformed.clone()),
+                    plan: Some(e.plan.clone()),
                     indices: Default::default(),
                     albedo: Default::default(),
                     lossless: Default::default(),
+                    edf: Some(Arc::new(e)),
                 }),
             )
         }

@@ -23,6 +23,7 @@ use waverad::quantity::directional::Settings;
 use waverad::quantity::input::Input;
 use waverad::quantity::pipeline::CompressionTarget;
 use waverad::quantity::spectrum::Criterion;
+use waverad::quantity::sphere_basis::SphereChoice;
 use waverad::spectrum::WavelengthGrid;
 use waverad::wavelet::nested::ThresholdMode;
 
@@ -129,6 +130,15 @@ pub struct Params {
     pub illuminant: String,
     /// Subdivision level of the directional spaces (the 1D level for a spectrum; 0 = deepest).
     pub level: usize,
+    /// The spherical basis of an EDF's directions: `haar`, `linear`, `butterfly` or `auto`
+    /// (the command line's `--sphere-basis`; DESIGN §3.2).
+    #[serde(default = "default_sphere")]
+    pub sphere: String,
+}
+
+/// Spherical Haar: the command line's default spherical basis.
+fn default_sphere() -> String {
+    "haar".into()
 }
 
 /// D65: the illuminant of the colour figures unless a person picks another.
@@ -156,7 +166,14 @@ impl Params {
                 Kind::Spectrum => 0,
                 Kind::Edf | Kind::Brdf | Kind::Phase => 4,
             },
+            sphere: default_sphere(),
         }
+    }
+
+    /// The spherical basis asked for ([`Params::sphere`]); Haar for a name it does not know.
+    #[must_use]
+    pub fn sphere_choice(&self) -> SphereChoice {
+        self.sphere.parse().unwrap_or(SphereChoice::Haar)
     }
 
     /// One line per default saying why it is the default, for the compression panel.
@@ -204,7 +221,7 @@ impl Params {
         }
     }
 
-    fn target(&self) -> CompressionTarget {
+    pub(crate) fn target(&self) -> CompressionTarget {
         match self.target {
             TargetMode::Thresholds => CompressionTarget::Thresholds,
             TargetMode::Ratio => CompressionTarget::Ratio(self.ratio),

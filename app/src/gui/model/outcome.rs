@@ -220,7 +220,7 @@ pub fn compute_live(
         Source::Spectral(t) => {
             let c = match reuse.map(|p| &p.packed) {
                 Some(Packed::Spectral(c)) => c.clone(),
-                _ => Arc::new(t.compress_live(params)),
+                _ => Arc::new(t.compress_spectral_live(params)),
             };
             directional_outcome(built, Some(t), &c, params, view, reuse, refined)
         }
@@ -629,7 +629,20 @@ where
             delta_e2000: None,
             analysis_secs: c.stats.analysis_secs,
             reconstruction_us,
-            basis: c.plan.as_ref().map(|p| p.describe()),
+            basis: c.plan.as_ref().map(|p| {
+                // The spherical basis too, where it is not Haar.
+                let sphere: Vec<&str> = c
+                    .bases
+                    .iter()
+                    .map(|b| b.name())
+                    .filter(|n| *n != "haar")
+                    .collect();
+                if sphere.is_empty() {
+                    p.describe()
+                } else {
+                    format!("{}; sphere {}", p.describe(), sphere.join(", "))
+                }
+            }),
         },
         packed: Packed::from(c.clone()),
         params: used,

@@ -369,3 +369,56 @@ fn a_vertex_basis_edf_asset_opens_in_the_inspector() {
     let peak = z.iter().fold(0.0f64, |m, v| m.max(*v));
     assert!(a.iter().zip(&z).all(|(x, y)| (x - y).abs() <= 0.01 * peak));
 }
+
+#[test]
+fn the_sphere_basis_of_an_edf_is_the_one_asked_for() {
+    // The compression panel's sphere basis: each choice gives the core's compression in that
+    // basis (BuiltEdf::compress, as `compress --sphere-basis`), at the ratio target, and
+    // `auto` the most accurate of the three.
+    let root = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/luminaires/waverad_downlight.ies"
+    );
+    let mut p = small(Kind::Edf);
+    p.level = 3;
+    p.ratio = 20.0;
+    let b = load(root, &p).unwrap();
+    let mut errors = Vec::new();
+    for name in ["haar", "linear", "butterfly"] {
+        p.sphere = name.into();
+        let o = compute(&b, &p, ViewDirs::default(), None).unwrap();
+        let Packed::Spectral(c) = &o.packed else {
+            panic!("spectral")
+        };
+        assert_eq!(c.bases[0].name(), name);
+        assert!(
+            (o.stats.ratio - 20.0).abs() < 0.05 * 20.0,
+            "{name}: {}",
+            o.stats.ratio
+        );
+        assert_eq!(o.stats.e_l2_percent, c.stats.e_l2_percent);
+        let shown = o.stats.basis.clone().unwrap_or_default();
+        assert_eq!(
+            shown.contains(&format!("sphere {name}")),
+            name != "haar",
+            "{shown}"
+        );
+        errors.push((c.stats.e_l2_percent, name));
+    }
+    p.sphere = "auto".into();
+    let o = compute(&b, &p, ViewDirs::default(), None).unwrap();
+    let Packed::Spectral(c) = &o.packed else {
+        panic!("spectral")
+    };
+    let best = errors.iter().min_by(|a, b| a.0.total_cmp(&b.0)).unwrap();
+    assert_eq!(c.bases[0].name(), best.1, "{errors:?}");
+    // A BRDF ignores it (Haar on both hemispheres).
+    let mut q = small(Kind::Brdf);
+    q.sphere = "butterfly".into();
+    let b = load("ggx:gold:alpha=0.3", &q).unwrap();
+    let o = compute(&b, &q, ViewDirs::default(), None).unwrap();
+    let Packed::Spectral(c) = &o.packed else {
+        panic!("spectral")
+    };
+    assert!(c.bases.iter().all(|s| s.name() == "haar"));
+}

@@ -144,6 +144,20 @@ impl CompressionPanel {
                     .response
                     .on_hover_text("The wavelet basis of the wavelength space ('auto' searches the best)");
             }
+            if kind == Kind::Edf && !is_asset {
+                egui::ComboBox::from_label("sphere basis")
+                    .selected_text(p.sphere.clone())
+                    .show_ui(ui, |ui| {
+                        for (name, tip) in SPHERE_BASES {
+                            changed |= ui
+                                .selectable_value(&mut p.sphere, name.to_string(), name)
+                                .on_hover_text(tip)
+                                .changed();
+                        }
+                    })
+                    .response
+                    .on_hover_text("The wavelet basis of the directions (`--sphere-basis`): spherical Haar on the triangles, or a lifted vertex basis one level finer; the vertex bases compress without the threshold index, so each change takes a full compression");
+            }
             if kind == Kind::Spectrum && p.basis == "auto" {
                 egui::ComboBox::from_label("chosen by")
                     .selected_text(criterion_label(p.criterion))
@@ -473,6 +487,26 @@ fn stat_rows(o: &Outcome, hide_times: bool) -> Vec<(&'static str, String, &'stat
     ));
     rows
 }
+
+/// The spherical bases of an EDF's directions, with what each is.
+const SPHERE_BASES: [(&str, &str); 4] = [
+    (
+        "haar",
+        "Spherical Haar on the triangles: piecewise constant, orthonormal, re-thresholded from the index",
+    ),
+    (
+        "linear",
+        "Lifted linear vertex wavelets: piecewise linear on the next level's triangles",
+    ),
+    (
+        "butterfly",
+        "Lifted butterfly vertex wavelets: smooth interpolating subdivision",
+    ),
+    (
+        "auto",
+        "The most accurate of Haar, linear and butterfly at the target",
+    ),
+];
 
 /// The name of a search criterion in the compression panel.
 fn criterion_label(c: Criterion) -> &'static str {
