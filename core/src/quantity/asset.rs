@@ -469,24 +469,30 @@ impl<K: Encode> Encode for SparseSphere<K> {
 
 /// Appends set `set` of space `depth` of a flat tree and everything inside it, in the payload
 /// layout of the module doc (the same bytes as [`Encode`] of the nested form).
-fn encode_flat(t: &FlatTree, spectral: bool, depth: usize, set: u32, out: &mut Vec<u8>) {
+fn encode_flat(
+    t: &FlatTree,
+    spectral: bool,
+    depth: usize,
+    set: u32,
+    out: &mut Vec<u8>,
+    pairs: &mut Vec<(u16, f32)>,
+) {
     let space = t.space(depth);
     out.extend_from_slice(&(space.kept_in(set) as u32).to_le_bytes());
     for (i, n) in space.iter(set) {
         out.extend_from_slice(&i.to_le_bytes());
         if depth + 1 < t.depth() {
-            encode_flat(t, spectral, depth + 1, n, out);
-        } else {
-            let (index, value) = t.leaf(n);
-            if spectral {
-                out.extend_from_slice(&(index.len() as u16).to_le_bytes());
-                for (i, v) in index.iter().zip(value) {
-                    out.extend_from_slice(&i.to_le_bytes());
-                    out.extend_from_slice(&v.to_le_bytes());
-                }
-            } else {
-                out.extend_from_slice(&value[0].to_le_bytes());
+            encode_flat(t, spectral, depth + 1, n, out, pairs);
+        } else if spectral {
+            // Strictly increasing indices (the module doc).
+            t.leaf_sorted(n, pairs);
+            out.extend_from_slice(&(pairs.len() as u16).to_le_bytes());
+            for (i, v) in pairs.iter() {
+                out.extend_from_slice(&i.to_le_bytes());
+                out.extend_from_slice(&v.to_le_bytes());
             }
+        } else {
+            out.extend_from_slice(&t.leaf(n).1[0].to_le_bytes());
         }
     }
 }
@@ -709,7 +715,14 @@ where
 {
     let header = directional_header(c, grid, metadata, false);
     let mut payload = Vec::with_capacity(c.stats.bytes + 64);
-    encode_flat(&c.root, c.plan.is_some(), 0, 0, &mut payload);
+    encode_flat(
+        &c.root,
+        c.plan.is_some(),
+        0,
+        0,
+        &mut payload,
+        &mut Vec::new(),
+    );
     assemble_version(&header, &payload, 1)
 }
 

@@ -77,7 +77,16 @@ fn unzigzag(v: u64) -> i64 {
 pub fn encode(t: &FlatTree, spectral: bool, step: Option<f64>) -> Vec<u8> {
     let mut structure = Vec::new();
     let mut values = Vec::new();
-    encode_node(t, spectral, 0, 0, step, &mut structure, &mut values);
+    encode_node(
+        t,
+        spectral,
+        0,
+        0,
+        step,
+        &mut structure,
+        &mut values,
+        &mut Vec::new(),
+    );
     let mut out = Vec::with_capacity(structure.len() + values.len() + 10);
     put_varint(&mut out, structure.len() as u64);
     out.extend_from_slice(&structure);
@@ -100,6 +109,7 @@ fn encode_node(
     step: Option<f64>,
     structure: &mut Vec<u8>,
     values: &mut Vec<u8>,
+    pairs: &mut Vec<(u16, f32)>,
 ) {
     let space = t.space(depth);
     put_varint(structure, space.kept_in(set) as u64);
@@ -108,22 +118,21 @@ fn encode_node(
         put_varint(structure, (i64::from(i) - prev - 1) as u64);
         prev = i64::from(i);
         if depth + 1 < t.depth() {
-            encode_node(t, spectral, depth + 1, n, step, structure, values);
-        } else {
-            let (index, value) = t.leaf(n);
-            if spectral {
-                put_varint(structure, index.len() as u64);
-                let mut p: i64 = -1;
-                for &k in index {
-                    put_varint(structure, (i64::from(k) - p - 1) as u64);
-                    p = i64::from(k);
-                }
-                for &v in value {
-                    put_value(values, v, step);
-                }
-            } else {
-                put_value(values, value[0], step);
+            encode_node(t, spectral, depth + 1, n, step, structure, values, pairs);
+        } else if spectral {
+            // Indices are delta-coded: in increasing order.
+            t.leaf_sorted(n, pairs);
+            put_varint(structure, pairs.len() as u64);
+            let mut p: i64 = -1;
+            for &(k, _) in pairs.iter() {
+                put_varint(structure, (i64::from(k) - p - 1) as u64);
+                p = i64::from(k);
             }
+            for &(_, v) in pairs.iter() {
+                put_value(values, v, step);
+            }
+        } else {
+            put_value(values, t.leaf(n).1[0], step);
         }
     }
 }

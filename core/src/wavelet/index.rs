@@ -352,53 +352,6 @@ impl IndexOrder {
         }
         &self.out
     }
-
-    /// Calls `f(index, entry)` for the (index, entry) pairs in increasing index (indices
-    /// distinct): [`IndexOrder::sort`] without the list.
-    #[inline]
-    fn for_each_sorted(
-        &mut self,
-        items: impl Iterator<Item = (u32, u32)>,
-        mut f: impl FnMut(u32, u32),
-    ) {
-        if self.bits.is_empty() {
-            for &(i, e) in self.sort(items) {
-                f(i, e);
-            }
-            return;
-        }
-        let (bits, slot) = (&mut self.bits, &mut self.slot);
-        if bits.len() <= 2 {
-            // Up to 128 coefficients (a spectrum): the set lives in a register.
-            let mut set = 0u128;
-            for (i, e) in items {
-                set |= 1 << i;
-                slot[i as usize] = e;
-            }
-            while set != 0 {
-                let i = set.trailing_zeros() as usize;
-                f(i as u32, slot[i]);
-                set &= set - 1;
-            }
-            return;
-        }
-        let (mut lo, mut hi) = (usize::MAX, 0);
-        for (i, e) in items {
-            let w = i as usize / 64;
-            bits[w] |= 1 << (i % 64);
-            slot[i as usize] = e;
-            lo = lo.min(w);
-            hi = hi.max(w);
-        }
-        for w in lo..hi.saturating_add(1) {
-            let mut b = std::mem::take(&mut bits[w]);
-            while b != 0 {
-                let i = w * 64 + b.trailing_zeros() as usize;
-                f(i as u32, slot[i]);
-                b &= b - 1;
-            }
-        }
-    }
 }
 
 /// Σ f(e) over e in `a..b`, in four interleaved partial sums (element j of the range goes to
@@ -873,14 +826,12 @@ impl ThresholdIndex {
         (a..a + k).any(|c| self.node_nonempty(lvl + 1, c, eps))
     }
 
-    /// Emission scratch: one [`IndexOrder`] per space (the innermost's over the spectral
-    /// coefficients, or the last directional space when monochrome).
+    /// Emission scratch: one [`IndexOrder`] per directional space.
     fn emit_scratch(&self) -> Vec<IndexOrder> {
-        let mut lens = self.space_lens.clone();
-        if self.spectral {
-            lens.push(self.weights.len());
-        }
-        lens.into_iter().map(IndexOrder::new).collect()
+        self.space_lens
+            .iter()
+            .map(|&l| IndexOrder::new(l))
+            .collect()
     }
 
     /// What [`ThresholdIndex::emit`] of group `a..b` of level `lvl` adds, into `size` (whose
@@ -929,18 +880,16 @@ impl ThresholdIndex {
         if lvl == self.nodes.len() {
             let k = self.leaf_prefix(a, b, inv, eps[lvl]);
             let kept_energy = sum4(a, a + k, |e| self.leaf_energy(e));
-            // The group's entries are sorted by magnitude; the tree takes them by index.
-            let items = (a..a + k).map(|e| (self.leaf.index_of(e), e as u32));
             let bytes = if self.spectral {
+                // A spectrum goes in as the index keeps it, by decreasing magnitude: a leaf's
+                // order changes no sum ([`FlatTree::leaf_sorted`]).
                 let (index, value) = part.leaf_slots(k);
-                let mut at = 0;
-                order[lvl].for_each_sorted(items, |i, e| {
-                    index[at] = i as u16;
-                    value[at] = self.leaf.value[e as usize];
-                    at += 1;
-                });
+                index.copy_from_slice(&self.leaf.index[a..a + k]);
+                value.copy_from_slice(&self.leaf.value[a..a + k]);
                 k * SPECTRAL_COEFF_BYTES
             } else {
+                // The group's entries are sorted by magnitude; the set takes them by index.
+                let items = (a..a + k).map(|e| (self.leaf.index_of(e), e as u32));
                 let set = part.open_set(lvl);
                 for &(i, e) in order[lvl].sort(items) {
                     part.mark(lvl, set, i);
@@ -1225,7 +1174,8 @@ mod tests {
         assert_same_tree(&sel.root, &FlatTree::new::<Q>(&want));
     }
 
-    /// The same tree: equal sets in every space, equal leaves, values equal to f32 rounding.
+    /// The same tree: equal sets in every space, equal leaves (as sets of pairs: a leaf's
+    /// order is free), values equal to f32 rounding.
     fn assert_same_tree(got: &FlatTree, want: &FlatTree) {
         assert_eq!(got.depth(), want.depth());
         for d in 0..want.depth() {
@@ -1233,12 +1183,14 @@ mod tests {
         }
         assert_eq!(got.leaves(), want.leaves());
         assert_eq!(got.kept_scalars(), want.kept_scalars());
+        let (mut a, mut b) = (Vec::new(), Vec::new());
         for n in 0..want.leaves() as u32 {
-            let (ia, va) = got.leaf(n);
-            let (ib, vb) = want.leaf(n);
-            assert_eq!(ia, ib, "leaf {n}");
-            for (a, b) in va.iter().zip(vb) {
-                assert!((a - b).abs() <= 1e-6 * b.abs(), "{a} vs {b}");
+            got.leaf_sorted(n, &mut a);
+            want.leaf_sorted(n, &mut b);
+            assert_eq!(a.len(), b.len(), "leaf {n}");
+            for (&(ia, va), &(ib, vb)) in a.iter().zip(&b) {
+                assert_eq!(ia, ib, "leaf {n}");
+                assert!((va - vb).abs() <= 1e-6 * vb.abs(), "{va} vs {vb}");
             }
         }
     }

@@ -920,8 +920,10 @@ impl FlatTree {
         self.starts.reserve(leaves);
     }
 
-    /// Appends one innermost value: (spectral coefficient index, value) pairs in increasing
-    /// index order, or one pair (0, value) for a monochrome quantity.
+    /// Appends one innermost value: (spectral coefficient index, value) pairs, each index once
+    /// (in increasing order from a nested form; a selection writes them by decreasing
+    /// magnitude, see [`FlatTree::leaf_sorted`]), or one pair (0, value) for a monochrome
+    /// quantity.
     pub fn push_leaf(&mut self, pairs: impl IntoIterator<Item = (u16, f64)>) {
         for (i, v) in pairs {
             self.index.push(i);
@@ -956,6 +958,19 @@ impl FlatTree {
             self.starts[n as usize + 1] as usize,
         );
         (&self.index[a..b], &self.value[a..b])
+    }
+
+    /// Leaf `n`'s pairs in increasing index order, into `out`. A leaf holds each index once
+    /// but in no fixed order: evaluation adds every pair into its own slot, so the order
+    /// changes no sum, and a re-threshold writes a leaf as the index keeps it (by decreasing
+    /// magnitude) without sorting it. What needs the order (the asset encoders) reads it here.
+    pub fn leaf_sorted(&self, n: u32, out: &mut Vec<(u16, f32)>) {
+        let (index, value) = self.leaf(n);
+        out.clear();
+        out.extend(index.iter().copied().zip(value.iter().copied()));
+        if !index.is_sorted() {
+            out.sort_unstable_by_key(|p| p.0);
+        }
     }
 
     /// Number of innermost scalars stored.
@@ -1102,8 +1117,8 @@ impl FlatPart<'_> {
         }
     }
 
-    /// Adds a leaf of `n` pairs and returns their index and value slots, to be written in
-    /// increasing index order (as [`FlatTree::push_leaf`]'s pairs).
+    /// Adds a leaf of `n` pairs and returns their index and value slots (each index once, in
+    /// any order, as [`FlatTree::push_leaf`]'s pairs).
     #[inline]
     pub(crate) fn leaf_slots(&mut self, n: usize) -> (&mut [u16], &mut [f32]) {
         let a = self.at;
