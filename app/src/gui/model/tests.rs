@@ -15,17 +15,23 @@ fn small(kind: Kind) -> Params {
     p
 }
 
-#[test]
-fn statistics_are_the_cores_figures() {
-    // The EDF outcome's figures are those of the core's compression, and its error is
-    // the weighted error of a full independent reconstruction.
+/// The shipped demo downlight at level 3 (Haar 1D basis) and its parameters at `ratio`.
+fn downlight(ratio: f64) -> (Built, Params) {
     let root = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../assets/luminaires/waverad_downlight.ies"
     );
     let mut p = small(Kind::Edf);
     p.level = 3;
-    let b = load(root, &p).unwrap();
+    p.ratio = ratio;
+    (load(root, &p).unwrap(), p)
+}
+
+#[test]
+fn statistics_are_the_cores_figures() {
+    // The EDF outcome's figures are those of the core's compression, and its error is
+    // the weighted error of a full independent reconstruction.
+    let (b, p) = downlight(16.0);
     let o = compute(&b, &p, ViewDirs::default(), None).unwrap();
     let Packed::Spectral(c) = &o.packed else {
         panic!("spectral")
@@ -375,14 +381,7 @@ fn the_sphere_basis_of_an_edf_is_the_one_asked_for() {
     // The compression panel's sphere basis: each choice gives the core's compression in that
     // basis (BuiltEdf::compress, as `compress --sphere-basis`), at the ratio target, and
     // `auto` the most accurate of the three.
-    let root = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../assets/luminaires/waverad_downlight.ies"
-    );
-    let mut p = small(Kind::Edf);
-    p.level = 3;
-    p.ratio = 20.0;
-    let b = load(root, &p).unwrap();
+    let (b, mut p) = downlight(20.0);
     let mut errors = Vec::new();
     for name in ["haar", "linear", "butterfly"] {
         p.sphere = name.into();
