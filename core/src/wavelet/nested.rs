@@ -538,17 +538,12 @@ impl RankSets {
             (index as usize) < self.len,
             "index below the coefficient count"
         );
-        self.words[set as usize * self.words_per_set + index as usize / 64].bits |=
-            1u64 << (index % 64);
+        mark_in(&mut self.words, self.words_per_set, set, index);
     }
 
     /// Numbers the kept coefficients of the last set, after those of every earlier set.
     fn close(&mut self, set: u32) {
-        let base = set as usize * self.words_per_set;
-        for w in &mut self.words[base..base + self.words_per_set] {
-            w.first = self.count;
-            self.count += w.bits.count_ones();
-        }
+        close_in(&mut self.words, self.words_per_set, set, &mut self.count);
     }
 
     /// Coefficient count of the space.
@@ -619,6 +614,21 @@ impl RankSets {
         let w = self.words[set as usize * self.words_per_set + index as usize / 64];
         let bit = 1u64 << (index % 64);
         (w.bits & bit != 0).then(|| w.first + (w.bits & (bit - 1)).count_ones())
+    }
+}
+
+/// Marks coefficient `index` kept in set `set` of `words` (`wps` words a set).
+#[inline]
+fn mark_in(words: &mut [RankWord], wps: usize, set: u32, index: u32) {
+    words[set as usize * wps + index as usize / 64].bits |= 1u64 << (index % 64);
+}
+
+/// Numbers the kept coefficients of set `set` of `words` from `count` on (advanced past them).
+fn close_in(words: &mut [RankWord], wps: usize, set: u32, count: &mut u32) {
+    let base = set as usize * wps;
+    for w in &mut words[base..base + wps] {
+        w.first = *count;
+        *count += w.bits.count_ones();
     }
 }
 
@@ -714,46 +724,19 @@ impl FlatTree {
         }
     }
 
-    /// Appends the sets of spaces `from..` and the leaves of `other` (a tree over the same
-    /// spaces, filled from space `from` on) after this tree's, renumbering its kept
-    /// coefficients and leaves after the ones already here: what filling this tree with
-    /// `other`'s content directly would have given. Lets subtrees be built in parallel and
-    /// joined in order.
-    ///
-    /// # Panics
-    /// If the trees have different spaces.
-    pub fn append_from(&mut self, other: FlatTree, from: usize) {
-        assert_eq!(self.spaces.len(), other.spaces.len(), "same spaces");
-        for (d, o) in other.spaces.into_iter().enumerate().skip(from) {
-            let dst = &mut self.spaces[d];
-            assert_eq!(dst.len, o.len, "same spaces");
-            let base = dst.count;
-            dst.words.extend(o.words.iter().map(|w| RankWord {
-                bits: w.bits,
-                first: w.first + base,
-            }));
-            dst.count += o.count;
-        }
-        let vbase = self.value.len() as u32;
-        self.starts
-            .extend(other.starts[1..].iter().map(|s| s + vbase));
-        self.index.extend_from_slice(&other.index);
-        self.value.extend_from_slice(&other.value);
-    }
-
     /// Appends parts filled in place and in parallel: part p opens `sizes[p].sets[d − from]`
     /// sets of space d (for each space from `from` on) and adds `sizes[p].leaves` leaves of
     /// `sizes[p].values` pairs in all, through the [`FlatPart`] that `fill(scratch, p, …)` is
     /// given (`scratch` made by `init`, one per parallel job, as rayon's `map_init`).
     /// The parts come after everything already here, in order: the same tree as filling them
     /// one after another with [`FlatTree::open_set`], [`FlatTree::mark`],
-    /// [`FlatTree::close_set`] and [`FlatTree::push_leaf`], or as [`FlatTree::append_from`] of
-    /// each, but every array is allocated once at its final size and nothing is copied.
+    /// [`FlatTree::close_set`] and [`FlatTree::push_leaf`], but every array is allocated once
+    /// at its final size and nothing is copied.
     /// Returns what each `fill` returned, in part order.
     ///
     /// # Panics
-    /// If `from` is not below the depth, a size has not one set count per space from `from`
-    /// on, or a part does not fill exactly its size.
+    /// If `from` is above the depth, a size has not one set count per space from `from` on,
+    /// or a part does not fill exactly its size.
     pub(crate) fn fill_parts<T, S, I, F>(
         &mut self,
         from: usize,
@@ -1104,17 +1087,13 @@ impl FlatPart<'_> {
             (index as usize) < s.len,
             "coefficient index {index} out of range"
         );
-        s.words[set as usize * s.words_per_set + index as usize / 64].bits |= 1u64 << (index % 64);
+        mark_in(s.words, s.words_per_set, set, index);
     }
 
     /// Closes set `set` of space `depth` (the last one opened there).
     pub(crate) fn close_set(&mut self, depth: usize, set: u32) {
         let s = &mut self.spaces[depth - self.from];
-        let base = set as usize * s.words_per_set;
-        for w in &mut s.words[base..base + s.words_per_set] {
-            w.first = s.count;
-            s.count += w.bits.count_ones();
-        }
+        close_in(s.words, s.words_per_set, set, &mut s.count);
     }
 
     /// Adds a leaf of `n` pairs and returns their index and value slots (each index once, in

@@ -134,13 +134,15 @@ impl<S: Compressible + Samples + Indexable> Table<S> {
 impl Table<Vec<f64>> {
     /// [`Table::compress_live`], or for an EDF in a vertex basis (or the automatic choice
     /// among Haar, linear and butterfly) the compression in that basis
-    /// ([`BuiltEdf::compress`]: no threshold index there, so the exact pass is done too).
-    pub fn compress_spectral_live(&self, params: &Params) -> Compressed<Vec<f64>> {
+    /// ([`BuiltEdf::compress`]: no threshold index there, so its exact pass is done too).
+    /// The flag says whether the exact pass is done (nothing left for [`Table::refine`]).
+    pub fn compress_spectral_live(&self, params: &Params) -> (Compressed<Vec<f64>>, bool) {
         match (&self.edf, params.sphere_choice()) {
-            (Some(edf), choice) if choice != SphereChoice::Haar => {
-                edf.compress(&params.settings(), params.target(), choice).0
-            }
-            _ => self.compress_live(params),
+            (Some(edf), choice) if choice != SphereChoice::Haar => (
+                edf.compress(&params.settings(), params.target(), choice).0,
+                true,
+            ),
+            _ => (self.compress_live(params), false),
         }
     }
 }

@@ -218,11 +218,15 @@ pub fn compute_live(
     let mut out = match &built.source {
         Source::Spectrum { kind, spectrum } => spectrum_outcome(built, *kind, spectrum, params)?,
         Source::Spectral(t) => {
-            let c = match reuse.map(|p| &p.packed) {
-                Some(Packed::Spectral(c)) => c.clone(),
-                _ => Arc::new(t.compress_spectral_live(params)),
+            let (c, exact) = match reuse.map(|p| &p.packed) {
+                Some(Packed::Spectral(c)) => (c.clone(), refined),
+                _ => {
+                    let (c, exact) = t.compress_spectral_live(params);
+                    (Arc::new(c), exact)
+                }
             };
-            directional_outcome(built, Some(t), &c, params, view, reuse, refined)
+            // A vertex basis's compression comes with its exact pass: nothing to refine.
+            directional_outcome(built, Some(t), &c, params, view, reuse, exact)
         }
         Source::Mono(t) => {
             let c = match reuse.map(|p| &p.packed) {

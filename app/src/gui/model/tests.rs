@@ -390,6 +390,9 @@ fn the_sphere_basis_of_an_edf_is_the_one_asked_for() {
             panic!("spectral")
         };
         assert_eq!(c.bases[0].name(), name);
+        // The live outcome of a vertex basis is already exact (no second exact pass).
+        let live = compute_live(&b, &p, ViewDirs::default(), None).unwrap();
+        assert_eq!(live.refined, name != "haar", "{name}");
         assert!(
             (o.stats.ratio - 20.0).abs() < 0.05 * 20.0,
             "{name}: {}",
