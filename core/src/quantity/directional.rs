@@ -197,7 +197,10 @@ pub struct Compressed<S: Compressible> {
 pub struct EvalScratch {
     paths: [Vec<PathWeight>; 2],
     vertex: [Option<PathScratch>; 2],
+    /// The spectral coefficients in `acc[..len]`; the rest is room the block layout's byte
+    /// indices address without bounds checks ([`crate::wavelet::blocks::NARROW`]).
     acc: Vec<f64>,
+    len: usize,
     dwt: Vec<f64>,
 }
 
@@ -248,7 +251,8 @@ impl<S: Compressible> Compressed<S> {
         EvalScratch {
             paths: [Vec::new(), Vec::new()],
             vertex: [None, None],
-            acc: vec![0.0; c],
+            acc: vec![0.0; c.max(crate::wavelet::blocks::NARROW) + c],
+            len: c,
             dwt: vec![0.0; s],
         }
     }
@@ -264,9 +268,10 @@ impl<S: Compressible> Compressed<S> {
     /// coefficient) accumulator through the block layout; false outside the domain.
     fn accumulate(&self, dirs: &[DVec3], s: &mut EvalScratch) -> bool {
         if let (1, Some(v)) = (self.root.depth(), self.basis(0).vertex()) {
-            s.acc.fill(0.0);
+            let acc = &mut s.acc[..s.len];
+            acc.fill(0.0);
             let rows = self.rows.get_or_init(|| VertexRows::new(v, &self.root));
-            return rows.accumulate(v, &self.root, self.scale, dirs[0], &mut s.acc);
+            return rows.accumulate(v, &self.root, self.scale, dirs[0], acc);
         }
         if self.bases.iter().any(|b| b.vertex().is_some()) {
             // The block layout groups Haar paths; a vertex path is read from the flat tree.
@@ -303,7 +308,8 @@ impl<S: Compressible> Compressed<S> {
         s: &mut EvalScratch,
         sum: impl FnOnce(&[&[PathWeight]], &mut [f64]),
     ) -> bool {
-        s.acc.fill(0.0);
+        // Only the coefficients are ever written: the room above them stays zero.
+        s.acc[..s.len].fill(0.0);
         let [p0, p1] = &mut s.paths;
         let [v0, v1] = &mut s.vertex;
         let Some(n0) = space_path(&self.meshes[0], self.basis(0), dirs[0], p0, v0) else {
@@ -329,7 +335,7 @@ impl<S: Compressible> Compressed<S> {
             return;
         }
         match &self.plan {
-            Some(plan) => plan.synthesize_with_scratch(&s.acc, out, &mut s.dwt),
+            Some(plan) => plan.synthesize_with_scratch(&s.acc[..s.len], out, &mut s.dwt),
             None => out[0] = s.acc[0],
         }
         for v in out.iter_mut() {
@@ -355,7 +361,7 @@ impl<S: Compressible> Compressed<S> {
                 // Sample k of the synthesis is row k of the transposed atoms dotted with the
                 // accumulated coefficients: no full synthesis.
                 let rows = plan.atoms_by_sample();
-                let m = s.acc.len();
+                let m = s.len;
                 for (o, &k) in out.iter_mut().zip(samples) {
                     let row = &rows[k * m..(k + 1) * m];
                     let v: f64 = row.iter().zip(&s.acc).map(|(a, c)| a * c).sum();
@@ -1334,7 +1340,7 @@ mod flat_tests {
             let c = compress_table(t, &q, &settings, plan.clone());
             let mut sc = c.scratch();
             let mut got = vec![f64::NAN; c.value_len()];
-            let mut acc = vec![f64::NAN; sc.acc.len()];
+            let mut acc = vec![f64::NAN; sc.len];
             let (a, m) = (settings.adaptive, settings.mode);
             let one = match &q {
                 Transformed::One(q) => compress_quantity(q, &settings.eps, a, m, plan.clone()),
@@ -1357,7 +1363,7 @@ mod flat_tests {
                 assert_eq!(inside, want.is_some());
                 let Some(want) = want else { continue };
                 let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&sc.acc), bits(&acc), "eps {eps}");
+                assert_eq!(bits(&sc.acc[..sc.len]), bits(&acc), "eps {eps}");
                 // The evaluation goes through the block layout (f32 values): equal to f32
                 // rounding.
                 c.eval_with_scratch(&dirs, &mut got, &mut sc);

@@ -14,7 +14,14 @@
 //! 3 × 3 coefficient pairs, each a sparse spectrum (or a scalar). An evaluation at (ωo, ωi)
 //! visits (L₀ + 1)(L₁ + 1) blocks, found in a dense table of block starts; the coarse blocks
 //! are shared by every evaluation and stay in cache, and each fine block is one contiguous run
-//! of entries and values. For one space a block is one group. Values are stored as f32.
+//! of words holding its entries, each entry a header, its spectral indices and its values, so
+//! that a block costs one cache-miss stream, not one per array. For one space a block is one
+//! group. Values are stored as f32.
+//!
+//! **Entry words.** An entry is a header word (member code in the low 8 bits, value count n
+//! above), then its spectral indices packed 4 to a word as bytes (2 to a word as u16 when the
+//! spectral space has more than 256 coefficients), then its n values as f32 bits. With byte
+//! indices the accumulator is a fixed 256-slot array, so the inner loop has no bounds check.
 
 use super::nested::FlatTree;
 use super::sphere::{PathWeight, SphereMesh};
@@ -43,17 +50,17 @@ pub struct BlockTree {
     groups: Vec<usize>,
     /// Base triangles per space.
     base: Vec<u32>,
-    /// Entries of block k are `entry_code[block_start[k]..block_start[k + 1]]`; blocks are
-    /// numbered outer group major.
+    /// The entries of block k are `words[block_start[k]..block_start[k + 1]]` (see the module
+    /// documentation); blocks are numbered outer group major.
     block_start: Vec<u32>,
-    /// Member code of each entry: `m_outer · 3 + m_inner` (or `m` for one space).
-    entry_code: Vec<u8>,
-    /// Values of entry e are `index[entry_start[e]..entry_start[e + 1]]`, `value[..]`.
-    entry_start: Vec<u32>,
-    /// Spectral coefficient index of each value (0 for monochrome).
-    index: Vec<u16>,
-    /// Values.
-    value: Vec<f32>,
+    /// Entry words.
+    words: Vec<u32>,
+    /// Spectral indices are u16, 2 to a word (more than [`NARROW`] coefficients), else bytes.
+    wide: bool,
+    /// The highest spectral index kept, plus one.
+    width: usize,
+    /// The spectral indices most leaves keep, in the order of a dense entry's values.
+    dense: Vec<u16>,
     /// The coarse blocks summed ahead of time (see [`Coarse`]), when they fit the budget.
     coarse: Option<Coarse>,
 }
@@ -82,6 +89,10 @@ struct Coarse {
 
 /// The coarse groups of one cell: (group number, member weights), finest first.
 type CellGroups = Vec<(usize, [f64; 3])>;
+
+/// Spectral coefficients an accumulator of byte indices covers: [`BlockTree::accumulate`]
+/// needs an accumulator at least this long (or the coefficient count, when larger).
+pub const NARROW: usize = 256;
 
 /// Bytes the coarse partial sums may take.
 pub const COARSE_BUDGET: usize = 2 << 20;
@@ -120,32 +131,72 @@ impl BlockTree {
             }
         }
         items.sort_unstable_by_key(|&(b, c, _)| (b, c));
+        let wide = flat.spectral_len() > NARROW;
+        let per_word = if wide { 2 } else { 4 };
+        let dense = dense_indices(flat);
+        let mut slot = vec![u16::MAX; flat.spectral_len()];
+        for (j, &i) in dense.iter().enumerate() {
+            slot[usize::from(i)] = j as u16;
+        }
         let blocks: usize = groups.iter().product();
-        let mut t = BlockTree {
-            groups,
-            base,
-            block_start: Vec::with_capacity(blocks + 1),
-            entry_code: Vec::with_capacity(items.len()),
-            entry_start: Vec::with_capacity(items.len() + 1),
-            index: Vec::with_capacity(flat.kept_scalars()),
-            value: Vec::with_capacity(flat.kept_scalars()),
-            coarse: None,
-        };
-        t.entry_start.push(0);
+        let mut words = Vec::with_capacity(2 * items.len() + flat.kept_scalars() * 5 / 4);
+        let mut block_start = Vec::with_capacity(blocks + 1);
         let mut next = 0usize;
+        let (mut tail_idx, mut tail_val) = (Vec::new(), Vec::new());
         for k in 0..blocks as u32 {
-            t.block_start.push(t.entry_code.len() as u32);
+            block_start.push(words.len() as u32);
             while next < items.len() && items[next].0 == k {
                 let (_, code, leaf) = items[next];
                 let (idx, val) = flat.leaf(leaf);
-                t.entry_code.push(code);
-                t.index.extend_from_slice(idx);
-                t.value.extend_from_slice(val);
-                t.entry_start.push(t.value.len() as u32);
+                let in_dense = idx
+                    .iter()
+                    .filter(|&&i| slot[usize::from(i)] != u16::MAX)
+                    .count();
+                let use_dense = !dense.is_empty() && in_dense * 5 >= dense.len() * 3;
+                tail_idx.clear();
+                tail_val.clear();
+                let header = words.len();
+                words.push(0);
+                if use_dense {
+                    let first = words.len();
+                    words.resize(first + dense.len(), 0f32.to_bits());
+                    for (&i, &v) in idx.iter().zip(val) {
+                        match slot[usize::from(i)] {
+                            u16::MAX => {
+                                tail_idx.push(i);
+                                tail_val.push(v);
+                            }
+                            j => words[first + usize::from(j)] = v.to_bits(),
+                        }
+                    }
+                } else {
+                    tail_idx.extend_from_slice(idx);
+                    tail_val.extend_from_slice(val);
+                }
+                words[header] =
+                    u32::from(code) | u32::from(use_dense) << 8 | (tail_idx.len() as u32) << 9;
+                for chunk in tail_idx.chunks(per_word) {
+                    let mut w = 0u32;
+                    for (t, &i) in chunk.iter().enumerate() {
+                        w |= u32::from(i) << (t * 32 / per_word);
+                    }
+                    words.push(w);
+                }
+                words.extend(tail_val.iter().map(|v| v.to_bits()));
                 next += 1;
             }
         }
-        t.block_start.push(t.entry_code.len() as u32);
+        block_start.push(words.len() as u32);
+        let mut t = BlockTree {
+            groups,
+            base,
+            block_start,
+            words,
+            wide,
+            width: flat.spectral_len(),
+            dense,
+            coarse: None,
+        };
         t.coarse = t.coarse_sums(meshes);
         t
     }
@@ -154,8 +205,8 @@ impl BlockTree {
     /// budget, or None.
     fn coarse_sums(&self, meshes: &[std::sync::Arc<SphereMesh>]) -> Option<Coarse> {
         use rayon::prelude::*;
-        let width = self.index.iter().max().map_or(1, |m| *m as usize + 1);
-        let budget = COARSE_BUDGET.min((self.value.len() * 4).max(256 << 10));
+        let width = self.width;
+        let budget = COARSE_BUDGET.min((self.words.len() * 4).max(256 << 10));
         let max_k = meshes.iter().map(|m| m.level).min()?;
         let cells_at = |m: &SphereMesh, k: usize| m.domain.base_count() << (2 * (k - 1));
         let k = (2..=max_k).rev().find(|&k| {
@@ -191,16 +242,17 @@ impl BlockTree {
             .par_chunks_mut(width * cells.get(1).copied().unwrap_or(1))
             .enumerate()
             .for_each(|(co, row)| {
-                let mut acc = vec![0.0f64; width];
+                let mut room = vec![0.0f64; self.acc_len()];
                 for (ci, rec) in row.chunks_exact_mut(width).enumerate() {
-                    acc.fill(0.0);
+                    room.fill(0.0);
+                    let (acc, dacc) = room.split_at_mut(self.room());
                     if meshes.len() == 1 {
                         for &(go, w) in &groups[0][co] {
                             let (a, b) = (
                                 self.block_start[go] as usize,
                                 self.block_start[go + 1] as usize,
                             );
-                            self.add_block(a, b, |c| w[c as usize], &mut acc);
+                            self.add_block(a, b, |c| w[c as usize], acc, dacc);
                         }
                     } else {
                         for &(go, wo) in &groups[0][co] {
@@ -214,12 +266,14 @@ impl BlockTree {
                                     a,
                                     b,
                                     |c| wo[(c / 3) as usize] * wi[(c % 3) as usize],
-                                    &mut acc,
+                                    acc,
+                                    dacc,
                                 );
                             }
                         }
                     }
-                    for (r, v) in rec.iter_mut().zip(&acc) {
+                    self.fold_dense(acc, dacc);
+                    for (r, v) in rec.iter_mut().zip(acc.iter()) {
                         *r = *v as f32;
                     }
                 }
@@ -237,53 +291,110 @@ impl BlockTree {
     #[must_use]
     pub fn memory_bytes(&self) -> usize {
         self.block_start.len() * 4
-            + self.entry_code.len()
-            + self.entry_start.len() * 4
-            + self.index.len() * 2
-            + self.value.len() * 4
+            + self.words.len() * 4
             + self.coarse.as_ref().map_or(0, |c| c.values.len() * 4)
     }
 
-    /// Adds `scale` times the coarse record of the cells the paths' groups `g` fall in to
-    /// `acc`; returns how many groups per path it covered (0: none, the blocks do it all).
+    /// The accumulator length [`BlockTree::accumulate`] needs: room for the spectral indices
+    /// ([`NARROW`] with byte indices, else the highest index plus one), then one slot per
+    /// dense index. At most twice the coefficient count, or [`NARROW`] plus it.
+    #[must_use]
+    pub fn acc_len(&self) -> usize {
+        self.room() + self.dense.len()
+    }
+
+    /// How many entries are [dense, sparse].
+    #[cfg(test)]
+    fn entry_kinds(&self) -> [usize; 2] {
+        let mut k = [0; 2];
+        let per = if self.wide { 2 } else { 4 };
+        let mut e = 0;
+        while e < self.words.len() {
+            let h = self.words[e];
+            let dense = h & 0x100 != 0;
+            k[usize::from(!dense)] += 1;
+            let n = (h >> 9) as usize;
+            e += 1 + if dense { self.dense.len() } else { 0 } + n.div_ceil(per) + n;
+        }
+        k
+    }
+
+    /// Slots addressed by spectral index at the start of the accumulator.
+    fn room(&self) -> usize {
+        if self.wide { self.width } else { NARROW }
+    }
+
+    /// Adds the dense slots into their spectral indices.
     #[inline]
-    fn add_coarse(
+    fn fold_dense(&self, acc: &mut [f64], dacc: &[f64]) {
+        for (&i, &v) in self.dense.iter().zip(dacc) {
+            acc[usize::from(i)] += v;
+        }
+    }
+
+    /// The coarse record of the cells the paths' groups `g` fall in, with how many groups per
+    /// path it covers; None when there is none (the blocks do it all).
+    #[inline]
+    fn coarse_record(
         &self,
-        scale: f64,
         g: &[[(usize, [f64; 3]); 16]; 2],
         counts: [usize; 2],
-        acc: &mut [f64],
-    ) -> usize {
-        let Some(c) = &self.coarse else {
-            return 0;
-        };
+    ) -> Option<(usize, &[f32])> {
+        let c = self.coarse.as_ref()?;
         let mut rec = 0usize;
         for s in 0..self.groups.len() {
             if counts[s] <= c.k {
-                return 0;
+                return None;
             }
             // The level k − 1 parent of the path: its group number gives the cell.
             rec = rec * c.cells[s] + (g[s][counts[s] - 1 - c.k].0 - c.first[s]);
         }
-        let values = &c.values[rec * c.width..(rec + 1) * c.width];
-        for (a, v) in acc.iter_mut().zip(values) {
-            *a += scale * f64::from(*v);
-        }
-        c.k
+        Some((c.k, &c.values[rec * c.width..(rec + 1) * c.width]))
     }
 
-    /// Adds entry range `a..b` of one block to `acc`, member weights from `w`.
+    /// `acc += scale · record`.
     #[inline]
-    fn add_block(&self, a: usize, b: usize, w: impl Fn(u8) -> f64, acc: &mut [f64]) {
-        for e in a..b {
-            let we = w(self.entry_code[e]);
-            let (s, t) = (
-                self.entry_start[e] as usize,
-                self.entry_start[e + 1] as usize,
-            );
-            for (&i, &v) in self.index[s..t].iter().zip(&self.value[s..t]) {
-                acc[i as usize] += we * f64::from(v);
-            }
+    fn add_record(scale: f64, record: &[f32], acc: &mut [f64]) {
+        for (a, v) in acc.iter_mut().zip(record) {
+            *a += scale * f64::from(*v);
+        }
+    }
+
+    /// Adds the entries of words `a..b` (whole entries of one block) to `acc` (the room) and
+    /// `dacc` (the dense slots), member weights from `w`.
+    #[inline(always)]
+    fn add_block(
+        &self,
+        a: usize,
+        b: usize,
+        w: impl Fn(u8) -> f64,
+        acc: &mut [f64],
+        dacc: &mut [f64],
+    ) {
+        let words = &self.words[a..b];
+        let d = self.dense.len();
+        if self.wide {
+            for_entries::<2>(words, d, |code, dense, idx, val| {
+                let we = w(code);
+                add_dense(we, dense, dacc);
+                for (iw, vw) in idx.iter().zip(val.chunks(2)) {
+                    for (t, &v) in vw.iter().enumerate() {
+                        let i = (iw >> (16 * t)) & 0xffff;
+                        acc[i as usize] += we * f64::from(f32::from_bits(v));
+                    }
+                }
+            });
+        } else {
+            let acc: &mut [f64; NARROW] = acc.try_into().expect("NARROW slots of room");
+            for_entries::<4>(words, d, |code, dense, idx, val| {
+                let we = w(code);
+                add_dense(we, dense, dacc);
+                for (iw, vw) in idx.iter().zip(val.chunks(4)) {
+                    for (&i, &v) in iw.to_le_bytes().iter().zip(vw) {
+                        acc[usize::from(i)] += we * f64::from(f32::from_bits(v));
+                    }
+                }
+            });
         }
     }
 
@@ -293,34 +404,45 @@ impl BlockTree {
     /// [`FlatTree::accumulate`], in block order, from f32 values. Allocates nothing.
     ///
     /// # Panics
-    /// If a path has more than 16 groups, or `acc` is too short.
-    #[inline]
+    /// If a path has more than 16 groups, or `acc` is shorter than [`BlockTree::acc_len`].
+    // Not `#[inline]`: compiled once here, with its helpers inlined into it, rather than
+    // again in each calling crate, where the closures of `add_block` were left as calls.
     pub fn accumulate(&self, scale: f64, paths: &[&[PathWeight]], acc: &mut [f64]) {
+        let (acc, dacc) = acc.split_at_mut(self.room());
+        let dacc = &mut dacc[..self.dense.len()];
+        dacc.fill(0.0);
         let mut g = [[(0usize, [0.0f64; 3]); 16]; 2];
         let mut counts = [0usize; 2];
         for (s, p) in paths.iter().enumerate().take(self.groups.len()) {
             counts[s] = to_groups(p, self.base[s], &mut g[s]);
         }
-        let skip = self.add_coarse(scale, &g, counts, acc);
+        let coarse = self.coarse_record(&g, counts);
+        let skip = coarse.map_or(0, |(k, _)| k);
         if self.groups.len() == 1 {
+            if let Some((_, record)) = coarse {
+                Self::add_record(scale, record, acc);
+            }
             // The coarsest `skip` groups are the last ones of the path.
             for &(go, w) in &g[0][..counts[0] - skip] {
                 let (a, b) = (
                     self.block_start[go] as usize,
                     self.block_start[go + 1] as usize,
                 );
-                self.add_block(a, b, |c| scale * w[c as usize], acc);
+                self.add_block(a, b, |c| scale * w[c as usize], acc, dacc);
             }
+            self.fold_dense(acc, dacc);
             return;
         }
         let n1 = self.groups[1];
         let (fine0, fine1) = (counts[0] - skip, counts[1] - skip);
-        // Two passes per batch of blocks: first every block's entry range (independent
-        // loads of scattered block starts, so their cache misses overlap), then the sums.
-        const BATCH: usize = 16;
+        // Two passes per batch of blocks. First every block's word range, touching each of
+        // its cache lines (and the coarse record's), so that the misses of all the path's
+        // blocks overlap instead of following one another; then the sums.
+        const BATCH: usize = 32;
         let mut todo = [(0u32, 0u32, 0u8, 0u8); BATCH];
         let mut n = 0;
-        let flush = |todo: &[(u32, u32, u8, u8)], acc: &mut [f64]| {
+        let mut sink = 0u32;
+        let flush = |todo: &[(u32, u32, u8, u8)], acc: &mut [f64], dacc: &mut [f64]| {
             for &(a, b, p, q) in todo {
                 let (wo, wi) = (g[0][p as usize].1, g[1][q as usize].1);
                 let wo = [scale * wo[0], scale * wo[1], scale * wo[2]];
@@ -329,6 +451,7 @@ impl BlockTree {
                     b as usize,
                     |c| wo[(c / 3) as usize] * wi[(c % 3) as usize],
                     acc,
+                    dacc,
                 );
             }
         };
@@ -342,16 +465,70 @@ impl BlockTree {
                 if a == b {
                     continue;
                 }
+                for w in self.words[a as usize..b as usize].iter().step_by(16) {
+                    sink = sink.wrapping_add(*w);
+                }
                 todo[n] = (a, b, p as u8, q as u8);
                 n += 1;
                 if n == BATCH {
-                    flush(&todo, acc);
+                    flush(&todo, acc, dacc);
                     n = 0;
                 }
             }
         }
-        flush(&todo[..n], acc);
+        if let Some((_, record)) = coarse {
+            for v in record.iter().step_by(16) {
+                sink = sink.wrapping_add(v.to_bits());
+            }
+            Self::add_record(scale, record, acc);
+        }
+        std::hint::black_box(sink);
+        flush(&todo[..n], acc, dacc);
+        self.fold_dense(acc, dacc);
     }
+}
+
+/// Calls `f(code, dense value words, tail index words, tail value words)` for each entry of
+/// `words` (whole entries), with `d` dense slots and `PER` tail indices to an index word.
+#[inline]
+fn for_entries<const PER: usize>(
+    words: &[u32],
+    d: usize,
+    mut f: impl FnMut(u8, &[u32], &[u32], &[u32]),
+) {
+    let mut e = 0;
+    while e < words.len() {
+        let h = words[e];
+        let nd = if h & 0x100 != 0 { d } else { 0 };
+        let n = (h >> 9) as usize;
+        let ni = n.div_ceil(PER);
+        let (dense, rest) = words[e + 1..].split_at(nd);
+        let (idx, rest) = rest.split_at(ni);
+        f(h as u8, dense, idx, &rest[..n]);
+        e += 1 + nd + ni + n;
+    }
+}
+
+/// `dacc += w · values` over a dense entry's slots (none for a sparse entry).
+#[inline]
+fn add_dense(w: f64, values: &[u32], dacc: &mut [f64]) {
+    for (a, &v) in dacc.iter_mut().zip(values) {
+        *a += w * f64::from(f32::from_bits(v));
+    }
+}
+
+/// The spectral indices that at least half of `flat`'s leaves keep, ascending: the slots of a
+/// dense entry.
+fn dense_indices(flat: &FlatTree) -> Vec<u16> {
+    let mut count = vec![0usize; flat.spectral_len()];
+    for n in 0..flat.leaves() as u32 {
+        for &i in flat.leaf(n).0 {
+            count[usize::from(i)] += 1;
+        }
+    }
+    (0..count.len() as u16)
+        .filter(|&i| count[usize::from(i)] * 2 >= flat.leaves().max(1))
+        .collect()
 }
 
 /// Regroups a path into its groups with the weights of their members; returns the count.
@@ -390,23 +567,23 @@ mod tests {
         )
     }
 
-    /// The block layout sums what the flat tree sums (to f32 rounding of the values), for
-    /// one and two spaces, spectral and monochrome, at seeded random directions.
-    #[test]
-    fn blocks_sum_what_the_flat_tree_sums() {
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(77);
-        let hemi = SphereMesh::shared(Domain::Hemisphere, 3);
-        let sphere = SphereMesh::shared(Domain::Sphere, 2);
-        let plan = Planner::global()
-            .plan("db2", Mode::Periodization, 12, 2)
-            .unwrap();
-        // Two spaces, spectral.
+    /// A level-`level` hemisphere BRDF-like quantity with `n`-sample spectra: smooth ones on
+    /// even rows, one spike on odd rows (so that some entries keep the common spectral
+    /// indices and some do not).
+    fn two_space(level: usize, n: usize) -> SphereCoeffs<SphereCoeffs<Vec<f64>>> {
+        let hemi = SphereMesh::shared(Domain::Hemisphere, level);
         let rows: Vec<SphereCoeffs<Vec<f64>>> = (0..hemi.len())
             .map(|r| {
                 let leaves: Vec<Vec<f64>> = (0..hemi.len())
                     .map(|c| {
-                        (0..12)
-                            .map(|k| 1.0 + ((r * 7 + c * 3 + k) % 11) as f64 * 0.1)
+                        (0..n)
+                            .map(|k| {
+                                if r % 2 == 0 {
+                                    1.0 + ((r * 7 + c * 3 + k) % 11) as f64 * 0.1
+                                } else {
+                                    f64::from(u8::from(k == (r + c) % n)) * 3.0
+                                }
+                            })
                             .collect()
                     })
                     .collect();
@@ -416,44 +593,80 @@ mod tests {
                 }
             })
             .collect();
-        let q = SphereCoeffs {
+        SphereCoeffs {
             coeffs: hemi.analyze(&rows),
-            mesh: hemi.clone(),
-        };
+            mesh: hemi,
+        }
+    }
+
+    /// The block layout sums what the flat tree sums (to f32 rounding of the values), for
+    /// one and two spaces, spectral and monochrome, with byte and u16 spectral indices, dense
+    /// and sparse entries, at seeded random directions.
+    #[test]
+    fn blocks_sum_what_the_flat_tree_sums() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(77);
+        let sphere = SphereMesh::shared(Domain::Sphere, 2);
         type Q = SphereCoeffs<SphereCoeffs<Vec<f64>>>;
-        for eps in [0.0, 0.01, 0.1] {
-            let s = compress_quantity(
-                &q,
-                &[eps, eps, eps],
-                false,
-                ThresholdMode::Generic,
-                Some(plan.clone()),
-            )
-            .unwrap();
-            let flat = FlatTree::new::<Q>(&s);
-            let blocks = BlockTree::new(&flat, &[hemi.clone(), hemi.clone()]);
-            // The coarse partial sums are in use (level 3: the 3 coarsest groups per path).
-            assert_eq!(blocks.coarse.as_ref().map(|c| c.k), Some(3));
-            let mut p = [[PathWeight {
-                index: 0,
-                weight: 0.0,
-            }; 64]; 2];
-            for _ in 0..300 {
-                let (a, b) = (dir(&mut rng), dir(&mut rng));
-                let (Some(n0), Some(n1)) = (
-                    hemi.path_weights(a, &mut p[0]),
-                    hemi.path_weights(b, &mut p[1]),
-                ) else {
-                    continue;
-                };
-                let (mut x, mut y) = (vec![0.0; 12], vec![0.0; 12]);
-                flat.accumulate(0.7, &[&p[0][..n0], &p[1][..n1]], &mut x);
-                blocks.accumulate(0.7, &[&p[0][..n0], &p[1][..n1]], &mut y);
-                let scale = x.iter().map(|v| v.abs()).fold(0.0, f64::max).max(1e-30);
-                for (u, v) in x.iter().zip(&y) {
-                    assert!((u - v).abs() <= 1e-6 * scale, "{u} vs {v}");
+        // (level, samples, basis, level of the 1D transform, whether indices are u16)
+        for (level, n, basis, j, wide) in [(3, 12, "db2", 2, false), (2, 300, "haar", 3, true)] {
+            let plan = Planner::global()
+                .plan(basis, Mode::Periodization, n, j)
+                .unwrap();
+            let q = two_space(level, n);
+            let hemi = q.mesh.clone();
+            let mut kinds = [0usize; 2];
+            let mut saw_wide = false;
+            for eps in [0.0, 0.01, 0.1] {
+                let s = compress_quantity(
+                    &q,
+                    &[eps, eps, eps],
+                    false,
+                    ThresholdMode::Generic,
+                    Some(plan.clone()),
+                )
+                .unwrap();
+                let flat = FlatTree::new::<Q>(&s);
+                let blocks = BlockTree::new(&flat, &[hemi.clone(), hemi.clone()]);
+                // u16 indices when the kept ones reach past 256.
+                assert_eq!(blocks.wide, flat.spectral_len() > NARROW);
+                saw_wide |= blocks.wide;
+                // The coarse partial sums are in use (the `level` coarsest groups per path).
+                assert_eq!(blocks.coarse.as_ref().map(|c| c.k), Some(level));
+                let k = blocks.entry_kinds();
+                kinds = [kinds[0] + k[0], kinds[1] + k[1]];
+                let mut p = [[PathWeight {
+                    index: 0,
+                    weight: 0.0,
+                }; 64]; 2];
+                let mut y = vec![f64::NAN; blocks.acc_len()];
+                for _ in 0..300 {
+                    let (a, b) = (dir(&mut rng), dir(&mut rng));
+                    let (Some(n0), Some(n1)) = (
+                        hemi.path_weights(a, &mut p[0]),
+                        hemi.path_weights(b, &mut p[1]),
+                    ) else {
+                        continue;
+                    };
+                    let mut x = vec![0.0; plan.coeff_len()];
+                    y.fill(0.0);
+                    flat.accumulate(0.7, &[&p[0][..n0], &p[1][..n1]], &mut x);
+                    blocks.accumulate(0.7, &[&p[0][..n0], &p[1][..n1]], &mut y);
+                    let scale = x.iter().map(|v| v.abs()).fold(0.0, f64::max).max(1e-30);
+                    // The room holds every kept index; above it are the dense slots.
+                    let m = x.len().min(blocks.room());
+                    assert!(x[m..].iter().all(|v| *v == 0.0));
+                    for (u, v) in x.iter().zip(&y[..m]) {
+                        assert!((u - v).abs() <= 1e-6 * scale, "{u} vs {v}");
+                    }
+                    // Nothing is left above the coefficients but the room's zeros.
+                    assert!(y[m..blocks.room()].iter().all(|v| *v == 0.0));
                 }
             }
+            assert!(
+                kinds[0] > 0 && kinds[1] > 0,
+                "dense and sparse entries: {kinds:?}"
+            );
+            assert_eq!(saw_wide, wide);
         }
         // One space, monochrome.
         let f: Vec<f64> = (0..sphere.len())
@@ -475,7 +688,7 @@ mod tests {
             let Some(n) = sphere.path_weights(dir(&mut rng), &mut p) else {
                 continue;
             };
-            let (mut x, mut y) = ([0.0], [0.0]);
+            let (mut x, mut y) = ([0.0], vec![0.0; blocks.acc_len()]);
             flat.accumulate(1.0, &[&p[..n]], &mut x);
             blocks.accumulate(1.0, &[&p[..n]], &mut y);
             assert!((x[0] - y[0]).abs() <= 1e-6 * x[0].abs().max(1.0));

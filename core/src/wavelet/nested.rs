@@ -956,6 +956,12 @@ impl FlatTree {
         }
     }
 
+    /// The highest spectral index of any kept value, plus one (1 with none).
+    #[must_use]
+    pub fn spectral_len(&self) -> usize {
+        self.index.iter().max().map_or(1, |m| usize::from(*m) + 1)
+    }
+
     /// Number of innermost scalars stored.
     #[must_use]
     pub fn kept_scalars(&self) -> usize {
