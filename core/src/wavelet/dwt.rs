@@ -334,35 +334,99 @@ pub fn idwt_step(
         }
         _ => {
             // PyWavelets' "valid" up-sampling convolution: out[2p + r] =
-            // Σ_{q < F/2} f[2(F/2 − 1 − q) + r] · c[p + q]; every index is in range.
-            let n = out.len();
-            let ne = n.div_ceil(2);
-            let no = n / 2;
-            let (ev, rest) = scratch.split_at_mut(ne);
-            let od = &mut rest[..no];
-            ev.fill(0.0);
-            od.fill(0.0);
-            for q in 0..h {
-                let j = h - 1 - q;
-                let (l0, l1, h0, h1) = (lo[2 * j], lo[2 * j + 1], hi[2 * j], hi[2 * j + 1]);
-                let a = &approx[q..q + ne];
-                let d = &detail[q..q + ne];
-                for p in 0..ne {
-                    ev[p] += l0 * a[p] + h0 * d[p];
-                }
-                let a = &approx[q..q + no];
-                let d = &detail[q..q + no];
-                for p in 0..no {
-                    od[p] += l1 * a[p] + h1 * d[p];
-                }
-            }
-            for p in 0..ne {
-                out[2 * p] = ev[p];
-            }
-            for p in 0..no {
-                out[2 * p + 1] = od[p];
+            // Σ_{q < F/2} f[2(F/2 − 1 − q) + r] · c[p + q]; every index is in range. With
+            // the filter length a constant for the common lengths.
+            match h {
+                1 => valid_upsample::<1>(lo, hi, approx, detail, out),
+                2 => valid_upsample::<2>(lo, hi, approx, detail, out),
+                3 => valid_upsample::<3>(lo, hi, approx, detail, out),
+                4 => valid_upsample::<4>(lo, hi, approx, detail, out),
+                5 => valid_upsample::<5>(lo, hi, approx, detail, out),
+                6 => valid_upsample::<6>(lo, hi, approx, detail, out),
+                _ => valid_upsample_any(lo, hi, approx, detail, out, scratch),
             }
         }
+    }
+}
+
+/// The "valid" up-sampling convolution of [`idwt_step`] for filters of length 2`H`: each
+/// output pair from `H` approximation and detail coefficients, summed in the order of
+/// [`valid_upsample_any`] (so both give the same bits).
+#[inline]
+fn valid_upsample<const H: usize>(
+    lo: &[f64],
+    hi: &[f64],
+    approx: &[f64],
+    detail: &[f64],
+    out: &mut [f64],
+) {
+    let n = out.len();
+    let (ne, no) = (n.div_ceil(2), n / 2);
+    let tap = |f: &[f64], q: usize, r: usize| f[2 * (H - 1 - q) + r];
+    let mut l = [[0.0; 2]; H];
+    let mut g = [[0.0; 2]; H];
+    for q in 0..H {
+        l[q] = [tap(lo, q, 0), tap(lo, q, 1)];
+        g[q] = [tap(hi, q, 0), tap(hi, q, 1)];
+    }
+    let (a, d) = (&approx[..ne + H - 1], &detail[..ne + H - 1]);
+    for (p, pair) in out[..2 * no].chunks_exact_mut(2).enumerate() {
+        let a: &[f64; H] = a[p..p + H].try_into().expect("H coefficients");
+        let d: &[f64; H] = d[p..p + H].try_into().expect("H coefficients");
+        let (mut e, mut o) = (0.0, 0.0);
+        for q in 0..H {
+            e += l[q][0] * a[q] + g[q][0] * d[q];
+            o += l[q][1] * a[q] + g[q][1] * d[q];
+        }
+        pair[0] = e;
+        pair[1] = o;
+    }
+    if ne > no {
+        let p = no;
+        let mut e = 0.0;
+        for q in 0..H {
+            e += l[q][0] * a[p + q] + g[q][0] * d[p + q];
+        }
+        out[2 * p] = e;
+    }
+}
+
+/// [`valid_upsample`] for any filter length, through `scratch` (at least `out.len()`).
+fn valid_upsample_any(
+    lo: &[f64],
+    hi: &[f64],
+    approx: &[f64],
+    detail: &[f64],
+    out: &mut [f64],
+    scratch: &mut [f64],
+) {
+    let h = lo.len() / 2;
+    let n = out.len();
+    let ne = n.div_ceil(2);
+    let no = n / 2;
+    let (ev, rest) = scratch.split_at_mut(ne);
+    let od = &mut rest[..no];
+    ev.fill(0.0);
+    od.fill(0.0);
+    for q in 0..h {
+        let j = h - 1 - q;
+        let (l0, l1, h0, h1) = (lo[2 * j], lo[2 * j + 1], hi[2 * j], hi[2 * j + 1]);
+        let a = &approx[q..q + ne];
+        let d = &detail[q..q + ne];
+        for p in 0..ne {
+            ev[p] += l0 * a[p] + h0 * d[p];
+        }
+        let a = &approx[q..q + no];
+        let d = &detail[q..q + no];
+        for p in 0..no {
+            od[p] += l1 * a[p] + h1 * d[p];
+        }
+    }
+    for p in 0..ne {
+        out[2 * p] = ev[p];
+    }
+    for p in 0..no {
+        out[2 * p + 1] = od[p];
     }
 }
 
@@ -1368,6 +1432,36 @@ mod tests {
     use super::*;
     use crate::wavelet::basis::all_bases;
     use rand::{RngExt, SeedableRng};
+
+    /// The constant-length "valid" up-sampling gives the same bits as the general one, for
+    /// filters of 2 to 12 taps and even and odd outputs.
+    #[test]
+    fn the_fixed_length_upsampling_equals_the_general_one_bitwise() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(12);
+        for h in 1..=6 {
+            let lo: Vec<f64> = (0..2 * h).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let hi: Vec<f64> = (0..2 * h).map(|_| rng.random_range(-1.0..1.0)).collect();
+            for n in [1usize, 2, 7, 10, 33] {
+                let k = n.div_ceil(2) + h - 1;
+                let a: Vec<f64> = (0..k).map(|_| rng.random_range(-2.0..2.0)).collect();
+                let d: Vec<f64> = (0..k).map(|_| rng.random_range(-2.0..2.0)).collect();
+                let mut want = vec![f64::NAN; n];
+                let mut scratch = vec![0.0; n + 1];
+                valid_upsample_any(&lo, &hi, &a, &d, &mut want, &mut scratch);
+                let mut got = vec![f64::NAN; n];
+                match h {
+                    1 => valid_upsample::<1>(&lo, &hi, &a, &d, &mut got),
+                    2 => valid_upsample::<2>(&lo, &hi, &a, &d, &mut got),
+                    3 => valid_upsample::<3>(&lo, &hi, &a, &d, &mut got),
+                    4 => valid_upsample::<4>(&lo, &hi, &a, &d, &mut got),
+                    5 => valid_upsample::<5>(&lo, &hi, &a, &d, &mut got),
+                    _ => valid_upsample::<6>(&lo, &hi, &a, &d, &mut got),
+                }
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&got), bits(&want), "{} taps, {n} samples", 2 * h);
+            }
+        }
+    }
 
     #[test]
     fn a_fixed_basis_synthesises_the_atoms_combination_from_orthonormal_coefficients() {
