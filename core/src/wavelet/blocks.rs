@@ -18,10 +18,14 @@
 //! that a block costs one cache-miss stream, not one per array. For one space a block is one
 //! group. Values are stored as f32.
 //!
-//! **Entry words.** An entry is a header word (member code in the low 8 bits, value count n
-//! above), then its spectral indices packed 4 to a word as bytes (2 to a word as u16 when the
-//! spectral space has more than 256 coefficients), then its n values as f32 bits. With byte
-//! indices the accumulator is a fixed 256-slot array, so the inner loop has no bounds check.
+//! **Entry words** (DESIGN §3.3). An entry is a header word (member code in bits 0–7, a dense
+//! flag in bit 8, the tail count n above), then, for a dense entry, one f32 value per dense
+//! index (the spectral indices at least half of the leaves keep, zero where this entry does
+//! not), then its n other spectral indices packed 4 to a word as bytes (2 to a word as u16
+//! when the kept indices reach past 256), then their n values as f32 bits. Dense values are
+//! summed as a vectorised axpy into slots of their own, folded into their indices once per
+//! evaluation; with byte indices the accumulator's room is a fixed 256-slot array, so the
+//! scatter of the tails has no bounds check.
 
 use super::nested::FlatTree;
 use super::sphere::{PathWeight, SphereMesh};
