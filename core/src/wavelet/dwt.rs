@@ -297,9 +297,9 @@ pub fn idwt_step(
         Mode::Periodization => {
             // Transpose of the analysis: coefficient o with tap j lands on sample
             // (2o + j − (F − 1 − F/2)) mod m of the period m = 2k (the last of an odd-length
-            // signal's period is its pad sample, dropped). Scattered coefficient by
-            // coefficient into a period-long buffer, with the filter length a constant for
-            // the common lengths.
+            // signal's period is its pad sample, dropped), into a period-long buffer: for the
+            // common lengths with the filter length a constant and the samples a coefficient
+            // touches in registers.
             let m = 2 * k;
             let period: &mut [f64] = if m == out.len() {
                 out
@@ -318,14 +318,16 @@ pub fn idwt_step(
                 }
                 return;
             }
-            period.fill(0.0);
             match f {
-                4 => periodic_scatter::<4>(lo, hi, approx, detail, period),
-                6 => periodic_scatter::<6>(lo, hi, approx, detail, period),
-                8 => periodic_scatter::<8>(lo, hi, approx, detail, period),
-                10 => periodic_scatter::<10>(lo, hi, approx, detail, period),
-                12 => periodic_scatter::<12>(lo, hi, approx, detail, period),
-                _ => periodic_scatter_any(lo, hi, approx, detail, period),
+                4 => periodic_slide::<4>(lo, hi, approx, detail, period),
+                6 => periodic_slide::<6>(lo, hi, approx, detail, period),
+                8 => periodic_slide::<8>(lo, hi, approx, detail, period),
+                10 => periodic_slide::<10>(lo, hi, approx, detail, period),
+                12 => periodic_slide::<12>(lo, hi, approx, detail, period),
+                _ => {
+                    period.fill(0.0);
+                    periodic_scatter_any(lo, hi, approx, detail, period);
+                }
             }
             if m != out.len() {
                 let n = out.len();
@@ -430,10 +432,15 @@ fn valid_upsample_any(
     }
 }
 
-/// The periodization synthesis scatter of [`idwt_step`] for filters of length `F`: adds
-/// `rec_lo[j]·a[o] + rec_hi[j]·d[o]` to `period[(2o + j − (F − 1 − F/2)) mod m]`.
+/// The periodization synthesis of [`idwt_step`] for filters of length `F` with the F samples
+/// a coefficient pair touches held in registers: coefficient o adds `rec_lo[j]·a[o] +
+/// rec_hi[j]·d[o]` to linear sample e = 2o + j − (F − 1 − F/2), after which samples 2o − off
+/// and 2o − off + 1 are complete and leave the window. Samples outside the period wrap
+/// (`period` is zeroed and added to). Each sample's terms are summed in coefficient order,
+/// as a scatter through memory would, but without its read-modify-write of overlapping
+/// samples (a stall on every coefficient).
 #[inline]
-fn periodic_scatter<const F: usize>(
+fn periodic_slide<const F: usize>(
     lo: &[f64],
     hi: &[f64],
     approx: &[f64],
@@ -442,33 +449,48 @@ fn periodic_scatter<const F: usize>(
 ) {
     let lo: &[f64; F] = lo.try_into().expect("filter length");
     let hi: &[f64; F] = hi.try_into().expect("filter length");
-    let m = period.len();
-    let off = F - 1 - F / 2;
-    let mut base = (m * F - off) % m;
-    for (&a, &d) in approx.iter().zip(detail) {
-        if base + F <= m {
-            let dst: &mut [f64; F] = (&mut period[base..base + F]).try_into().expect("F samples");
-            for j in 0..F {
-                dst[j] += lo[j] * a + hi[j] * d;
-            }
+    let m = period.len() as isize;
+    let off = (F - 1 - F / 2) as isize;
+    period.fill(0.0);
+    let mut emit = |e: isize, v: f64| {
+        let s = if (0..m).contains(&e) {
+            e
         } else {
-            let mut i = base;
-            for j in 0..F {
-                period[i] += lo[j] * a + hi[j] * d;
-                i += 1;
-                if i == m {
-                    i = 0;
-                }
-            }
+            e.rem_euclid(m)
+        };
+        period[s as usize] += v;
+    };
+    // Taps and window in pairs (samples 2i, 2i + 1 of the window), which vectorise.
+    let h = F / 2;
+    let mut lp = [[0.0f64; 2]; 6];
+    let mut hp = [[0.0f64; 2]; 6];
+    for t in 0..h {
+        lp[t] = [lo[2 * t], lo[2 * t + 1]];
+        hp[t] = [hi[2 * t], hi[2 * t + 1]];
+    }
+    let mut w = [[0.0f64; 2]; 6];
+    let mut e = -off;
+    for (&a, &d) in approx.iter().zip(detail) {
+        for t in 0..h {
+            w[t][0] += lp[t][0] * a + hp[t][0] * d;
+            w[t][1] += lp[t][1] * a + hp[t][1] * d;
         }
-        base += 2;
-        if base >= m {
-            base -= m;
+        emit(e, w[0][0]);
+        emit(e + 1, w[0][1]);
+        for t in 0..h - 1 {
+            w[t] = w[t + 1];
         }
+        w[h - 1] = [0.0; 2];
+        e += 2;
+    }
+    for (t, pair) in w[..h - 1].iter().enumerate() {
+        emit(e + 2 * t as isize, pair[0]);
+        emit(e + 2 * t as isize + 1, pair[1]);
     }
 }
 
-/// [`periodic_scatter`] for any filter length.
+/// The periodization synthesis of [`idwt_step`] for any filter length, as a scatter: adds
+/// `rec_lo[j]·a[o] + rec_hi[j]·d[o]` to `period[(2o + j − (F − 1 − F/2)) mod m]`.
 fn periodic_scatter_any(
     lo: &[f64],
     hi: &[f64],
