@@ -21,7 +21,13 @@ use std::time::Instant;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::wavelet::blocks::BlockTree;
+use crate::wavelet::blocks::{BlockTree, Sums};
+
+/// An accumulation that left everything in the coefficient accumulator.
+const ALL_IN_ACC: Sums<'static> = Sums {
+    coefficients: true,
+    samples: None,
+};
 use crate::wavelet::compress::ErrorSums;
 use crate::wavelet::dwt::Plan;
 use crate::wavelet::index::{Indexable, ThresholdIndex};
@@ -261,27 +267,31 @@ impl<S: Compressible> Compressed<S> {
     #[must_use]
     pub fn blocks(&self) -> &BlockTree {
         self.blocks
-            .get_or_init(|| BlockTree::new(&self.root, &self.meshes))
+            .get_or_init(|| BlockTree::new(&self.root, &self.meshes, self.plan.as_deref()))
     }
 
     /// Sums the kept coefficients along the paths of `dirs` into the dense (spectral
-    /// coefficient) accumulator through the block layout; false outside the domain.
-    fn accumulate(&self, dirs: &[DVec3], s: &mut EvalScratch) -> bool {
+    /// coefficient) accumulator through the block layout; None outside the domain, else what
+    /// the layout left outside the accumulator ([`Sums`]).
+    fn accumulate(&self, dirs: &[DVec3], s: &mut EvalScratch) -> Option<Sums<'_>> {
         if let (1, Some(v)) = (self.root.depth(), self.basis(0).vertex()) {
             let acc = &mut s.acc[..s.len];
             acc.fill(0.0);
             let rows = self.rows.get_or_init(|| VertexRows::new(v, &self.root));
-            return rows.accumulate(v, &self.root, self.scale, dirs[0], acc);
+            return rows
+                .accumulate(v, &self.root, self.scale, dirs[0], acc)
+                .then_some(ALL_IN_ACC);
         }
         if self.bases.iter().any(|b| b.vertex().is_some()) {
             // The block layout groups Haar paths; a vertex path is read from the flat tree.
             return self.accumulate_by(dirs, s, |paths, acc| {
                 self.root.accumulate(self.scale, paths, acc);
+                ALL_IN_ACC
             });
         }
         let blocks = self.blocks();
         self.accumulate_by(dirs, s, |paths, acc| {
-            blocks.accumulate(self.scale, paths, acc);
+            blocks.accumulate(self.scale, paths, acc)
         })
     }
 
@@ -297,45 +307,53 @@ impl<S: Compressible> Compressed<S> {
     fn accumulate_flat(&self, dirs: &[DVec3], s: &mut EvalScratch) -> bool {
         self.accumulate_by(dirs, s, |paths, acc| {
             self.root.accumulate(self.scale, paths, acc);
+            ALL_IN_ACC
         })
+        .is_some()
     }
 
     /// The path weights of `dirs` (one slice per space) handed to `sum` with the cleared
-    /// accumulator; false outside the domain.
-    fn accumulate_by(
+    /// accumulator; None outside the domain.
+    fn accumulate_by<'a>(
         &self,
         dirs: &[DVec3],
         s: &mut EvalScratch,
-        sum: impl FnOnce(&[&[PathWeight]], &mut [f64]),
-    ) -> bool {
+        sum: impl FnOnce(&[&[PathWeight]], &mut [f64]) -> Sums<'a>,
+    ) -> Option<Sums<'a>> {
         // Only the coefficients are ever written: the room above them stays zero.
         s.acc[..s.len].fill(0.0);
         let [p0, p1] = &mut s.paths;
         let [v0, v1] = &mut s.vertex;
-        let Some(n0) = space_path(&self.meshes[0], self.basis(0), dirs[0], p0, v0) else {
-            return false;
-        };
+        let n0 = space_path(&self.meshes[0], self.basis(0), dirs[0], p0, v0)?;
         if self.root.depth() == 1 {
-            sum(&[&p0[..n0]], &mut s.acc);
+            Some(sum(&[&p0[..n0]], &mut s.acc))
         } else {
-            let Some(n1) = space_path(&self.meshes[1], self.basis(1), dirs[1], p1, v1) else {
-                return false;
-            };
-            sum(&[&p0[..n0], &p1[..n1]], &mut s.acc);
+            let n1 = space_path(&self.meshes[1], self.basis(1), dirs[1], p1, v1)?;
+            Some(sum(&[&p0[..n0], &p1[..n1]], &mut s.acc))
         }
-        true
     }
 
     /// The value at `dirs` (one direction per space, outer first) into `out`
     /// ([`Compressed::value_len`] values), clamped at zero: O(L) per directional space plus one
     /// 1D synthesis. Zero outside the domain. Allocates nothing.
     pub fn eval_with_scratch(&self, dirs: &[DVec3], out: &mut [f64], s: &mut EvalScratch) {
-        if !self.accumulate(dirs, s) {
+        let Some(sums) = self.accumulate(dirs, s) else {
             out.fill(0.0);
             return;
-        }
+        };
         match &self.plan {
-            Some(plan) => plan.synthesize_with_scratch(&s.acc[..s.len], out, &mut s.dwt),
+            Some(plan) => {
+                if sums.coefficients {
+                    plan.synthesize_with_scratch(&s.acc[..s.len], out, &mut s.dwt);
+                } else {
+                    out.fill(0.0);
+                }
+                if let Some(record) = sums.samples {
+                    for (o, r) in out.iter_mut().zip(record) {
+                        *o += self.scale * f64::from(*r);
+                    }
+                }
+            }
             None => out[0] = s.acc[0],
         }
         for v in out.iter_mut() {
@@ -352,10 +370,10 @@ impl<S: Compressible> Compressed<S> {
         out: &mut [f64],
         s: &mut EvalScratch,
     ) {
-        if !self.accumulate(dirs, s) {
+        let Some(sums) = self.accumulate(dirs, s) else {
             out.fill(0.0);
             return;
-        }
+        };
         match &self.plan {
             Some(plan) => {
                 // Sample k of the synthesis is row k of the transposed atoms dotted with the
@@ -364,7 +382,14 @@ impl<S: Compressible> Compressed<S> {
                 let m = s.len;
                 for (o, &k) in out.iter_mut().zip(samples) {
                     let row = &rows[k * m..(k + 1) * m];
-                    let v: f64 = row.iter().zip(&s.acc).map(|(a, c)| a * c).sum();
+                    let mut v: f64 = if sums.coefficients {
+                        row.iter().zip(&s.acc).map(|(a, c)| a * c).sum()
+                    } else {
+                        0.0
+                    };
+                    if let Some(record) = sums.samples {
+                        v += self.scale * f64::from(record[k]);
+                    }
                     *o = v.max(0.0);
                 }
             }

@@ -27,6 +27,7 @@
 //! evaluation; with byte indices the accumulator's room is a fixed 256-slot array, so the
 //! scatter of the tails has no bounds check.
 
+use super::Plan;
 use super::nested::FlatTree;
 use super::sphere::{PathWeight, SphereMesh};
 
@@ -85,10 +86,42 @@ struct Coarse {
     first: Vec<usize>,
     /// Cells (level k − 1 triangles) per space.
     cells: Vec<usize>,
-    /// Values per record: the highest inner index kept, plus one.
+    /// Values per record: the highest inner index kept, plus one; or the samples.
     width: usize,
+    /// The records hold synthesized samples, not spectral coefficients (one space with a
+    /// spectral plan: most paths then meet no fine entry and need no synthesis at all).
+    samples: bool,
     /// Records, outer cell major.
     values: Vec<f32>,
+}
+
+impl Coarse {
+    /// Replaces each record of spectral coefficients by its synthesis (f32 samples).
+    fn synthesize(&mut self, plan: &Plan) {
+        let mut coeffs = vec![0.0; plan.coeff_len()];
+        let mut out = vec![0.0; plan.samples()];
+        let mut scratch = vec![0.0; plan.scratch_len()];
+        let mut values = Vec::with_capacity(self.values.len() / self.width * out.len());
+        for rec in self.values.chunks_exact(self.width) {
+            for (c, v) in coeffs.iter_mut().zip(rec) {
+                *c = f64::from(*v);
+            }
+            plan.synthesize_with_scratch(&coeffs, &mut out, &mut scratch);
+            values.extend(out.iter().map(|v| *v as f32));
+        }
+        self.values = values;
+        self.width = out.len();
+        self.samples = true;
+    }
+}
+
+/// What [`BlockTree::accumulate`] leaves outside the coefficient accumulator.
+#[derive(Clone, Copy, Debug)]
+pub struct Sums<'a> {
+    /// The accumulator holds something (false: it is all zero, nothing to synthesize).
+    pub coefficients: bool,
+    /// The path's coarse record as samples, to be added (times the scale) to the synthesis.
+    pub samples: Option<&'a [f32]>,
 }
 
 /// The coarse groups of one cell: (group number, member weights), finest first.
@@ -103,12 +136,17 @@ pub const COARSE_BUDGET: usize = 2 << 20;
 
 impl BlockTree {
     /// The block layout of a flattened compressed quantity over `meshes` (one mesh per
-    /// directional space of `flat`, outer first; one or two spaces).
+    /// directional space of `flat`, outer first; one or two spaces), with its spectral `plan`
+    /// (then a one-space layout keeps its coarse records as samples, [`Sums::samples`]).
     ///
     /// # Panics
     /// If `meshes` does not match `flat`'s spaces, or there are more than two.
     #[must_use]
-    pub fn new(flat: &FlatTree, meshes: &[std::sync::Arc<SphereMesh>]) -> BlockTree {
+    pub fn new(
+        flat: &FlatTree,
+        meshes: &[std::sync::Arc<SphereMesh>],
+        plan: Option<&Plan>,
+    ) -> BlockTree {
         assert!(
             meshes.len() == flat.depth() && (1..=2).contains(&meshes.len()),
             "one or two directional spaces"
@@ -202,6 +240,9 @@ impl BlockTree {
             coarse: None,
         };
         t.coarse = t.coarse_sums(meshes);
+        if let (1, Some(plan), Some(c)) = (meshes.len(), plan, t.coarse.as_mut()) {
+            c.synthesize(plan);
+        }
         t
     }
 
@@ -287,6 +328,7 @@ impl BlockTree {
             first,
             cells,
             width,
+            samples: false,
             values,
         })
     }
@@ -405,13 +447,19 @@ impl BlockTree {
     /// Adds `scale` times the value at the directions whose path weights are `paths` (one
     /// slice per space, outer first, as [`SphereMesh::path_weights`] writes them) to `acc`
     /// (the dense spectral coefficient vector, or one scalar). The same sum as
-    /// [`FlatTree::accumulate`], in block order, from f32 values. Allocates nothing.
+    /// [`FlatTree::accumulate`], in block order, from f32 values, except a coarse record kept
+    /// as samples, which is returned to be added after the synthesis. Allocates nothing.
     ///
     /// # Panics
     /// If a path has more than 16 groups, or `acc` is shorter than [`BlockTree::acc_len`].
     // Not `#[inline]`: compiled once here, with its helpers inlined into it, rather than
     // again in each calling crate, where the closures of `add_block` were left as calls.
-    pub fn accumulate(&self, scale: f64, paths: &[&[PathWeight]], acc: &mut [f64]) {
+    pub fn accumulate<'s>(
+        &'s self,
+        scale: f64,
+        paths: &[&[PathWeight]],
+        acc: &mut [f64],
+    ) -> Sums<'s> {
         let (acc, dacc) = acc.split_at_mut(self.room());
         let dacc = &mut dacc[..self.dense.len()];
         dacc.fill(0.0);
@@ -423,8 +471,19 @@ impl BlockTree {
         let coarse = self.coarse_record(&g, counts);
         let skip = coarse.map_or(0, |(k, _)| k);
         if self.groups.len() == 1 {
-            if let Some((_, record)) = coarse {
-                Self::add_record(scale, record, acc);
+            let mut sums = Sums {
+                coefficients: false,
+                samples: None,
+            };
+            match coarse {
+                Some((_, record)) if self.coarse.as_ref().is_some_and(|c| c.samples) => {
+                    sums.samples = Some(record);
+                }
+                Some((_, record)) => {
+                    Self::add_record(scale, record, acc);
+                    sums.coefficients = true;
+                }
+                None => {}
             }
             // The coarsest `skip` groups are the last ones of the path.
             for &(go, w) in &g[0][..counts[0] - skip] {
@@ -432,10 +491,11 @@ impl BlockTree {
                     self.block_start[go] as usize,
                     self.block_start[go + 1] as usize,
                 );
+                sums.coefficients |= a < b;
                 self.add_block(a, b, |c| scale * w[c as usize], acc, dacc);
             }
             self.fold_dense(acc, dacc);
-            return;
+            return sums;
         }
         let n1 = self.groups[1];
         let (fine0, fine1) = (counts[0] - skip, counts[1] - skip);
@@ -489,6 +549,10 @@ impl BlockTree {
         std::hint::black_box(sink);
         flush(&todo[..n], acc, dacc);
         self.fold_dense(acc, dacc);
+        Sums {
+            coefficients: true,
+            samples: None,
+        }
     }
 }
 
@@ -630,7 +694,7 @@ mod tests {
                 )
                 .unwrap();
                 let flat = FlatTree::new::<Q>(&s);
-                let blocks = BlockTree::new(&flat, &[hemi.clone(), hemi.clone()]);
+                let blocks = BlockTree::new(&flat, &[hemi.clone(), hemi.clone()], Some(&plan));
                 // u16 indices when the kept ones reach past 256.
                 assert_eq!(blocks.wide, flat.spectral_len() > NARROW);
                 saw_wide |= blocks.wide;
@@ -682,7 +746,7 @@ mod tests {
         };
         let s = compress_quantity(&q1, &[0.01], false, ThresholdMode::Generic, None).unwrap();
         let flat = FlatTree::new::<SphereCoeffs<f64>>(&s);
-        let blocks = BlockTree::new(&flat, std::slice::from_ref(&sphere));
+        let blocks = BlockTree::new(&flat, std::slice::from_ref(&sphere), None);
         assert_eq!(blocks.coarse.as_ref().map(|c| c.k), Some(2));
         let mut p = [PathWeight {
             index: 0,
