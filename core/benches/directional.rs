@@ -2,8 +2,9 @@
 //! reconstructed at a random direction pair from a 95 %-compressed level-4 spectral BRDF, at
 //! a random direction from a 95 %-compressed level-4 EDF, and the analysis (generic transform)
 //! of a level-4 × level-4 × 80 λ BRDF on all cores. Also the phases of an evaluation (the
-//! path walks of both directions; one 1D synthesis), the decoding of the BRDF's asset, and
-//! the re-threshold of the BRDF from its kept threshold index at 8:1, 20:1 and 64:1.
+//! path walks of both directions; one 1D synthesis, and one in each spectral basis of `bench
+//! all`'s BRDF and EDF), the decoding of the BRDF's asset, and the re-threshold of the BRDF
+//! from its kept threshold index at 8:1, 20:1 and 64:1.
 
 use std::hint::black_box;
 
@@ -102,6 +103,22 @@ fn brdf(c: &mut Criterion) {
             })
         },
     );
+    // The spectral bases `bench all`'s quantities get: the GGX BRDF's (non-periodized) and
+    // the demo downlight's (periodized, 6 taps), DESIGN §3.3 "1D synthesis speed".
+    let mut g = c.benchmark_group("synthesis");
+    for (basis, mode) in [("bior3.1", Mode::Symmetric), ("coif1", Mode::Periodization)] {
+        let p = Planner::global().plan(basis, mode, 80, 4).unwrap();
+        let x: Vec<f64> = (0..p.coeff_len()).map(|k| 1.0 / (1 + k) as f64).collect();
+        let mut y = vec![0.0; p.samples()];
+        let mut sc = vec![0.0; p.scratch_len()];
+        g.bench_function(format!("{}, 80 λ", p.describe()), |bch| {
+            bch.iter(|| {
+                p.synthesize_with_scratch(black_box(&x), &mut y, &mut sc);
+                black_box(&y);
+            })
+        });
+    }
+    g.finish();
     let bytes = asset::encode_directional(&comp, Some(grid), asset::Metadata::default());
     let mut g = c.benchmark_group("asset");
     g.sample_size(20);

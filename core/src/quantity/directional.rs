@@ -22,12 +22,6 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::wavelet::blocks::{BlockTree, Sums};
-
-/// An accumulation that left everything in the coefficient accumulator.
-const ALL_IN_ACC: Sums<'static> = Sums {
-    coefficients: true,
-    samples: None,
-};
 use crate::wavelet::compress::ErrorSums;
 use crate::wavelet::dwt::Plan;
 use crate::wavelet::index::{Indexable, ThresholdIndex};
@@ -257,7 +251,7 @@ impl<S: Compressible> Compressed<S> {
         EvalScratch {
             paths: [Vec::new(), Vec::new()],
             vertex: [None, None],
-            acc: vec![0.0; c.max(crate::wavelet::blocks::NARROW) + c],
+            acc: vec![0.0; crate::wavelet::blocks::acc_len_for(c)],
             len: c,
             dwt: vec![0.0; s],
         }
@@ -280,13 +274,13 @@ impl<S: Compressible> Compressed<S> {
             let rows = self.rows.get_or_init(|| VertexRows::new(v, &self.root));
             return rows
                 .accumulate(v, &self.root, self.scale, dirs[0], acc)
-                .then_some(ALL_IN_ACC);
+                .then_some(Sums::IN_ACC);
         }
         if self.bases.iter().any(|b| b.vertex().is_some()) {
             // The block layout groups Haar paths; a vertex path is read from the flat tree.
             return self.accumulate_by(dirs, s, |paths, acc| {
                 self.root.accumulate(self.scale, paths, acc);
-                ALL_IN_ACC
+                Sums::IN_ACC
             });
         }
         let blocks = self.blocks();
@@ -307,7 +301,7 @@ impl<S: Compressible> Compressed<S> {
     fn accumulate_flat(&self, dirs: &[DVec3], s: &mut EvalScratch) -> bool {
         self.accumulate_by(dirs, s, |paths, acc| {
             self.root.accumulate(self.scale, paths, acc);
-            ALL_IN_ACC
+            Sums::IN_ACC
         })
         .is_some()
     }

@@ -124,6 +124,22 @@ pub struct Sums<'a> {
     pub samples: Option<&'a [f32]>,
 }
 
+impl Sums<'static> {
+    /// Everything is in the accumulator (the flat tree's and the vertex rows' sums).
+    pub const IN_ACC: Sums<'static> = Sums {
+        coefficients: true,
+        samples: None,
+    };
+}
+
+/// An accumulator length that serves the block layout of any quantity with `coeffs` spectral
+/// coefficients: at least [`BlockTree::acc_len`] (room for the indices plus at most one dense
+/// slot per coefficient).
+#[must_use]
+pub fn acc_len_for(coeffs: usize) -> usize {
+    coeffs.max(NARROW) + coeffs
+}
+
 /// The coarse groups of one cell: (group number, member weights), finest first.
 type CellGroups = Vec<(usize, [f64; 3])>;
 
@@ -353,14 +369,13 @@ impl BlockTree {
     #[cfg(test)]
     fn entry_kinds(&self) -> [usize; 2] {
         let mut k = [0; 2];
-        let per = if self.wide { 2 } else { 4 };
-        let mut e = 0;
-        while e < self.words.len() {
-            let h = self.words[e];
-            let dense = h & 0x100 != 0;
-            k[usize::from(!dense)] += 1;
-            let n = (h >> 9) as usize;
-            e += 1 + if dense { self.dense.len() } else { 0 } + n.div_ceil(per) + n;
+        let mut count = |_: u8, dense: &[u32], _: &[u32], _: &[u32]| {
+            k[usize::from(dense.is_empty())] += 1;
+        };
+        if self.wide {
+            for_entries::<2>(&self.words, self.dense.len(), &mut count);
+        } else {
+            for_entries::<4>(&self.words, self.dense.len(), &mut count);
         }
         k
     }
@@ -379,13 +394,14 @@ impl BlockTree {
     }
 
     /// The coarse record of the cells the paths' groups `g` fall in, with how many groups per
-    /// path it covers; None when there is none (the blocks do it all).
+    /// path it covers and whether it holds samples; None when there is none (the blocks do it
+    /// all).
     #[inline]
     fn coarse_record(
         &self,
         g: &[[(usize, [f64; 3]); 16]; 2],
         counts: [usize; 2],
-    ) -> Option<(usize, &[f32])> {
+    ) -> Option<(usize, &[f32], bool)> {
         let c = self.coarse.as_ref()?;
         let mut rec = 0usize;
         for s in 0..self.groups.len() {
@@ -395,7 +411,11 @@ impl BlockTree {
             // The level k − 1 parent of the path: its group number gives the cell.
             rec = rec * c.cells[s] + (g[s][counts[s] - 1 - c.k].0 - c.first[s]);
         }
-        Some((c.k, &c.values[rec * c.width..(rec + 1) * c.width]))
+        Some((
+            c.k,
+            &c.values[rec * c.width..(rec + 1) * c.width],
+            c.samples,
+        ))
     }
 
     /// `acc += scale · record`.
@@ -469,17 +489,15 @@ impl BlockTree {
             counts[s] = to_groups(p, self.base[s], &mut g[s]);
         }
         let coarse = self.coarse_record(&g, counts);
-        let skip = coarse.map_or(0, |(k, _)| k);
+        let skip = coarse.map_or(0, |(k, _, _)| k);
         if self.groups.len() == 1 {
             let mut sums = Sums {
                 coefficients: false,
                 samples: None,
             };
             match coarse {
-                Some((_, record)) if self.coarse.as_ref().is_some_and(|c| c.samples) => {
-                    sums.samples = Some(record);
-                }
-                Some((_, record)) => {
+                Some((_, record, true)) => sums.samples = Some(record),
+                Some((_, record, false)) => {
                     Self::add_record(scale, record, acc);
                     sums.coefficients = true;
                 }
@@ -540,7 +558,8 @@ impl BlockTree {
                 }
             }
         }
-        if let Some((_, record)) = coarse {
+        // Two spaces keep their records in coefficients.
+        if let Some((_, record, _)) = coarse {
             for v in record.iter().step_by(16) {
                 sink = sink.wrapping_add(v.to_bits());
             }
@@ -706,6 +725,7 @@ mod tests {
                     index: 0,
                     weight: 0.0,
                 }; 64]; 2];
+                assert!(acc_len_for(plan.coeff_len()) >= blocks.acc_len());
                 let mut y = vec![f64::NAN; blocks.acc_len()];
                 for _ in 0..300 {
                     let (a, b) = (dir(&mut rng), dir(&mut rng));
