@@ -284,6 +284,19 @@ impl<S: Compressible> Compressed<S> {
             });
         }
         let blocks = self.blocks();
+        if let (Some(from), SpaceBasis::Haar) = (blocks.fine_from(), self.basis(0)) {
+            // One space with coarse records: only the fine levels' weights and the cell.
+            let p = &mut s.paths[0];
+            p.resize(
+                HAAR_PATH,
+                PathWeight {
+                    index: 0,
+                    weight: 0.0,
+                },
+            );
+            let (n, cell) = self.meshes[0].fine_path_weights(dirs[0], from, p)?;
+            return Some(blocks.accumulate_fine(self.scale, &p[..n], cell, &mut s.acc, s.len));
+        }
         self.accumulate_by(dirs, s, |paths, acc| {
             blocks.accumulate(self.scale, paths, acc)
         })
@@ -335,20 +348,28 @@ impl<S: Compressible> Compressed<S> {
             out.fill(0.0);
             return;
         };
-        match &self.plan {
-            Some(plan) => {
+        let scale = self.scale;
+        match (&self.plan, sums.samples) {
+            // No fine entry met: the record is the value (most evaluations of an EDF).
+            (Some(_), Some(record)) if !sums.coefficients => {
+                for (o, r) in out.iter_mut().zip(record) {
+                    *o = (scale * f64::from(*r)).max(0.0);
+                }
+                return;
+            }
+            (Some(plan), record) => {
                 if sums.coefficients {
                     plan.synthesize_with_scratch(&s.acc[..s.len], out, &mut s.dwt);
                 } else {
                     out.fill(0.0);
                 }
-                if let Some(record) = sums.samples {
+                if let Some(record) = record {
                     for (o, r) in out.iter_mut().zip(record) {
-                        *o += self.scale * f64::from(*r);
+                        *o += scale * f64::from(*r);
                     }
                 }
             }
-            None => out[0] = s.acc[0],
+            (None, _) => out[0] = if sums.coefficients { s.acc[0] } else { 0.0 },
         }
         for v in out.iter_mut() {
             *v = v.max(0.0);
@@ -387,7 +408,10 @@ impl<S: Compressible> Compressed<S> {
                     *o = v.max(0.0);
                 }
             }
-            None => out.iter_mut().for_each(|o| *o = s.acc[0].max(0.0)),
+            None => {
+                let v = if sums.coefficients { s.acc[0] } else { 0.0 };
+                out.iter_mut().for_each(|o| *o = v.max(0.0));
+            }
         }
     }
 

@@ -480,9 +480,6 @@ impl BlockTree {
         paths: &[&[PathWeight]],
         acc: &mut [f64],
     ) -> Sums<'s> {
-        let (acc, dacc) = acc.split_at_mut(self.room());
-        let dacc = &mut dacc[..self.dense.len()];
-        dacc.fill(0.0);
         let mut g = [[(0usize, [0.0f64; 3]); 16]; 2];
         let mut counts = [0usize; 2];
         for (s, p) in paths.iter().enumerate().take(self.groups.len()) {
@@ -491,30 +488,13 @@ impl BlockTree {
         let coarse = self.coarse_record(&g, counts);
         let skip = coarse.map_or(0, |(k, _, _)| k);
         if self.groups.len() == 1 {
-            let mut sums = Sums {
-                coefficients: false,
-                samples: None,
-            };
-            match coarse {
-                Some((_, record, true)) => sums.samples = Some(record),
-                Some((_, record, false)) => {
-                    Self::add_record(scale, record, acc);
-                    sums.coefficients = true;
-                }
-                None => {}
-            }
             // The coarsest `skip` groups are the last ones of the path.
-            for &(go, w) in &g[0][..counts[0] - skip] {
-                let (a, b) = (
-                    self.block_start[go] as usize,
-                    self.block_start[go + 1] as usize,
-                );
-                sums.coefficients |= a < b;
-                self.add_block(a, b, |c| scale * w[c as usize], acc, dacc);
-            }
-            self.fold_dense(acc, dacc);
-            return sums;
+            let fine = g[0][..counts[0] - skip].iter().copied();
+            return self.sum_one(scale, fine, coarse.map(|(_, r, s)| (r, s)), acc, 0);
         }
+        let (acc, dacc) = acc.split_at_mut(self.room());
+        let dacc = &mut dacc[..self.dense.len()];
+        dacc.fill(0.0);
         let n1 = self.groups[1];
         let (fine0, fine1) = (counts[0] - skip, counts[1] - skip);
         // Two passes per batch of blocks. First every block's word range, touching each of
@@ -572,6 +552,95 @@ impl BlockTree {
             coefficients: true,
             samples: None,
         }
+    }
+    /// For a one-space layout with coarse records: the level of the records' cells (k − 1),
+    /// from which [`BlockTree::accumulate_fine`] needs path weights; else None.
+    #[must_use]
+    pub fn fine_from(&self) -> Option<usize> {
+        match &self.coarse {
+            Some(c) if self.groups.len() == 1 => Some(c.k - 1),
+            _ => None,
+        }
+    }
+
+    /// [`BlockTree::accumulate`] for one space from the fine part of the path alone: `fine`
+    /// holds the weights [`SphereMesh::fine_path_weights`] gives from level
+    /// [`BlockTree::fine_from`], `cell` the triangle it gives (the record's cell). Nothing
+    /// is cleared beforehand: `acc[..len]` (the coefficients the caller reads) is zeroed
+    /// before the first value is added to it, and left untouched when the sums return
+    /// `coefficients: false` (most evaluations of an EDF). The same sum, in the same order.
+    ///
+    /// # Panics
+    /// If the layout is not one space with coarse records, `fine` is not whole groups of
+    /// three, or `acc` is shorter than [`BlockTree::acc_len`] or `len`.
+    pub fn accumulate_fine<'s>(
+        &'s self,
+        scale: f64,
+        fine: &[PathWeight],
+        cell: usize,
+        acc: &mut [f64],
+        len: usize,
+    ) -> Sums<'s> {
+        let c = self.coarse.as_ref().expect("a layout with coarse records");
+        assert!(
+            self.groups.len() == 1 && fine.len() % 3 == 0,
+            "one space, whole groups"
+        );
+        let record = &c.values[cell * c.width..(cell + 1) * c.width];
+        let groups = fine.chunks_exact(3).map(|t| {
+            let (g, _) = group_of(t[0].index, self.base[0]);
+            (g, [t[0].weight, t[1].weight, t[2].weight])
+        });
+        self.sum_one(scale, groups, Some((record, c.samples)), acc, len)
+    }
+
+    /// The one-space sum: a coefficient record first, then the blocks of `groups`; a sample
+    /// record is returned. `acc[..clear]` and the dense slots are zeroed before the first
+    /// value is added.
+    #[inline(always)]
+    fn sum_one<'s>(
+        &'s self,
+        scale: f64,
+        groups: impl Iterator<Item = (usize, [f64; 3])>,
+        record: Option<(&'s [f32], bool)>,
+        acc: &mut [f64],
+        clear: usize,
+    ) -> Sums<'s> {
+        let (acc, dacc) = acc.split_at_mut(self.room());
+        let dacc = &mut dacc[..self.dense.len()];
+        let mut sums = Sums {
+            coefficients: false,
+            samples: None,
+        };
+        let start = |sums: &mut Sums<'_>, acc: &mut [f64], dacc: &mut [f64]| {
+            if !sums.coefficients {
+                acc[..clear].fill(0.0);
+                dacc.fill(0.0);
+                sums.coefficients = true;
+            }
+        };
+        match record {
+            Some((record, true)) => sums.samples = Some(record),
+            Some((record, false)) => {
+                start(&mut sums, acc, dacc);
+                Self::add_record(scale, record, acc);
+            }
+            None => {}
+        }
+        for (go, w) in groups {
+            let (a, b) = (
+                self.block_start[go] as usize,
+                self.block_start[go + 1] as usize,
+            );
+            if a < b {
+                start(&mut sums, acc, dacc);
+                self.add_block(a, b, |c| scale * w[c as usize], acc, dacc);
+            }
+        }
+        if sums.coefficients {
+            self.fold_dense(acc, dacc);
+        }
+        sums
     }
 }
 
@@ -780,6 +849,26 @@ mod tests {
             flat.accumulate(1.0, &[&p[..n]], &mut x);
             blocks.accumulate(1.0, &[&p[..n]], &mut y);
             assert!((x[0] - y[0]).abs() <= 1e-6 * x[0].abs().max(1.0));
+        }
+        // From the fine levels and the cell alone: the same sum, bitwise, into an
+        // accumulator it clears itself.
+        let from = blocks.fine_from().expect("one space with coarse records");
+        assert_eq!(from, 1);
+        let mut fine = p;
+        for _ in 0..300 {
+            let d = dir(&mut rng);
+            let Some(n) = sphere.path_weights(d, &mut p) else {
+                continue;
+            };
+            let (m, cell) = sphere.fine_path_weights(d, from, &mut fine).unwrap();
+            assert_eq!(&fine[..m], &p[..m]);
+            assert_eq!(Some(cell), sphere.locate_at(d, from));
+            let mut y = vec![0.0; blocks.acc_len()];
+            let mut z = vec![f64::NAN; blocks.acc_len()];
+            blocks.accumulate(1.0, &[&p[..n]], &mut y);
+            let sums = blocks.accumulate_fine(1.0, &fine[..m], cell, &mut z, 1);
+            assert!(sums.coefficients && sums.samples.is_none());
+            assert_eq!(y[0].to_bits(), z[0].to_bits());
         }
     }
 }

@@ -413,12 +413,45 @@ impl SphereMesh {
     /// finest-level triangle containing `d`, written into `out`; returns how many, or `None`
     /// outside the domain. O(L).
     pub fn path_weights(&self, d: DVec3, out: &mut [PathWeight]) -> Option<usize> {
+        let (n, g, b) = self.weights_from(d, 0, out)?;
+        out[n] = PathWeight {
+            index: b as u32,
+            weight: g,
+        };
+        Some(n + 1)
+    }
+
+    /// The first 3(L − `from`) weights of [`SphereMesh::path_weights`] (the wavelets of the
+    /// parents at levels `from..L` on the path of `d`, finest first, three a level) and the
+    /// level-`from` triangle containing `d`; `None` outside the domain. What an evaluation
+    /// needs when the coarser levels' part is kept per level-`from` triangle (DESIGN §3.3).
+    ///
+    /// # Panics
+    /// If `from` exceeds the mesh level, or `out` is shorter than 3(L − `from`).
+    pub fn fine_path_weights(
+        &self,
+        d: DVec3,
+        from: usize,
+        out: &mut [PathWeight],
+    ) -> Option<(usize, usize)> {
+        self.weights_from(d, from, out).map(|(n, _, t)| (n, t))
+    }
+
+    /// The wavelet weights of levels `from..L` into `out` (finest first), the weight of the
+    /// level-`from` scaling coefficient, and the level-`from` triangle.
+    #[inline]
+    fn weights_from(
+        &self,
+        d: DVec3,
+        from: usize,
+        out: &mut [PathWeight],
+    ) -> Option<(usize, f64, usize)> {
+        assert!(from <= self.level, "level {from} above the mesh's {}", self.level);
         if !d.is_finite() || d == DVec3::ZERO || !self.domain.contains(d) {
             return None;
         }
         // Descend once, recording the child digit and the parent index at every level.
-        let b = octant(d);
-        let mut index = b as usize;
+        let mut index = octant(d) as usize;
         let mut digits = [0u8; 16];
         let mut parents = [0usize; 16];
         for l in 0..self.level {
@@ -430,7 +463,7 @@ impl SphereMesh {
         // Ascend: g is the weight of the current scaling coefficient.
         let mut g = self.leaf_inv_sqrt_area[index];
         let mut n = 0;
-        for l in (0..self.level).rev() {
+        for l in (from..self.level).rev() {
             let col = &self.hcols[l][parents[l]][digits[l] as usize];
             let first = self.wavelet_index(l, parents[l], 0) as u32;
             for j in 0..3 {
@@ -442,11 +475,12 @@ impl SphereMesh {
             }
             g *= col[0];
         }
-        out[n] = PathWeight {
-            index: b,
-            weight: g,
+        let cell = if from < self.level {
+            parents[from]
+        } else {
+            index
         };
-        Some(n + 1)
+        Some((n, g, cell))
     }
 
     /// The leaf triangles in id order (built on demand, O(B·4^L)).
