@@ -360,20 +360,22 @@ impl IndexOrder {
 /// agree bitwise, without one long chain of dependent additions.
 #[inline]
 fn sum4(a: usize, b: usize, f: impl Fn(usize) -> f64) -> f64 {
-    let mut s = [0.0; 4];
+    // Four locals, not an array: the array was kept on the stack, each addition waiting on
+    // the store of the one before it.
+    let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
     let mut e = a;
     while e + 4 <= b {
-        s[0] += f(e);
-        s[1] += f(e + 1);
-        s[2] += f(e + 2);
-        s[3] += f(e + 3);
+        s0 += f(e);
+        s1 += f(e + 1);
+        s2 += f(e + 2);
+        s3 += f(e + 3);
         e += 4;
     }
     while e < b {
-        s[0] += f(e);
+        s0 += f(e);
         e += 1;
     }
-    (s[0] + s[1]) + (s[2] + s[3])
+    (s0 + s1) + (s2 + s3)
 }
 
 /// True when the plan's synthesis atoms are orthonormal to 1e-9 (then dropping a coefficient
@@ -634,6 +636,29 @@ impl ThresholdIndex {
         lo - a
     }
 
+    /// [`ThresholdIndex::leaf_prefix`] and the kept prefix's [`sum4`] of energies in one scan
+    /// from the front: whole fours while the fourth of them is kept (the group is sorted by
+    /// decreasing magnitude, so then all four are), then one at a time. The same length and
+    /// the same sum, in the same order, as the two apart; the caller copies the entries it
+    /// read next, from the cache.
+    #[inline]
+    fn leaf_kept(&self, a: usize, b: usize, inv: f64, eps: f64) -> (usize, f64) {
+        let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
+        let mut e = a;
+        while e + 4 <= b && self.leaf_m(e + 3, inv) >= eps {
+            s0 += self.leaf_energy(e);
+            s1 += self.leaf_energy(e + 1);
+            s2 += self.leaf_energy(e + 2);
+            s3 += self.leaf_energy(e + 3);
+            e += 4;
+        }
+        while e < b && self.leaf_m(e, inv) >= eps {
+            s0 += self.leaf_energy(e);
+            e += 1;
+        }
+        (e - a, (s0 + s1) + (s2 + s3))
+    }
+
     /// Length of the kept prefix of node group `a..b` of level `lvl`.
     #[inline]
     fn node_prefix(&self, lvl: usize, a: usize, b: usize, eps: f64) -> usize {
@@ -878,54 +903,89 @@ impl ThresholdIndex {
         order: &mut [IndexOrder],
     ) -> Tally {
         if lvl == self.nodes.len() {
-            let k = self.leaf_prefix(a, b, inv, eps[lvl]);
-            let kept_energy = sum4(a, a + k, |e| self.leaf_energy(e));
-            let bytes = if self.spectral {
-                // A spectrum goes in as the index keeps it, by decreasing magnitude: a leaf's
-                // order changes no sum ([`FlatTree::leaf_sorted`]).
-                let (index, value) = part.leaf_slots(k);
-                index.copy_from_slice(&self.leaf.index[a..a + k]);
-                value.copy_from_slice(&self.leaf.value[a..a + k]);
-                k * SPECTRAL_COEFF_BYTES
-            } else {
-                // The group's entries are sorted by magnitude; the set takes them by index.
-                let items = (a..a + k).map(|e| (self.leaf.index_of(e), e as u32));
-                let set = part.open_set(lvl);
-                for &(i, e) in order[lvl].sort(items) {
-                    part.mark(lvl, set, i);
-                    let (index, value) = part.leaf_slots(1);
-                    index[0] = 0;
-                    value[0] = self.leaf.value[e as usize];
-                }
-                part.close_set(lvl, set);
-                k * SCALAR_LEAF_BYTES
-            };
-            return Tally {
-                kept: k,
-                bytes,
-                kept_energy,
-            };
+            let (k, energy) = self.leaf_kept(a, b, inv, eps[lvl]);
+            return self.emit_leaf(lvl, a, k, energy, part, order);
         }
         let n = &self.nodes[lvl];
         let k = self.node_prefix(lvl, a, b, eps[lvl]);
-        let kept: Vec<(u32, u32)> = order[lvl]
-            .sort(
-                (a..a + k)
-                    .filter(|&e| self.node_nonempty(lvl, e, eps))
-                    .map(|e| (n.index[e], e as u32)),
-            )
-            .to_vec();
+        let range = |e: usize| (n.child[e] as usize, n.child[e + 1] as usize);
         let set = part.open_set(lvl);
         let mut t = Tally::default();
-        for (i, e) in kept {
-            let e = e as usize;
-            part.mark(lvl, set, i);
-            let range = (n.child[e] as usize, n.child[e + 1] as usize);
-            t = t + self.emit(lvl + 1, range, n.child_inv[e], eps, part, order);
-            t.bytes += DIRECTIONAL_COEFF_BYTES;
+        if lvl + 1 == self.nodes.len() {
+            // Above the leaves, each group's kept length and energy are found as its entry
+            // passes the filter (a group is non-empty when its kept length is positive, so
+            // this is `node_nonempty`'s test too), and carried through the sort by index.
+            let mut lens = vec![(0usize, 0.0); k];
+            let kept = order[lvl]
+                .sort((a..a + k).filter_map(|e| {
+                    let (la, lb) = range(e);
+                    lens[e - a] = self.leaf_kept(la, lb, n.child_inv[e], eps[lvl + 1]);
+                    (lens[e - a].0 > 0).then_some((n.index[e], e as u32))
+                }))
+                .to_vec();
+            for (i, e) in kept {
+                let e = e as usize;
+                part.mark(lvl, set, i);
+                let (m, energy) = lens[e - a];
+                t = t + self.emit_leaf(lvl + 1, range(e).0, m, energy, part, order);
+                t.bytes += DIRECTIONAL_COEFF_BYTES;
+            }
+        } else {
+            let kept: Vec<(u32, u32)> = order[lvl]
+                .sort(
+                    (a..a + k)
+                        .filter(|&e| self.node_nonempty(lvl, e, eps))
+                        .map(|e| (n.index[e], e as u32)),
+                )
+                .to_vec();
+            for (i, e) in kept {
+                let e = e as usize;
+                part.mark(lvl, set, i);
+                t = t + self.emit(lvl + 1, range(e), n.child_inv[e], eps, part, order);
+                t.bytes += DIRECTIONAL_COEFF_BYTES;
+            }
         }
         part.close_set(lvl, set);
         t
+    }
+
+    /// Emits the kept prefix (`k` entries, of energy `kept_energy`) of the leaf group starting
+    /// at entry `a`: one leaf of a spectral quantity, or a set of innermost scalars.
+    fn emit_leaf(
+        &self,
+        lvl: usize,
+        a: usize,
+        k: usize,
+        kept_energy: f64,
+        part: &mut FlatPart<'_>,
+        order: &mut [IndexOrder],
+    ) -> Tally {
+
+        let bytes = if self.spectral {
+            // A spectrum goes in as the index keeps it, by decreasing magnitude: a leaf's
+            // order changes no sum ([`FlatTree::leaf_sorted`]).
+            let (index, value) = part.leaf_slots(k);
+            index.copy_from_slice(&self.leaf.index[a..a + k]);
+            value.copy_from_slice(&self.leaf.value[a..a + k]);
+            k * SPECTRAL_COEFF_BYTES
+        } else {
+            // The group's entries are sorted by magnitude; the set takes them by index.
+            let items = (a..a + k).map(|e| (self.leaf.index_of(e), e as u32));
+            let set = part.open_set(lvl);
+            for &(i, e) in order[lvl].sort(items) {
+                part.mark(lvl, set, i);
+                let (index, value) = part.leaf_slots(1);
+                index[0] = 0;
+                value[0] = self.leaf.value[e as usize];
+            }
+            part.close_set(lvl, set);
+            k * SCALAR_LEAF_BYTES
+        };
+        return Tally {
+            kept: k,
+            bytes,
+            kept_energy,
+        };
     }
 
     /// The compression at relative thresholds `eps` (one per space, outer first): the
@@ -1169,6 +1229,16 @@ mod tests {
     ) {
         let want = compress_quantity(q, eps, adaptive, ThresholdMode::Generic, plan).unwrap();
         let sel = index.select(eps);
+        // The count's walk and the selection keep the same scalars and energy (summed over
+        // the groups in different orders, so to rounding).
+        let walk = index.walk(eps, true);
+        assert_eq!(sel.kept, walk.kept);
+        let e = index.e_l2_percent(&walk);
+        assert!(
+            (sel.e_l2_percent - e).abs() <= 1e-9 * e + 1e-5,
+            "{} vs {e}",
+            sel.e_l2_percent
+        );
         assert_eq!(sel.kept, Q::kept_scalars(&want));
         assert_eq!(sel.bytes, Q::stored_bytes(&want));
         assert_same_tree(&sel.root, &FlatTree::new::<Q>(&want));
