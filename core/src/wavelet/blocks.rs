@@ -583,7 +583,7 @@ impl BlockTree {
     ) -> Sums<'s> {
         let c = self.coarse.as_ref().expect("a layout with coarse records");
         assert!(
-            self.groups.len() == 1 && fine.len() % 3 == 0,
+            self.groups.len() == 1 && fine.len().is_multiple_of(3),
             "one space, whole groups"
         );
         let record = &c.values[cell * c.width..(cell + 1) * c.width];

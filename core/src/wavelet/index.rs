@@ -960,7 +960,6 @@ impl ThresholdIndex {
         part: &mut FlatPart<'_>,
         order: &mut [IndexOrder],
     ) -> Tally {
-
         let bytes = if self.spectral {
             // A spectrum goes in as the index keeps it, by decreasing magnitude: a leaf's
             // order changes no sum ([`FlatTree::leaf_sorted`]).
@@ -981,11 +980,11 @@ impl ThresholdIndex {
             part.close_set(lvl, set);
             k * SCALAR_LEAF_BYTES
         };
-        return Tally {
+        Tally {
             kept: k,
             bytes,
             kept_energy,
-        };
+        }
     }
 
     /// The compression at relative thresholds `eps` (one per space, outer first): the

@@ -446,7 +446,11 @@ impl SphereMesh {
         from: usize,
         out: &mut [PathWeight],
     ) -> Option<(usize, f64, usize)> {
-        assert!(from <= self.level, "level {from} above the mesh's {}", self.level);
+        assert!(
+            from <= self.level,
+            "level {from} above the mesh's {}",
+            self.level
+        );
         if !d.is_finite() || d == DVec3::ZERO || !self.domain.contains(d) {
             return None;
         }
