@@ -40,6 +40,13 @@ Mapping (waverad -> Mitsuba 3, variant scalar_spectral):
 * film -> `hdrfilm`, pixel_format 'xyz', box `rfilter` (each sample counts for its pixel only),
   the scene's width and height; integrator `path` with the same max_depth (1 = emitters only,
   2 = direct light) and Mitsuba's default Russian roulette (rr_depth 5); sampler `independent`.
+* the medium around everything (scene `medium`) -> `homogeneous` with sigma_t = sigma_a +
+  sigma_s and albedo sigma_s / sigma_t, the sensor's medium, integrator `volpath`; its phase
+  `hg:g=G` -> `hg`, and a μ-only .wvr asset (one the same at every wavelength: `compress ...
+  --kind phase --mu-only`) -> `tabphase` of its values at 4001 cosines, read through the
+  waverad Python package (see `tabphase`). Spectral `particles` -> sigma_t and albedo as
+  `irregular` spectra on the grid, from the core's Mie cross sections (see
+  `particle_sigmas`). Media inside shapes are refused with the field named.
 """
 
 import argparse
@@ -267,6 +274,75 @@ def box_shape(lo, hi):
 # The scene.
 
 
+# Points of a translated `tabphase`, regularly spaced in μ from −1 to 1. Mitsuba interpolates
+# linearly between them; the asset is constant on θ cells of 180°/2^J (0.18° at J = 10), so
+# 4001 points (Δμ = 5e-4) resolve every cell but the few nearest μ = ±1.
+TABPHASE_POINTS = 4001
+
+
+def tabphase(path, grid, field):
+    """A μ-only phase asset (`waverad compress ... --kind phase --mu-only`) as Mitsuba's
+    `tabphase`: the asset's values through the waverad Python package (the same core that
+    renders it), at TABPHASE_POINTS cosines (μ = 1 forward, Mitsuba's convention: its `hg` and
+    `tabphase` agree this way), averaged over the scene grid's wavelengths. Mitsuba's tabphase
+    has no wavelength dependence, so an asset that varies by more than 0.1 % across the grid
+    is refused. Mitsuba normalises the table itself."""
+    try:
+        import waverad
+    except ImportError as e:
+        raise SceneError(f"{field}: a .wvr phase needs the waverad Python package ({e})")
+    if not pathlib.Path(path).is_file():
+        raise SceneError(f"{field}: {path}: no such file")
+    a = waverad.read(str(path))
+    if not a.mu_only:
+        raise SceneError(f"{field}: {path} is not a μ-only phase function")
+    mus = np.linspace(-1.0, 1.0, TABPHASE_POINTS)
+    v = np.asarray(a.eval_mu(mus, np.asarray(grid, dtype=float)), dtype=float)
+    mean = v.mean(axis=1)
+    spread = float(np.max((v.max(axis=1) - v.min(axis=1)) / np.maximum(mean, 1e-300)))
+    if spread > 1e-3:
+        raise SceneError(
+            f"{field}: {path} varies by {100 * spread:.3g} % across the grid's wavelengths; "
+            "Mitsuba's tabphase has none (compress a monochrome phase with --mu-only)"
+        )
+    integral = float(2 * np.pi * np.trapezoid(mean, mus))
+    note = (f"tabphase of {path.name} ({TABPHASE_POINTS} points in mu, largest spread across "
+            f"wavelengths {100 * spread:.2g} %, 2 pi int p dmu = {integral:.5f})")
+    return {"type": "tabphase", "values": ", ".join(f"{x:.9e}" for x in mean)}, note
+
+
+def particle_sigmas(m, grid, field):
+    """A medium's particle coefficients on the grid (m^-1): sigma_a = N<C_abs>, sigma_s =
+    N<C_sca>, with the mean cross sections of `waverad report phase-spectral --json` (the core's
+    spectral Mie solution, as the renderer computes them) and N = density_per_cm3 * 1e6 m^-3.
+    The waverad binary is REPO/target/release/waverad, or $WAVERAD_BIN."""
+    import os
+    import subprocess
+
+    exe = os.environ.get("WAVERAD_BIN", str(REPO / "target" / "release" / "waverad"))
+    if not pathlib.Path(exe).is_file():
+        raise SceneError(f"{field}.particles: needs the waverad binary ({exe}: not built; "
+                         "cargo build --release -p waverad-app)")
+    g = np.asarray(grid, dtype=float)
+    step = g[1] - g[0] if len(g) > 1 else 1.0
+    spec = f"{g[0]:g}:{g[-1]:g}:{step:g}"
+    run = subprocess.run(
+        [exe, "report", "phase-spectral", m["particles"], "--grid", spec, "--ratios", "2",
+         "--angle-level", "4", "--json"],
+        capture_output=True, text=True,
+    )
+    if run.returncode != 0:
+        raise SceneError(f"{field}.particles: waverad: {run.stderr.strip()}")
+    media = json.loads(run.stdout)["media"][0]
+    lam = np.asarray(media["lambda_nm"], dtype=float)
+    if lam.shape != g.shape or np.max(np.abs(lam - g)) > 1e-6:
+        raise SceneError(f"{field}.particles: waverad solved on another grid")
+    n = float(m["density_per_cm3"])
+    # N per cm^3 x <C> in um^2: N 1e6 m^-3 x C 1e-12 m^2 = N C 1e-6 m^-1.
+    return (n * np.asarray(media["c_abs_um2"]) * 1e-6,
+            n * np.asarray(media["c_sca_um2"]) * 1e-6)
+
+
 def load(scene_path):
     """Read the waverad scene JSON."""
     p = pathlib.Path(scene_path)
@@ -299,25 +375,42 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
     fog = None
     if s.get("medium") is not None:
         m = s["media"][s["medium"]]
-        if m.get("particles") is not None:
-            raise SceneError(f"{scene_path}: field 'media[{s['medium']}].particles': not translated")
         phase = m["phase"]
-        if not phase.startswith("hg:g="):
-            raise SceneError(
-                f"{scene_path}: field 'media[{s['medium']}].phase': only hg:g=G is translated"
-            )
+        field = f"{scene_path}: field 'media[{s['medium']}].phase'"
+        if phase.startswith("hg:g="):
+            mphase = {"type": "hg", "g": float(phase.split("=", 1)[1])}
+            pnote = f"hg g {mphase['g']}"
+        elif phase.endswith(".wvr"):
+            mphase, pnote = tabphase(scene_dir / phase, grid, field)
+        else:
+            raise SceneError(f"{field}: only hg:g=G and μ-only .wvr assets are translated")
         sa, ss = float(m.get("sigma_a", 0.0)), float(m.get("sigma_s", 0.0))
-        fog = {
-            "type": "homogeneous",
-            "id": "fog",
-            "sigma_t": sa + ss,
-            "albedo": ss / (sa + ss) if sa + ss > 0 else 0.0,
-            "phase": {"type": "hg", "g": float(phase.split("=", 1)[1])},
-        }
-        notes.append(
-            f"medium around everything: homogeneous sigma_t {sa + ss}, albedo "
-            f"{fog['albedo']:.6g}, hg g {fog['phase']['g']}; volpath integrator"
-        )
+        if m.get("particles") is None:
+            fog = {
+                "type": "homogeneous",
+                "id": "fog",
+                "sigma_t": sa + ss,
+                "albedo": ss / (sa + ss) if sa + ss > 0 else 0.0,
+                "phase": mphase,
+            }
+            cnote = f"sigma_t {sa + ss}, albedo {fog['albedo']:.6g}"
+        else:
+            field = f"{scene_path}: field 'media[{s['medium']}]'"
+            sig_a, sig_s = particle_sigmas(m, grid, field)
+            sig_a, sig_s = sig_a + sa, sig_s + ss
+            sig_t = sig_a + sig_s
+            albedo = np.where(sig_t > 0, sig_s / np.maximum(sig_t, 1e-300), 0.0)
+            fog = {
+                "type": "homogeneous",
+                "id": "fog",
+                "sigma_t": irregular(grid, sig_t),
+                "albedo": irregular(grid, albedo),
+                "phase": mphase,
+            }
+            cnote = (f"particles {m['particles']} at {m['density_per_cm3']} per cm3: spectral "
+                     f"sigma_t {sig_t.min():.4g}..{sig_t.max():.4g} /m, albedo "
+                     f"{albedo.min():.4g}..{albedo.max():.4g} (irregular spectra on the grid)")
+        notes.append(f"medium around everything: homogeneous {cnote}, {pnote}; volpath integrator")
 
     cam = s["camera"]
     fov = cam.get("fov_deg", 40.0)

@@ -95,6 +95,11 @@ pub struct CompressArgs {
     /// (the most accuracy per µs of evaluation).
     #[arg(long, default_value = "haar", value_parser = parse_sphere_basis)]
     sphere_basis: SphereChoice,
+    /// Store a monochrome phase function (`hg:g=G`, `hazy`, `murky`, …; --kind phase) in the
+    /// μ-only form of isotropic media, the same at every wavelength of --grid, instead of
+    /// sphere × sphere (spectral Mie, `fog`, `cloud`, `smie:…`, always takes the μ-only form).
+    #[arg(long)]
+    mu_only: bool,
     /// Angular level of a μ-only phase function (`fog`, `cloud`, `smie:…`): 2^L cells
     /// uniform in θ.
     #[arg(value_parser = crate::cli::args::usize_in(1, 14), long, default_value_t = waverad::quantity::phase_mu::DEFAULT_ANGLE_LEVEL)]
@@ -194,6 +199,7 @@ fn job_of(a: &CompressArgs, tgt: CompressionTarget) -> CompressJob {
     j.spectral_mode = a.mode;
     j.spd = a.spd.clone();
     j.sphere_basis = a.sphere_basis;
+    j.mu_only = a.mu_only;
     j.angle_level = a.angle_level;
     j.angle_basis = a.angle_basis.clone();
     j.angle_mode = a.angle_mode;

@@ -84,6 +84,9 @@ pub struct CompressJob {
     pub spd: String,
     /// Spherical basis of an EDF's directional space.
     pub sphere_basis: SphereChoice,
+    /// A monochrome phase function (`hg:g=…`, `hazy`, …) goes to the μ-only form, the same
+    /// at every wavelength of the grid (spectral Mie always does).
+    pub mu_only: bool,
     /// Angular level of a μ-only phase function.
     pub angle_level: usize,
     /// Basis of a μ-only phase function's angular space.
@@ -122,6 +125,7 @@ impl CompressJob {
             spectral_mode: Mode::Periodization,
             spd: "D65".into(),
             sphere_basis: SphereChoice::Haar,
+            mu_only: false,
             angle_level: super::phase_mu::DEFAULT_ANGLE_LEVEL,
             angle_basis: "db2".into(),
             angle_mode: Mode::Periodization,
@@ -369,10 +373,17 @@ pub fn run(job: &CompressJob, progress: &mut dyn Progress) -> Result<(Report, Ve
             )));
         }
     }
+    if job.mu_only && job.kind != JobKind::Phase {
+        return Err(JobError::Invalid(
+            "--mu-only is the μ-only form of a phase function: it needs --kind phase".into(),
+        ));
+    }
     let meta = metadata_for(&job.input, &job.settings_text);
     let (mut report, bytes) = match job.kind {
         JobKind::Brdf => brdf(job, level_in, meta, progress)?,
-        JobKind::Phase if is_spectral_mie(&job.input) => phase_mu(job, meta, progress)?,
+        JobKind::Phase if job.mu_only || is_spectral_mie(&job.input) => {
+            phase_mu(job, meta, progress)?
+        }
         JobKind::Phase => phase(job, meta, progress)?,
         JobKind::Edf => edf(job, meta, progress)?,
     };
@@ -573,16 +584,16 @@ fn finish_edf(
     Ok((r, bytes))
 }
 
-/// The spectral Mie phase function of an isotropic medium in the μ-only form (DESIGN §3.3):
-/// 2^`angle_level` θ cells × the grid.
+/// The phase function of an isotropic medium in the μ-only form (DESIGN §3.3): 2^`angle_level`
+/// θ cells × the grid. A spectral Mie specification is solved at every wavelength; a
+/// monochrome one (`--mu-only`) takes the same value at every wavelength, which is what
+/// Mitsuba's `tabphase` can be compared with.
 fn phase_mu(
     job: &CompressJob,
     meta: Metadata,
     progress: &mut dyn Progress,
 ) -> Result<(Report, Vec<u8>), JobError> {
     use super::phase_mu::{self, MuTable};
-    let mie = crate::phase::SpectralMie::parse(&job.input)?;
-    mie.validate().map_err(JobError::Invalid)?;
     let space =
         crate::wavelet::line::LineSpace::new(job.angle_level, &job.angle_basis, job.angle_mode)?;
     let (basis, spectral_mode) = if job.basis == "auto" {
@@ -591,15 +602,32 @@ fn phase_mu(
         (job.basis.as_str(), job.spectral_mode)
     };
     let plan = super::pipeline::named_spectral_plan(basis, spectral_mode, job.grid.len, None)?;
-    progress.stage(&format!(
-        "solving {} at {} wavelengths and averaging over {} θ cells",
-        mie.describe(),
-        job.grid.len,
-        space.cells()
-    ));
     let t0 = Instant::now();
-    let solved = mie.solve(job.grid)?;
-    let table = MuTable::from_mie(&space, job.grid, &solved);
+    let table = if is_spectral_mie(&job.input) {
+        let mie = crate::phase::SpectralMie::parse(&job.input)?;
+        mie.validate().map_err(JobError::Invalid)?;
+        progress.stage(&format!(
+            "solving {} at {} wavelengths and averaging over {} θ cells",
+            mie.describe(),
+            job.grid.len,
+            space.cells()
+        ));
+        let solved = mie.solve(job.grid)?;
+        MuTable::from_mie(&space, job.grid, &solved)
+    } else {
+        let p = crate::phase::PhaseFunction::parse(&job.input)?;
+        progress.stage(&format!(
+            "averaging {} over {} θ cells, the same at {} wavelengths",
+            job.input,
+            space.cells(),
+            job.grid.len
+        ));
+        MuTable::from_batch(&space, job.grid, |mus| {
+            mus.iter()
+                .map(|&mu| vec![p.eval(mu); job.grid.len])
+                .collect()
+        })
+    };
     let tabulate_secs = t0.elapsed().as_secs_f64();
     progress.stage("transforming and compressing");
     let t1 = Instant::now();
@@ -730,6 +758,40 @@ mod tests {
         assert!((r.ratio - 8.0).abs() < 0.08 * 8.0, "{}", r.ratio);
         let w = r.asset_errors.unwrap();
         assert!((w.e_l2_percent - r.e_l2_percent).abs() < 0.1 * r.e_l2_percent + 1e-3);
+    }
+
+    #[test]
+    fn a_monochrome_phase_goes_to_the_mu_only_form_on_request() {
+        let mut j = quick("hg:g=0.5", JobKind::Phase);
+        j.mu_only = true;
+        j.angle_level = 8;
+        j.basis = "haar".into();
+        let (r, bytes) = run(&j, &mut ()).unwrap();
+        assert_eq!(r.kind, "phase (μ-only)");
+        let Asset::PhaseMu(c) = asset::decode(&bytes, "x").unwrap() else {
+            panic!("a μ-only phase function")
+        };
+        // The same at every wavelength, and Henyey–Greenstein's cell averages, against the
+        // closed form at each cell's middle cosine (the cells are 0.7° wide).
+        let hg = |mu: f64| 0.75 / (4.0 * std::f64::consts::PI * (1.25 - mu).powf(1.5));
+        for mu in [-0.9, -0.3, 0.2, 0.7, 0.95] {
+            let v = c.eval(mu);
+            let (lo, hi) = v
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+            assert!(hi - lo <= 1e-4 * hi, "μ = {mu}: {lo}..{hi}");
+            assert!(
+                (v[0] / hg(mu) - 1.0).abs() < 0.02,
+                "μ = {mu}: {} vs {}",
+                v[0],
+                hg(mu)
+            );
+        }
+        // Only a phase function has the μ-only form.
+        let mut e = quick("ggx:gold:alpha=0.3", JobKind::Brdf);
+        e.mu_only = true;
+        let err = run(&e, &mut ()).unwrap_err().to_string();
+        assert!(err.contains("--kind phase"), "{err}");
     }
 
     #[test]
