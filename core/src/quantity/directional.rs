@@ -257,6 +257,14 @@ impl<S: Compressible> Compressed<S> {
         }
     }
 
+    /// Builds now what evaluation otherwise builds on first use: the block layout of Haar
+    /// spaces ([`Compressed::blocks`]); a vertex basis reads the flat tree and needs none.
+    pub fn prepare_evaluation(&self) {
+        if self.bases.iter().all(|b| b.vertex().is_none()) {
+            let _ = self.blocks();
+        }
+    }
+
     /// The evaluation layout (built on first use from [`Compressed::root`]).
     #[must_use]
     pub fn blocks(&self) -> &BlockTree {

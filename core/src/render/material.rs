@@ -219,9 +219,12 @@ impl MaterialModel {
         }
     }
 
-    /// A compressed BRDF on `grid`.
+    /// A compressed BRDF on `grid`. Its evaluation layout is built here, with the material
+    /// ([`Compressed::prepare_evaluation`]), as a table material is tabulated with its own: a
+    /// render's time then counts evaluations, not the layout's construction on the first.
     #[must_use]
     pub fn compressed(brdf: Arc<Compressed<Vec<f64>>>, grid: WavelengthGrid) -> MaterialModel {
+        brdf.prepare_evaluation();
         let mesh = brdf.meshes[0].clone();
         MaterialModel::Compressed {
             brdf,

@@ -575,6 +575,8 @@ impl RenderScene {
                     if edf.meshes.len() != 1 {
                         return Err(err(field, "an EDF has one directional space".into()));
                     }
+                    // The evaluation layout with the scene, not on the render's first lookup.
+                    edf.prepare_evaluation();
                     let tree = edf_tree(&edf, g, edf.meshes[0].level, 0.05);
                     power.push(tree.total() * scale);
                     lights.push(LightModel::Luminaire {
