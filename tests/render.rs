@@ -619,7 +619,37 @@ fn fog_light_sampling_and_pure_path_tracing_agree() {
 /// affords, this guards that offset: the image mean within 2.5 %, every region within 4 %.
 #[test]
 fn cornell_fog_matches_mitsuba() {
-    let (img, rf, w, h) = against_reference("cornell_box_fog.json", "cornell_fog_64.exr", 1024);
+    assert_medium_matches_mitsuba("cornell_box_fog.json", "cornell_fog_64.exr", "fog");
+}
+
+/// The same box in a medium whose phase function is a compressed μ-only asset
+/// (`assets/scenes/hazy_phase.wvr`: Nishita's hazy Mie, the same at every wavelength, made by
+/// tools/fog_scene.sh) against Mitsuba 3 with that asset as a `tabphase` (tools/mitsuba/scene.py
+/// reads it through the waverad Python package; reference by tools/mitsuba/reference.py, see
+/// tests/data/mitsuba/README.md). The same tolerances as the Henyey–Greenstein fog above.
+#[test]
+fn cornell_tabphase_matches_mitsuba() {
+    assert_medium_matches_mitsuba(
+        "cornell_box_tabphase.json",
+        "cornell_tabphase_64.exr",
+        "tabphase",
+    );
+}
+
+/// The same box in a haze whose coefficients vary with wavelength: small absorbing spheres
+/// (`smie:n=1.5:k=0.01:median=0.1um:sigma=0.3`, 2·10⁷ per cm³, σ_t from 1.37 m⁻¹ at 380 nm to
+/// 0.24 m⁻¹ at 780 nm, albedo 0.90–0.95) with a Henyey–Greenstein g = 0.3 phase function,
+/// against Mitsuba 3 with σ_t and the albedo as spectra (tools/mitsuba/scene.py translates
+/// `particles` from the core's Mie cross sections, `report phase-spectral --json`).
+#[test]
+fn cornell_spectral_haze_matches_mitsuba() {
+    assert_medium_matches_mitsuba("cornell_box_haze.json", "cornell_haze_64.exr", "haze");
+}
+
+/// A medium scene at 1024 spp against its converged Mitsuba reference: the image mean within
+/// 2.5 %, every 16 × 16 region's XYZ within 4 %.
+fn assert_medium_matches_mitsuba(scene: &str, reference: &str, what: &str) {
+    let (img, rf, w, h) = against_reference(scene, reference, 1024);
     let d = image_delta_e(&img, &rf);
     let mut worst = 0.0f64;
     for ry in (0..h).step_by(16) {
@@ -640,7 +670,7 @@ fn cornell_fog_matches_mitsuba() {
     }
     let ratio = mean_y(&img) / mean_y(&rf);
     println!(
-        "fog Cornell box 64², 1024 spp vs Mitsuba: ΔE2000 mean {:.3} p99 {:.3}; worst region XYZ {:.2} %; Y ratio {ratio:.4}",
+        "{what} Cornell box 64², 1024 spp vs Mitsuba: ΔE2000 mean {:.3} p99 {:.3}; worst region XYZ {:.2} %; Y ratio {ratio:.4}",
         d.mean_2000,
         d.p99_2000,
         100.0 * worst

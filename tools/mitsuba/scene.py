@@ -400,24 +400,37 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
             sig_a, sig_s = sig_a + sa, sig_s + ss
             sig_t = sig_a + sig_s
             albedo = np.where(sig_t > 0, sig_s / np.maximum(sig_t, 1e-300), 0.0)
+            # Mitsuba samples wavelengths on 360-830 nm; an `irregular` spectrum is zero
+            # outside its points, and a zero sigma_t in a sampled channel gives NaN. The
+            # coefficients are held at their end values there (no light exists outside the
+            # grid, so they change nothing else).
+            wide = np.concatenate([[360.0], grid, [830.0]])
+            held = lambda v: np.concatenate([[v[0]], v, [v[-1]]])  # noqa: E731
             fog = {
                 "type": "homogeneous",
                 "id": "fog",
-                "sigma_t": irregular(grid, sig_t),
-                "albedo": irregular(grid, albedo),
+                "sigma_t": irregular(wide, held(sig_t)),
+                "albedo": irregular(wide, held(albedo)),
                 "phase": mphase,
             }
             cnote = (f"particles {m['particles']} at {m['density_per_cm3']} per cm3: spectral "
                      f"sigma_t {sig_t.min():.4g}..{sig_t.max():.4g} /m, albedo "
                      f"{albedo.min():.4g}..{albedo.max():.4g} (irregular spectra on the grid)")
-        notes.append(f"medium around everything: homogeneous {cnote}, {pnote}; volpath integrator")
+        notes.append(f"medium around everything: homogeneous {cnote}, {pnote}")
 
+    # A medium whose coefficients vary with wavelength needs Mitsuba's spectral MIS
+    # (`volpathmis`): `volpath` left NaN in 22 of the 4096 pixels of the haze reference
+    # (5 at 4096 spp, against none with `volpathmis`, whose mean agreed to 0.2 %).
+    chromatic = fog is not None and isinstance(fog["sigma_t"], dict)
+    integrator = ("volpathmis" if chromatic else "volpath") if fog else "path"
+    if fog:
+        notes.append(f"{integrator} integrator")
     cam = s["camera"]
     fov = cam.get("fov_deg", 40.0)
     up = cam.get("up", [0, 1, 0])
     out = {
         "type": "scene",
-        "integrator": {"type": "volpath" if fog else "path", "max_depth": int(max_depth)},
+        "integrator": {"type": integrator, "max_depth": int(max_depth)},
         "sensor": {
             "type": "perspective",
             "fov": float(fov),

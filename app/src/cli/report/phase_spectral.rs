@@ -58,7 +58,9 @@ pub struct Args {
     /// phase_spectral_per_wavelength.csv).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Print `{"rows": [...], "per_wavelength": [...]}` as JSON instead of the tables.
+    /// Print `{"rows": [...], "per_wavelength": [...], "media": [...]}` as JSON instead of
+    /// the tables (`media`: each medium's mean cross sections per particle and asymmetry g at
+    /// every grid wavelength, from which a medium's σ follow for a number density).
     #[arg(long)]
     json: bool,
 }
@@ -78,6 +80,18 @@ pub struct Row {
     pub e_l2_median_percent: f64,
     pub e_l2_max_percent: f64,
     pub compress_secs: f64,
+}
+
+/// A medium's mean cross sections per particle (µm²) and asymmetry at every grid
+/// wavelength: σ_s = N⟨C_sca⟩ and σ_a = N⟨C_abs⟩ for N particles per unit volume, as the
+/// renderer computes them (tools/mitsuba/scene.py translates a scene's `particles` from them).
+#[derive(serde::Serialize, Clone, Debug)]
+pub struct CrossSections {
+    pub medium: String,
+    pub lambda_nm: Vec<f64>,
+    pub c_sca_um2: Vec<f64>,
+    pub c_abs_um2: Vec<f64>,
+    pub g: Vec<f64>,
 }
 
 /// The per-wavelength errors of one compression.
@@ -122,6 +136,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     let mut rows = Vec::new();
     let mut per_wl = Vec::new();
+    let mut media = Vec::new();
     for spec in &a.media {
         let mie = SpectralMie::parse(spec).map_err(|e| anyhow::anyhow!("medium `{spec}`: {e}"))?;
         mie.validate()
@@ -129,6 +144,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         let t0 = Instant::now();
         let solved = mie.solve(a.grid)?;
         let solve_secs = t0.elapsed().as_secs_f64();
+        media.push(CrossSections {
+            medium: spec.clone(),
+            lambda_nm: solved.iter().map(|s| s.lambda_nm).collect(),
+            c_sca_um2: solved.iter().map(|s| s.c_sca_um2).collect(),
+            c_abs_um2: solved.iter().map(|s| s.c_abs_um2()).collect(),
+            g: solved.iter().map(|s| s.g).collect(),
+        });
         let t1 = Instant::now();
         let table = MuTable::from_mie(&space, a.grid, &solved);
         let tab_secs = t1.elapsed().as_secs_f64();
@@ -239,6 +261,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             serde_json::to_string_pretty(&serde_json::json!({
                 "rows": rows,
                 "per_wavelength": per_wl,
+                "media": media,
             }))?
         );
     } else {
