@@ -217,21 +217,24 @@ fn space_path(
     vs: &mut Option<PathScratch>,
 ) -> Option<usize> {
     match b {
-        SpaceBasis::Haar => {
-            out.resize(
-                HAAR_PATH,
-                PathWeight {
-                    index: 0,
-                    weight: 0.0,
-                },
-            );
-            mesh.path_weights(d, out)
-        }
+        SpaceBasis::Haar => mesh.path_weights(d, haar_path(out)),
         SpaceBasis::Vertex(v) => {
             let s = vs.get_or_insert_with(|| v.mesh.path_scratch());
             v.path_weights(d, out, s)
         }
     }
+}
+
+/// `out` sized for a Haar path (grown once, then reused).
+fn haar_path(out: &mut Vec<PathWeight>) -> &mut [PathWeight] {
+    out.resize(
+        HAAR_PATH,
+        PathWeight {
+            index: 0,
+            weight: 0.0,
+        },
+    );
+    out
 }
 
 impl<S: Compressible> Compressed<S> {
@@ -292,16 +295,9 @@ impl<S: Compressible> Compressed<S> {
             });
         }
         let blocks = self.blocks();
-        if let (Some(from), SpaceBasis::Haar) = (blocks.fine_from(), self.basis(0)) {
+        if let Some(from) = blocks.fine_from() {
             // One space with coarse records: only the fine levels' weights and the cell.
-            let p = &mut s.paths[0];
-            p.resize(
-                HAAR_PATH,
-                PathWeight {
-                    index: 0,
-                    weight: 0.0,
-                },
-            );
+            let p = haar_path(&mut s.paths[0]);
             let (n, cell) = self.meshes[0].fine_path_weights(dirs[0], from, p)?;
             return Some(blocks.accumulate_fine(self.scale, &p[..n], cell, &mut s.acc, s.len));
         }

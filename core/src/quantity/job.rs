@@ -771,8 +771,8 @@ mod tests {
         let Asset::PhaseMu(c) = asset::decode(&bytes, "x").unwrap() else {
             panic!("a μ-only phase function")
         };
-        // The same at every wavelength, and Henyey–Greenstein's cell averages, against the
-        // closed form at each cell's middle cosine (the cells are 0.7° wide).
+        // The same at every wavelength, and Henyey–Greenstein's: a cell's average against the
+        // closed form at a cosine inside it (the cells are 0.7° wide, so within 2 %).
         let hg = |mu: f64| 0.75 / (4.0 * std::f64::consts::PI * (1.25 - mu).powf(1.5));
         for mu in [-0.9, -0.3, 0.2, 0.7, 0.95] {
             let v = c.eval(mu);

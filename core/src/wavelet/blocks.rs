@@ -553,6 +553,7 @@ impl BlockTree {
             samples: None,
         }
     }
+
     /// For a one-space layout with coarse records: the level of the records' cells (k − 1),
     /// from which [`BlockTree::accumulate_fine`] needs path weights; else None.
     #[must_use]
@@ -753,6 +754,87 @@ mod tests {
             coeffs: hemi.analyze(&rows),
             mesh: hemi,
         }
+    }
+
+    /// A one-space spectral layout (an EDF's) keeps its coarse records as samples and is read
+    /// from the fine levels of the path: its records plus the synthesis of what the fine
+    /// blocks add equal the synthesis of the flat tree's whole sum; paths that meet no fine
+    /// entry leave the accumulator alone (one accumulator, never cleared by the test, serves
+    /// every direction), and both kinds of path occur.
+    #[test]
+    fn one_space_sample_records_are_the_flat_sum() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let n = 24;
+        let plan = Planner::global()
+            .plan("db2", Mode::Periodization, n, 2)
+            .unwrap();
+        let sphere = SphereMesh::shared(Domain::Sphere, 4);
+        // Smooth spectra, with a spike in a few leaves so that some fine wavelets are kept.
+        let leaves: Vec<Vec<f64>> = (0..sphere.len())
+            .map(|i| {
+                (0..n)
+                    .map(|k| {
+                        let spike = if i % 37 == 0 && k == i % n { 4.0 } else { 0.0 };
+                        1.0 + 0.3 * ((i as f64 * 0.05).sin() + (k as f64 * 0.2).cos()) + spike
+                    })
+                    .collect()
+            })
+            .collect();
+        let q = SphereCoeffs {
+            coeffs: sphere.analyze(&leaves),
+            mesh: sphere.clone(),
+        };
+        let s = compress_quantity(
+            &q,
+            &[0.02, 0.02],
+            false,
+            ThresholdMode::Generic,
+            Some(plan.clone()),
+        )
+        .unwrap();
+        let flat = FlatTree::new::<SphereCoeffs<Vec<f64>>>(&s);
+        let blocks = BlockTree::new(&flat, std::slice::from_ref(&sphere), Some(&plan));
+        assert!(blocks.coarse.as_ref().is_some_and(|c| c.samples));
+        let from = blocks.fine_from().expect("coarse records");
+        let len = plan.coeff_len();
+        let mut acc = vec![f64::NAN; blocks.acc_len()];
+        let mut p = [PathWeight {
+            index: 0,
+            weight: 0.0,
+        }; 64];
+        let (mut sc, mut want, mut got) = (
+            vec![0.0; plan.scratch_len()],
+            vec![0.0; plan.samples()],
+            vec![0.0; plan.samples()],
+        );
+        let mut met = [0usize; 2];
+        for _ in 0..400 {
+            let d = dir(&mut rng);
+            let Some(np) = sphere.path_weights(d, &mut p) else {
+                continue;
+            };
+            let mut x = vec![0.0; len];
+            flat.accumulate(0.7, &[&p[..np]], &mut x);
+            plan.synthesize_with_scratch(&x, &mut want, &mut sc);
+            let (m, cell) = sphere.fine_path_weights(d, from, &mut p).unwrap();
+            let sums = blocks.accumulate_fine(0.7, &p[..m], cell, &mut acc, len);
+            let record = sums.samples.expect("a sample record");
+            met[usize::from(sums.coefficients)] += 1;
+            if sums.coefficients {
+                plan.synthesize_with_scratch(&acc[..len], &mut got, &mut sc);
+            } else {
+                got.fill(0.0);
+            }
+            let top = want.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            for (k, (w, g)) in want.iter().zip(&got).enumerate() {
+                let v = g + 0.7 * f64::from(record[k]);
+                assert!((w - v).abs() <= 1e-5 * top, "sample {k}: {w} vs {v}");
+            }
+        }
+        assert!(
+            met[0] > 0 && met[1] > 0,
+            "paths without and with fine entries: {met:?}"
+        );
     }
 
     /// The block layout sums what the flat tree sums (to f32 rounding of the values), for

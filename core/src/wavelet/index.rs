@@ -354,30 +354,6 @@ impl IndexOrder {
     }
 }
 
-/// Σ f(e) over e in `a..b`, in four interleaved partial sums (element j of the range goes to
-/// sum j mod 4 up to the last full four; the rest to the first), added as (s0 + s1) + (s2 +
-/// s3): one fixed order that every energy sum of the index uses, so counts and selections
-/// agree bitwise, without one long chain of dependent additions.
-#[inline]
-fn sum4(a: usize, b: usize, f: impl Fn(usize) -> f64) -> f64 {
-    // Four locals, not an array: the array was kept on the stack, each addition waiting on
-    // the store of the one before it.
-    let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
-    let mut e = a;
-    while e + 4 <= b {
-        s0 += f(e);
-        s1 += f(e + 1);
-        s2 += f(e + 2);
-        s3 += f(e + 3);
-        e += 4;
-    }
-    while e < b {
-        s0 += f(e);
-        e += 1;
-    }
-    (s0 + s1) + (s2 + s3)
-}
-
 /// True when the plan's synthesis atoms are orthonormal to 1e-9 (then dropping a coefficient
 /// costs exactly its square in squared error).
 #[must_use]
@@ -636,11 +612,14 @@ impl ThresholdIndex {
         lo - a
     }
 
-    /// [`ThresholdIndex::leaf_prefix`] and the kept prefix's [`sum4`] of energies in one scan
-    /// from the front: whole fours while the fourth of them is kept (the group is sorted by
-    /// decreasing magnitude, so then all four are), then one at a time. The same length and
-    /// the same sum, in the same order, as the two apart; the caller copies the entries it
-    /// read next, from the cache.
+    /// [`ThresholdIndex::leaf_prefix`] and the kept prefix's energy, in one scan from the
+    /// front: whole fours while the fourth of them is kept (the group is sorted by decreasing
+    /// magnitude, so then all four are), then one at a time. The energy is summed in four
+    /// interleaved partial sums (entry j of the prefix to sum j mod 4 up to the last full
+    /// four, the rest to the first, then (s0 + s1) + (s2 + s3)), kept in locals: as an array
+    /// they lived on the stack, each addition waiting on the store before it. `walk` and
+    /// `select` both sum a group's energy here, so a count and its selection agree on every
+    /// group; a selection copies the entries the scan has just read, from the cache.
     #[inline]
     fn leaf_kept(&self, a: usize, b: usize, inv: f64, eps: f64) -> (usize, f64) {
         let (mut s0, mut s1, mut s2, mut s3) = (0.0, 0.0, 0.0, 0.0);
@@ -675,11 +654,10 @@ impl ThresholdIndex {
         energy: bool,
     ) -> Tally {
         if lvl == self.nodes.len() {
-            let k = self.leaf_prefix(a, b, inv, eps[lvl]);
-            let kept_energy = if energy {
-                sum4(a, a + k, |e| self.leaf_energy(e))
+            let (k, kept_energy) = if energy {
+                self.leaf_kept(a, b, inv, eps[lvl])
             } else {
-                0.0
+                (self.leaf_prefix(a, b, inv, eps[lvl]), 0.0)
             };
             let bytes = k * if self.spectral {
                 SPECTRAL_COEFF_BYTES
@@ -911,39 +889,33 @@ impl ThresholdIndex {
         let range = |e: usize| (n.child[e] as usize, n.child[e + 1] as usize);
         let set = part.open_set(lvl);
         let mut t = Tally::default();
-        if lvl + 1 == self.nodes.len() {
-            // Above the leaves, each group's kept length and energy are found as its entry
-            // passes the filter (a group is non-empty when its kept length is positive, so
-            // this is `node_nonempty`'s test too), and carried through the sort by index.
-            let mut lens = vec![(0usize, 0.0); k];
-            let kept = order[lvl]
-                .sort((a..a + k).filter_map(|e| {
+        // Above the leaves, each group's kept length and energy are found as its entry passes
+        // the filter (a group is non-empty when its kept length is positive, which is
+        // `node_nonempty`'s test there), and carried through the sort by index.
+        let leafy = lvl + 1 == self.nodes.len();
+        let mut lens = vec![(0usize, 0.0); if leafy { k } else { 0 }];
+        let kept = order[lvl]
+            .sort((a..a + k).filter_map(|e| {
+                let nonempty = if leafy {
                     let (la, lb) = range(e);
                     lens[e - a] = self.leaf_kept(la, lb, n.child_inv[e], eps[lvl + 1]);
-                    (lens[e - a].0 > 0).then_some((n.index[e], e as u32))
-                }))
-                .to_vec();
-            for (i, e) in kept {
-                let e = e as usize;
-                part.mark(lvl, set, i);
+                    lens[e - a].0 > 0
+                } else {
+                    self.node_nonempty(lvl, e, eps)
+                };
+                nonempty.then_some((n.index[e], e as u32))
+            }))
+            .to_vec();
+        for (i, e) in kept {
+            let e = e as usize;
+            part.mark(lvl, set, i);
+            t = t + if leafy {
                 let (m, energy) = lens[e - a];
-                t = t + self.emit_leaf(lvl + 1, range(e).0, m, energy, part, order);
-                t.bytes += DIRECTIONAL_COEFF_BYTES;
-            }
-        } else {
-            let kept: Vec<(u32, u32)> = order[lvl]
-                .sort(
-                    (a..a + k)
-                        .filter(|&e| self.node_nonempty(lvl, e, eps))
-                        .map(|e| (n.index[e], e as u32)),
-                )
-                .to_vec();
-            for (i, e) in kept {
-                let e = e as usize;
-                part.mark(lvl, set, i);
-                t = t + self.emit(lvl + 1, range(e), n.child_inv[e], eps, part, order);
-                t.bytes += DIRECTIONAL_COEFF_BYTES;
-            }
+                self.emit_leaf(lvl + 1, range(e).0, m, energy, part, order)
+            } else {
+                self.emit(lvl + 1, range(e), n.child_inv[e], eps, part, order)
+            };
+            t.bytes += DIRECTIONAL_COEFF_BYTES;
         }
         part.close_set(lvl, set);
         t
