@@ -612,11 +612,13 @@ fn fog_light_sampling_and_pure_path_tracing_agree() {
 
 /// The fog-filled Cornell box against Mitsuba 3 (`volpath`, `scalar_spectral`, the same
 /// homogeneous medium around everything: tools/mitsuba/scene.py translates it; reference by
-/// tools/mitsuba/reference.py, see tests/data/mitsuba/README.md). Converged (8192 spp), waverad
-/// is 1.2 % darker than Mitsuba everywhere (0.6–1.6 % per 16 × 16 region, mean ΔE2000 1.04, of
-/// which the two renders' noise is most): a miss of issue 15's 0.5 % per region whose cause is
-/// not found (not the depth limit: 16 → 64 bounces adds 0.5 %). At the 1024 spp a test
-/// affords, this guards that offset: the image mean within 2.5 %, every region within 4 %.
+/// tools/mitsuba/reference.py, see tests/data/mitsuba/README.md). Mitsuba's camera rays start
+/// at its near clip plane (1 cm by default), which left out about 1 % of attenuation at σ_t =
+/// 1 m⁻¹ (the reference was 0.8 % brighter for it); with the plane at 1 µm, waverad at 16,384
+/// spp is 0.25 % darker on the mean and within 0.70 % in every 16 × 16 region, about the two
+/// renders' noise (two 8192-spp waverad renders differ by 0.84 % in a region). At the 1024 spp
+/// a test affords, whose mean is itself 0.4–0.7 % off the converged one, the image mean within
+/// 1 % and every region within 4 %: offsets of that size, not one of 0.8 %.
 #[test]
 fn cornell_fog_matches_mitsuba() {
     assert_medium_matches_mitsuba("cornell_box_fog.json", "cornell_fog_64.exr", "fog");
@@ -647,7 +649,7 @@ fn cornell_spectral_haze_matches_mitsuba() {
 }
 
 /// A medium scene at 1024 spp against its converged Mitsuba reference: the image mean within
-/// 2.5 %, every 16 × 16 region's XYZ within 4 %.
+/// 1 %, every 16 × 16 region's XYZ within 4 % (the noise of 1024 spp).
 fn assert_medium_matches_mitsuba(scene: &str, reference: &str, what: &str) {
     let (img, rf, w, h) = against_reference(scene, reference, 1024);
     let d = image_delta_e(&img, &rf);
@@ -675,6 +677,6 @@ fn assert_medium_matches_mitsuba(scene: &str, reference: &str, what: &str) {
         d.p99_2000,
         100.0 * worst
     );
-    assert!((ratio - 1.0).abs() < 0.025, "mean luminance ratio {ratio}");
+    assert!((ratio - 1.0).abs() < 0.01, "mean luminance ratio {ratio}");
     assert!(worst < 0.04, "worst region {worst}");
 }

@@ -435,6 +435,10 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
             "type": "perspective",
             "fov": float(fov),
             "fov_axis": "y",
+            # Mitsuba starts camera rays at the near clip plane (default 1 cm), so in a medium
+            # it drops the first centimetre's attenuation: e^{-0.01 sigma_t}, 1 % at sigma_t =
+            # 1/m. waverad's rays start at the eye; 1e-6 m leaves 1e-6 sigma_t.
+            "near_clip": 1e-6,
             "to_world": mi.ScalarTransform4f().look_at(
                 origin=cam["position"], target=cam["look_at"], up=up
             ),
