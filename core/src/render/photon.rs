@@ -377,6 +377,22 @@ impl CoeffCodec {
         self.values[code as usize]
     }
 
+    /// Adds the coefficients coded in `words` into `acc` at their indices.
+    #[inline]
+    fn add(&self, words: &[u16], acc: &mut [f64]) {
+        if self.wide {
+            for c in words.chunks_exact(2) {
+                acc[c[0] as usize] += f64::from(self.values[c[1] as usize]);
+            }
+        } else {
+            // One shift, one mask, one load per coefficient.
+            let (vb, mask) = (self.value_bits, (1u16 << self.value_bits) - 1);
+            for &c in words {
+                acc[(c >> vb) as usize] += f64::from(self.values[(c & mask) as usize]);
+            }
+        }
+    }
+
     /// Writes coefficient (`index`, `value`) into `out` ([`CoeffCodec::words`] words).
     fn encode(&self, index: u16, value: f64, u: f64, out: &mut [u16]) {
         let v = self.encode_value(value, u);
@@ -558,17 +574,16 @@ fn decode_oct(e: u16) -> Vec3 {
     decode_oct_unnormalized(e).normalize()
 }
 
-/// [`decode_oct`] without the normalisation: the right direction, for sign tests.
+/// [`decode_oct`] without the normalisation: the right direction, for sign tests. The lower
+/// hemisphere's fold without a branch (Stubbe's form): with t = max(−z, 0), x − t·sign(x) is
+/// (1 − |y|)·sign(x) where z < 0 and x itself elsewhere, and likewise for y. A gather tests
+/// the photons' sides in no predictable order, so a branch here would be mispredicted often.
 #[inline]
 fn decode_oct_unnormalized(e: u16) -> Vec3 {
     let p = Vec2::new(f32::from(e & 0xff), f32::from(e >> 8)) * (2.0 / 255.0) - Vec2::ONE;
     let z = 1.0 - p.x.abs() - p.y.abs();
-    let (x, y) = if z < 0.0 {
-        ((1.0 - p.y.abs()) * sign(p.x), (1.0 - p.x.abs()) * sign(p.y))
-    } else {
-        (p.x, p.y)
-    };
-    Vec3::new(x, y, z)
+    let t = (-z).max(0.0);
+    Vec3::new(p.x - t.copysign(p.x), p.y - t.copysign(p.y), z)
 }
 
 fn sign(v: f32) -> f32 {
@@ -835,23 +850,13 @@ impl PhotonMap {
     }
 
     /// Adds photon `s`'s sparse coefficients into `acc` (a sparse map only).
-    #[inline]
     fn add_coefficients(&self, s: usize, acc: &mut [f64]) {
         if let Storage::Sparse {
             kept, codec, codes, ..
         } = &self.storage
         {
-            if codec.wide {
-                for c in codes[s * kept * 2..(s + 1) * kept * 2].chunks_exact(2) {
-                    acc[c[0] as usize] += f64::from(codec.values[c[1] as usize]);
-                }
-            } else {
-                // One shift, one mask, one load per coefficient.
-                let (vb, mask) = (codec.value_bits, (1u16 << codec.value_bits) - 1);
-                for &c in &codes[s * kept..(s + 1) * kept] {
-                    acc[(c >> vb) as usize] += f64::from(codec.values[(c & mask) as usize]);
-                }
-            }
+            let words = kept * codec.words();
+            codec.add(&codes[s * words..(s + 1) * words], acc);
         }
     }
 
@@ -888,13 +893,20 @@ impl PhotonMap {
                     }
                 }
             }
-            Storage::Sparse { plan, .. } => {
+            Storage::Sparse {
+                plan,
+                kept,
+                codec,
+                codes,
+            } => {
+                let (m, kept) = (plan.coeff_len(), *kept);
                 scratch.coeffs.clear();
-                scratch.coeffs.resize(plan.coeff_len(), 0.0);
+                scratch.coeffs.resize(m, 0.0);
                 scratch.synth.resize(plan.scratch_len(), 0.0);
+                let words = kept * codec.words();
                 for s in ids {
                     used += 1;
-                    self.add_coefficients(s, &mut scratch.coeffs);
+                    codec.add(&codes[s * words..(s + 1) * words], &mut scratch.coeffs);
                 }
                 plan.synthesize_with_scratch(&scratch.coeffs, out, &mut scratch.synth);
             }
@@ -1161,6 +1173,26 @@ mod tests {
         // The chord length ≈ the angle; 8-bit octahedral steps are 2/255 wide in the
         // octahedral square: 0.016 rad (0.9°) at worst on the sphere.
         assert!(worst < 0.02, "worst chord {worst}");
+    }
+
+    /// The branch-free fold of the decode equals the folding written out with a branch, for
+    /// every one of the 65,536 codes.
+    #[test]
+    fn octahedral_decode_matches_the_branching_fold() {
+        for e in 0..=u16::MAX {
+            let p = Vec2::new(f32::from(e & 0xff), f32::from(e >> 8)) * (2.0 / 255.0) - Vec2::ONE;
+            let z = 1.0 - p.x.abs() - p.y.abs();
+            let (x, y) = if z < 0.0 {
+                ((1.0 - p.y.abs()) * sign(p.x), (1.0 - p.x.abs()) * sign(p.y))
+            } else {
+                (p.x, p.y)
+            };
+            let got = decode_oct_unnormalized(e);
+            assert!(
+                (got - Vec3::new(x, y, z)).abs().max_element() < 1e-6,
+                "code {e}: {got}"
+            );
+        }
     }
 
     /// Every coded value is within one level spacing of the value, the sign is kept, the

@@ -61,6 +61,8 @@ fn unkey(k: u64) -> Candidate {
 #[derive(Clone, Debug, Default)]
 pub struct KnnHeap {
     keys: Vec<u64>,
+    /// The radius search's candidates (kept between searches, never cleared).
+    buf: Vec<u64>,
     heap: BinaryHeap<u64>,
     /// The squared radius to try first (grid units²), 0 when none.
     hint: f32,
@@ -209,9 +211,14 @@ impl KdTree {
             if !(r2 > 0.0 && r2.is_finite()) {
                 break;
             }
-            knn.keys.clear();
-            let complete = self.within(1, 0, self.pos.len(), q, r2, 16 * k, &mut knn.keys);
-            let n = knn.keys.len();
+            // Room for the cap and one leaf beyond it: `within` writes a candidate before
+            // deciding whether it counts, and stops once more than the cap count.
+            let cap = 16 * k;
+            if knn.buf.len() < cap + LEAF + 1 {
+                knn.buf.resize(cap + LEAF + 1, 0);
+            }
+            let mut n = 0;
+            let complete = self.within(1, 0, self.pos.len(), q, r2, cap, &mut knn.buf, &mut n);
             if !complete {
                 // Far more than needed: narrow.
                 r2 *= 0.25;
@@ -223,8 +230,10 @@ impl KdTree {
                     (1.5 * k as f32 / n as f32).clamp(1.5, 16.0)
                 };
             } else {
-                knn.keys.select_nth_unstable(k - 1);
-                knn.keys.truncate(k);
+                let found = &mut knn.buf[..n];
+                found.select_nth_unstable(k - 1);
+                knn.keys.clear();
+                knn.keys.extend_from_slice(&found[..k]);
                 knn.kth = knn.keys.iter().max().map_or(0.0, |&m| unkey(m).dist_sq);
                 knn.hint = knn.kth * 1.2;
                 return;
@@ -250,8 +259,11 @@ impl KdTree {
         dx * dx + dy * dy + dz * dz
     }
 
-    /// Collects into `out` the keys of every photon within squared distance `r2` of `q` in
-    /// the subtree of `node` over `lo..hi`; false (and stops) when more than `cap` are found.
+    /// Collects into `out[*n..]` the keys of every photon within squared distance `r2` of `q`
+    /// in the subtree of `node` over `lo..hi`, advancing `*n`; false (and stops) when more
+    /// than `cap` are found. `out` holds at least `cap + LEAF + 1` keys. Every photon visited
+    /// is written at `out[*n]` and counted only when it is inside, without a branch: whether
+    /// a photon near the radius is inside is a coin toss the branch predictor loses.
     #[allow(clippy::too_many_arguments)]
     fn within(
         &self,
@@ -261,33 +273,38 @@ impl KdTree {
         q: [f32; 3],
         r2: f32,
         cap: usize,
-        out: &mut Vec<u64>,
+        out: &mut [u64],
+        n: &mut usize,
     ) -> bool {
         let len = hi - lo;
         if len <= LEAF {
+            let mut m = *n;
             for s in lo..hi {
                 let d = self.dist_sq(s, q);
-                if d <= r2 {
-                    out.push(key(d, s as u32));
-                }
+                out[m] = key(d, s as u32);
+                m += usize::from(d <= r2);
             }
-            return out.len() <= cap;
+            *n = m;
+            return m <= cap;
         }
         let mid = lo + len / 2;
         let a = self.axis[node] as usize;
         let d = q[a] - f32::from(self.pos[mid][a]);
         let dm = self.dist_sq(mid, q);
-        if dm <= r2 {
-            out.push(key(dm, mid as u32));
+        out[*n] = key(dm, mid as u32);
+        *n += usize::from(dm <= r2);
+        if *n > cap {
+            return false;
         }
         // The left range lies at or below the split, the right at or above.
-        if (d <= 0.0 || d * d <= r2) && !self.within(2 * node, lo, mid, q, r2, cap, out) {
+        if (d <= 0.0 || d * d <= r2) && !self.within(2 * node, lo, mid, q, r2, cap, out, n) {
             return false;
         }
-        if (d >= 0.0 || d * d <= r2) && !self.within(2 * node + 1, mid + 1, hi, q, r2, cap, out) {
+        if (d >= 0.0 || d * d <= r2) && !self.within(2 * node + 1, mid + 1, hi, q, r2, cap, out, n)
+        {
             return false;
         }
-        out.len() <= cap
+        *n <= cap
     }
 
     /// The classic k-nearest descent with a bounded max-heap of keys.
