@@ -80,4 +80,16 @@ drag 1053 "${SLIDER_Y:-102}" 1080 "${SLIDER_Y:-102}"; sleep 4; shot threshold
 click "${tab_preview[@]}" 1; click 100 181 15; shot preview_phase
 # A spectrum (ColorChecker red, fourth in the list) with its basis chosen by ΔE2000.
 click 100 240 3; click "${tab_spectrum[@]}" 2; click 1060 221 1; click 1060 290 4; shot spectrum_criterion
+# A μ-only phase function asset (the spectral fog the IES room uses) opened on its own: its
+# curves in the Spectrum view.
+kill "$app" 2>/dev/null || true; wait "$app" 2>/dev/null || true
+"$bin" gui assets/scenes/fog_phase.wvr >>"$run/app.log" 2>&1 &
+app=$!
+for _ in $(seq 1 120); do
+    win="$(xdotool search --name 'waverad inspector' 2>/dev/null | head -n1 || true)"
+    [ -n "$win" ] && break
+    sleep 0.5
+done
+sleep 6
+click "${tab_spectrum[@]}" 3; shot phase_mu
 echo "log:"; cat "$run/app.log"

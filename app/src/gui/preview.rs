@@ -11,8 +11,9 @@
 //! - A phase function with its table: single scattering of a pencil beam in a thin
 //!   homogeneous medium, seen from the side so that scattering angles run from 30°
 //!   (forward) to 150° (backward) across the image ([`Beam`]), with the compressed phase
-//!   function beside the uncompressed table. Not the path tracer: its media take compressed
-//!   phase functions with the media issue. Reinhard's curve on the luminance keeps both
+//!   function beside the uncompressed table (a μ-only asset: at its grid wavelength nearest
+//!   550 nm, alone). Not the path tracer, whose media take the same assets in a scene
+//!   (DESIGN §5). Reinhard's curve on the luminance keeps both
 //!   sides visible; the ΔE2000 map is taken on the displayed values.
 //! - Assets (no table, no reference): spectral direct lighting, the preview this view had
 //!   before the renderer existed. A BRDF asset is a sphere seen orthographically along −z,
@@ -510,6 +511,27 @@ pub fn render(
                 }),
                 reference,
                 caption,
+                Exposure::Reinhard,
+            )
+        }
+        (_, Packed::PhaseMu(c)) => {
+            // The beam is grey: the phase function at the grid wavelength nearest 550 nm.
+            let g = c.grid;
+            let j = (((550.0 - g.start_nm) / g.step_nm).round().max(0.0) as usize)
+                .min(g.len.saturating_sub(1));
+            let c = c.clone();
+            (
+                Box::new(Beam {
+                    phase: move |wi: DVec3, wo: DVec3, _: &mut Scratch| {
+                        c.eval(wi.dot(wo).clamp(-1.0, 1.0))[j]
+                    },
+                    light: light.clone(),
+                }),
+                None,
+                format!(
+                    "{beam_caption}; the μ-only phase function at {:.0} nm (asset only: no reference)",
+                    g.start_nm + g.step_nm * j as f64
+                ),
                 Exposure::Reinhard,
             )
         }

@@ -525,3 +525,19 @@ fn teaching_nests_outer_inner_and_spectral_coefficients_and_removes_them_by_hand
     h.step();
     assert_eq!(fig(&h).0, 0.0);
 }
+
+#[test]
+fn a_mu_only_phase_asset_shows_its_curves_and_a_beam() {
+    let mut h = harness(vec![asset("assets/scenes/fog_phase.wvr")]);
+    let it = &h.state().items[0];
+    assert!(it.error.is_none(), "{:?}", it.error);
+    h.get_by_label_contains("depends on the scattering angle alone");
+    h.get_by_label(tab_label(Tab::Spectrum)).click();
+    settle(&mut h);
+    h.get_by_label_contains("A μ-only phase function: log10 p(θ)");
+    h.get_by_label_contains("spectra at fixed scattering angles");
+    h.get_by_label(tab_label(Tab::Preview)).click();
+    settle(&mut h);
+    h.get_by_label_contains("the μ-only phase function at 550 nm");
+    assert!(h.state().preview_frame.is_some(), "a beam preview");
+}

@@ -270,12 +270,6 @@ pub fn load(input: &str, params: &Params) -> anyhow::Result<Built> {
     let parsed = Input::parse(input)?;
     if let Input::Asset(path) = &parsed {
         let (header, a) = asset::read(path, &waverad::io::Limits::for_assets())?;
-        if matches!(a, Asset::PhaseMu(_)) {
-            bail!(
-                "{input}: a μ-only phase function (isotropic medium) is not shown by the inspector yet; \
-                 `waverad eval {input} --mu M` and `waverad info` read it"
-            );
-        }
         let kind = match header.kind {
             asset::AssetKind::Spectrum => Kind::Spectrum,
             asset::AssetKind::Edf => Kind::Edf,

@@ -9,6 +9,7 @@ use std::time::Instant;
 use glam::DVec3;
 use waverad::quantity::asset::{self, Asset};
 use waverad::quantity::directional::{Compressed, Samples, error_map};
+use waverad::quantity::phase_mu::{self, MuPhase};
 use waverad::quantity::pipeline::time_eval_us;
 use waverad::quantity::spectrum::{BasisSpec, SearchOptions, SpectrumKind, compress_spectrum_with};
 use waverad::spectrum::cie::photopic_v;
@@ -29,6 +30,8 @@ pub enum Packed {
     Mono(Arc<Compressed<f64>>),
     /// A spectrum.
     Spectrum(Arc<asset::CompressedSpectrum>),
+    /// A μ-only phase function (an isotropic medium's: scattering cosine × wavelength).
+    PhaseMu(Arc<MuPhase>),
 }
 
 /// The live statistics of the compression panel (DESIGN §3.5), every figure from the core.
@@ -138,8 +141,12 @@ pub struct Outcome {
     pub spectrum_compressed: Option<Curve>,
     /// Spectral wavelet coefficients of the original there: (index, value, level, kept).
     pub coefficients: Vec<(usize, f64, usize, bool)>,
-    /// Polar curves (plane name, angle degrees, value), original then compressed.
+    /// Polar curves (plane name, angle degrees, value), original then compressed; for a
+    /// μ-only phase function, log10 p(θ) at a few wavelengths.
     pub polar: Vec<Curve>,
+    /// Spectra at fixed scattering angles, each over its mean (μ-only phase functions; empty
+    /// otherwise).
+    pub spectra: Vec<Curve>,
     /// The direction the spectrum was taken at.
     pub picked: Option<DVec3>,
     /// Seconds the whole job took (compression and view data).
@@ -247,9 +254,7 @@ pub fn compute_live(
         Source::Asset(Asset::Mono(c)) => {
             directional_outcome::<f64>(built, None, &Arc::new(c.clone()), params, view, None, true)
         }
-        Source::Asset(Asset::PhaseMu(_)) => {
-            anyhow::bail!("a μ-only phase function is not shown by the inspector yet")
-        }
+        Source::Asset(Asset::PhaseMu(c)) => mu_phase_outcome(built, c, params),
         Source::Asset(Asset::Spectrum(s)) => {
             let recon = s.reconstruct();
             let st = s.stats.clone().unwrap_or_default();
@@ -282,6 +287,7 @@ pub fn compute_live(
                 }),
                 coefficients: Vec::new(),
                 polar: Vec::new(),
+                spectra: Vec::new(),
                 picked: None,
                 job_secs: 0.0,
                 refined: true,
@@ -292,6 +298,95 @@ pub fn compute_live(
     out.job_secs = t0.elapsed().as_secs_f64();
     Ok(out)
 }
+
+/// Scattering angles the μ-only curves are drawn at: every half degree, 0° (forward) to 180°.
+const MU_CURVE_STEPS: usize = 360;
+
+/// The scattering angles (degrees) whose spectra a μ-only phase function shows.
+pub const MU_SPECTRUM_ANGLES: [f64; 3] = [0.0, 90.0, 180.0];
+
+/// Evaluations [`phase_mu::time_eval_us`] averages for the statistics.
+const MU_TIMING_EVALS: usize = 20_000;
+
+/// What the views show of a μ-only phase function asset (shown as written: the parameters do
+/// not apply): log10 p(θ) at the grid's first, middle and last wavelengths, its spectra at
+/// [`MU_SPECTRUM_ANGLES`] (each over its mean across the grid), and the statistics the asset carries, with the evaluation time
+/// measured here (the functions `waverad info` and `compress --json` use).
+fn mu_phase_outcome(built: &Built, c: &MuPhase, params: &Params) -> Outcome {
+    let g = c.grid;
+    let theta: Vec<f64> = (0..=MU_CURVE_STEPS)
+        .map(|i| 180.0 * i as f64 / MU_CURVE_STEPS as f64)
+        .collect();
+    let values: Vec<Vec<f64>> = theta
+        .iter()
+        .map(|t| c.eval(t.to_radians().cos().clamp(-1.0, 1.0)))
+        .collect();
+    let mut picks = vec![0, g.len / 2, g.len.saturating_sub(1)];
+    picks.dedup();
+    let polar = picks
+        .iter()
+        .map(|&j| Curve {
+            name: format!("{:.0} nm", g.start_nm + g.step_nm * j as f64),
+            x: theta.clone(),
+            y: values
+                .iter()
+                .map(|v| v[j].max(1e-300).log10().max(MU_LOG_FLOOR))
+                .collect(),
+        })
+        .collect();
+    let spectra = MU_SPECTRUM_ANGLES
+        .iter()
+        .map(|&a| {
+            // Each over its mean across the grid: the forward peak is orders of magnitude
+            // above the side, and the spectral change is what this plot is for.
+            let v =
+                &values[((a / 180.0 * MU_CURVE_STEPS as f64).round() as usize).min(MU_CURVE_STEPS)];
+            let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+            let k = if mean > 0.0 { 1.0 / mean } else { 0.0 };
+            Curve {
+                name: format!("θ = {a:.0}° (mean {mean:.4} /sr)"),
+                x: g.wavelengths(),
+                y: v.iter().map(|p| p * k).collect(),
+            }
+        })
+        .collect();
+    let st = &c.stats;
+    Outcome {
+        packed: Packed::PhaseMu(Arc::new(c.clone())),
+        stats: LiveStats {
+            name: built.name.clone(),
+            kind: "phase (μ-only)".into(),
+            eps: c.settings.eps.clone(),
+            kept: st.kept,
+            initial: st.initial,
+            ratio: st.ratio,
+            bytes: st.bytes,
+            e_l1_percent: st.e_l1_percent,
+            e_l2_percent: st.e_l2_percent,
+            analysis_secs: st.analysis_secs,
+            reconstruction_us: phase_mu::time_eval_us(c, MU_TIMING_EVALS),
+            basis: Some(c.plan.describe()),
+            ..LiveStats::default()
+        },
+        params: params.clone(),
+        params_in: params.clone(),
+        lobe_original: None,
+        lobe_compressed: None,
+        error: None,
+        lobe_label: ("phase function".into(), "log10 p (1/sr)".into()),
+        spectrum_original: None,
+        spectrum_compressed: None,
+        coefficients: Vec::new(),
+        polar,
+        spectra,
+        picked: None,
+        job_secs: 0.0,
+        refined: true,
+    }
+}
+
+/// The floor of a μ-only phase function's log10 curves.
+const MU_LOG_FLOOR: f64 = -12.0;
 
 /// The exact pass of a live outcome, for the background: the albedo scale, e(L1) and e(L2)
 /// after the clamp against the table, the reconstruction time, and the view data at `view`
@@ -412,6 +507,7 @@ fn spectrum_outcome(
         }),
         coefficients,
         polar: Vec::new(),
+        spectra: Vec::new(),
         picked: None,
         job_secs: 0.0,
         refined: true,
@@ -659,6 +755,7 @@ where
         spectrum_compressed,
         coefficients,
         polar,
+        spectra: Vec::new(),
         picked: Some(picked),
         job_secs: 0.0,
         refined,
@@ -692,5 +789,6 @@ pub fn asset_bytes(built: &Built, packed: &Packed) -> Vec<u8> {
         Packed::Spectral(c) => asset::encode_directional(c.as_ref(), Some(GRID), meta),
         Packed::Mono(c) => asset::encode_directional(c.as_ref(), None, meta),
         Packed::Spectrum(s) => asset::encode_spectrum(s, meta),
+        Packed::PhaseMu(c) => asset::encode_phase_mu(c, meta),
     }
 }

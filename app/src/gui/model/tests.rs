@@ -424,3 +424,65 @@ fn the_sphere_basis_of_an_edf_is_the_one_asked_for() {
     };
     assert!(c.bases.iter().all(|s| s.name() == "haar"));
 }
+
+#[test]
+fn a_mu_only_phase_asset_opens_with_its_curves_and_figures() {
+    // The shipped hazy-Mie μ-only asset (tools/fog_scene.sh): its curves are the asset's own
+    // evaluation, its figures the ones it carries, and it exports to the same asset.
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/scenes/hazy_phase.wvr"
+    );
+    let (_, direct) = asset::read(
+        std::path::Path::new(path),
+        &waverad::io::Limits::for_assets(),
+    )
+    .unwrap();
+    let Asset::PhaseMu(c) = direct else {
+        panic!("μ-only")
+    };
+    let p = Params::default_for(Kind::Phase);
+    let b = load(path, &p).unwrap();
+    assert_eq!(b.kind, Kind::Phase);
+    let o = compute(&b, &p, ViewDirs::default(), None).unwrap();
+    assert!(matches!(o.packed, Packed::PhaseMu(_)));
+    assert_eq!(o.stats.kind, "phase (μ-only)");
+    assert_eq!(o.stats.kept, c.stats.kept);
+    assert!((o.stats.e_l2_percent - c.stats.e_l2_percent).abs() < 1e-12);
+    assert!(o.stats.reconstruction_us > 0.0);
+    // Three wavelengths, θ from 0° to 180°; the forward and backward values are log10 of
+    // the asset's evaluation at μ = 1 and −1.
+    let g = c.grid;
+    assert_eq!(o.polar.len(), 3);
+    let (fwd, back) = (c.eval(1.0), c.eval(-1.0));
+    for (curve, j) in o.polar.iter().zip([0, g.len / 2, g.len - 1]) {
+        assert_eq!(curve.x.first(), Some(&0.0));
+        assert_eq!(curve.x.last(), Some(&180.0));
+        assert!(
+            (curve.y[0] - fwd[j].log10()).abs() < 1e-12,
+            "{}",
+            curve.name
+        );
+        assert!((curve.y.last().unwrap() - back[j].log10()).abs() < 1e-12);
+    }
+    // Nishita's hazy Mie, 1 + 9((1 + μ)/2)^8, is 9.7 times higher forward than at 90°.
+    assert!(o.polar[0].y[0] > o.polar[0].y[180] + 0.5);
+    // The spectra at 0°, 90° and 180°, each over its mean: they average to 1.
+    assert_eq!(o.spectra.len(), MU_SPECTRUM_ANGLES.len());
+    for s in &o.spectra {
+        assert_eq!(s.x.len(), g.len);
+        let mean = s.y.iter().sum::<f64>() / s.y.len() as f64;
+        assert!((mean - 1.0).abs() < 1e-9, "{}: mean {mean}", s.name);
+    }
+    let bytes = asset_bytes(&b, &o.packed);
+    let Asset::PhaseMu(back) = asset::decode(&bytes, "mem").unwrap() else {
+        panic!("μ-only")
+    };
+    assert_eq!(back.stats.kept, c.stats.kept);
+    let (a, z) = (back.eval(0.3), c.eval(0.3));
+    assert!(
+        a.iter()
+            .zip(&z)
+            .all(|(x, y)| (x - y).abs() <= 1e-3 * y.abs().max(1e-9))
+    );
+}

@@ -30,7 +30,7 @@ impl PreviewTab {
         let mut cmds = Vec::new();
         self.textures.clear();
         if kind == Some(Kind::Phase) {
-            ui.label("A phase function is previewed in single scattering (a pencil beam through a thin medium), compressed beside the uncompressed table; the path tracer's media take compressed phase functions with the media issue.");
+            ui.label("A phase function is previewed in single scattering (a pencil beam through a thin medium), compressed beside the uncompressed table; the renderer's media take the same assets (a scene file's \"phase\" field).");
         }
         if kind == Some(Kind::Spectrum) {
             ui.horizontal(|ui| {

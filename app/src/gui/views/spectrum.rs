@@ -6,7 +6,7 @@ use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 
 use super::{LOG_FLOOR, log_mag};
 use crate::gui::app::Command;
-use crate::gui::model::{Curve, Outcome};
+use crate::gui::model::{Curve, Outcome, Packed};
 use crate::gui::sphere::ColourMap;
 
 /// The spectrum view (no state of its own).
@@ -28,6 +28,33 @@ impl SpectrumTab {
         let pts = |c: &Curve| -> PlotPoints<'static> {
             c.x.iter().zip(&c.y).map(|(a, b)| [*a, *b]).collect()
         };
+        if matches!(o.packed, Packed::PhaseMu(_)) {
+            ui.label("A μ-only phase function: log10 p(θ) at three wavelengths of its grid (θ the scattering angle, 0° forward)");
+            Plot::new("mu-curves")
+                .height(1.5 * h)
+                .legend(Legend::default())
+                .x_axis_label("scattering angle θ (degrees)")
+                .y_axis_label(o.lobe_label.1.clone())
+                .show(ui, |p| {
+                    for c in &o.polar {
+                        p.line(Line::new(c.name.clone(), pts(c)));
+                    }
+                });
+            ui.label("Its spectra at fixed scattering angles, each over its mean across the grid");
+            Plot::new("mu-spectra")
+                .height(1.5 * h)
+                .legend(Legend::default())
+                .x_axis_label("wavelength (nm)")
+                .y_axis_label("p(λ) / mean")
+                .include_y(0.0)
+                .include_y(1.25)
+                .show(ui, |p| {
+                    for c in &o.spectra {
+                        p.line(Line::new(c.name.clone(), pts(c)));
+                    }
+                });
+            return Vec::new();
+        }
         if o.spectrum_compressed.is_none() {
             ui.label(
                 "A monochrome quantity: its curve in the plot plane (original and compressed).",

@@ -4,7 +4,7 @@
 use glam::DVec3;
 
 use crate::gui::app::Command;
-use crate::gui::model::{Kind, Outcome};
+use crate::gui::model::{Kind, Outcome, Packed};
 use crate::gui::sphere::SphereView;
 
 /// The sphere view around its widget.
@@ -25,7 +25,12 @@ impl SphereTab {
     ) -> Vec<Command> {
         let mut cmds = Vec::new();
         if o.lobe_compressed.is_none() {
-            ui.label("A spectrum has no directions: see the Spectrum and Teaching views.");
+            ui.label(if matches!(o.packed, Packed::PhaseMu(_)) {
+                "A μ-only phase function (an isotropic medium's) depends on the scattering angle \
+                 alone: see its curves in the Spectrum view."
+            } else {
+                "A spectrum has no directions: see the Spectrum and Teaching views."
+            });
             return cmds;
         }
         if kind.has_incoming() {
