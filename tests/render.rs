@@ -680,3 +680,123 @@ fn assert_medium_matches_mitsuba(scene: &str, reference: &str, what: &str) {
     assert!((ratio - 1.0).abs() < 0.01, "mean luminance ratio {ratio}");
     assert!(worst < 0.04, "worst region {worst}");
 }
+
+/// A box lit from above through an index-matched sphere of haze (σ_a = 1, σ_s = 1 m⁻¹, HG g
+/// = 0.3, radius 0.4 m) hanging between the light and the floor.
+fn hazy_sphere_scene(width: u32) -> LoadedScene {
+    parse(&format!(
+        r#"{{"camera":{{"position":[0,1.2,3.2],"look_at":[0,0.4,0],"fov_deg":45}},
+        "materials":{{"floor":{{"type":"lambertian","reflectance":0.8}},
+                      "glass":{{"type":"dielectric","ior":1.0}},
+                      "light":{{"type":"lambertian","reflectance":0.0}}}},
+        "shapes":[{{"type":"quad","corner":[-2,0,-2],"edge_u":[0,0,4],"edge_v":[4,0,0],"material":"floor"}},
+                  {{"type":"sphere","center":[0,1,0],"radius":0.4,"material":"glass","interior":0}},
+                  {{"type":"quad","corner":[-0.5,2,-0.5],"edge_u":[1,0,0],"edge_v":[0,0,1],"material":"light"}}],
+        "lights":[{{"type":"area","shape":2,"spd":"E","scale":1.0}}],
+        "media":[{{"sigma_a":1.0,"sigma_s":1.0,"phase":"hg:g=0.3"}}],
+        "render":{{"width":{width},"height":{width},"spp":1,"grid":"380:780:5","max_depth":8}}}}"#
+    ))
+}
+
+/// A shadow segment through an index-matched sphere of haze: e^{−σ_t·2r} of transmittance
+/// along a diameter (σ_t = 2 m⁻¹, 2r = 0.8 m), through its interior alone; e^{−σ_t r}
+/// from its centre; and a segment that meets the (Lambertian) floor is blocked.
+#[test]
+fn shadow_segments_cross_index_matched_interfaces_with_their_media() {
+    use waverad::render::spectral::SpectralSampler;
+    let scene = RenderScene::build(&hazy_sphere_scene(4), &Overrides::default()).unwrap();
+    let sampler = SpectralSampler::new(scene.grid, SpectralMode::Hero);
+    let mut w = sampler.empty();
+    sampler.sample(0.3, &mut w);
+    let mut tr = vec![0.0; w.lambda.len()];
+    let from = |p: [f64; 3]| glam::DVec3::from_array(p);
+    // Straight down the vertical diameter, from under the light to above the floor.
+    assert!(scene.transmittance(
+        from([0.0, 1.9, 0.0]),
+        from([0.0, 0.1, 0.0]),
+        None,
+        &w,
+        &mut tr
+    ));
+    let want = (-2.0f64 * 0.8).exp();
+    assert!(
+        tr.iter().all(|t| (t - want).abs() < 1e-6 * want),
+        "{tr:?} vs {want}"
+    );
+    // From the centre (inside the medium) out to the light.
+    assert!(scene.transmittance(
+        from([0.0, 1.0, 0.0]),
+        from([0.0, 2.0, 0.0]),
+        Some(0),
+        &w,
+        &mut tr
+    ));
+    let want = (-2.0f64 * 0.4).exp();
+    assert!(
+        tr.iter().all(|t| (t - want).abs() < 1e-6 * want),
+        "{tr:?} vs {want}"
+    );
+    // Past the sphere, clear of it: nothing on the way.
+    assert!(scene.transmittance(
+        from([1.0, 1.9, 0.0]),
+        from([1.0, 0.1, 0.0]),
+        None,
+        &w,
+        &mut tr
+    ));
+    assert!(tr.iter().all(|t| *t == 1.0));
+    // Through the floor: blocked.
+    assert!(!scene.transmittance(
+        from([0.0, 1.0, 0.0]),
+        from([0.0, -1.0, 0.0]),
+        Some(0),
+        &w,
+        &mut tr
+    ));
+}
+
+/// The same scene rendered with light sampling (whose shadow rays now cross the sphere's
+/// index-matched surface and its haze, and whose BSDF and phase samples cross it as no
+/// bounce, keeping the MIS weights of the vertex before) and by pure path tracing (lights
+/// found by BSDF and phase sampling alone): two unbiased estimators of one image, so their
+/// means over each quarter agree within four standard errors from two seeds each (at least
+/// 2 % allowed, as for the fog box).
+#[test]
+fn light_sampling_through_an_index_matched_medium_agrees_with_pure_path_tracing() {
+    let scene =
+        Arc::new(RenderScene::build(&hazy_sphere_scene(32), &Overrides::default()).unwrap());
+    let run = |nee: bool, seed: u64| {
+        let mut r = Renderer::new(
+            scene.clone(),
+            RenderOptions {
+                seed,
+                nee,
+                ..RenderOptions::default()
+            },
+        );
+        r.pass(if nee { 256 } else { 2048 }, &AtomicBool::new(false));
+        r.film().mean_xyz()
+    };
+    let quarters = |img: &[[f64; 3]]| {
+        let mut q = [0.0f64; 4];
+        for (i, p) in img.iter().enumerate() {
+            let (x, y) = (i % 32, i / 32);
+            q[(y / 16) * 2 + x / 16] += p[1] / 256.0;
+        }
+        q
+    };
+    let (a1, a2) = (quarters(&run(true, 1)), quarters(&run(true, 2)));
+    let (b1, b2) = (quarters(&run(false, 1)), quarters(&run(false, 2)));
+    for k in 0..4 {
+        let (ma, mb) = ((a1[k] + a2[k]) / 2.0, (b1[k] + b2[k]) / 2.0);
+        let se = (((a1[k] - a2[k]) / 2.0).powi(2) + ((b1[k] - b2[k]) / 2.0).powi(2)).sqrt();
+        println!(
+            "index-matched haze, quarter {k}: NEE {ma:.5} pure {mb:.5} (se {se:.1e}, ratio {:.4})",
+            ma / mb
+        );
+        assert!(
+            (ma - mb).abs() < (4.0 * se).max(0.02 * mb),
+            "quarter {k}: {ma} vs {mb}"
+        );
+    }
+}

@@ -239,6 +239,14 @@ impl MaterialModel {
         matches!(self, MaterialModel::Dielectric { .. })
     }
 
+    /// Whether the material is an index-matched interface: a dielectric of index 1 at every
+    /// grid wavelength, which neither reflects nor bends light (the boundary of a medium).
+    #[must_use]
+    pub fn index_matched(&self) -> bool {
+        matches!(self, MaterialModel::Dielectric { ior }
+            if ior.iter().all(|v| (v - 1.0).abs() <= 1e-12))
+    }
+
     /// Whether the material transmits (two-sided interface of a volume).
     #[must_use]
     pub fn transmits(&self) -> bool {

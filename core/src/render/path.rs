@@ -2,9 +2,10 @@
 //!
 //! Unidirectional path tracing with next-event estimation and multiple importance sampling
 //! (power heuristic, Veach 1997) between light sampling and BSDF sampling; luminaires are point
-//! lights (delta: NEE only). Homogeneous media inside shapes are sampled by free-flight
-//! distance (grey coefficients, so the weight is the single-scattering albedo σs/σt) with phase
-//! sampling at each scattering event. Russian roulette starts at depth 5 (Mitsuba's default)
+//! lights (delta: NEE only). Homogeneous media, around everything or inside shapes, are
+//! sampled by free-flight distance (one-sample MIS over the path's wavelengths, DESIGN §5
+//! "media") with phase sampling at each scattering event; shadow rays and sampled paths cross
+//! index-matched interfaces with the media between them. Russian roulette starts at depth 5 (Mitsuba's default)
 //! with survival probability min(0.95, max_λ β(λ)·A(λ)), where A is the material's precomputed
 //! spectral directional albedo for the outgoing direction (the expected throughput after the
 //! next bounce). Deterministic for a seed: every (pixel, sample) has its own random stream.
@@ -20,8 +21,8 @@ use rayon::prelude::*;
 use super::film::Film;
 use super::geometry::{Ray, offset_point, offset_ray};
 use super::material::{BsdfSampling, Frame, MaterialModel, MaterialScratch};
-use super::medium::{Flight, MediumModel};
-use super::scene::RenderScene;
+use super::medium::Flight;
+use super::scene::{MAX_CROSSINGS, RenderScene};
 use super::spectral::{SpectralMode, SpectralSampler, Wavelengths};
 
 /// Path depth at which Russian roulette starts.
@@ -100,6 +101,8 @@ pub(crate) struct PathScratch {
     pub(crate) le: Vec<f64>,
     pub(crate) weight: Vec<f64>,
     pub(crate) albedo: Vec<f64>,
+    /// A shadow segment's transmittance per path wavelength.
+    pub(crate) tr: Vec<f64>,
     pub(crate) mat: MaterialScratch,
     pub(crate) edf: Vec<Option<crate::quantity::directional::EvalScratch>>,
     pub(crate) full: Vec<f64>,
@@ -120,6 +123,7 @@ impl PathScratch {
             le: vec![0.0; m],
             weight: vec![0.0; m],
             albedo: vec![0.0; m],
+            tr: vec![0.0; m],
             mat: MaterialScratch::default(),
             edf: vec![None; scene.lights.len()],
             full: Vec::new(),
@@ -128,11 +132,23 @@ impl PathScratch {
     }
 }
 
+/// What a shadow ray of [`next_event`] passes through.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Shadow {
+    /// Nothing: any surface blocks it. The photon camera pass: its map already carries the
+    /// light that crosses interfaces (a photon through one has scattered, and is stored).
+    Opaque,
+    /// Index-matched interfaces and the media between them, starting in this one
+    /// ([`RenderScene::transmittance`]): the path tracer.
+    Through(Option<usize>),
+}
+
 /// Next-event estimation at surface point `p` (geometric normal `n`, shading frame `frame`,
 /// outgoing `wo` in it) of material `mat`: one light sample from `u`, and `s.l += β·f·Le·cos
-/// θ·w / pdf` when it is unoccluded. `w` is the power heuristic against BSDF sampling with
-/// `mis` (the path tracer, which also hits lights by BSDF sampling), or 1 with `None` (the
-/// photon camera pass, which counts emission only through specular chains).
+/// θ·w·T / pdf` when it is not blocked (T the transmittance `shadow` allows). `w` is the power
+/// heuristic against BSDF sampling with `mis` (the path tracer, which also hits lights by
+/// BSDF sampling), or 1 with `None` (the photon camera pass, which counts emission only
+/// through specular chains).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn next_event(
     scene: &RenderScene,
@@ -143,7 +159,7 @@ pub(crate) fn next_event(
     mat: &MaterialModel,
     u: [f64; 4],
     mis: Option<BsdfSampling>,
-    medium: Option<&MediumModel>,
+    shadow: Shadow,
     s: &mut PathScratch,
 ) {
     let m = s.w.lambda.len();
@@ -155,7 +171,18 @@ pub(crate) fn next_event(
         return;
     }
     mat.eval(wo, wi, &s.w, &mut s.f, &mut s.mat);
-    if !s.f[..m].iter().any(|v| *v > 0.0) || scene.occluded(offset_point(p, n, ls.wi), ls.p) {
+    if !s.f[..m].iter().any(|v| *v > 0.0) {
+        return;
+    }
+    let from = offset_point(p, n, ls.wi);
+    let through = match shadow {
+        Shadow::Opaque => {
+            s.tr[..m].fill(1.0);
+            !scene.occluded(from, ls.p)
+        }
+        Shadow::Through(medium) => scene.transmittance(from, ls.p, medium, &s.w, &mut s.tr[..m]),
+    };
+    if !through {
         return;
     }
     let weight = match mis {
@@ -164,19 +191,18 @@ pub(crate) fn next_event(
     };
     let k = wi.z * weight / ls.pdf;
     for j in 0..m {
-        // The medium the shading point sits in attenuates the whole shadow segment.
-        let t = medium.map_or(1.0, |md| (-md.sigma_t(&s.w, j) * ls.dist).exp());
-        s.l[j] += s.beta[j] * s.f[j] * s.le[j] * k * t;
+        s.l[j] += s.beta[j] * s.f[j] * s.le[j] * k * s.tr[j];
     }
 }
 
-/// Next-event estimation from a scattering event at `p` in medium `med`, the path travelling
+/// Next-event estimation from a scattering event at `p` in medium `mi`, the path travelling
 /// along `d_in` (DESIGN §5 "media"): one light sample, the phase function at the cosine
-/// between `d_in` and the light direction, the medium's transmittance over the distance, and
-/// the power heuristic against phase sampling (area lights).
+/// between `d_in` and the light direction, the transmittance of the shadow segment through
+/// the media and index-matched interfaces on it, and the power heuristic against phase
+/// sampling (area lights).
 fn medium_next_event(
     scene: &RenderScene,
-    med: &MediumModel,
+    mi: usize,
     p: DVec3,
     d_in: DVec3,
     u: [f64; 4],
@@ -187,14 +213,14 @@ fn medium_next_event(
     let Some(ls) = scene.sample_light(p, u, &s.w, &mut s.le, &mut s.edf, &mut s.full) else {
         return;
     };
-    if !s.le[..m].iter().any(|v| *v > 0.0) || scene.occluded(p, ls.p) {
-        return;
-    }
-    if ls.delta && skip_point_lights {
+    if !s.le[..m].iter().any(|v| *v > 0.0) || (ls.delta && skip_point_lights) {
         // Point lights are sampled along the segment by `equiangular`.
         return;
     }
-    let pdf_phase = med.phase_values(&s.w, d_in.dot(ls.wi), &mut s.f[..m]);
+    if !scene.transmittance(p, ls.p, Some(mi), &s.w, &mut s.tr[..m]) {
+        return;
+    }
+    let pdf_phase = scene.media[mi].phase_values(&s.w, d_in.dot(ls.wi), &mut s.f[..m]);
     let weight = if ls.delta {
         1.0
     } else {
@@ -202,8 +228,7 @@ fn medium_next_event(
     };
     let k = weight / ls.pdf;
     for j in 0..m {
-        let t = (-med.sigma_t(&s.w, j) * ls.dist).exp();
-        s.l[j] += s.beta[j] * s.f[j] * s.le[j] * k * t;
+        s.l[j] += s.beta[j] * s.f[j] * s.le[j] * k * s.tr[j];
     }
 }
 
@@ -212,12 +237,12 @@ fn medium_next_event(
 /// techniques for path tracing in participating media"): t = Δ + D tan θ, θ uniform between
 /// the angles that the segment's ends subtend at the light (Δ the light's projection on the
 /// ray, D its distance from the ray), density D / ((θ_b − θ_a)(D² + (t − Δ)²)). Each path
-/// wavelength k gains β_k e^{−σ_t,k t} σ_s,k p_k(μ) e^{−σ_t,k r} I_k/r² / pdf(t) (r the
-/// distance from the point to the light). The throughputs are those at the segment's origin;
-/// `u` gives one uniform per point light.
+/// wavelength k gains β_k e^{−σ_t,k t} σ_s,k p_k(μ) T_k I_k/r² / pdf(t) (r the distance from
+/// the point to the light, T its shadow segment's transmittance, e^{−σ_t,k r} in one medium).
+/// The throughputs are those at the segment's origin; `u` gives one uniform per point light.
 fn equiangular(
     scene: &RenderScene,
-    med: &MediumModel,
+    mi: usize,
     o: DVec3,
     d: DVec3,
     t_max: f64,
@@ -225,6 +250,7 @@ fn equiangular(
     s: &mut PathScratch,
 ) {
     let m = s.w.lambda.len();
+    let med = &scene.media[mi];
     for li in 0..scene.lights.len() {
         let Some(c) = scene.point_light_position(li) else {
             continue;
@@ -251,14 +277,16 @@ fn equiangular(
         else {
             continue;
         };
-        if !s.le[..m].iter().any(|v| *v > 0.0) || scene.occluded(x, ls.p) {
+        if !s.le[..m].iter().any(|v| *v > 0.0)
+            || !scene.transmittance(x, ls.p, Some(mi), &s.w, &mut s.tr[..m])
+        {
             continue;
         }
         med.phase_values(&s.w, d.dot(ls.wi), &mut s.f[..m]);
         for j in 0..m {
             let st = med.sigma_t(&s.w, j);
             let ss = med.sigma_s_at(&s.w, j);
-            let tr = (-st * (t + ls.dist)).exp();
+            let tr = (-st * t).exp() * s.tr[j];
             s.l[j] += s.beta[j] * ss * s.f[j] * s.le[j] * tr / pdf;
         }
     }
@@ -461,6 +489,9 @@ impl Renderer {
         let mut prev: Option<(f64, DVec3)> = None;
         let mut depth = 1u32;
         let mut banked = [0.0; 3];
+        // Index-matched interfaces crossed (they are no bounce; past MAX_CROSSINGS they are
+        // sampled as the dielectrics they are).
+        let mut crossings = 0;
         while depth <= max_depth {
             let hit = scene.intersect(&ray, f64::INFINITY);
             if let Some(mi) = medium {
@@ -468,7 +499,7 @@ impl Renderer {
                 let t_hit = hit.map_or(f64::INFINITY, |h| h.t);
                 let equi = self.options.nee && self.options.equiangular;
                 if equi && depth < max_depth {
-                    equiangular(scene, med, ray.o, ray.d, t_hit, rng, s);
+                    equiangular(scene, mi, ray.o, ray.d, t_hit, rng, s);
                 }
                 let u = [rng.random(), rng.random()];
                 if let Flight::Scatter(t_s) = med.fly(&s.w, t_hit, u, &mut s.beta[..m]) {
@@ -479,7 +510,7 @@ impl Renderer {
                     let p = ray.at(t_s);
                     if self.options.nee {
                         let u = [rng.random(), rng.random(), rng.random(), rng.random()];
-                        medium_next_event(scene, med, p, ray.d, u, equi, s);
+                        medium_next_event(scene, mi, p, ray.d, u, equi, s);
                     }
                     let u = [rng.random(), rng.random(), rng.random()];
                     let Some(ps) = med.scatter(&s.w, u, &mut s.beta[..m]) else {
@@ -512,10 +543,25 @@ impl Renderer {
                     s.l[j] += s.beta[j] * s.le[j] * mis;
                 }
             }
+            let mat = &scene.materials[scene.shape_material[hit.shape]];
+            if mat.index_matched() && crossings < MAX_CROSSINGS {
+                crossings += 1;
+                // An index-matched interface neither bends nor reflects: the path goes on
+                // through it, into or out of the shape's medium, as the same bounce (no depth,
+                // no roulette, the last vertex's MIS state kept), as shadow rays do
+                // (`RenderScene::transmittance`), so light sampling and BSDF or phase sampling
+                // reach the same lights behind it.
+                medium = if ray.d.dot(hit.n) < 0.0 {
+                    scene.shape_interior[hit.shape]
+                } else {
+                    scene.ambient_medium
+                };
+                ray = offset_ray(hit.p, hit.n, ray.d);
+                continue;
+            }
             if depth == max_depth {
                 break;
             }
-            let mat = &scene.materials[scene.shape_material[hit.shape]];
             let n = if mat.transmits() || hit.n.dot(wo_world) >= 0.0 {
                 hit.n
             } else {
@@ -597,8 +643,8 @@ impl Renderer {
             if self.options.nee {
                 let u = [rng.random(), rng.random(), rng.random(), rng.random()];
                 let mis = Some(self.options.bsdf_sampling);
-                let med = medium.map(|mi| &scene.media[mi]);
-                next_event(scene, hit.p, hit.n, &frame, wo, mat, u, mis, med, s);
+                let shadow = Shadow::Through(medium);
+                next_event(scene, hit.p, hit.n, &frame, wo, mat, u, mis, shadow, s);
             }
             // BSDF sampling.
             let Some(bs) = mat.scatter(

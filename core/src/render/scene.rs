@@ -13,6 +13,7 @@ use glam::{DMat3, DVec3};
 
 use super::geometry::{Bvh, Hit, Primitive, Ray, box_triangles, quad_triangles};
 use super::material::MaterialModel;
+use super::spectral::Wavelengths;
 use crate::io::Limits;
 use crate::io::scene::{self, Light, LoadedScene, Material, Shape, SpectrumRef};
 use crate::phase::PhaseFunction;
@@ -94,6 +95,10 @@ impl CameraModel {
         }
     }
 }
+
+/// Index-matched interfaces a shadow ray crosses before it counts as blocked
+/// ([`RenderScene::transmittance`]).
+pub const MAX_CROSSINGS: usize = 64;
 
 /// A light.
 #[derive(Debug)]
@@ -641,6 +646,54 @@ impl RenderScene {
         }
         self.bvh
             .occluded(&Ray { o: p, d: d / dist }, 1e-7, dist * (1.0 - 1e-6))
+    }
+
+    /// The transmittance of the straight segment from `p` to `q`, which starts in medium
+    /// `medium`, at the path's live wavelengths into `tr` (DESIGN §5 "media"): the segment
+    /// goes through index-matched interfaces ([`MaterialModel::index_matched`]), into a
+    /// shape's interior medium where it crosses against the outward normal and into the
+    /// medium around everything where it leaves, and each medium's stretch of length ℓ
+    /// multiplies e^{−σ_t,j ℓ} into `tr[j]`. False (and `tr` unspecified) when any other
+    /// surface blocks it, or after [`MAX_CROSSINGS`] interfaces.
+    pub fn transmittance(
+        &self,
+        p: DVec3,
+        q: DVec3,
+        medium: Option<usize>,
+        w: &Wavelengths,
+        tr: &mut [f64],
+    ) -> bool {
+        tr.fill(1.0);
+        let d = q - p;
+        let dist = d.length();
+        if dist <= 0.0 {
+            return true;
+        }
+        let dir = d / dist;
+        let (mut o, mut left, mut med) = (p, dist * (1.0 - 1e-6), medium);
+        for _ in 0..MAX_CROSSINGS {
+            let hit = self.bvh.intersect(&Ray { o, d: dir }, 1e-7, left);
+            if let Some(mi) = med {
+                let (md, l) = (&self.media[mi], hit.map_or(left, |h| h.t));
+                for (j, t) in tr.iter_mut().enumerate() {
+                    *t *= (-md.sigma_t(w, j) * l).exp();
+                }
+            }
+            let Some(h) = hit else {
+                return true;
+            };
+            if !self.materials[self.shape_material[h.shape]].index_matched() {
+                return false;
+            }
+            med = if dir.dot(h.n) < 0.0 {
+                self.shape_interior[h.shape]
+            } else {
+                self.ambient_medium
+            };
+            o = h.p;
+            left -= h.t;
+        }
+        false
     }
 
     /// Picks a light by power: index and probability.

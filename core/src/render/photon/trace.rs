@@ -39,7 +39,7 @@ use glam::DVec3;
 use rand::RngExt;
 
 use crate::render::geometry::offset_ray;
-use crate::render::path::{PathScratch, next_event, stream};
+use crate::render::path::{PathScratch, Shadow, next_event, stream};
 use rayon::prelude::*;
 
 use super::{
@@ -473,7 +473,16 @@ fn camera_sample(
         if reflectance.is_none() || options.direct == DirectLighting::NextEvent {
             let u = [rng.random(), rng.random(), rng.random(), rng.random()];
             next_event(
-                scene, hit.p, hit.n, &frame, wo, mat, u, None, None, &mut s.p,
+                scene,
+                hit.p,
+                hit.n,
+                &frame,
+                wo,
+                mat,
+                u,
+                None,
+                Shadow::Opaque,
+                &mut s.p,
             );
         }
         if let Some(rho) = reflectance {
