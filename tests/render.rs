@@ -572,7 +572,15 @@ fn fog_light_sampling_and_pure_path_tracing_agree() {
     let mut l = waverad::io::scene::read(&src, &Default::default()).unwrap();
     l.scene.render.width = 32;
     l.scene.render.height = 32;
-    let scene = Arc::new(RenderScene::build(&l, &Overrides::default()).unwrap());
+    assert_light_sampling_agrees_with_pure_path_tracing(&l, 512, "fog");
+}
+
+/// Renders the 32 × 32 scene `l` with light sampling at `spp` and by pure path tracing at 4 ×
+/// `spp`, two seeds each, and checks their means over each quarter of the image: within four
+/// standard errors of each other (from the two seeds; an estimate from two samples is itself
+/// loose, so at least 2 % is allowed).
+fn assert_light_sampling_agrees_with_pure_path_tracing(l: &LoadedScene, spp: u32, what: &str) {
+    let scene = Arc::new(RenderScene::build(l, &Overrides::default()).unwrap());
     let run = |nee: bool, seed: u64| {
         let mut r = Renderer::new(
             scene.clone(),
@@ -582,7 +590,7 @@ fn fog_light_sampling_and_pure_path_tracing_agree() {
                 ..RenderOptions::default()
             },
         );
-        r.pass(if nee { 512 } else { 2048 }, &AtomicBool::new(false));
+        r.pass(if nee { spp } else { 4 * spp }, &AtomicBool::new(false));
         r.film().mean_xyz()
     };
     let quarters = |img: &[[f64; 3]]| {
@@ -600,12 +608,12 @@ fn fog_light_sampling_and_pure_path_tracing_agree() {
         // The mean of two renders differing by d has standard error ≈ |d|/2.
         let se = (((a1[k] - a2[k]) / 2.0).powi(2) + ((b1[k] - b2[k]) / 2.0).powi(2)).sqrt();
         println!(
-            "quarter {k}: NEE {ma:.5} pure {mb:.5} (se {se:.1e}, ratio {:.4})",
+            "{what}, quarter {k}: NEE {ma:.5} pure {mb:.5} (se {se:.1e}, ratio {:.4})",
             ma / mb
         );
         assert!(
             (ma - mb).abs() < (4.0 * se).max(0.02 * mb),
-            "quarter {k}: {ma} vs {mb}"
+            "{what}, quarter {k}: {ma} vs {mb}"
         );
     }
 }
@@ -708,51 +716,33 @@ fn shadow_segments_cross_index_matched_interfaces_with_their_media() {
     let sampler = SpectralSampler::new(scene.grid, SpectralMode::Hero);
     let mut w = sampler.empty();
     sampler.sample(0.3, &mut w);
-    let mut tr = vec![0.0; w.lambda.len()];
-    let from = |p: [f64; 3]| glam::DVec3::from_array(p);
+    // The transmittance of the segment from a to b starting in `medium`, None when blocked.
+    let segment = |a: [f64; 3], b: [f64; 3], medium: Option<usize>| {
+        let mut tr = vec![0.0; w.lambda.len()];
+        let (a, b) = (glam::DVec3::from_array(a), glam::DVec3::from_array(b));
+        scene.transmittance(a, b, medium, &w, &mut tr).then_some(tr)
+    };
+    let near = |tr: Option<Vec<f64>>, want: f64| {
+        let tr = tr.expect("not blocked");
+        assert!(
+            tr.iter().all(|t| (t - want).abs() <= 1e-6 * want),
+            "{tr:?} vs {want}"
+        );
+    };
     // Straight down the vertical diameter, from under the light to above the floor.
-    assert!(scene.transmittance(
-        from([0.0, 1.9, 0.0]),
-        from([0.0, 0.1, 0.0]),
-        None,
-        &w,
-        &mut tr
-    ));
-    let want = (-2.0f64 * 0.8).exp();
-    assert!(
-        tr.iter().all(|t| (t - want).abs() < 1e-6 * want),
-        "{tr:?} vs {want}"
+    near(
+        segment([0.0, 1.9, 0.0], [0.0, 0.1, 0.0], None),
+        (-2.0f64 * 0.8).exp(),
     );
     // From the centre (inside the medium) out to the light.
-    assert!(scene.transmittance(
-        from([0.0, 1.0, 0.0]),
-        from([0.0, 2.0, 0.0]),
-        Some(0),
-        &w,
-        &mut tr
-    ));
-    let want = (-2.0f64 * 0.4).exp();
-    assert!(
-        tr.iter().all(|t| (t - want).abs() < 1e-6 * want),
-        "{tr:?} vs {want}"
+    near(
+        segment([0.0, 1.0, 0.0], [0.0, 2.0, 0.0], Some(0)),
+        (-2.0f64 * 0.4).exp(),
     );
     // Past the sphere, clear of it: nothing on the way.
-    assert!(scene.transmittance(
-        from([1.0, 1.9, 0.0]),
-        from([1.0, 0.1, 0.0]),
-        None,
-        &w,
-        &mut tr
-    ));
-    assert!(tr.iter().all(|t| *t == 1.0));
+    near(segment([1.0, 1.9, 0.0], [1.0, 0.1, 0.0], None), 1.0);
     // Through the floor: blocked.
-    assert!(!scene.transmittance(
-        from([0.0, 1.0, 0.0]),
-        from([0.0, -1.0, 0.0]),
-        Some(0),
-        &w,
-        &mut tr
-    ));
+    assert!(segment([0.0, 1.0, 0.0], [0.0, -1.0, 0.0], Some(0)).is_none());
 }
 
 /// The same scene rendered with light sampling (whose shadow rays now cross the sphere's
@@ -763,40 +753,9 @@ fn shadow_segments_cross_index_matched_interfaces_with_their_media() {
 /// 2 % allowed, as for the fog box).
 #[test]
 fn light_sampling_through_an_index_matched_medium_agrees_with_pure_path_tracing() {
-    let scene =
-        Arc::new(RenderScene::build(&hazy_sphere_scene(32), &Overrides::default()).unwrap());
-    let run = |nee: bool, seed: u64| {
-        let mut r = Renderer::new(
-            scene.clone(),
-            RenderOptions {
-                seed,
-                nee,
-                ..RenderOptions::default()
-            },
-        );
-        r.pass(if nee { 256 } else { 2048 }, &AtomicBool::new(false));
-        r.film().mean_xyz()
-    };
-    let quarters = |img: &[[f64; 3]]| {
-        let mut q = [0.0f64; 4];
-        for (i, p) in img.iter().enumerate() {
-            let (x, y) = (i % 32, i / 32);
-            q[(y / 16) * 2 + x / 16] += p[1] / 256.0;
-        }
-        q
-    };
-    let (a1, a2) = (quarters(&run(true, 1)), quarters(&run(true, 2)));
-    let (b1, b2) = (quarters(&run(false, 1)), quarters(&run(false, 2)));
-    for k in 0..4 {
-        let (ma, mb) = ((a1[k] + a2[k]) / 2.0, (b1[k] + b2[k]) / 2.0);
-        let se = (((a1[k] - a2[k]) / 2.0).powi(2) + ((b1[k] - b2[k]) / 2.0).powi(2)).sqrt();
-        println!(
-            "index-matched haze, quarter {k}: NEE {ma:.5} pure {mb:.5} (se {se:.1e}, ratio {:.4})",
-            ma / mb
-        );
-        assert!(
-            (ma - mb).abs() < (4.0 * se).max(0.02 * mb),
-            "quarter {k}: {ma} vs {mb}"
-        );
-    }
+    assert_light_sampling_agrees_with_pure_path_tracing(
+        &hazy_sphere_scene(32),
+        512,
+        "index-matched haze",
+    );
 }
