@@ -759,3 +759,17 @@ fn light_sampling_through_an_index_matched_medium_agrees_with_pure_path_tracing(
         "index-matched haze",
     );
 }
+
+/// The Cornell box with a sphere of haze above the short box (σ_a = 0.5, σ_s = 6 m⁻¹, HG
+/// g = 0.5) inside an index-matched surface (a dielectric of index 1), against Mitsuba 3 with
+/// the sphere a `null` BSDF holding the medium (tools/mitsuba/scene.py): both renderers cross
+/// that surface with paths and shadow rays alike, so the light reaching the haze, the shadow
+/// it casts and the glow it scatters are compared. The same tolerances as the fog box.
+#[test]
+fn cornell_haze_sphere_matches_mitsuba() {
+    assert_medium_matches_mitsuba(
+        "cornell_box_haze_sphere.json",
+        "cornell_haze_sphere_64.exr",
+        "haze sphere",
+    );
+}

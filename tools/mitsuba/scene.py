@@ -26,7 +26,7 @@ Mapping (waverad -> Mitsuba 3, variant scalar_spectral):
   (Sprague, constant extrapolation: exact table values where the table has the grid's
   wavelengths), given as explicit wavelength:value pairs. Mitsuba interpolates linearly
   between them (as waverad's `Spectrum::at`) and returns 0 outside the grid's range.
-* dielectric with a constant index -> `dielectric` (int_ior, ext_ior = 1).
+* dielectric with a constant index -> `dielectric` (int_ior, ext_ior = 1); index 1 -> `null`.
 * asset (a compressed BRDF .wvr) -> `waverad_bsdf` and a luminaire with an `asset` (an EDF
   .wvr) -> `waverad_luminaire`, the waverad Python package's plugins (python/, registered
   with `waverad.mitsuba.register()`): the same asset, evaluated and sampled by the same core.
@@ -46,7 +46,10 @@ Mapping (waverad -> Mitsuba 3, variant scalar_spectral):
   --kind phase --mu-only`) -> `tabphase` of its values at 4001 cosines, read through the
   waverad Python package (see `tabphase`). Spectral `particles` -> sigma_t and albedo as
   `irregular` spectra on the grid, from the core's Mie cross sections (see
-  `particle_sigmas`). Media inside shapes are refused with the field named.
+  `particle_sigmas`). A sphere's `interior` medium -> the same, the sphere's interior (its
+  exterior the medium around everything, if any); an index-matched dielectric (ior 1) ->
+  `null`, which Mitsuba's volpath crosses with paths and shadow rays alike, as waverad does.
+  Media inside other shapes are refused with the field named.
 """
 
 import argparse
@@ -311,6 +314,52 @@ def tabphase(path, grid, field):
     return {"type": "tabphase", "values": ", ".join(f"{x:.9e}" for x in mean)}, note
 
 
+def medium_dict(s, k, mid, grid, scene_path, scene_dir):
+    """Scene medium `k` as a Mitsuba `homogeneous` medium with id `mid`: grey coefficients as
+    sigma_t and albedo, `particles` as `irregular` spectra; its phase function `hg:g=G` as
+    `hg`, a μ-only .wvr asset as `tabphase`. Returns (dict, note)."""
+    m = s["media"][k]
+    phase = m["phase"]
+    field = f"{scene_path}: field 'media[{k}].phase'"
+    if phase.startswith("hg:g="):
+        mphase = {"type": "hg", "g": float(phase.split("=", 1)[1])}
+        pnote = f"hg g {mphase['g']}"
+    elif phase.endswith(".wvr"):
+        mphase, pnote = tabphase(scene_dir / phase, grid, field)
+    else:
+        raise SceneError(f"{field}: only hg:g=G and μ-only .wvr assets are translated")
+    sa, ss = float(m.get("sigma_a", 0.0)), float(m.get("sigma_s", 0.0))
+    if m.get("particles") is None:
+        out = {
+            "type": "homogeneous",
+            "id": mid,
+            "sigma_t": sa + ss,
+            "albedo": ss / (sa + ss) if sa + ss > 0 else 0.0,
+            "phase": mphase,
+        }
+        return out, f"sigma_t {sa + ss}, albedo {out['albedo']:.6g}, {pnote}"
+    field = f"{scene_path}: field 'media[{k}]'"
+    sig_a, sig_s = particle_sigmas(m, grid, field)
+    sig_a, sig_s = sig_a + sa, sig_s + ss
+    sig_t = sig_a + sig_s
+    albedo = np.where(sig_t > 0, sig_s / np.maximum(sig_t, 1e-300), 0.0)
+    # Mitsuba samples wavelengths on 360-830 nm; an `irregular` spectrum is zero outside its
+    # points, and a zero sigma_t in a sampled channel gives NaN. The coefficients are held at
+    # their end values there (no light exists outside the grid, so they change nothing else).
+    wide = np.concatenate([[360.0], grid, [830.0]])
+    held = lambda v: np.concatenate([[v[0]], v, [v[-1]]])  # noqa: E731
+    out = {
+        "type": "homogeneous",
+        "id": mid,
+        "sigma_t": irregular(wide, held(sig_t)),
+        "albedo": irregular(wide, held(albedo)),
+        "phase": mphase,
+    }
+    return out, (f"particles {m['particles']} at {m['density_per_cm3']} per cm3: spectral "
+                 f"sigma_t {sig_t.min():.4g}..{sig_t.max():.4g} /m, albedo "
+                 f"{albedo.min():.4g}..{albedo.max():.4g} (irregular spectra on the grid), {pnote}")
+
+
 def particle_sigmas(m, grid, field):
     """A medium's particle coefficients on the grid (m^-1): sigma_a = N<C_abs>, sigma_s =
     N<C_sca>, with the mean cross sections of `waverad report phase-spectral --json` (the core's
@@ -374,56 +423,23 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
     # shape's exterior. Media inside shapes are not translated.
     fog = None
     if s.get("medium") is not None:
-        m = s["media"][s["medium"]]
-        phase = m["phase"]
-        field = f"{scene_path}: field 'media[{s['medium']}].phase'"
-        if phase.startswith("hg:g="):
-            mphase = {"type": "hg", "g": float(phase.split("=", 1)[1])}
-            pnote = f"hg g {mphase['g']}"
-        elif phase.endswith(".wvr"):
-            mphase, pnote = tabphase(scene_dir / phase, grid, field)
-        else:
-            raise SceneError(f"{field}: only hg:g=G and μ-only .wvr assets are translated")
-        sa, ss = float(m.get("sigma_a", 0.0)), float(m.get("sigma_s", 0.0))
-        if m.get("particles") is None:
-            fog = {
-                "type": "homogeneous",
-                "id": "fog",
-                "sigma_t": sa + ss,
-                "albedo": ss / (sa + ss) if sa + ss > 0 else 0.0,
-                "phase": mphase,
-            }
-            cnote = f"sigma_t {sa + ss}, albedo {fog['albedo']:.6g}"
-        else:
-            field = f"{scene_path}: field 'media[{s['medium']}]'"
-            sig_a, sig_s = particle_sigmas(m, grid, field)
-            sig_a, sig_s = sig_a + sa, sig_s + ss
-            sig_t = sig_a + sig_s
-            albedo = np.where(sig_t > 0, sig_s / np.maximum(sig_t, 1e-300), 0.0)
-            # Mitsuba samples wavelengths on 360-830 nm; an `irregular` spectrum is zero
-            # outside its points, and a zero sigma_t in a sampled channel gives NaN. The
-            # coefficients are held at their end values there (no light exists outside the
-            # grid, so they change nothing else).
-            wide = np.concatenate([[360.0], grid, [830.0]])
-            held = lambda v: np.concatenate([[v[0]], v, [v[-1]]])  # noqa: E731
-            fog = {
-                "type": "homogeneous",
-                "id": "fog",
-                "sigma_t": irregular(wide, held(sig_t)),
-                "albedo": irregular(wide, held(albedo)),
-                "phase": mphase,
-            }
-            cnote = (f"particles {m['particles']} at {m['density_per_cm3']} per cm3: spectral "
-                     f"sigma_t {sig_t.min():.4g}..{sig_t.max():.4g} /m, albedo "
-                     f"{albedo.min():.4g}..{albedo.max():.4g} (irregular spectra on the grid)")
-        notes.append(f"medium around everything: homogeneous {cnote}, {pnote}")
+        fog, note = medium_dict(s, s["medium"], "fog", grid, scene_path, scene_dir)
+        notes.append(f"medium around everything: homogeneous {note}")
+    # Media inside shapes (a shape's `interior`): one Mitsuba medium per scene medium used.
+    inner = {}
+    for i, sh in enumerate(s.get("shapes", [])):
+        k = sh.get("interior")
+        if k is not None and k not in inner:
+            inner[k], note = medium_dict(s, k, f"medium_{k}", grid, scene_path, scene_dir)
+            notes.append(f"medium {k} (inside shape {i}): homogeneous {note}")
+    media = ([fog] if fog else []) + list(inner.values())
 
     # A medium whose coefficients vary with wavelength needs Mitsuba's spectral MIS
     # (`volpathmis`): `volpath` left NaN in 22 of the 4096 pixels of the haze reference
     # (5 at 4096 spp, against none with `volpathmis`, whose mean agreed to 0.2 %).
-    chromatic = fog is not None and isinstance(fog["sigma_t"], dict)
-    integrator = ("volpathmis" if chromatic else "volpath") if fog else "path"
-    if fog:
+    chromatic = any(isinstance(md["sigma_t"], dict) for md in media)
+    integrator = ("volpathmis" if chromatic else "volpath") if media else "path"
+    if media:
         notes.append(f"{integrator} integrator")
     cam = s["camera"]
     fov = cam.get("fov_deg", 40.0)
@@ -462,6 +478,8 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
     if fog is not None:
         out["fog"] = fog
         out["sensor"]["medium"] = {"type": "ref", "id": "fog"}
+    for md in inner.values():
+        out[md["id"]] = md
 
     bsdfs = {}
     for name, m in s.get("materials", {}).items():
@@ -483,8 +501,14 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
             bsdfs[name] = {"type": "waverad_bsdf", "filename": str(path)}
             notes.append(f"material {name}: waverad_bsdf {path} (the waverad package's plugin)")
         elif kind == "dielectric" and isinstance(m.get("ior"), (int, float)):
-            bsdfs[name] = {"type": "dielectric", "int_ior": float(m["ior"]), "ext_ior": 1.0}
-            notes.append(f"material {name}: dielectric ior {m['ior']}")
+            if float(m["ior"]) == 1.0:
+                # Index-matched: no bend, no reflection, a medium's boundary. Mitsuba's `null`
+                # passes paths and shadow rays alike, as waverad does (DESIGN §5 "media").
+                bsdfs[name] = {"type": "null"}
+                notes.append(f"material {name}: dielectric ior 1 -> null (index-matched)")
+            else:
+                bsdfs[name] = {"type": "dielectric", "int_ior": float(m["ior"]), "ext_ior": 1.0}
+                notes.append(f"material {name}: dielectric ior {m['ior']}")
         else:
             raise SceneError(
                 f"{scene_path}: field 'materials.{name}': type {kind!r} is not translated "
@@ -546,8 +570,6 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
             if kind == "box":
                 shape, desc = box_shape(sh["min"], sh["max"]), "box -> cube"
             elif kind == "sphere":
-                if sh.get("interior") is not None:
-                    raise SceneError(f"{scene_path}: field '{field}.interior': media not translated")
                 shape = {"type": "sphere", "center": sh["center"], "radius": float(sh["radius"])}
                 desc = "sphere"
             elif kind == "obj":
@@ -565,13 +587,19 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
             shape["bsdf"] = bsdf
             if emitter is not None:
                 shape["emitter"] = emitter
-        if fog is not None:
+        k = sh.get("interior")
+        if k is not None and kind != "sphere":
+            raise SceneError(f"{scene_path}: field '{field}.interior': a medium inside a {kind} is not translated (spheres only)")
+        if fog is not None or k is not None:
             if not isinstance(shape, dict):
                 raise SceneError(f"{scene_path}: field '{field}': a mesh quad in a medium is not translated")
-            # Both sides: a two-sided wall's normal may point either way, and the light it
-            # reflects travels in the fog on whichever side it leaves.
-            shape["exterior"] = {"type": "ref", "id": "fog"}
-            shape["interior"] = {"type": "ref", "id": "fog"}
+            # Both sides in the fog, unless the shape holds a medium of its own: a two-sided
+            # wall's normal may point either way, and the light it reflects travels in the fog
+            # on whichever side it leaves.
+            if fog is not None:
+                shape["exterior"] = {"type": "ref", "id": "fog"}
+            inside = f"medium_{k}" if k is not None else "fog"
+            shape["interior"] = {"type": "ref", "id": inside}
         out[f"shape_{i:03d}"] = shape
         notes.append(f"shape {i}: {desc}, material {sh['material']}" + (" + emitter" if i in emitters else ""))
 
