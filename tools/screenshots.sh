@@ -32,12 +32,16 @@ chmod 700 "$run"
 "$bin" >"$run/app.log" 2>&1 &
 app=$!
 
-win=""
-for _ in $(seq 1 120); do
-    win="$(xdotool search --name 'waverad inspector' 2>/dev/null | head -n1 || true)"
-    [ -n "$win" ] && break
-    sleep 0.5
-done
+# Waits up to a minute for the inspector's window; its id in $win (empty if none opened).
+wait_window() {
+    win=""
+    for _ in $(seq 1 120); do
+        win="$(xdotool search --name 'waverad inspector' 2>/dev/null | head -n1 || true)"
+        [ -n "$win" ] && break
+        sleep 0.5
+    done
+}
+wait_window
 if [ -z "$win" ]; then
     echo "the window did not open; log:" >&2
     cat "$run/app.log" >&2
@@ -85,11 +89,7 @@ click 100 240 3; click "${tab_spectrum[@]}" 2; click 1060 221 1; click 1060 290 
 kill "$app" 2>/dev/null || true; wait "$app" 2>/dev/null || true
 "$bin" gui assets/scenes/fog_phase.wvr >>"$run/app.log" 2>&1 &
 app=$!
-for _ in $(seq 1 120); do
-    win="$(xdotool search --name 'waverad inspector' 2>/dev/null | head -n1 || true)"
-    [ -n "$win" ] && break
-    sleep 0.5
-done
+wait_window
 sleep 6
 click "${tab_spectrum[@]}" 3; shot phase_mu
 echo "log:"; cat "$run/app.log"

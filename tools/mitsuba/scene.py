@@ -330,34 +330,26 @@ def medium_dict(s, k, mid, grid, scene_path, scene_dir):
         raise SceneError(f"{field}: only hg:g=G and μ-only .wvr assets are translated")
     sa, ss = float(m.get("sigma_a", 0.0)), float(m.get("sigma_s", 0.0))
     if m.get("particles") is None:
-        out = {
-            "type": "homogeneous",
-            "id": mid,
-            "sigma_t": sa + ss,
-            "albedo": ss / (sa + ss) if sa + ss > 0 else 0.0,
-            "phase": mphase,
-        }
-        return out, f"sigma_t {sa + ss}, albedo {out['albedo']:.6g}, {pnote}"
-    field = f"{scene_path}: field 'media[{k}]'"
-    sig_a, sig_s = particle_sigmas(m, grid, field)
-    sig_a, sig_s = sig_a + sa, sig_s + ss
-    sig_t = sig_a + sig_s
-    albedo = np.where(sig_t > 0, sig_s / np.maximum(sig_t, 1e-300), 0.0)
-    # Mitsuba samples wavelengths on 360-830 nm; an `irregular` spectrum is zero outside its
-    # points, and a zero sigma_t in a sampled channel gives NaN. The coefficients are held at
-    # their end values there (no light exists outside the grid, so they change nothing else).
-    wide = np.concatenate([[360.0], grid, [830.0]])
-    held = lambda v: np.concatenate([[v[0]], v, [v[-1]]])  # noqa: E731
-    out = {
-        "type": "homogeneous",
-        "id": mid,
-        "sigma_t": irregular(wide, held(sig_t)),
-        "albedo": irregular(wide, held(albedo)),
-        "phase": mphase,
-    }
-    return out, (f"particles {m['particles']} at {m['density_per_cm3']} per cm3: spectral "
-                 f"sigma_t {sig_t.min():.4g}..{sig_t.max():.4g} /m, albedo "
-                 f"{albedo.min():.4g}..{albedo.max():.4g} (irregular spectra on the grid), {pnote}")
+        sigma_t, albedo = sa + ss, (ss / (sa + ss) if sa + ss > 0 else 0.0)
+        note = f"sigma_t {sigma_t}, albedo {albedo:.6g}, {pnote}"
+    else:
+        sig_a, sig_s = particle_sigmas(m, grid, f"{scene_path}: field 'media[{k}]'")
+        sig_a, sig_s = sig_a + sa, sig_s + ss
+        sig_t = sig_a + sig_s
+        alb = np.where(sig_t > 0, sig_s / np.maximum(sig_t, 1e-300), 0.0)
+        # Mitsuba samples wavelengths on 360-830 nm; an `irregular` spectrum is zero outside
+        # its points, and a zero sigma_t in a sampled channel gives NaN. The coefficients are
+        # held at their end values there (no light exists outside the grid, so they change
+        # nothing else).
+        wide = np.concatenate([[360.0], grid, [830.0]])
+        held = lambda v: np.concatenate([[v[0]], v, [v[-1]]])  # noqa: E731
+        sigma_t, albedo = irregular(wide, held(sig_t)), irregular(wide, held(alb))
+        note = (f"particles {m['particles']} at {m['density_per_cm3']} per cm3: spectral "
+                f"sigma_t {sig_t.min():.4g}..{sig_t.max():.4g} /m, albedo "
+                f"{alb.min():.4g}..{alb.max():.4g} (irregular spectra on the grid), {pnote}")
+    out = {"type": "homogeneous", "id": mid, "sigma_t": sigma_t, "albedo": albedo,
+           "phase": mphase}
+    return out, note
 
 
 def particle_sigmas(m, grid, field):

@@ -472,7 +472,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
                 "--lambda {l}: outside the asset's grid {lo}…{hi} nm (step {} nm)",
                 g.step_nm
             );
-            let i = (((l - g.start_nm) / g.step_nm).round().max(0.0) as usize).min(g.len - 1);
+            let i = g.nearest(l);
             println!("{},{}", g.wavelength(i), values[i]);
         }
         (Some(g), None) => {

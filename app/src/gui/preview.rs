@@ -515,22 +515,24 @@ pub fn render(
             )
         }
         (_, Packed::PhaseMu(c)) => {
-            // The beam is grey: the phase function at the grid wavelength nearest 550 nm.
+            // The beam is grey: the phase function at the grid wavelength nearest 550 nm, one
+            // value per cell (what `MuPhase::eval` returns for every μ in the cell), read
+            // once here rather than synthesised at every sample.
             let g = c.grid;
-            let j = (((550.0 - g.start_nm) / g.step_nm).round().max(0.0) as usize)
-                .min(g.len.saturating_sub(1));
-            let c = c.clone();
+            let j = g.nearest(550.0);
+            let cells: Vec<f64> = c.reconstruct().iter().map(|v| v[j]).collect();
+            let space = c.space.clone();
             (
                 Box::new(Beam {
                     phase: move |wi: DVec3, wo: DVec3, _: &mut Scratch| {
-                        c.eval(wi.dot(wo).clamp(-1.0, 1.0))[j]
+                        cells[space.cell_of(wi.dot(wo).clamp(-1.0, 1.0))]
                     },
                     light: light.clone(),
                 }),
                 None,
                 format!(
                     "{beam_caption}; the μ-only phase function at {:.0} nm (asset only: no reference)",
-                    g.start_nm + g.step_nm * j as f64
+                    g.wavelength(j)
                 ),
                 Exposure::Reinhard,
             )

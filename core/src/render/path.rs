@@ -551,11 +551,7 @@ impl Renderer {
                 // no roulette, the last vertex's MIS state kept), as shadow rays do
                 // (`RenderScene::transmittance`), so light sampling and BSDF or phase sampling
                 // reach the same lights behind it.
-                medium = if ray.d.dot(hit.n) < 0.0 {
-                    scene.shape_interior[hit.shape]
-                } else {
-                    scene.ambient_medium
-                };
+                medium = scene.medium_beyond(&hit, ray.d);
                 ray = offset_ray(hit.p, hit.n, ray.d);
                 continue;
             }
@@ -625,14 +621,9 @@ impl Renderer {
                     s.beta[j] *= s.weight[j];
                 }
                 let d = frame.to_world(bs.wi);
-                // Crossing the interface (ωi on the other side from ωo): into the shape's
-                // interior medium when going against the outward normal, out of it otherwise.
+                // Crossing the interface (ωi on the other side from ωo).
                 if bs.wi.z * wo.z < 0.0 {
-                    medium = if d.dot(hit.n) < 0.0 {
-                        scene.shape_interior[hit.shape]
-                    } else {
-                        scene.ambient_medium
-                    };
+                    medium = scene.medium_beyond(&hit, d);
                 }
                 ray = offset_ray(hit.p, hit.n, d);
                 prev = None;

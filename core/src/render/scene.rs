@@ -648,6 +648,18 @@ impl RenderScene {
             .occluded(&Ray { o: p, d: d / dist }, 1e-7, dist * (1.0 - 1e-6))
     }
 
+    /// The medium a ray travelling along `d` is in after it crosses the surface of `hit`: the
+    /// shape's interior medium when it goes against the outward normal, the medium around
+    /// everything when it goes with it.
+    #[must_use]
+    pub fn medium_beyond(&self, hit: &Hit, d: DVec3) -> Option<usize> {
+        if d.dot(hit.n) < 0.0 {
+            self.shape_interior[hit.shape]
+        } else {
+            self.ambient_medium
+        }
+    }
+
     /// The transmittance of the straight segment from `p` to `q`, which starts in medium
     /// `medium`, at the path's live wavelengths into `tr` (DESIGN §5 "media"): the segment
     /// goes through index-matched interfaces ([`MaterialModel::index_matched`]), into a
@@ -685,11 +697,7 @@ impl RenderScene {
             if !self.materials[self.shape_material[h.shape]].index_matched() {
                 return false;
             }
-            med = if dir.dot(h.n) < 0.0 {
-                self.shape_interior[h.shape]
-            } else {
-                self.ambient_medium
-            };
+            med = self.medium_beyond(&h, dir);
             o = h.p;
             left -= h.t;
         }

@@ -113,6 +113,17 @@ impl WavelengthGrid {
         Self::from_range(num(parts[0])?, num(parts[1])?, num(parts[2])?)
     }
 
+    /// The index of the grid wavelength nearest `lambda_nm` (the ends beyond the grid).
+    #[must_use]
+    pub fn nearest(&self, lambda_nm: f64) -> usize {
+        let i = ((lambda_nm - self.start_nm) / self.step_nm).round();
+        if i > 0.0 {
+            (i as usize).min(self.len.saturating_sub(1))
+        } else {
+            0
+        }
+    }
+
     /// The i-th wavelength.
     #[must_use]
     pub fn wavelength(&self, i: usize) -> f64 {
@@ -265,6 +276,24 @@ impl Tabulated {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The nearest grid wavelength is the one a scan of every wavelength finds, beyond the
+    /// grid's ends too (the wavelengths tried stay off the midpoints, where both are nearest).
+    #[test]
+    fn nearest_is_the_closest_by_a_scan() {
+        let g = WavelengthGrid::parse("380:780:10").unwrap();
+        for k in 0..=5000 {
+            let l = 300.0 + 0.1 * f64::from(k) + 0.013;
+            let scan = (0..g.len)
+                .min_by(|&a, &b| {
+                    (g.wavelength(a) - l)
+                        .abs()
+                        .total_cmp(&(g.wavelength(b) - l).abs())
+                })
+                .unwrap();
+            assert_eq!(g.nearest(l), scan, "{l} nm");
+        }
+    }
 
     #[test]
     fn grid_parse() {

@@ -326,7 +326,7 @@ fn mu_phase_outcome(built: &Built, c: &MuPhase, params: &Params) -> Outcome {
     let polar = picks
         .iter()
         .map(|&j| Curve {
-            name: format!("{:.0} nm", g.start_nm + g.step_nm * j as f64),
+            name: format!("{:.0} nm", g.wavelength(j)),
             x: theta.clone(),
             y: values
                 .iter()
