@@ -9,6 +9,7 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use waverad::render::photon::{
     GatherQuery, GatherScratch, PhotonBatch, PhotonError, PhotonMap, SpectralCompression,
+    VolumePhase,
 };
 use waverad::wavelet::{Target, compress};
 
@@ -325,11 +326,101 @@ fn bad_input_is_refused_with_a_clear_error() {
     assert!(out.iter().all(|&v| v == 0.0));
 }
 
+/// The volume estimate against a brute-force sum over the same k nearest photons
+/// (`Σ p(wi·view) Φ / (4/3 π r³)` over the stored positions, directions and f64 spectra), dense
+/// and at 90 %, with a grey Henyey–Greenstein weight and with the same weight given per sample
+/// (the spectral path must agree with the grey one), and against the density it estimates:
+/// photons of power Φ₀ spread uniformly over a unit cube give N Φ₀ p̄ per unit volume.
+#[test]
+fn volume_estimate_matches_brute_force_and_the_photon_density() {
+    let mut rng = Pcg64::seed_from_u64(41);
+    let count = 60_000;
+    let mut b = PhotonBatch::new(N);
+    let flat: Vec<f64> = (0..N).map(|i| 1.0 + 0.5 * (i as f64 / N as f64)).collect();
+    for _ in 0..count {
+        let p = DVec3::new(rng.random(), rng.random(), rng.random());
+        // Uniform directions.
+        let z: f64 = rng.random_range(-1.0..1.0);
+        let phi = rng.random_range(0.0..std::f64::consts::TAU);
+        let r = (1.0 - z * z).sqrt();
+        let wi = DVec3::new(r * phi.cos(), r * phi.sin(), z);
+        b.push(p, wi, &flat).unwrap();
+    }
+    let g = 0.6;
+    let hg = |mu: f64| {
+        (1.0 - g * g) / (4.0 * std::f64::consts::PI * (1.0 + g * g - 2.0 * g * mu).powf(1.5))
+    };
+    let view = DVec3::new(0.3, -0.4, 0.5).normalize();
+    let centre = DVec3::splat(0.5);
+    let k = 400;
+    for ratio in [0.0, 90.0] {
+        let map = PhotonMap::build(&b, &SpectralCompression::at_ratio(ratio)).unwrap();
+        let mut scratch = GatherScratch::new();
+        let (mut grey, mut spectral) = (vec![0.0; N], vec![0.0; N]);
+        let st = map
+            .gather_volume_with_scratch(
+                centre,
+                view,
+                k,
+                VolumePhase::Grey(&hg),
+                &mut scratch,
+                &mut grey,
+            )
+            .unwrap();
+        let per_sample = |mu: f64, out: &mut [f64]| out.fill(hg(mu));
+        map.gather_volume_with_scratch(
+            centre,
+            view,
+            k,
+            VolumePhase::Spectral(&per_sample),
+            &mut scratch,
+            &mut spectral,
+        )
+        .unwrap();
+        // Brute force over the same photons, from what the map stores.
+        let mut want = vec![0.0; N];
+        let mut spec = vec![0.0; N];
+        for (s, _) in map.k_nearest(centre, k) {
+            map.spectrum_into(s, &mut spec);
+            let w = hg(f64::from(map.wi(s).dot(view.as_vec3())));
+            for (o, v) in want.iter_mut().zip(&spec) {
+                *o += w * v;
+            }
+        }
+        let volume = 4.0 / 3.0 * std::f64::consts::PI * st.radius_sq.powf(1.5);
+        assert_eq!(st.used, k);
+        for i in 0..N {
+            let w = (want[i] / volume).max(0.0);
+            assert!(
+                (grey[i] - w).abs() <= 1e-4 * w,
+                "{ratio} %, sample {i}: {} vs {w}",
+                grey[i]
+            );
+            assert!(
+                (spectral[i] - grey[i]).abs() <= 1e-4 * w,
+                "{ratio} %, sample {i}: spectral {} vs grey {}",
+                spectral[i],
+                grey[i]
+            );
+        }
+        // The density: N Φ₀ times the mean of p over uniform directions, 1/(4π); k = 400 has
+        // a relative standard deviation of about 1/√400 = 5 %.
+        for i in [0, N / 2, N - 1] {
+            let density = count as f64 * flat[i] / (4.0 * std::f64::consts::PI);
+            assert!(
+                (grey[i] / density - 1.0).abs() < 0.2,
+                "{ratio} %, sample {i}: {} vs {density}",
+                grey[i]
+            );
+        }
+    }
+}
+
 mod scenes {
     use super::*;
     use waverad::render::RenderScene;
     use waverad::render::photon::{
-        DirectLighting, PhotonOptions, ratio_report, render_with_map, trace_photons,
+        DirectLighting, PhotonMaps, PhotonOptions, ratio_report, render_with_map, trace_photons,
     };
     use waverad::render::scene::LightModel;
 
@@ -372,7 +463,7 @@ mod scenes {
             direct: DirectLighting::PhotonMap,
             ..PhotonOptions::default()
         };
-        let batch = trace_photons(&scene, &options).unwrap();
+        let batch = trace_photons(&scene, &options).unwrap().surface;
         let dense = PhotonMap::build(&batch, &SpectralCompression::at_ratio(0.0)).unwrap();
         let sparse = PhotonMap::build(&batch, &SpectralCompression::at_ratio(90.0)).unwrap();
         let mut scratch = GatherScratch::new();
@@ -434,10 +525,77 @@ mod scenes {
         assert!(y > 0.01, "mean Y {y}");
         assert!(ratio_report(&scene, &options, &[100.0]).is_err());
         // The same camera paths with the same map give the same image.
-        let batch = trace_photons(&scene, &options).unwrap();
-        let map = PhotonMap::build(&batch, &SpectralCompression::at_ratio(0.0)).unwrap();
+        let photons = trace_photons(&scene, &options).unwrap();
+        assert!(photons.volume.is_empty(), "no medium, no volume photons");
+        let maps = PhotonMaps::build(&photons, &SpectralCompression::at_ratio(0.0)).unwrap();
         let cancel = std::sync::atomic::AtomicBool::new(false);
-        let image = render_with_map(&scene, &map, &options, &cancel);
+        let image = render_with_map(&scene, &maps, &options, &cancel);
         assert_eq!(image.xyz, rows[0].xyz);
+    }
+
+    /// Photon mapping in a medium against Mitsuba 3: the fog-filled Cornell box (σ_s = 0.9,
+    /// σ_a = 0.1 m⁻¹, HG g = 0.5) and its `volpath` reference (tests/data/mitsuba). Photons
+    /// are stored at scattering events in the fog as well as on the walls; camera paths end at
+    /// their first medium point with a light sample, a phase sample (MIS) and the volume
+    /// estimate. At 800,000 photons, k = 200 and 512 spp the image mean is 0.8 % below
+    /// Mitsuba's and every 16 × 16 region within 1.8 % (mean ΔE2000 0.76; DESIGN §5). Here, at
+    /// what a test affords, the blur of the estimate and the noise are larger: the mean within
+    /// 4 % and every region within 10 %. Ignoring the fog, or the volume photons (a large
+    /// part of the light in it), misses both by far.
+    #[test]
+    fn fog_box_photon_render_matches_mitsuba() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let (w, h, rf) = waverad::render::film::read_exr_xyz(
+            &root.join("tests/data/mitsuba/cornell_fog_64.exr"),
+        )
+        .unwrap();
+        let mut loaded = waverad::io::scene::read(
+            &root.join("assets/scenes/cornell_box_fog.json"),
+            &Default::default(),
+        )
+        .unwrap();
+        loaded.scene.render.width = w;
+        loaded.scene.render.height = h;
+        let scene = RenderScene::build(&loaded, &Default::default()).unwrap();
+        let options = PhotonOptions {
+            photons: 300_000,
+            k: 100,
+            spp: 48,
+            seed: 1,
+            ..PhotonOptions::default()
+        };
+        let photons = trace_photons(&scene, &options).unwrap();
+        assert!(photons.volume.len() > photons.surface.len());
+        let maps = PhotonMaps::build(&photons, &SpectralCompression::at_ratio(90.0)).unwrap();
+        let image = render_with_map(
+            &scene,
+            &maps,
+            &options,
+            &std::sync::atomic::AtomicBool::new(false),
+        );
+        let (w, h) = (w as usize, h as usize);
+        let mean = |im: &[[f64; 3]]| im.iter().map(|p| p[1]).sum::<f64>() / im.len() as f64;
+        let ratio = mean(&image.xyz) / mean(&rf);
+        let mut worst = 0.0f64;
+        for ry in (0..h).step_by(16) {
+            for rx in (0..w).step_by(16) {
+                let (mut a, mut b) = (0.0, 0.0);
+                for y in ry..ry + 16 {
+                    for x in rx..rx + 16 {
+                        a += image.xyz[y * w + x][1];
+                        b += rf[y * w + x][1];
+                    }
+                }
+                worst = worst.max((a / b - 1.0).abs());
+            }
+        }
+        println!(
+            "fog box, photons at 90 %: {} surface and {} volume photons, Y ratio {ratio:.4}, worst region {:.2} %",
+            photons.surface.len(),
+            photons.volume.len(),
+            100.0 * worst
+        );
+        assert!((ratio - 1.0).abs() < 0.04, "mean luminance ratio {ratio}");
+        assert!(worst < 0.10, "worst region {worst}");
     }
 }

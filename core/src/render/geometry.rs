@@ -47,7 +47,7 @@ pub enum Primitive {
 }
 
 /// A ray–surface intersection.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
     /// Ray parameter.
     pub t: f64,

@@ -132,20 +132,11 @@ impl PathScratch {
     }
 }
 
-/// What a shadow ray of [`next_event`] passes through.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum Shadow {
-    /// Nothing: any surface blocks it. The photon camera pass: its map already carries the
-    /// light that crosses interfaces (a photon through one has scattered, and is stored).
-    Opaque,
-    /// Index-matched interfaces and the media between them, starting in this one
-    /// ([`RenderScene::transmittance`]): the path tracer.
-    Through(Option<usize>),
-}
-
 /// Next-event estimation at surface point `p` (geometric normal `n`, shading frame `frame`,
 /// outgoing `wo` in it) of material `mat`: one light sample from `u`, and `s.l += β·f·Le·cos
-/// θ·w·T / pdf` when it is not blocked (T the transmittance `shadow` allows). `w` is the power
+/// θ·w·T / pdf` when it is not blocked, T the transmittance of the shadow segment, which
+/// starts in `medium` and goes through index-matched interfaces and the media between them
+/// ([`RenderScene::transmittance`]). `w` is the power
 /// heuristic against BSDF sampling with `mis` (the path tracer, which also hits lights by
 /// BSDF sampling), or 1 with `None` (the photon camera pass, which counts emission only
 /// through specular chains).
@@ -159,7 +150,7 @@ pub(crate) fn next_event(
     mat: &MaterialModel,
     u: [f64; 4],
     mis: Option<BsdfSampling>,
-    shadow: Shadow,
+    medium: Option<usize>,
     s: &mut PathScratch,
 ) {
     let m = s.w.lambda.len();
@@ -175,14 +166,7 @@ pub(crate) fn next_event(
         return;
     }
     let from = offset_point(p, n, ls.wi);
-    let through = match shadow {
-        Shadow::Opaque => {
-            s.tr[..m].fill(1.0);
-            !scene.occluded(from, ls.p)
-        }
-        Shadow::Through(medium) => scene.transmittance(from, ls.p, medium, &s.w, &mut s.tr[..m]),
-    };
-    if !through {
+    if !scene.transmittance(from, ls.p, medium, &s.w, &mut s.tr[..m]) {
         return;
     }
     let weight = match mis {
@@ -198,15 +182,18 @@ pub(crate) fn next_event(
 /// Next-event estimation from a scattering event at `p` in medium `mi`, the path travelling
 /// along `d_in` (DESIGN §5 "media"): one light sample, the phase function at the cosine
 /// between `d_in` and the light direction, the transmittance of the shadow segment through
-/// the media and index-matched interfaces on it, and the power heuristic against phase
-/// sampling (area lights).
-fn medium_next_event(
+/// the media and index-matched interfaces on it, and, with `mis`, the power heuristic against
+/// phase sampling (area lights; the path tracer, whose phase-sampled paths also reach them;
+/// the photon camera pass ends its paths at medium points and takes weight 1).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn medium_next_event(
     scene: &RenderScene,
     mi: usize,
     p: DVec3,
     d_in: DVec3,
     u: [f64; 4],
     skip_point_lights: bool,
+    mis: bool,
     s: &mut PathScratch,
 ) {
     let m = s.w.lambda.len();
@@ -221,7 +208,7 @@ fn medium_next_event(
         return;
     }
     let pdf_phase = scene.media[mi].phase_values(&s.w, d_in.dot(ls.wi), &mut s.f[..m]);
-    let weight = if ls.delta {
+    let weight = if ls.delta || !mis {
         1.0
     } else {
         power_heuristic(ls.pdf, pdf_phase)
@@ -292,7 +279,7 @@ fn equiangular(
     }
 }
 
-fn power_heuristic(a: f64, b: f64) -> f64 {
+pub(crate) fn power_heuristic(a: f64, b: f64) -> f64 {
     let (a2, b2) = (a * a, b * b);
     if a2 + b2 == 0.0 { 0.0 } else { a2 / (a2 + b2) }
 }
@@ -510,7 +497,7 @@ impl Renderer {
                     let p = ray.at(t_s);
                     if self.options.nee {
                         let u = [rng.random(), rng.random(), rng.random(), rng.random()];
-                        medium_next_event(scene, mi, p, ray.d, u, equi, s);
+                        medium_next_event(scene, mi, p, ray.d, u, equi, true, s);
                     }
                     let u = [rng.random(), rng.random(), rng.random()];
                     let Some(ps) = med.scatter(&s.w, u, &mut s.beta[..m]) else {
@@ -634,8 +621,7 @@ impl Renderer {
             if self.options.nee {
                 let u = [rng.random(), rng.random(), rng.random(), rng.random()];
                 let mis = Some(self.options.bsdf_sampling);
-                let shadow = Shadow::Through(medium);
-                next_event(scene, hit.p, hit.n, &frame, wo, mat, u, mis, shadow, s);
+                next_event(scene, hit.p, hit.n, &frame, wo, mat, u, mis, medium, s);
             }
             // BSDF sampling.
             let Some(bs) = mat.scatter(

@@ -45,8 +45,8 @@ pub mod kdtree;
 mod trace;
 use kdtree::{KdTree, KnnHeap};
 pub use trace::{
-    DirectLighting, PhotonImage, PhotonOptions, PhotonRow, gather_points, ratio_report,
-    render_photons, render_with_map, time_gathers, trace_photons,
+    DirectLighting, PhotonImage, PhotonMaps, PhotonOptions, PhotonRow, Photons, gather_points,
+    ratio_report, render_photons, render_with_map, time_gathers, trace_photons,
 };
 
 /// The default number of photons a radiance estimate gathers.
@@ -393,6 +393,15 @@ impl CoeffCodec {
         }
     }
 
+    /// Adds `w` times the coefficients coded in `words` into `acc` at their indices.
+    #[inline]
+    fn add_scaled(&self, words: &[u16], w: f64, acc: &mut [f64]) {
+        for c in words.chunks_exact(self.words()) {
+            let (i, v) = self.decode(c);
+            acc[i] += w * f64::from(v);
+        }
+    }
+
     /// Writes coefficient (`index`, `value`) into `out` ([`CoeffCodec::words`] words).
     fn encode(&self, index: u16, value: f64, u: f64, out: &mut [u16]) {
         let v = self.encode_value(value, u);
@@ -506,6 +515,9 @@ impl GatherTiming {
 pub struct GatherScratch {
     coeffs: Vec<f64>,
     synth: Vec<f64>,
+    /// A volume gather's phase weights and one photon's spectrum (grid samples).
+    weights: Vec<f64>,
+    photon: Vec<f64>,
     heap: KnnHeap,
     /// Time spent in the gathers made with this scratch.
     pub timing: GatherTiming,
@@ -535,6 +547,19 @@ pub struct GatherQuery {
     pub normal: Option<DVec3>,
     /// Photons to gather (k ≥ 1).
     pub k: usize,
+}
+
+/// The phase function a volume gather weights each photon with, at the cosine μ between the
+/// photon's direction of travel and the direction the estimate is for
+/// ([`PhotonMap::gather_volume_with_scratch`]).
+#[derive(Clone, Copy)]
+pub enum VolumePhase<'a> {
+    /// The same at every wavelength: one weight per photon, so a sparse map still sums its
+    /// coefficients and synthesises once.
+    Grey(&'a dyn Fn(f64) -> f64),
+    /// One value per grid sample, written into the slice: each photon's spectrum is then
+    /// reconstructed on its own and weighted sample by sample.
+    Spectral(&'a dyn Fn(f64, &mut [f64])),
 }
 
 /// What a gather found.
@@ -950,6 +975,135 @@ impl PhotonMap {
         scratch.heap = heap;
         let scale = if radius_sq > 0.0 {
             1.0 / (std::f64::consts::PI * radius_sq)
+        } else {
+            0.0
+        };
+        for o in out.iter_mut() {
+            *o = (*o * scale).max(0.0);
+        }
+        let t2 = Instant::now();
+        scratch.timing.queries += 1;
+        scratch.timing.knn_secs += (t1 - t0).as_secs_f64();
+        scratch.timing.accumulate_secs += (t2 - t1).as_secs_f64();
+        Some(GatherStats { radius_sq, used })
+    }
+}
+
+impl PhotonMap {
+    /// The in-scattering estimate at a point of a medium, for light leaving along `-view`
+    /// (`view` the unit direction the camera ray travels):
+    /// `S(λ) = Σ_p p(μ_p, λ) Φ_p(λ) / (4/3 π r³)` over the `k` nearest photons (every one, there
+    /// is no receiver side), `r` the distance to the k-th, `μ_p = wi_p · view` the cosine
+    /// between photon p's direction of travel (−wi_p) and the light's (−view), into `out` (`n`
+    /// values), negative reconstructed values clamped to 0. A map of photons stored at
+    /// scattering events with the weights of [`crate::render::medium::MediumModel::fly`]
+    /// (which include σ_s) estimates σ_s(λ) · ∫ p L dω this way (DESIGN §5, "photons in
+    /// media"). Returns `None` (and zeros) when the map is empty.
+    ///
+    /// # Panics
+    /// If `out` does not have [`PhotonMap::n_samples`] values or `k == 0`.
+    pub fn gather_volume_with_scratch(
+        &self,
+        position: DVec3,
+        view: DVec3,
+        k: usize,
+        phase: VolumePhase<'_>,
+        scratch: &mut GatherScratch,
+        out: &mut [f64],
+    ) -> Option<GatherStats> {
+        assert_eq!(out.len(), self.n_samples, "estimate length");
+        assert!(k > 0, "k must be at least 1");
+        out.fill(0.0);
+        if self.is_empty() {
+            return None;
+        }
+        let t0 = Instant::now();
+        let mut heap = std::mem::take(&mut scratch.heap);
+        self.tree.nearest(position.as_vec3(), k, &mut heap);
+        let t1 = Instant::now();
+        let step = f64::from(self.tree.step());
+        let radius_sq = f64::from(heap.kth_dist_sq()) * step * step;
+        let n = self.n_samples;
+        let mu =
+            |s: usize| f64::from(decode_oct(self.dirs[s]).dot(view.as_vec3())).clamp(-1.0, 1.0);
+        let mut used = 0;
+        match (phase, &self.storage) {
+            (VolumePhase::Grey(p), Storage::Dense { samples }) => {
+                for c in heap.found() {
+                    let s = c.slot as usize;
+                    let w = p(mu(s));
+                    for (o, v) in out.iter_mut().zip(&samples[s * n..(s + 1) * n]) {
+                        *o += w * f64::from(*v);
+                    }
+                    used += 1;
+                }
+            }
+            (
+                VolumePhase::Grey(p),
+                Storage::Sparse {
+                    plan,
+                    kept,
+                    codec,
+                    codes,
+                },
+            ) => {
+                scratch.coeffs.clear();
+                scratch.coeffs.resize(plan.coeff_len(), 0.0);
+                scratch.synth.resize(plan.scratch_len(), 0.0);
+                let words = kept * codec.words();
+                for c in heap.found() {
+                    let s = c.slot as usize;
+                    codec.add_scaled(
+                        &codes[s * words..(s + 1) * words],
+                        p(mu(s)),
+                        &mut scratch.coeffs,
+                    );
+                    used += 1;
+                }
+                plan.synthesize_with_scratch(&scratch.coeffs, out, &mut scratch.synth);
+            }
+            (VolumePhase::Spectral(p), storage) => {
+                scratch.weights.resize(n, 0.0);
+                scratch.photon.resize(n, 0.0);
+                for c in heap.found() {
+                    let s = c.slot as usize;
+                    p(mu(s), &mut scratch.weights);
+                    match storage {
+                        Storage::Dense { samples } => {
+                            for (o, v) in scratch.photon.iter_mut().zip(&samples[s * n..]) {
+                                *o = f64::from(*v);
+                            }
+                        }
+                        Storage::Sparse {
+                            plan,
+                            kept,
+                            codec,
+                            codes,
+                        } => {
+                            // Sample j is row j of the transposed atoms dotted with the kept
+                            // coefficients: a few products per sample, no synthesis.
+                            let (m, words) = (plan.coeff_len(), kept * codec.words());
+                            let rows = plan.atoms_by_sample();
+                            scratch.photon.fill(0.0);
+                            for cw in codes[s * words..(s + 1) * words].chunks_exact(codec.words())
+                            {
+                                let (i, v) = codec.decode(cw);
+                                for (j, o) in scratch.photon.iter_mut().enumerate() {
+                                    *o += f64::from(v) * rows[j * m + i];
+                                }
+                            }
+                        }
+                    }
+                    for ((o, w), v) in out.iter_mut().zip(&scratch.weights).zip(&scratch.photon) {
+                        *o += w * v;
+                    }
+                    used += 1;
+                }
+            }
+        }
+        scratch.heap = heap;
+        let scale = if radius_sq > 0.0 {
+            3.0 / (4.0 * std::f64::consts::PI * radius_sq * radius_sq.sqrt())
         } else {
             0.0
         };

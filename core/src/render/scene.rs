@@ -100,6 +100,15 @@ impl CameraModel {
 /// ([`RenderScene::transmittance`]).
 pub const MAX_CROSSINGS: usize = 64;
 
+/// Where [`RenderScene::transmittance_along`] ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Segment {
+    /// Nothing but index-matched interfaces on the way.
+    Clear,
+    /// The first other surface (or the last interface after [`MAX_CROSSINGS`]).
+    Blocked(Hit),
+}
+
 /// A light.
 #[derive(Debug)]
 pub enum LightModel {
@@ -636,18 +645,6 @@ impl RenderScene {
         self.bvh.intersect(ray, 1e-7, t_max)
     }
 
-    /// Whether the segment from `p` to `q` is blocked.
-    #[must_use]
-    pub fn occluded(&self, p: DVec3, q: DVec3) -> bool {
-        let d = q - p;
-        let dist = d.length();
-        if dist <= 0.0 {
-            return false;
-        }
-        self.bvh
-            .occluded(&Ray { o: p, d: d / dist }, 1e-7, dist * (1.0 - 1e-6))
-    }
-
     /// The medium a ray travelling along `d` is in after it crosses the surface of `hit`: the
     /// shape's interior medium when it goes against the outward normal, the medium around
     /// everything when it goes with it.
@@ -675,33 +672,55 @@ impl RenderScene {
         w: &Wavelengths,
         tr: &mut [f64],
     ) -> bool {
-        tr.fill(1.0);
         let d = q - p;
         let dist = d.length();
         if dist <= 0.0 {
+            tr.fill(1.0);
             return true;
         }
-        let dir = d / dist;
-        let (mut o, mut left, mut med) = (p, dist * (1.0 - 1e-6), medium);
+        self.transmittance_along(p, d / dist, dist * (1.0 - 1e-6), medium, w, tr) == Segment::Clear
+    }
+
+    /// [`RenderScene::transmittance`] along the ray from `o` in unit direction `dir` up to
+    /// distance `max` (∞: until it leaves the scene): clear, or the first surface other than
+    /// an index-matched interface it meets (`tr` then holds the transmittance up to it), or
+    /// the last interface after [`MAX_CROSSINGS`].
+    pub fn transmittance_along(
+        &self,
+        o: DVec3,
+        dir: DVec3,
+        max: f64,
+        medium: Option<usize>,
+        w: &Wavelengths,
+        tr: &mut [f64],
+    ) -> Segment {
+        tr.fill(1.0);
+        let (mut o, mut left, mut med) = (o, max, medium);
+        let mut last = None;
         for _ in 0..MAX_CROSSINGS {
             let hit = self.bvh.intersect(&Ray { o, d: dir }, 1e-7, left);
             if let Some(mi) = med {
                 let (md, l) = (&self.media[mi], hit.map_or(left, |h| h.t));
-                for (j, t) in tr.iter_mut().enumerate() {
-                    *t *= (-md.sigma_t(w, j) * l).exp();
+                if l.is_finite() {
+                    for (j, t) in tr.iter_mut().enumerate() {
+                        *t *= (-md.sigma_t(w, j) * l).exp();
+                    }
+                } else {
+                    tr.fill(0.0);
                 }
             }
             let Some(h) = hit else {
-                return true;
+                return Segment::Clear;
             };
             if !self.materials[self.shape_material[h.shape]].index_matched() {
-                return false;
+                return Segment::Blocked(h);
             }
             med = self.medium_beyond(&h, dir);
             o = h.p;
             left -= h.t;
+            last = Some(h);
         }
-        false
+        last.map_or(Segment::Clear, Segment::Blocked)
     }
 
     /// Picks a light by power: index and probability.

@@ -16,7 +16,13 @@
 //! part comes from next-event estimation). It continues by BSDF sampling, Φ ← Φ·f·cos/pdf,
 //! with Russian roulette from the first bounce on the material's directional albedo
 //! (survival min(0.95, max_λ A(λ))). A photon travels at most `max_depth − 1` segments. Every
-//! photon has its own random stream, so the batch is the same on any number of cores.
+//! photon has its own random stream, so the batch is the same on any number of cores. In a
+//! medium a photon flies as a path does ([`crate::render::medium::MediumModel::fly`]); at a
+//! scattering event it is stored in the volume batch (under the same rule: once it has
+//! scattered, unless the map holds the direct light), survives with probability
+//! min(0.95, max_λ σ_s/σ_t) and goes on by phase sampling. Index-matched interfaces are
+//! crossed as no bounce, and refraction into or out of a shape changes the medium, as in the
+//! path tracer (DESIGN §5, "photons in media").
 //!
 //! **Render.** Camera rays (the full grid per path) follow specular events; at a Lambertian
 //! hit the radiance is next-event estimation of the direct light (the path tracer's estimator
@@ -26,7 +32,10 @@
 //! direction and wavelength (so the photons' coefficients could not be summed before
 //! synthesis), the path takes next-event estimation and continues by BSDF sampling, as the
 //! path tracer does. Emission is counted only when seen from the camera or through specular
-//! events. So every light path is counted once: this converges to the path tracer's image as
+//! events. A camera path in a medium ends at its first scattering event with the volume
+//! estimate ([`PhotonMap::gather_volume_with_scratch`]) and, with next-event direct lighting,
+//! a light sample and a phase sample (MIS); shadow rays take the media's transmittance. So
+//! every light path is counted once: this converges to the path tracer's image as
 //! photons grow and k/N shrinks (the estimate's blur is the only bias). With
 //! [`DirectLighting::PhotonMap`] the Lambertian hits take their direct light from the map
 //! too (first-hit photons are then stored): more blur, but the whole Lambertian radiance goes
@@ -39,12 +48,14 @@ use glam::DVec3;
 use rand::RngExt;
 
 use crate::render::geometry::offset_ray;
-use crate::render::path::{PathScratch, Shadow, next_event, stream};
+use crate::render::medium::{Flight, MediumPhase};
+use crate::render::path::{PathScratch, medium_next_event, next_event, power_heuristic, stream};
+use crate::render::scene::{MAX_CROSSINGS, Segment};
 use rayon::prelude::*;
 
 use super::{
     DEFAULT_K, GatherQuery, GatherScratch, GatherTiming, MemoryUse, PhotonBatch, PhotonError,
-    PhotonMap, SpectralCompression,
+    PhotonMap, SpectralCompression, VolumePhase,
 };
 use crate::render::film::image_delta_e;
 use crate::render::geometry::{Primitive, Ray};
@@ -241,13 +252,32 @@ fn gather_reflectance(mat: &MaterialModel) -> Option<&[f64]> {
     }
 }
 
+/// Stores a photon (`single`: the grid wavelength a dispersive event left, in slot 0).
+fn store(
+    out: &mut PhotonBatch,
+    p: DVec3,
+    wi: DVec3,
+    single: Option<usize>,
+    m: usize,
+    s: &mut PhotonScratch,
+) -> Result<(), PhotonError> {
+    match single {
+        None => out.push(p, wi, &s.p.beta[..m]),
+        Some(k) => {
+            s.p.f[..m].fill(0.0);
+            s.p.f[k] = s.p.beta[0];
+            out.push(p, wi, &s.p.f[..m])
+        }
+    }
+}
+
 /// Traces one photon from index `index`, storing its hits into `out`.
 fn trace_one(
     scene: &RenderScene,
     options: &PhotonOptions,
     index: u64,
     s: &mut PhotonScratch,
-    out: &mut PhotonBatch,
+    out: &mut Photons,
 ) -> Result<(), PhotonError> {
     let m = scene.grid.len;
     let mut rng = stream(options.seed, 1, index);
@@ -265,11 +295,65 @@ fn trace_one(
     // A dispersive event leaves one grid wavelength, moved to slot 0: remember which.
     let mut single: Option<usize> = None;
     let mut scattered = false;
-    for _segment in 1..max_depth {
-        let Some(hit) = scene.intersect(&ray, f64::INFINITY) else {
+    // Lights are in the medium around everything.
+    let mut medium = scene.ambient_medium;
+    let mut crossings = 0;
+    let mut segment = 1;
+    while segment < max_depth {
+        let hit = scene.intersect(&ray, f64::INFINITY);
+        if let Some(mi) = medium {
+            let med = &scene.media[mi];
+            let t_hit = hit.map_or(f64::INFINITY, |h| h.t);
+            let u = [rng.random(), rng.random()];
+            if let Flight::Scatter(t) = med.fly(&s.p.w, t_hit, u, &mut s.p.beta[..m]) {
+                // A scattering event: `fly` weighted the power by σ_s·T over the flight's
+                // density, which is what the volume estimate divides by the volume.
+                let p = ray.at(t);
+                if scattered || options.direct == DirectLighting::PhotonMap {
+                    store(&mut out.volume, p, -ray.d, single, m, s)?;
+                }
+                scattered = true;
+                // Russian roulette on the largest single-scattering albedo.
+                let q = (0..m)
+                    .map(|j| {
+                        let st = med.sigma_t(&s.p.w, j);
+                        if st > 0.0 {
+                            med.sigma_s_at(&s.p.w, j) / st
+                        } else {
+                            0.0
+                        }
+                    })
+                    .fold(0.0, f64::max)
+                    .min(0.95);
+                if rng.random::<f64>() >= q {
+                    break;
+                }
+                for b in &mut s.p.beta[..m] {
+                    *b /= q;
+                }
+                let u = [rng.random(), rng.random(), rng.random()];
+                let Some(ps) = med.scatter(&s.p.w, u, &mut s.p.beta[..m]) else {
+                    break;
+                };
+                ray = Ray {
+                    o: p,
+                    d: ps.direction(ray.d).normalize(),
+                };
+                segment += 1;
+                continue;
+            }
+        }
+        let Some(hit) = hit else {
             break;
         };
         let mat = &scene.materials[scene.shape_material[hit.shape]];
+        if mat.index_matched() && crossings < MAX_CROSSINGS {
+            // No bounce, as in the path tracer: into or out of the shape's medium.
+            crossings += 1;
+            medium = scene.medium_beyond(&hit, ray.d);
+            ray = offset_ray(hit.p, hit.n, ray.d);
+            continue;
+        }
         let wo_world = -ray.d;
         let n = if mat.transmits() || hit.n.dot(wo_world) >= 0.0 {
             hit.n
@@ -278,6 +362,7 @@ fn trace_one(
         };
         let frame = Frame::new(n);
         let wo = frame.to_local(wo_world);
+        segment += 1;
         if mat.is_specular() {
             if mat.dispersive() && single.is_none() {
                 let k = rng.random_range(0..m);
@@ -299,7 +384,11 @@ fn trace_one(
             ) else {
                 break;
             };
-            ray = offset_ray(hit.p, hit.n, frame.to_world(bs.wi));
+            let d = frame.to_world(bs.wi);
+            if bs.wi.z * wo.z < 0.0 {
+                medium = scene.medium_beyond(&hit, d);
+            }
+            ray = offset_ray(hit.p, hit.n, d);
             scattered = true;
             continue;
         }
@@ -307,14 +396,7 @@ fn trace_one(
         if gather_reflectance(mat).is_some()
             && (scattered || options.direct == DirectLighting::PhotonMap)
         {
-            match single {
-                None => out.push(hit.p, wo_world, &s.p.beta[..m])?,
-                Some(k) => {
-                    s.p.f[..m].fill(0.0);
-                    s.p.f[k] = s.p.beta[0];
-                    out.push(hit.p, wo_world, &s.p.f[..m])?;
-                }
-            }
+            store(&mut out.surface, hit.p, wo_world, single, m, s)?;
         }
         scattered = true;
         // Russian roulette on the directional albedo.
@@ -353,6 +435,85 @@ fn trace_one(
     Ok(())
 }
 
+/// The photons of one tracing pass: those stored on Lambertian surfaces, and those stored at
+/// scattering events in media.
+#[derive(Clone, Debug)]
+pub struct Photons {
+    /// Surface photons.
+    pub surface: PhotonBatch,
+    /// Volume photons (empty in a scene without media).
+    pub volume: PhotonBatch,
+}
+
+impl Photons {
+    fn on_grid(grid: crate::spectrum::WavelengthGrid) -> Photons {
+        Photons {
+            surface: PhotonBatch::on_grid(grid),
+            volume: PhotonBatch::on_grid(grid),
+        }
+    }
+
+    fn append(&mut self, other: &Photons) -> Result<(), PhotonError> {
+        self.surface.append(&other.surface)?;
+        self.volume.append(&other.volume)
+    }
+}
+
+/// The surface map and, when any photon was stored in a medium, the volume map, built with
+/// the same spectral compression.
+#[derive(Clone, Debug)]
+pub struct PhotonMaps {
+    /// The map the Lambertian surfaces gather from.
+    pub surface: PhotonMap,
+    /// The map medium points gather from.
+    pub volume: Option<PhotonMap>,
+}
+
+impl PhotonMaps {
+    /// Builds both maps.
+    ///
+    /// # Errors
+    /// See [`PhotonMap::build`].
+    pub fn build(
+        photons: &Photons,
+        compression: &SpectralCompression,
+    ) -> Result<PhotonMaps, PhotonError> {
+        Ok(PhotonMaps {
+            surface: PhotonMap::build(&photons.surface, compression)?,
+            volume: if photons.volume.is_empty() {
+                None
+            } else {
+                Some(PhotonMap::build(&photons.volume, compression)?)
+            },
+        })
+    }
+
+    /// Photons stored in both maps.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.surface.len() + self.volume.as_ref().map_or(0, PhotonMap::len)
+    }
+
+    /// True when neither map holds a photon.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The memory of both maps, part by part.
+    #[must_use]
+    pub fn memory(&self) -> MemoryUse {
+        let mut m = self.surface.memory();
+        if let Some(v) = &self.volume {
+            let u = v.memory();
+            m.tree_bytes += u.tree_bytes;
+            m.record_bytes += u.record_bytes;
+            m.spectra_bytes += u.spectra_bytes;
+        }
+        m
+    }
+}
+
 /// Photons traced per parallel task.
 const PHOTON_CHUNK: usize = 4096;
 
@@ -361,17 +522,14 @@ const PHOTON_CHUNK: usize = 4096;
 ///
 /// # Errors
 /// [`PhotonError::NonFinite`] if a light or material produced a non-finite power.
-pub fn trace_photons(
-    scene: &RenderScene,
-    options: &PhotonOptions,
-) -> Result<PhotonBatch, PhotonError> {
+pub fn trace_photons(scene: &RenderScene, options: &PhotonOptions) -> Result<Photons, PhotonError> {
     let sampler = SpectralSampler::new(scene.grid, SpectralMode::Full);
-    let chunks: Vec<Result<PhotonBatch, PhotonError>> = (0..options.photons.div_ceil(PHOTON_CHUNK))
+    let chunks: Vec<Result<Photons, PhotonError>> = (0..options.photons.div_ceil(PHOTON_CHUNK))
         .into_par_iter()
         .map_init(
             || PhotonScratch::new(scene, &sampler),
             |s, c| {
-                let mut out = PhotonBatch::on_grid(scene.grid);
+                let mut out = Photons::on_grid(scene.grid);
                 let end = ((c + 1) * PHOTON_CHUNK).min(options.photons);
                 for i in c * PHOTON_CHUNK..end {
                     trace_one(scene, options, i as u64, s, &mut out)?;
@@ -380,11 +538,11 @@ pub fn trace_photons(
             },
         )
         .collect();
-    let mut batch = PhotonBatch::on_grid(scene.grid);
+    let mut photons = Photons::on_grid(scene.grid);
     for c in chunks {
-        batch.append(&c?)?;
+        photons.append(&c?)?;
     }
-    Ok(batch)
+    Ok(photons)
 }
 
 /// A photon render.
@@ -404,10 +562,93 @@ pub struct PhotonImage {
     pub cancelled: bool,
 }
 
+/// The in-scattered part of a camera path's radiance at `p` in medium `mi` from the volume
+/// map, the path travelling along `view`: `β · S / σ_s` per wavelength (S the map's estimate
+/// of σ_s ∫ p L dω; β, weighted by the flight, already holds σ_s).
+fn volume_gather(
+    scene: &RenderScene,
+    map: &PhotonMap,
+    mi: usize,
+    p: DVec3,
+    view: DVec3,
+    k: usize,
+    s: &mut PhotonScratch,
+) {
+    let m = scene.grid.len;
+    let med = &scene.media[mi];
+    let w = &s.p.w;
+    let found = match &med.phase {
+        MediumPhase::Grey(ph) => map.gather_volume_with_scratch(
+            p,
+            view,
+            k,
+            VolumePhase::Grey(&|mu| ph.eval(mu)),
+            &mut s.gather,
+            &mut s.e[..m],
+        ),
+        MediumPhase::Spectral(_) => map.gather_volume_with_scratch(
+            p,
+            view,
+            k,
+            VolumePhase::Spectral(&|mu, out| {
+                med.phase_values(w, mu, out);
+            }),
+            &mut s.gather,
+            &mut s.e[..m],
+        ),
+    };
+    if found.is_some() {
+        for j in 0..m {
+            let ss = med.sigma_s_at(&s.p.w, j);
+            if ss > 0.0 {
+                s.p.l[j] += s.p.beta[j] * s.e[j] / ss;
+            }
+        }
+    }
+}
+
+/// The phase-sampled half of the direct light at a camera path's medium point `p` (the light
+/// sample of [`medium_next_event`] is the other, the two weighted by the power heuristic as in
+/// the path tracer): one direction sampled from the phase function with `u`, and the emission
+/// of the area light it reaches through the media and index-matched interfaces on the way.
+/// Light sampling alone has unbounded variance at points close to a light (its density by
+/// solid angle vanishes there), which at the spp of a render reads as a dark halo.
+fn phase_emission(
+    scene: &RenderScene,
+    mi: usize,
+    p: DVec3,
+    d_in: DVec3,
+    u: [f64; 3],
+    s: &mut PhotonScratch,
+) {
+    let m = scene.grid.len;
+    let s = &mut s.p;
+    s.weight[..m].copy_from_slice(&s.beta[..m]);
+    let Some(ps) = scene.media[mi].scatter(&s.w, u, &mut s.weight[..m]) else {
+        return;
+    };
+    let d = ps.direction(d_in).normalize();
+    let Segment::Blocked(hit) =
+        scene.transmittance_along(p, d, f64::INFINITY, Some(mi), &s.w, &mut s.tr[..m])
+    else {
+        return;
+    };
+    let Some(li) = scene.shape_light[hit.shape] else {
+        return;
+    };
+    if !scene.area_radiance(li, hit.n, -d, &s.w, &mut s.le) {
+        return;
+    }
+    let mis = power_heuristic(ps.pdf, scene.light_pdf(li, p, hit.p, hit.n));
+    for j in 0..m {
+        s.l[j] += s.weight[j] * s.tr[j] * s.le[j] * mis;
+    }
+}
+
 /// One camera sample of pixel (x, y): its XYZ.
 fn camera_sample(
     scene: &RenderScene,
-    map: &PhotonMap,
+    maps: &PhotonMaps,
     options: &PhotonOptions,
     x: usize,
     y: usize,
@@ -425,8 +666,33 @@ fn camera_sample(
     // Emission counts when seen from the camera or through specular events only.
     let mut count_emission = true;
     let mut depth = 1u32;
+    let mut medium = scene.ambient_medium;
+    let mut crossings = 0;
     while depth <= max_depth {
-        let Some(hit) = scene.intersect(&ray, f64::INFINITY) else {
+        let hit = scene.intersect(&ray, f64::INFINITY);
+        if let Some(mi) = medium {
+            let t_hit = hit.map_or(f64::INFINITY, |h| h.t);
+            let u = [rng.random(), rng.random()];
+            if let Flight::Scatter(t) = scene.media[mi].fly(&s.p.w, t_hit, u, &mut s.p.beta[..m]) {
+                // A medium point: the direct light by a light sample (unless the map holds
+                // it), the rest from the volume map; the path ends here.
+                if depth == max_depth {
+                    break;
+                }
+                let p = ray.at(t);
+                if options.direct == DirectLighting::NextEvent {
+                    let u = [rng.random(), rng.random(), rng.random(), rng.random()];
+                    medium_next_event(scene, mi, p, ray.d, u, false, true, &mut s.p);
+                    let u = [rng.random(), rng.random(), rng.random()];
+                    phase_emission(scene, mi, p, ray.d, u, s);
+                }
+                if let Some(vm) = &maps.volume {
+                    volume_gather(scene, vm, mi, p, ray.d, options.k, s);
+                }
+                break;
+            }
+        }
+        let Some(hit) = hit else {
             break;
         };
         let wo_world = -ray.d;
@@ -438,10 +704,16 @@ fn camera_sample(
                 s.p.l[j] += s.p.beta[j] * s.p.le[j];
             }
         }
+        let mat = &scene.materials[scene.shape_material[hit.shape]];
+        if mat.index_matched() && crossings < MAX_CROSSINGS {
+            crossings += 1;
+            medium = scene.medium_beyond(&hit, ray.d);
+            ray = offset_ray(hit.p, hit.n, ray.d);
+            continue;
+        }
         if depth == max_depth {
             break;
         }
-        let mat = &scene.materials[scene.shape_material[hit.shape]];
         let n = if mat.transmits() || hit.n.dot(wo_world) >= 0.0 {
             hit.n
         } else {
@@ -464,7 +736,11 @@ fn camera_sample(
             for j in 0..m {
                 s.p.beta[j] *= s.p.weight[j];
             }
-            ray = offset_ray(hit.p, hit.n, frame.to_world(bs.wi));
+            let d = frame.to_world(bs.wi);
+            if bs.wi.z * wo.z < 0.0 {
+                medium = scene.medium_beyond(&hit, d);
+            }
+            ray = offset_ray(hit.p, hit.n, d);
             depth += 1;
             continue;
         }
@@ -473,16 +749,7 @@ fn camera_sample(
         if reflectance.is_none() || options.direct == DirectLighting::NextEvent {
             let u = [rng.random(), rng.random(), rng.random(), rng.random()];
             next_event(
-                scene,
-                hit.p,
-                hit.n,
-                &frame,
-                wo,
-                mat,
-                u,
-                None,
-                Shadow::Opaque,
-                &mut s.p,
+                scene, hit.p, hit.n, &frame, wo, mat, u, None, medium, &mut s.p,
             );
         }
         if let Some(rho) = reflectance {
@@ -492,7 +759,8 @@ fn camera_sample(
                 normal: Some(n),
                 k: options.k,
             };
-            if map
+            if maps
+                .surface
                 .gather_with_scratch(&q, &mut s.gather, &mut s.e[..m])
                 .is_some()
             {
@@ -529,7 +797,7 @@ fn camera_sample(
 #[must_use]
 pub fn render_with_map(
     scene: &RenderScene,
-    map: &PhotonMap,
+    maps: &PhotonMaps,
     options: &PhotonOptions,
     cancel: &AtomicBool,
 ) -> PhotonImage {
@@ -552,7 +820,7 @@ pub fn render_with_map(
                     let pixel = (y * w + x) as u64;
                     for k in 0..u64::from(spp) {
                         let mut rng = stream(options.seed, 2 + pixel, k);
-                        let c = camera_sample(scene, map, options, x, y, &mut rng, s);
+                        let c = camera_sample(scene, maps, options, x, y, &mut rng, s);
                         for i in 0..3 {
                             px[i] += c[i] / f64::from(spp);
                         }
@@ -587,11 +855,11 @@ pub fn render_photons(
     scene: &RenderScene,
     options: &PhotonOptions,
     cancel: &AtomicBool,
-) -> Result<(PhotonImage, PhotonMap), PhotonError> {
-    let batch = trace_photons(scene, options)?;
-    let map = PhotonMap::build(&batch, &options.compression)?;
-    let image = render_with_map(scene, &map, options, cancel);
-    Ok((image, map))
+) -> Result<(PhotonImage, PhotonMaps), PhotonError> {
+    let photons = trace_photons(scene, options)?;
+    let maps = PhotonMaps::build(&photons, &options.compression)?;
+    let image = render_with_map(scene, &maps, options, cancel);
+    Ok((image, maps))
 }
 
 /// Gather points of a scene for timing: where the ray through the centre of every
@@ -739,17 +1007,17 @@ pub fn ratio_report(
     ratios: &[f64],
 ) -> Result<Vec<PhotonRow>, PhotonError> {
     let cancel = AtomicBool::new(false);
-    let batch = trace_photons(scene, options)?;
-    let run = |ratio: f64| -> Result<(PhotonMap, PhotonImage, f64), PhotonError> {
+    let photons = trace_photons(scene, options)?;
+    let run = |ratio: f64| -> Result<(PhotonMaps, PhotonImage, f64), PhotonError> {
         let t0 = Instant::now();
         let compression = SpectralCompression {
             ratio_percent: ratio,
             ..options.compression.clone()
         };
-        let map = PhotonMap::build(&batch, &compression)?;
+        let maps = PhotonMaps::build(&photons, &compression)?;
         let build = t0.elapsed().as_secs_f64();
-        let image = render_with_map(scene, &map, options, &cancel);
-        Ok((map, image, build))
+        let image = render_with_map(scene, &maps, options, &cancel);
+        Ok((maps, image, build))
     };
     // Validate every rate before rendering.
     for &r in ratios {
@@ -762,7 +1030,7 @@ pub fn ratio_report(
     for &r in ratios {
         others.push(if r == 0.0 { None } else { Some(run(r)?) });
     }
-    let entries: Vec<&(PhotonMap, PhotonImage, f64)> = others
+    let entries: Vec<&(PhotonMaps, PhotonImage, f64)> = others
         .iter()
         .map(|o| o.as_ref().unwrap_or(&reference))
         .collect();
@@ -772,7 +1040,7 @@ pub fn ratio_report(
     let mut timings = vec![GatherTiming::default(); entries.len()];
     for turn in 0..5 {
         for (t, e) in timings.iter_mut().zip(&entries) {
-            let run = time_gathers(&e.0, &queries, 1);
+            let run = time_gathers(&e.0.surface, &queries, 1);
             if turn == 0 {
                 *t = run;
             } else {
@@ -791,11 +1059,11 @@ pub fn ratio_report(
     for ((&r, (map, image, build)), timing) in ratios.iter().zip(entries).zip(timings) {
         let de = image_delta_e(&exposed(&image.xyz), &reference_exposed);
         let memory = map.memory();
-        let reference = MemoryUse::dense_reference(map.len(), map.n_samples());
+        let reference = MemoryUse::dense_reference(map.len(), map.surface.n_samples());
         rows.push(PhotonRow {
             ratio_percent: r,
-            kept_fraction: map.kept_fraction(),
-            kept_per_photon: map.kept_per_photon(),
+            kept_fraction: map.surface.kept_fraction(),
+            kept_per_photon: map.surface.kept_per_photon(),
             photons_stored: map.len(),
             memory_bytes: memory.total(),
             memory,
@@ -828,7 +1096,7 @@ mod tests {
         let scene = RenderScene::load(
             concat!(
                 env!("CARGO_MANIFEST_DIR"),
-                "/../assets/scenes/cornell_box.json"
+                "/../assets/scenes/cornell_box_fog.json"
             )
             .as_ref(),
         )
@@ -845,12 +1113,14 @@ mod tests {
                 .install(|| trace_photons(&scene, &options).unwrap())
         };
         let (one, many) = (on(1), on(3));
-        assert!(one.len() > 1000, "{} photons stored", one.len());
-        assert_eq!(one.len(), many.len());
-        for i in 0..one.len() {
-            assert_eq!(one.position(i), many.position(i));
-            assert_eq!(one.wi(i), many.wi(i));
-            assert_eq!(one.power(i), many.power(i));
+        for (one, many) in [(&one.surface, &many.surface), (&one.volume, &many.volume)] {
+            assert!(one.len() > 1000, "{} photons stored", one.len());
+            assert_eq!(one.len(), many.len());
+            for i in 0..one.len() {
+                assert_eq!(one.position(i), many.position(i));
+                assert_eq!(one.wi(i), many.wi(i));
+                assert_eq!(one.power(i), many.power(i));
+            }
         }
     }
 }
