@@ -8,8 +8,8 @@ use glam::DVec3;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use waverad::render::photon::{
-    GatherQuery, GatherScratch, PhotonBatch, PhotonError, PhotonMap, SpectralCompression,
-    VolumePhase,
+    GatherQuery, GatherScratch, PhotonBatch, PhotonError, PhotonMap, Selection,
+    SpectralCompression, VolumePhase,
 };
 use waverad::wavelet::{Target, compress};
 
@@ -157,7 +157,12 @@ fn dense_estimate_equals_a_naive_gather() {
 fn compression_keeps_exactly_the_requested_fraction() {
     let b = batch(5, 3000);
     for ratio in [0.0, 50.0, 90.0, 95.0, 99.0] {
-        let c = SpectralCompression::at_ratio(ratio);
+        // Keeping the largest (the unbiased default samples them; its own test is in
+        // render/photon.rs).
+        let c = SpectralCompression {
+            selection: Selection::Largest,
+            ..SpectralCompression::at_ratio(ratio)
+        };
         let (map, order) = PhotonMap::build_with_order(&b, &c).unwrap();
         let kept = ((N as f64) * (1.0 - ratio / 100.0)).round().max(1.0) as usize;
         assert_eq!(map.kept_per_photon(), kept, "{ratio}%");

@@ -7,9 +7,11 @@
 //! per axis ([`kdtree`]), stores each incoming direction in 2 bytes (octahedral, 8 bits per
 //! coordinate) and each spectrum either
 //! - **densely** (compression 0 %): the `n` samples as `f32`, the uncompressed reference; or
-//! - **sparsely** in the wavelet space: the spectrum is analysed with a 1D [`Plan`] and only
-//!   the `K = round(n · (1 − τ/100))` coefficients of largest contribution `|c_i|·‖atom_i‖`
-//!   are kept (the same ranking as [`crate::wavelet::compress`]), each as one 16-bit code: the
+//! - **sparsely** in the wavelet space: the spectrum is analysed with a 1D [`Plan`] and
+//!   `K = round(n · (1 − τ/100))` coefficients are kept, sampled without bias in proportion
+//!   to their contribution `|c_i|·‖atom_i‖` ([`Selection::Unbiased`], the default) or the K
+//!   of largest contribution ([`Selection::Largest`], the ranking of
+//!   [`crate::wavelet::compress`]), each as one 16-bit code: the
 //!   coefficient index in the high bits and the value, log-quantised, in the low ones
 //!   ([`CoeffCodec`]). One arena of exactly `K` codes per photon: no per-photon `Vec`, no
 //!   offsets. A plan of more than 128 coefficients takes two 16-bit words per coefficient.
@@ -227,6 +229,8 @@ pub struct SpectralCompression {
     pub mode: Mode,
     /// Decomposition levels (clamped to the deepest the grid allows).
     pub level: usize,
+    /// Which coefficients each photon keeps.
+    pub selection: Selection,
 }
 
 impl Default for SpectralCompression {
@@ -236,6 +240,7 @@ impl Default for SpectralCompression {
             basis: "sym4".into(),
             mode: Mode::Periodization,
             level: 4,
+            selection: Selection::default(),
         }
     }
 }
@@ -642,6 +647,119 @@ fn select_largest(
     }
 }
 
+/// Which coefficients a photon keeps in its K slots.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Selection {
+    /// The K of largest contribution |c_i|·‖atom_i‖ (the ranking of
+    /// [`crate::wavelet::compress`]): the least error per photon, but what every photon of
+    /// one colour drops is the same, so a gather of hundreds of them keeps that error whole.
+    Largest,
+    /// Unbiased sampling of K coefficients (threshold sampling with exactly K kept,
+    /// DESIGN §5): coefficient i is kept with probability p_i = min(1, |c_i|·‖atom_i‖ / τ),
+    /// τ such that Σ p_i = K, and stored as c_i / p_i; the coefficients of p < 1 are chosen
+    /// by one systematic draw over their cumulated probabilities, so exactly K are kept.
+    /// Every photon's stored spectrum equals its own on average, and a gather's sum of
+    /// hundreds of photons averages what each one drops instead of adding it up.
+    #[default]
+    Unbiased,
+}
+
+/// [`Selection::Unbiased`]: K = `idx_out.len()` coefficients of `coeffs` drawn with `u` ∈
+/// [0, 1), indices ascending; `order` is scratch of the coefficients' length. Fewer than K
+/// non-zero contributions: all of them are kept as they are, the other slots hold zeros.
+fn select_unbiased(
+    coeffs: &[f64],
+    norms: &[f64],
+    u: f64,
+    order: &mut [u16],
+    idx_out: &mut [u16],
+    val_out: &mut [f32],
+) {
+    let kept = idx_out.len();
+    let score = |i: usize| coeffs[i].abs() * norms[i];
+    for (i, o) in order.iter_mut().enumerate() {
+        *o = i as u16;
+    }
+    // Descending contributions.
+    order.sort_unstable_by(|a, b| {
+        score(*b as usize)
+            .total_cmp(&score(*a as usize))
+            .then(a.cmp(b))
+    });
+    let nonzero = order
+        .iter()
+        .take_while(|&&i| score(i as usize) > 0.0)
+        .count();
+    if nonzero <= kept {
+        select_largest(coeffs, norms, order, idx_out, val_out);
+        return;
+    }
+    // The j largest are certain; τ = (the rest's sum) / (K − j) for the smallest j at which
+    // the (j+1)-th is below τ.
+    let mut rest: f64 = order[..nonzero].iter().map(|&i| score(i as usize)).sum();
+    let mut certain = 0;
+    let tau = loop {
+        let t = rest / (kept - certain) as f64;
+        if certain + 1 == kept || score(order[certain] as usize) < t {
+            break t;
+        }
+        rest -= score(order[certain] as usize);
+        certain += 1;
+    };
+    let mut slot = 0;
+    for &i in &order[..certain] {
+        idx_out[slot] = i;
+        val_out[slot] = coeffs[i as usize] as f32;
+        slot += 1;
+    }
+    // Systematic sampling of the rest in index order: K − j points u, u + 1, … over their
+    // cumulated probabilities s_i / τ (each ≤ 1, so each is met at most once).
+    let uncertain = &mut order[certain..nonzero];
+    uncertain.sort_unstable();
+    let (mut cum, mut next) = (0.0, u);
+    for &i in uncertain.iter() {
+        let p = score(i as usize) / tau;
+        cum += p;
+        if cum > next && slot < kept {
+            idx_out[slot] = i;
+            val_out[slot] = (coeffs[i as usize] / p) as f32;
+            slot += 1;
+            next += 1.0;
+        }
+    }
+    // Rounding can leave the last point just past the end: the last coefficient takes it.
+    if slot < kept {
+        let i = *uncertain
+            .last()
+            .expect("more non-zero contributions than slots");
+        if idx_out[..slot].last() != Some(&i) {
+            let p = score(i as usize) / tau;
+            idx_out[slot] = i;
+            val_out[slot] = (coeffs[i as usize] / p) as f32;
+            slot += 1;
+        }
+    }
+    for t in slot..kept {
+        // Unreachable but for rounding: harmless zero slots, on an index not used yet.
+        let free = (0..coeffs.len() as u16)
+            .find(|c| !idx_out[..t].contains(c))
+            .unwrap_or(0);
+        idx_out[t] = free;
+        val_out[t] = 0.0;
+    }
+    let mut pairs: Vec<(u16, f32)> = idx_out
+        .iter()
+        .copied()
+        .zip(val_out.iter().copied())
+        .collect();
+    pairs.sort_unstable_by_key(|p| p.0);
+    for (t, (i, v)) in pairs.into_iter().enumerate() {
+        idx_out[t] = i;
+        val_out[t] = v;
+    }
+}
+
 /// Photons compressed per parallel task.
 const CHUNK: usize = 1024;
 
@@ -724,7 +842,13 @@ impl PhotonMap {
                 }
                 Storage::Dense { samples }
             }
-            Some(plan) => sparse_storage(batch, &order, plan, compression.kept_count(n)),
+            Some(plan) => sparse_storage(
+                batch,
+                &order,
+                plan,
+                compression.kept_count(n),
+                compression.selection,
+            ),
         };
         Ok((
             PhotonMap {
@@ -1219,7 +1343,13 @@ fn auto_plan(batch: &PhotonBatch, mode: Mode, kept: usize) -> Result<Arc<Plan>, 
 
 /// The sparse spectra of the photons of `batch` in tree `order`: each analysed with `plan`,
 /// its `kept` largest-contribution coefficients coded with one codec for the whole map.
-fn sparse_storage(batch: &PhotonBatch, order: &[u32], plan: Arc<Plan>, kept: usize) -> Storage {
+fn sparse_storage(
+    batch: &PhotonBatch,
+    order: &[u32],
+    plan: Arc<Plan>,
+    kept: usize,
+    selection: Selection,
+) -> Storage {
     let m = plan.coeff_len();
     let kept = kept.min(m);
     // Pass 1, in parallel chunks: every photon's kept (index, value) pairs.
@@ -1238,7 +1368,17 @@ fn sparse_storage(batch: &PhotonBatch, order: &[u32], plan: Arc<Plan>, kept: usi
             {
                 let i = order[c * CHUNK + j] as usize;
                 plan.analyze_with_scratch(batch.power(i), &mut coeffs, &mut scratch);
-                select_largest(&coeffs, plan.atom_norms(), &mut rank, i_out, v_out);
+                match selection {
+                    Selection::Largest => {
+                        select_largest(&coeffs, plan.atom_norms(), &mut rank, i_out, v_out);
+                    }
+                    Selection::Unbiased => {
+                        // A draw of its own per photon (slot numbers past the codes').
+                        let u = rounding_draw(c * CHUNK + j, usize::from(u16::MAX) + 1);
+                        let norms = plan.atom_norms();
+                        select_unbiased(&coeffs, norms, u, &mut rank, i_out, v_out);
+                    }
+                }
             }
         });
     // Pass 2: the codes, against the largest kept magnitude.
@@ -1289,6 +1429,58 @@ mod tests {
                 a * (-0.5 * x * x).exp() + b + c * t / n as f64 + 0.5
             })
             .collect()
+    }
+
+    /// Unbiased selection against its definition, on coefficients of many sizes: exactly K
+    /// distinct indices, ascending; the coefficients at or above τ kept as they are; and the
+    /// mean of the stored vectors over 20,000 draws equal to the coefficients (each one's
+    /// standard error allowed 5 times), where keeping the largest would be off by the
+    /// dropped ones.
+    #[test]
+    fn unbiased_selection_keeps_k_and_is_right_on_average() {
+        let mut rng = Pcg64::seed_from_u64(5);
+        let m = 24;
+        for kept in [1, 3, 4, 8] {
+            let coeffs: Vec<f64> = (0..m)
+                .map(|i| rng.random_range(-1.0..1.0) * (-(i as f64) / 6.0).exp())
+                .collect();
+            let norms: Vec<f64> = (0..m).map(|i| 1.0 + 0.1 * (i % 3) as f64).collect();
+            let (mut order, mut idx, mut val) = (vec![0u16; m], vec![0u16; kept], vec![0f32; kept]);
+            let draws = 20_000;
+            let (mut sum, mut sum_sq) = (vec![0.0; m], vec![0.0; m]);
+            for d in 0..draws {
+                let u = (d as f64 + 0.5) / draws as f64;
+                select_unbiased(&coeffs, &norms, u, &mut order, &mut idx, &mut val);
+                assert!(idx.windows(2).all(|w| w[0] < w[1]), "{idx:?}");
+                let mut x = vec![0.0; m];
+                for (&i, &v) in idx.iter().zip(&val) {
+                    x[usize::from(i)] = f64::from(v);
+                }
+                for i in 0..m {
+                    sum[i] += x[i];
+                    sum_sq[i] += x[i] * x[i];
+                }
+            }
+            for i in 0..m {
+                let mean = sum[i] / draws as f64;
+                let var = (sum_sq[i] / draws as f64 - mean * mean).max(0.0);
+                let se = (var / draws as f64).sqrt();
+                assert!(
+                    (mean - coeffs[i]).abs() <= 5.0 * se + 1e-6 * coeffs[i].abs().max(1e-3),
+                    "K = {kept}, coefficient {i}: mean {mean} vs {} (se {se})",
+                    coeffs[i]
+                );
+            }
+        }
+        // Fewer non-zero coefficients than slots: all kept as they are.
+        let coeffs = [0.0, 2.0, 0.0, -1.0, 0.0, 0.0];
+        let (mut order, mut idx, mut val) = (vec![0u16; 6], vec![0u16; 3], vec![0f32; 3]);
+        select_unbiased(&coeffs, &[1.0; 6], 0.3, &mut order, &mut idx, &mut val);
+        let got: Vec<(u16, f32)> = idx.iter().copied().zip(val.iter().copied()).collect();
+        assert!(
+            got.contains(&(1, 2.0)) && got.contains(&(3, -1.0)),
+            "{got:?}"
+        );
     }
 
     fn random_batch(seed: u64, count: usize, n: usize) -> PhotonBatch {

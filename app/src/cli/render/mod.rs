@@ -116,6 +116,11 @@ pub struct RenderArgs {
     /// `auto` chooses its own).
     #[arg(value_parser = clap::value_parser!(u32).range(1..=16), long, default_value_t = 4)]
     pub photon_level: u32,
+    /// Which coefficients each photon keeps: `unbiased` samples them so that every stored
+    /// spectrum equals the photon's on average (a gather then averages what each drops),
+    /// `largest` keeps those of largest contribution.
+    #[arg(long, default_value = "unbiased", value_parser = ["unbiased", "largest"])]
+    pub photon_select: String,
     /// Photons gathered per estimate.
     #[arg(value_parser = crate::cli::args::usize_in(1, crate::cli::args::MAX_K), long, default_value_t = 500)]
     pub k: usize,

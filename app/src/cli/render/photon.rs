@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use waverad::render::photon::{PhotonOptions, SpectralCompression, ratio_report};
+use waverad::render::photon::{PhotonOptions, Selection, SpectralCompression, ratio_report};
 use waverad::render::{BsdfSampling, RenderScene, ToneMap};
 
 use crate::cli::render::{RenderArgs, SamplingArg, write_heatmap};
@@ -22,6 +22,11 @@ pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
         compression: SpectralCompression {
             basis: a.photon_basis.clone(),
             level: a.photon_level as usize,
+            selection: if a.photon_select == "largest" {
+                Selection::Largest
+            } else {
+                Selection::Unbiased
+            },
             ..SpectralCompression::default()
         },
         ..PhotonOptions::default()
