@@ -288,6 +288,9 @@ pub struct CoeffCodec {
     values: Vec<f32>,
 }
 
+/// Coefficients a narrow code can index (7 index bits).
+const NARROW_COEFFS: usize = 128;
+
 /// Octaves below the largest kept magnitude that the value codes cover.
 pub const LOG_RANGE: f64 = 20.0;
 
@@ -395,6 +398,17 @@ impl CoeffCodec {
             for &c in words {
                 acc[(c >> vb) as usize] += f64::from(self.values[(c & mask) as usize]);
             }
+        }
+    }
+
+    /// [`CoeffCodec::add`] for a narrow codec, into an accumulator of every index it can code
+    /// (no bounds check per addition).
+    #[inline]
+    fn add_narrow(&self, words: &[u16], acc: &mut [f64; NARROW_COEFFS]) {
+        let (vb, mask) = (self.value_bits, (1u16 << self.value_bits) - 1);
+        for &c in words {
+            acc[usize::from(c >> vb) & (NARROW_COEFFS - 1)] +=
+                f64::from(self.values[usize::from(c & mask)]);
         }
     }
 
@@ -520,6 +534,8 @@ impl GatherTiming {
 pub struct GatherScratch {
     coeffs: Vec<f64>,
     synth: Vec<f64>,
+    /// The slots a gather sums.
+    ids: Vec<u32>,
     /// A volume gather's phase weights and one photon's spectrum (grid samples).
     weights: Vec<f64>,
     photon: Vec<f64>,
@@ -1053,11 +1069,24 @@ impl PhotonMap {
                 scratch.coeffs.resize(m, 0.0);
                 scratch.synth.resize(plan.scratch_len(), 0.0);
                 let words = kept * codec.words();
-                for s in ids {
-                    used += 1;
-                    codec.add(&codes[s * words..(s + 1) * words], &mut scratch.coeffs);
+                if codec.wide {
+                    for s in ids {
+                        used += 1;
+                        codec.add(&codes[s * words..(s + 1) * words], &mut scratch.coeffs);
+                    }
+                } else {
+                    // Narrow codes index at most 128 coefficients: a fixed accumulator of that
+                    // many needs no bounds check per addition.
+                    scratch.coeffs.resize(NARROW_COEFFS, 0.0);
+                    let acc: &mut [f64; NARROW_COEFFS] = (&mut scratch.coeffs[..NARROW_COEFFS])
+                        .try_into()
+                        .expect("room for every narrow index");
+                    for s in ids {
+                        used += 1;
+                        codec.add_narrow(&codes[s * kept..(s + 1) * kept], acc);
+                    }
                 }
-                plan.synthesize_with_scratch(&scratch.coeffs, out, &mut scratch.synth);
+                plan.synthesize_with_scratch(&scratch.coeffs[..m], out, &mut scratch.synth);
             }
         }
         used
@@ -1091,11 +1120,26 @@ impl PhotonMap {
         let t1 = Instant::now();
         let step = f64::from(self.tree.step());
         let radius_sq = f64::from(heap.kth_dist_sq()) * step * step;
-        let normal = query.normal.map(|n| n.as_vec3());
-        let front =
-            |s: usize| normal.is_none_or(|n| decode_oct_unnormalized(self.dirs[s]).dot(n) > 0.0);
-        let ids = heap.found().map(|c| c.slot as usize).filter(|&s| front(s));
-        let used = self.sum_spectra(ids, scratch, out);
+        // The photons from the front of the receiver, compacted without a branch (whether a
+        // neighbour lies on the receiver's side is unpredictable near edges), then summed.
+        let mut ids = std::mem::take(&mut scratch.ids);
+        ids.clear();
+        match query.normal.map(|n| n.as_vec3()) {
+            None => ids.extend(heap.found().map(|c| c.slot)),
+            Some(n) => {
+                ids.resize(heap.len(), 0);
+                let mut m = 0;
+                for c in heap.found() {
+                    ids[m] = c.slot;
+                    m += usize::from(
+                        decode_oct_unnormalized(self.dirs[c.slot as usize]).dot(n) > 0.0,
+                    );
+                }
+                ids.truncate(m);
+            }
+        }
+        let used = self.sum_spectra(ids.iter().map(|&s| s as usize), scratch, out);
+        scratch.ids = ids;
         scratch.heap = heap;
         let scale = if radius_sq > 0.0 {
             1.0 / (std::f64::consts::PI * radius_sq)
