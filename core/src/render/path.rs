@@ -22,7 +22,7 @@ use super::film::Film;
 use super::geometry::{Ray, offset_point, offset_ray};
 use super::material::{BsdfSampling, Frame, MaterialModel, MaterialScratch};
 use super::medium::Flight;
-use super::scene::{MAX_CROSSINGS, RenderScene};
+use super::scene::RenderScene;
 use super::spectral::{SpectralMode, SpectralSampler, Wavelengths};
 
 /// Path depth at which Russian roulette starts.
@@ -530,18 +530,16 @@ impl Renderer {
                     s.l[j] += s.beta[j] * s.le[j] * mis;
                 }
             }
-            let mat = &scene.materials[scene.shape_material[hit.shape]];
-            if mat.index_matched() && crossings < MAX_CROSSINGS {
-                crossings += 1;
-                // An index-matched interface neither bends nor reflects: the path goes on
-                // through it, into or out of the shape's medium, as the same bounce (no depth,
-                // no roulette, the last vertex's MIS state kept), as shadow rays do
-                // (`RenderScene::transmittance`), so light sampling and BSDF or phase sampling
-                // reach the same lights behind it.
-                medium = scene.medium_beyond(&hit, ray.d);
-                ray = offset_ray(hit.p, hit.n, ray.d);
+            // An index-matched interface neither bends nor reflects: the path goes on
+            // through it, into or out of the shape's medium, as the same bounce (no depth,
+            // no roulette, the last vertex's MIS state kept), as shadow rays do
+            // (`RenderScene::transmittance`), so light sampling and BSDF or phase sampling
+            // reach the same lights behind it.
+            if let Some((r, m)) = scene.cross_index_matched(&hit, ray.d, &mut crossings) {
+                (ray, medium) = (r, m);
                 continue;
             }
+            let mat = &scene.materials[scene.shape_material[hit.shape]];
             if depth == max_depth {
                 break;
             }

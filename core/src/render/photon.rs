@@ -1141,20 +1141,31 @@ impl PhotonMap {
         let used = self.sum_spectra(ids.iter().map(|&s| s as usize), scratch, out);
         scratch.ids = ids;
         scratch.heap = heap;
-        let scale = if radius_sq > 0.0 {
-            1.0 / (std::f64::consts::PI * radius_sq)
-        } else {
-            0.0
-        };
-        for o in out.iter_mut() {
-            *o = (*o * scale).max(0.0);
-        }
-        let t2 = Instant::now();
-        scratch.timing.queries += 1;
-        scratch.timing.knn_secs += (t1 - t0).as_secs_f64();
-        scratch.timing.accumulate_secs += (t2 - t1).as_secs_f64();
-        Some(GatherStats { radius_sq, used })
+        let area = std::f64::consts::PI * radius_sq;
+        Some(finish_gather(area, radius_sq, used, [t0, t1], scratch, out))
     }
+}
+
+/// The end of a gather: `out` divided by the kernel's `size` (area or volume; zero when it is
+/// zero) and clamped at zero, the time since `t[0]` (k-nearest search until `t[1]`) added to
+/// the scratch's timing.
+fn finish_gather(
+    size: f64,
+    radius_sq: f64,
+    used: usize,
+    t: [Instant; 2],
+    scratch: &mut GatherScratch,
+    out: &mut [f64],
+) -> GatherStats {
+    let scale = if size > 0.0 { 1.0 / size } else { 0.0 };
+    for o in out.iter_mut() {
+        *o = (*o * scale).max(0.0);
+    }
+    let t2 = Instant::now();
+    scratch.timing.queries += 1;
+    scratch.timing.knn_secs += (t[1] - t[0]).as_secs_f64();
+    scratch.timing.accumulate_secs += (t2 - t[1]).as_secs_f64();
+    GatherStats { radius_sq, used }
 }
 
 impl PhotonMap {
@@ -1270,19 +1281,15 @@ impl PhotonMap {
             }
         }
         scratch.heap = heap;
-        let scale = if radius_sq > 0.0 {
-            3.0 / (4.0 * std::f64::consts::PI * radius_sq * radius_sq.sqrt())
-        } else {
-            0.0
-        };
-        for o in out.iter_mut() {
-            *o = (*o * scale).max(0.0);
-        }
-        let t2 = Instant::now();
-        scratch.timing.queries += 1;
-        scratch.timing.knn_secs += (t1 - t0).as_secs_f64();
-        scratch.timing.accumulate_secs += (t2 - t1).as_secs_f64();
-        Some(GatherStats { radius_sq, used })
+        let volume = 4.0 / 3.0 * std::f64::consts::PI * radius_sq * radius_sq.sqrt();
+        Some(finish_gather(
+            volume,
+            radius_sq,
+            used,
+            [t0, t1],
+            scratch,
+            out,
+        ))
     }
 }
 

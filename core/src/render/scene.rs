@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use glam::{DMat3, DVec3};
 
-use super::geometry::{Bvh, Hit, Primitive, Ray, box_triangles, quad_triangles};
+use super::geometry::{Bvh, Hit, Primitive, Ray, box_triangles, offset_ray, quad_triangles};
 use super::material::MaterialModel;
 use super::spectral::Wavelengths;
 use crate::io::Limits;
@@ -655,6 +655,27 @@ impl RenderScene {
         } else {
             self.ambient_medium
         }
+    }
+
+    /// A ray travelling along `d` that met `hit` goes on through it when its surface is an
+    /// index-matched interface and fewer than [`MAX_CROSSINGS`] were crossed (counted in
+    /// `crossings`): the ray on the other side and the medium it is then in. No bounce: the
+    /// path tracer and both photon passes cross such a surface as shadow rays do
+    /// ([`RenderScene::transmittance`]).
+    #[must_use]
+    pub fn cross_index_matched(
+        &self,
+        hit: &Hit,
+        d: DVec3,
+        crossings: &mut usize,
+    ) -> Option<(Ray, Option<usize>)> {
+        if *crossings >= MAX_CROSSINGS
+            || !self.materials[self.shape_material[hit.shape]].index_matched()
+        {
+            return None;
+        }
+        *crossings += 1;
+        Some((offset_ray(hit.p, hit.n, d), self.medium_beyond(hit, d)))
     }
 
     /// The transmittance of the straight segment from `p` to `q`, which starts in medium

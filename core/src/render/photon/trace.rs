@@ -50,7 +50,7 @@ use rand::RngExt;
 use crate::render::geometry::offset_ray;
 use crate::render::medium::{Flight, MediumPhase};
 use crate::render::path::{PathScratch, medium_next_event, next_event, power_heuristic, stream};
-use crate::render::scene::{MAX_CROSSINGS, Segment};
+use crate::render::scene::Segment;
 use rayon::prelude::*;
 
 use super::{
@@ -346,14 +346,11 @@ fn trace_one(
         let Some(hit) = hit else {
             break;
         };
-        let mat = &scene.materials[scene.shape_material[hit.shape]];
-        if mat.index_matched() && crossings < MAX_CROSSINGS {
-            // No bounce, as in the path tracer: into or out of the shape's medium.
-            crossings += 1;
-            medium = scene.medium_beyond(&hit, ray.d);
-            ray = offset_ray(hit.p, hit.n, ray.d);
+        if let Some((r, m)) = scene.cross_index_matched(&hit, ray.d, &mut crossings) {
+            (ray, medium) = (r, m);
             continue;
         }
+        let mat = &scene.materials[scene.shape_material[hit.shape]];
         let wo_world = -ray.d;
         let n = if mat.transmits() || hit.n.dot(wo_world) >= 0.0 {
             hit.n
@@ -704,13 +701,11 @@ fn camera_sample(
                 s.p.l[j] += s.p.beta[j] * s.p.le[j];
             }
         }
-        let mat = &scene.materials[scene.shape_material[hit.shape]];
-        if mat.index_matched() && crossings < MAX_CROSSINGS {
-            crossings += 1;
-            medium = scene.medium_beyond(&hit, ray.d);
-            ray = offset_ray(hit.p, hit.n, ray.d);
+        if let Some((r, m)) = scene.cross_index_matched(&hit, ray.d, &mut crossings) {
+            (ray, medium) = (r, m);
             continue;
         }
+        let mat = &scene.materials[scene.shape_material[hit.shape]];
         if depth == max_depth {
             break;
         }
