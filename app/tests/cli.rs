@@ -625,3 +625,70 @@ fn a_spectrum_asset_is_chosen_by_the_criterion_under_the_light_asked_for() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown illuminant 'nope'"));
 }
+
+/// A photon render writes one XYZ EXR per rate beside `--exr`, compares each rate with
+/// `--reference` (the 0 % image of the same seed against itself: ΔE 0 to f32 rounding), and
+/// refuses the path tracer's options it cannot honour by name.
+#[test]
+fn a_photon_render_writes_its_exrs_and_compares_with_a_reference() {
+    let d = tmpdir("photon-exr");
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/scenes/cornell_box.json"
+    );
+    let exr = d.join("p.exr");
+    let base = [
+        "render",
+        scene,
+        "--integrator",
+        "photon",
+        "--photons",
+        "3000",
+        "--k",
+        "20",
+        "--spp",
+        "1",
+        "--width",
+        "16",
+        "--height",
+        "12",
+        "--photon-ratio",
+        "0,90",
+        "--quiet",
+    ];
+    let mut args: Vec<&str> = base.to_vec();
+    let exr_s = exr.to_str().unwrap().to_string();
+    let out_s = d.join("p.png").to_str().unwrap().to_string();
+    args.extend(["--exr", &exr_s, "--out", &out_s]);
+    let o = waverad(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for tag in ["0", "90"] {
+        assert!(d.join(format!("p_{tag}.exr")).is_file(), "p_{tag}.exr");
+    }
+    let reference = d.join("p_0.exr").to_str().unwrap().to_string();
+    let stats = d.join("s.json").to_str().unwrap().to_string();
+    let mut args: Vec<&str> = base.to_vec();
+    args.extend([
+        "--reference",
+        &reference,
+        "--stats-json",
+        &stats,
+        "--out",
+        &out_s,
+    ]);
+    let o = waverad(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("s.json")).unwrap()).unwrap();
+    let against = s["against_reference"].as_array().unwrap();
+    assert_eq!(against.len(), 2);
+    // The EXR holds f32: the 0 % image against itself is 0 to that rounding.
+    assert!(against[0]["reference"]["mean_2000"].as_f64().unwrap() < 1e-3);
+    assert!(against[1]["reference"]["mean_2000"].as_f64().unwrap() > 0.0);
+    let mut args: Vec<&str> = base.to_vec();
+    args.extend(["--time", "1"]);
+    let o = waverad(&args);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--time"));
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -80,13 +80,14 @@ pub struct RenderArgs {
     /// Tone-mapped sRGB PNG.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// OpenEXR of CIE XYZ.
+    /// OpenEXR of CIE XYZ (a photon render writes one per rate, NAME_RATE.exr beside it).
     #[arg(long)]
     pub exr: Option<PathBuf>,
     /// Multi-channel spectral OpenEXR (Fichet et al. 2021 layout).
     #[arg(long)]
     pub exr_spectral: Option<PathBuf>,
-    /// A reference XYZ OpenEXR: each pass prints its ΔE2000 against it.
+    /// A reference XYZ OpenEXR: each pass (a photon render: each rate) prints its ΔE2000
+    /// against it.
     #[arg(long)]
     pub reference: Option<PathBuf>,
     /// Exposure in stops for the PNG (default: the scene's `render.exposure_ev`).
@@ -191,6 +192,25 @@ fn check_outputs(a: &RenderArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// The `--reference` image (CIE XYZ EXR), checked to be the render's size; None without one.
+pub fn read_reference(
+    a: &RenderArgs,
+    scene: &RenderScene,
+) -> anyhow::Result<Option<Vec<[f64; 3]>>> {
+    let Some(p) = &a.reference else {
+        return Ok(None);
+    };
+    let (w, h, px) = waverad::render::film::read_exr_xyz(p)?;
+    anyhow::ensure!(
+        (w, h) == (scene.camera.width, scene.camera.height),
+        "{}: the reference is {w}×{h}, the render {}×{}",
+        p.display(),
+        scene.camera.width,
+        scene.camera.height
+    );
+    Ok(Some(px))
 }
 
 /// Writes a ΔE heatmap PNG (0 to `max` ΔE2000).

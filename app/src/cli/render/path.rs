@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use anyhow::Context;
-use waverad::render::film::{read_exr_xyz, write_exr_spectral, write_exr_xyz, write_png};
+use waverad::render::film::{write_exr_spectral, write_exr_xyz, write_png};
 use waverad::render::{
     BsdfSampling, RenderOptions, RenderScene, Renderer, SpectralMode, ToneMap, image_delta_e,
 };
@@ -46,20 +46,7 @@ struct Stats {
 }
 
 pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
-    let reference = match &a.reference {
-        Some(p) => {
-            let (w, h, px) = read_exr_xyz(p)?;
-            anyhow::ensure!(
-                (w, h) == (scene.camera.width, scene.camera.height),
-                "{}: the reference is {w}×{h}, the render {}×{}",
-                p.display(),
-                scene.camera.width,
-                scene.camera.height
-            );
-            Some(px)
-        }
-        None => None,
-    };
+    let reference = crate::cli::render::read_reference(a, &scene)?;
     let options = RenderOptions {
         spectral: match a.spectral {
             SpectralArg::Hero => SpectralMode::Hero,

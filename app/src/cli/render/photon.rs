@@ -3,12 +3,23 @@
 
 use std::sync::Arc;
 
+use waverad::render::film::{image_delta_e, write_exr_xyz};
 use waverad::render::photon::{PhotonOptions, Selection, SpectralCompression, ratio_report};
 use waverad::render::{BsdfSampling, RenderScene, ToneMap};
 
 use crate::cli::render::{RenderArgs, SamplingArg, write_heatmap};
 
 pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
+    for (flag, given) in [
+        ("--time", a.time.is_some()),
+        ("--exr-spectral", a.exr_spectral.is_some()),
+    ] {
+        anyhow::ensure!(
+            !given,
+            "{flag}: not available with --integrator photon (it renders --spp samples per pixel once per --photon-ratio, in CIE XYZ)"
+        );
+    }
+    let reference = crate::cli::render::read_reference(a, &scene)?;
     let options = PhotonOptions {
         photons: a.photons,
         k: a.k,
@@ -65,6 +76,7 @@ pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
         exposure_ev: a.exposure.unwrap_or(scene.exposure_ev),
         operator: a.tone,
     };
+    let mut against = Vec::new();
     for r in &rows {
         let (mem_x, gather_x) = dense.map_or((f64::NAN, f64::NAN), |d| {
             (
@@ -88,6 +100,28 @@ pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
             r.max_de2000
         );
         let tag = format!("{:.0}", r.ratio_percent);
+        if let Some(rf) = &reference {
+            let d = image_delta_e(&r.xyz, rf);
+            println!(
+                "  against {}: mean ΔE2000 {:.3}, p99 {:.3}, max {:.3}",
+                a.reference
+                    .as_ref()
+                    .map_or(String::new(), |p| p.display().to_string()),
+                d.mean_2000,
+                d.p99_2000,
+                d.max_2000
+            );
+            against.push(serde_json::json!({"ratio_percent": r.ratio_percent, "reference": d}));
+        }
+        if let Some(p) = &a.exr {
+            // One EXR per rate beside the path given: NAME_RATE.exr.
+            let exr_stem = p
+                .file_stem()
+                .map_or_else(|| "photon".into(), |s| s.to_string_lossy());
+            let exr = p.with_file_name(format!("{exr_stem}_{tag}.exr"));
+            write_exr_xyz(&exr, w, h, &r.xyz)?;
+            println!("  wrote {}", exr.display());
+        }
         let png = dir.join(format!("{stem}_{tag}.png"));
         waverad::render::film::write_png(&png, w, h, &waverad::render::film::srgb8(&r.xyz, &tone))?;
         if r.ratio_percent > 0.0 {
@@ -112,6 +146,7 @@ pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
             "height": h,
             "spp": options.spp,
             "photon": rows,
+            "against_reference": against,
         });
         waverad::io::write_atomic(p, serde_json::to_string_pretty(&v)?.as_bytes())?;
     }
