@@ -9,6 +9,15 @@ use waverad::render::{BsdfSampling, RenderScene, ToneMap};
 
 use crate::cli::render::{RenderArgs, SamplingArg, write_heatmap};
 
+/// `1.23×`, or `—` where the 0 % map was not among the rates printed.
+fn times(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.2}×")
+    } else {
+        "—".into()
+    }
+}
+
 pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
     for (flag, given) in [
         ("--time", a.time.is_some()),
@@ -85,15 +94,15 @@ pub fn run(a: &RenderArgs, scene: Arc<RenderScene>) -> anyhow::Result<()> {
             )
         });
         println!(
-            "| {:.0} | {} | {} | {:.1} | {:.2}× less | {:.2}× less | {:.4} | {:.2}× faster | {:.3} | {:.3} | {:.3} | {:.3} |",
+            "| {:.0} | {} | {} | {:.1} | {:.2}× less | {} less | {:.4} | {} faster | {:.3} | {:.3} | {:.3} | {:.3} |",
             r.ratio_percent,
             r.kept_per_photon,
             r.memory_bytes,
             r.memory_bytes as f64 / r.photons_stored.max(1) as f64,
             r.memory_ratio,
-            mem_x,
+            times(mem_x),
             r.gather_seconds,
-            gather_x,
+            times(gather_x),
             r.mean_de76,
             r.max_de76,
             r.mean_de2000,
