@@ -692,13 +692,21 @@ fn assert_medium_matches_mitsuba(scene: &str, reference: &str, what: &str) {
 /// A box lit from above through an index-matched sphere of haze (σ_a = 1, σ_s = 1 m⁻¹, HG g
 /// = 0.3, radius 0.4 m) hanging between the light and the floor.
 fn hazy_sphere_scene(width: u32) -> LoadedScene {
+    hazy_scene(
+        width,
+        r#"{"type":"sphere","center":[0,1,0],"radius":0.4,"material":"glass","interior":0}"#,
+    )
+}
+
+/// The same with `shape` (an index-matched shape holding medium 0) in place of the sphere.
+fn hazy_scene(width: u32, shape: &str) -> LoadedScene {
     parse(&format!(
         r#"{{"camera":{{"position":[0,1.2,3.2],"look_at":[0,0.4,0],"fov_deg":45}},
         "materials":{{"floor":{{"type":"lambertian","reflectance":0.8}},
                       "glass":{{"type":"dielectric","ior":1.0}},
                       "light":{{"type":"lambertian","reflectance":0.0}}}},
         "shapes":[{{"type":"quad","corner":[-2,0,-2],"edge_u":[0,0,4],"edge_v":[4,0,0],"material":"floor"}},
-                  {{"type":"sphere","center":[0,1,0],"radius":0.4,"material":"glass","interior":0}},
+                  {shape},
                   {{"type":"quad","corner":[-0.5,2,-0.5],"edge_u":[1,0,0],"edge_v":[0,0,1],"material":"light"}}],
         "lights":[{{"type":"area","shape":2,"spd":"E","scale":1.0}}],
         "media":[{{"sigma_a":1.0,"sigma_s":1.0,"phase":"hg:g=0.3"}}],
@@ -742,6 +750,49 @@ fn shadow_segments_cross_index_matched_interfaces_with_their_media() {
     // Past the sphere, clear of it: nothing on the way.
     near(segment([1.0, 1.9, 0.0], [1.0, 0.1, 0.0], None), 1.0);
     // Through the floor: blocked.
+    assert!(segment([0.0, 1.0, 0.0], [0.0, -1.0, 0.0], Some(0)).is_none());
+}
+
+/// The same through an index-matched box of haze spanning the sphere's extent (x, z ∈
+/// [−0.4, 0.4], y ∈ [0.6, 1.4]): e^{−σ_t ℓ} down its vertical axis, from its centre, and
+/// across it through two side faces (ℓ = 0.4 of a segment 2.01 m long), clear beside it.
+#[test]
+fn shadow_segments_cross_an_index_matched_box_with_its_medium() {
+    use waverad::render::spectral::SpectralSampler;
+    let l = hazy_scene(
+        4,
+        r#"{"type":"box","min":[-0.4,0.6,-0.4],"max":[0.4,1.4,0.4],"material":"glass","interior":0}"#,
+    );
+    let scene = RenderScene::build(&l, &Overrides::default()).unwrap();
+    let sampler = SpectralSampler::new(scene.grid, SpectralMode::Hero);
+    let mut w = sampler.empty();
+    sampler.sample(0.3, &mut w);
+    let segment = |a: [f64; 3], b: [f64; 3], medium: Option<usize>| {
+        let mut tr = vec![0.0; w.lambda.len()];
+        let (a, b) = (glam::DVec3::from_array(a), glam::DVec3::from_array(b));
+        scene.transmittance(a, b, medium, &w, &mut tr).then_some(tr)
+    };
+    let near = |tr: Option<Vec<f64>>, want: f64| {
+        let tr = tr.expect("not blocked");
+        assert!(
+            tr.iter().all(|t| (t - want).abs() <= 1e-6 * want),
+            "{tr:?} vs {want}"
+        );
+    };
+    near(
+        segment([0.0, 1.9, 0.0], [0.0, 0.1, 0.0], None),
+        (-2.0f64 * 0.8).exp(),
+    );
+    near(
+        segment([0.0, 1.0, 0.0], [0.0, 2.0, 0.0], Some(0)),
+        (-2.0f64 * 0.4).exp(),
+    );
+    let across = 0.4 * (4.0f64 + 0.04).sqrt();
+    near(
+        segment([-1.0, 1.0, 0.1], [1.0, 1.2, 0.1], None),
+        (-2.0 * across).exp(),
+    );
+    near(segment([1.0, 1.9, 0.0], [1.0, 0.1, 0.0], None), 1.0);
     assert!(segment([0.0, 1.0, 0.0], [0.0, -1.0, 0.0], Some(0)).is_none());
 }
 

@@ -46,10 +46,10 @@ Mapping (waverad -> Mitsuba 3, variant scalar_spectral):
   --kind phase --mu-only`) -> `tabphase` of its values at 4001 cosines, read through the
   waverad Python package (see `tabphase`). Spectral `particles` -> sigma_t and albedo as
   `irregular` spectra on the grid, from the core's Mie cross sections (see
-  `particle_sigmas`). A sphere's `interior` medium -> the same, the sphere's interior (its
-  exterior the medium around everything, if any); an index-matched dielectric (ior 1) ->
-  `null`, which Mitsuba's volpath crosses with paths and shadow rays alike, as waverad does.
-  Media inside other shapes are refused with the field named.
+  `particle_sigmas`). A sphere's or a box's `interior` medium -> the same, the shape's
+  interior (its exterior the medium around everything, if any; a box's `cube` has outward
+  normals, as waverad's box triangles do); an index-matched dielectric (ior 1) -> `null`,
+  which Mitsuba's volpath crosses with paths and shadow rays alike, as waverad does.
 """
 
 import argparse
@@ -412,7 +412,7 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
     notes = [f"scene {scene_path}", f"grid {r['grid']} ({len(grid)} wavelengths)"]
     # The medium around everything (scene field `medium`): a homogeneous medium with grey
     # coefficients and a Henyey-Greenstein phase function, the sensor's medium and every
-    # shape's exterior. Media inside shapes are not translated.
+    # shape's exterior.
     fog = None
     if s.get("medium") is not None:
         fog, note = medium_dict(s, s["medium"], "fog", grid, scene_path, scene_dir)
@@ -580,8 +580,8 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
             if emitter is not None:
                 shape["emitter"] = emitter
         k = sh.get("interior")
-        if k is not None and kind != "sphere":
-            raise SceneError(f"{scene_path}: field '{field}.interior': a medium inside a {kind} is not translated (spheres only)")
+        if k is not None and kind not in ("sphere", "box"):
+            raise SceneError(f"{scene_path}: field '{field}.interior': a medium inside a {kind} is not translated (spheres and boxes only)")
         if fog is not None or k is not None:
             if not isinstance(shape, dict):
                 raise SceneError(f"{scene_path}: field '{field}': a mesh quad in a medium is not translated")

@@ -153,6 +153,9 @@ pub enum Shape {
         max: [f64; 3],
         /// Material name.
         material: String,
+        /// Medium inside (index into `media`).
+        #[serde(default)]
+        interior: Option<usize>,
     },
     /// A triangle mesh from a Wavefront OBJ file.
     Obj {
@@ -167,6 +170,25 @@ pub enum Shape {
         #[serde(default)]
         translate: [f64; 3],
     },
+}
+
+impl Shape {
+    /// The medium inside (closed shapes only: spheres and boxes).
+    #[must_use]
+    pub fn interior(&self) -> Option<usize> {
+        match self {
+            Shape::Sphere { interior, .. } | Shape::Box { interior, .. } => *interior,
+            Shape::Quad { .. } | Shape::Obj { .. } => None,
+        }
+    }
+
+    /// The medium inside, to renumber.
+    pub fn interior_mut(&mut self) -> Option<&mut usize> {
+        match self {
+            Shape::Sphere { interior, .. } | Shape::Box { interior, .. } => interior.as_mut(),
+            Shape::Quad { .. } | Shape::Obj { .. } => None,
+        }
+    }
 }
 
 fn one() -> f64 {
@@ -469,12 +491,20 @@ fn validate(l: &LoadedScene) -> Result<(), SceneError> {
     };
     for (i, sh) in s.shapes.iter().enumerate() {
         let field = format!("shapes[{i}]");
+        if let Some(k) = sh.interior()
+            && k >= s.media.len()
+        {
+            return Err(err(
+                format!("{field}.interior"),
+                format!("medium {k} does not exist ({} media)", s.media.len()),
+            ));
+        }
         match sh {
             Shape::Sphere {
                 radius,
                 material: m,
-                interior,
                 center,
+                ..
             } => {
                 if !(radius.is_finite() && *radius > 0.0 && finite(center)) {
                     return Err(err(
@@ -483,14 +513,6 @@ fn validate(l: &LoadedScene) -> Result<(), SceneError> {
                     ));
                 }
                 material(format!("{field}.material"), m)?;
-                if let Some(k) = interior
-                    && *k >= s.media.len()
-                {
-                    return Err(err(
-                        format!("{field}.interior"),
-                        format!("medium {k} does not exist ({} media)", s.media.len()),
-                    ));
-                }
             }
             Shape::Quad {
                 material: m,
@@ -515,6 +537,7 @@ fn validate(l: &LoadedScene) -> Result<(), SceneError> {
                 min,
                 max,
                 material: m,
+                ..
             } => {
                 if (0..3).any(|k| min[k].partial_cmp(&max[k]) != Some(std::cmp::Ordering::Less)) {
                     return Err(err(field, "min must be below max on every axis".into()));

@@ -318,10 +318,7 @@ pub fn pack(scene_path: &Path, out_dir: &Path) -> Result<PackReport, PackError> 
         scene.medium = Some(renumber(k));
     }
     for sh in &mut scene.shapes {
-        if let Shape::Sphere {
-            interior: Some(k), ..
-        } = sh
-        {
+        if let Some(k) = sh.interior_mut() {
             *k = renumber(*k);
         }
     }

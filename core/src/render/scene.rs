@@ -368,12 +368,10 @@ impl RenderScene {
         let mut shape_interior = Vec::new();
         for (si, shape) in s.shapes.iter().enumerate() {
             let (name, interior) = match shape {
-                Shape::Sphere {
-                    material, interior, ..
-                } => (material, *interior),
-                Shape::Quad { material, .. }
+                Shape::Sphere { material, .. }
+                | Shape::Quad { material, .. }
                 | Shape::Box { material, .. }
-                | Shape::Obj { material, .. } => (material, None),
+                | Shape::Obj { material, .. } => (material, shape.interior()),
             };
             let idx = match material_names.iter().position(|n| n == name) {
                 Some(i) => i,
