@@ -719,38 +719,29 @@ fn hazy_scene(width: u32, shape: &str) -> LoadedScene {
 /// from its centre; and a segment that meets the (Lambertian) floor is blocked.
 #[test]
 fn shadow_segments_cross_index_matched_interfaces_with_their_media() {
-    use waverad::render::spectral::SpectralSampler;
-    let scene = RenderScene::build(&hazy_sphere_scene(4), &Overrides::default()).unwrap();
-    let sampler = SpectralSampler::new(scene.grid, SpectralMode::Hero);
-    let mut w = sampler.empty();
-    sampler.sample(0.3, &mut w);
-    // The transmittance of the segment from a to b starting in `medium`, None when blocked.
-    let segment = |a: [f64; 3], b: [f64; 3], medium: Option<usize>| {
-        let mut tr = vec![0.0; w.lambda.len()];
-        let (a, b) = (glam::DVec3::from_array(a), glam::DVec3::from_array(b));
-        scene.transmittance(a, b, medium, &w, &mut tr).then_some(tr)
-    };
-    let near = |tr: Option<Vec<f64>>, want: f64| {
-        let tr = tr.expect("not blocked");
-        assert!(
-            tr.iter().all(|t| (t - want).abs() <= 1e-6 * want),
-            "{tr:?} vs {want}"
-        );
-    };
-    // Straight down the vertical diameter, from under the light to above the floor.
-    near(
-        segment([0.0, 1.9, 0.0], [0.0, 0.1, 0.0], None),
-        (-2.0f64 * 0.8).exp(),
+    assert_segments(
+        &hazy_sphere_scene(4),
+        &[
+            // Straight down the vertical diameter, from under the light to above the floor.
+            (
+                [0.0, 1.9, 0.0],
+                [0.0, 0.1, 0.0],
+                None,
+                Some((-2.0f64 * 0.8).exp()),
+            ),
+            // From the centre (inside the medium) out to the light.
+            (
+                [0.0, 1.0, 0.0],
+                [0.0, 2.0, 0.0],
+                Some(0),
+                Some((-2.0f64 * 0.4).exp()),
+            ),
+            // Past the sphere, clear of it: nothing on the way.
+            ([1.0, 1.9, 0.0], [1.0, 0.1, 0.0], None, Some(1.0)),
+            // Through the floor: blocked.
+            ([0.0, 1.0, 0.0], [0.0, -1.0, 0.0], Some(0), None),
+        ],
     );
-    // From the centre (inside the medium) out to the light.
-    near(
-        segment([0.0, 1.0, 0.0], [0.0, 2.0, 0.0], Some(0)),
-        (-2.0f64 * 0.4).exp(),
-    );
-    // Past the sphere, clear of it: nothing on the way.
-    near(segment([1.0, 1.9, 0.0], [1.0, 0.1, 0.0], None), 1.0);
-    // Through the floor: blocked.
-    assert!(segment([0.0, 1.0, 0.0], [0.0, -1.0, 0.0], Some(0)).is_none());
 }
 
 /// The same through an index-matched box of haze spanning the sphere's extent (x, z ∈
@@ -758,42 +749,60 @@ fn shadow_segments_cross_index_matched_interfaces_with_their_media() {
 /// across it through two side faces (ℓ = 0.4 of a segment 2.01 m long), clear beside it.
 #[test]
 fn shadow_segments_cross_an_index_matched_box_with_its_medium() {
-    use waverad::render::spectral::SpectralSampler;
     let l = hazy_scene(
         4,
         r#"{"type":"box","min":[-0.4,0.6,-0.4],"max":[0.4,1.4,0.4],"material":"glass","interior":0}"#,
     );
-    let scene = RenderScene::build(&l, &Overrides::default()).unwrap();
+    let across = 0.4 * (4.0f64 + 0.04).sqrt();
+    assert_segments(
+        &l,
+        &[
+            (
+                [0.0, 1.9, 0.0],
+                [0.0, 0.1, 0.0],
+                None,
+                Some((-2.0f64 * 0.8).exp()),
+            ),
+            (
+                [0.0, 1.0, 0.0],
+                [0.0, 2.0, 0.0],
+                Some(0),
+                Some((-2.0f64 * 0.4).exp()),
+            ),
+            (
+                [-1.0, 1.0, 0.1],
+                [1.0, 1.2, 0.1],
+                None,
+                Some((-2.0 * across).exp()),
+            ),
+            ([1.0, 1.9, 0.0], [1.0, 0.1, 0.0], None, Some(1.0)),
+            ([0.0, 1.0, 0.0], [0.0, -1.0, 0.0], Some(0), None),
+        ],
+    );
+}
+
+/// Each (a, b, medium, want): the transmittance of the shadow segment from a to b that starts
+/// in `medium` is `want` at every path wavelength, to 1e-6, or the segment is blocked (None).
+type SegmentCase = ([f64; 3], [f64; 3], Option<usize>, Option<f64>);
+
+fn assert_segments(l: &LoadedScene, cases: &[SegmentCase]) {
+    use waverad::render::spectral::SpectralSampler;
+    let scene = RenderScene::build(l, &Overrides::default()).unwrap();
     let sampler = SpectralSampler::new(scene.grid, SpectralMode::Hero);
     let mut w = sampler.empty();
     sampler.sample(0.3, &mut w);
-    let segment = |a: [f64; 3], b: [f64; 3], medium: Option<usize>| {
+    for &(a, b, medium, want) in cases {
         let mut tr = vec![0.0; w.lambda.len()];
-        let (a, b) = (glam::DVec3::from_array(a), glam::DVec3::from_array(b));
-        scene.transmittance(a, b, medium, &w, &mut tr).then_some(tr)
-    };
-    let near = |tr: Option<Vec<f64>>, want: f64| {
-        let tr = tr.expect("not blocked");
-        assert!(
-            tr.iter().all(|t| (t - want).abs() <= 1e-6 * want),
-            "{tr:?} vs {want}"
-        );
-    };
-    near(
-        segment([0.0, 1.9, 0.0], [0.0, 0.1, 0.0], None),
-        (-2.0f64 * 0.8).exp(),
-    );
-    near(
-        segment([0.0, 1.0, 0.0], [0.0, 2.0, 0.0], Some(0)),
-        (-2.0f64 * 0.4).exp(),
-    );
-    let across = 0.4 * (4.0f64 + 0.04).sqrt();
-    near(
-        segment([-1.0, 1.0, 0.1], [1.0, 1.2, 0.1], None),
-        (-2.0 * across).exp(),
-    );
-    near(segment([1.0, 1.9, 0.0], [1.0, 0.1, 0.0], None), 1.0);
-    assert!(segment([0.0, 1.0, 0.0], [0.0, -1.0, 0.0], Some(0)).is_none());
+        let (pa, pb) = (glam::DVec3::from_array(a), glam::DVec3::from_array(b));
+        let clear = scene.transmittance(pa, pb, medium, &w, &mut tr);
+        match want {
+            None => assert!(!clear, "{a:?} → {b:?} should be blocked"),
+            Some(want) => assert!(
+                clear && tr.iter().all(|t| (t - want).abs() <= 1e-6 * want),
+                "{a:?} → {b:?}: {tr:?} (clear: {clear}) vs {want}"
+            ),
+        }
+    }
 }
 
 /// The same scene rendered with light sampling (whose shadow rays now cross the sphere's

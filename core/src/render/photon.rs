@@ -764,15 +764,15 @@ fn select_unbiased(
         idx_out[t] = free;
         val_out[t] = 0.0;
     }
-    let mut pairs: Vec<(u16, f32)> = idx_out
-        .iter()
-        .copied()
-        .zip(val_out.iter().copied())
-        .collect();
-    pairs.sort_unstable_by_key(|p| p.0);
-    for (t, (i, v)) in pairs.into_iter().enumerate() {
-        idx_out[t] = i;
-        val_out[t] = v;
+    // Indices ascending (the certain ones came first, by contribution): an insertion sort of
+    // the K pairs in place, no allocation per photon.
+    for t in 1..kept {
+        let mut u = t;
+        while u > 0 && idx_out[u - 1] > idx_out[u] {
+            idx_out.swap(u - 1, u);
+            val_out.swap(u - 1, u);
+            u -= 1;
+        }
     }
 }
 

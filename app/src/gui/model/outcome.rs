@@ -157,6 +157,31 @@ pub struct Outcome {
     pub refined: bool,
 }
 
+impl Outcome {
+    /// An outcome of `packed` with `stats` and no view data yet (no lobes, curves or
+    /// coefficients), refined, for the parameters `params`: what the asset cases start from.
+    fn plain(packed: Packed, stats: LiveStats, params: &Params) -> Outcome {
+        Outcome {
+            packed,
+            stats,
+            params: params.clone(),
+            params_in: params.clone(),
+            lobe_original: None,
+            lobe_compressed: None,
+            error: None,
+            lobe_label: (String::new(), String::new()),
+            spectrum_original: None,
+            spectrum_compressed: None,
+            coefficients: Vec::new(),
+            polar: Vec::new(),
+            spectra: Vec::new(),
+            picked: None,
+            job_secs: 0.0,
+            refined: true,
+        }
+    }
+}
+
 /// The view state the outcome depends on.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ViewDirs {
@@ -259,38 +284,25 @@ pub fn compute_live(
             let recon = s.reconstruct();
             let st = s.stats.clone().unwrap_or_default();
             let x = s.grid.wavelengths();
+            let stats = LiveStats {
+                name: built.name.clone(),
+                kind: "spectrum".into(),
+                kept: s.sparse.kept.len(),
+                initial: s.grid.len,
+                ratio: s.grid.len as f64 / s.sparse.kept.len().max(1) as f64,
+                bytes: <Vec<f64> as Compressible>::stored_bytes(&s.sparse),
+                e_l1_percent: st.e_l1_percent,
+                e_l2_percent: st.e_l2_percent,
+                basis: Some(s.plan.describe()),
+                ..LiveStats::default()
+            };
             Outcome {
-                packed: Packed::Spectrum(Arc::new(s.clone())),
-                stats: LiveStats {
-                    name: built.name.clone(),
-                    kind: "spectrum".into(),
-                    kept: s.sparse.kept.len(),
-                    initial: s.grid.len,
-                    ratio: s.grid.len as f64 / s.sparse.kept.len().max(1) as f64,
-                    bytes: <Vec<f64> as Compressible>::stored_bytes(&s.sparse),
-                    e_l1_percent: st.e_l1_percent,
-                    e_l2_percent: st.e_l2_percent,
-                    basis: Some(s.plan.describe()),
-                    ..LiveStats::default()
-                },
-                params: params.clone(),
-                params_in: params.clone(),
-                lobe_original: None,
-                lobe_compressed: None,
-                error: None,
-                lobe_label: (String::new(), String::new()),
-                spectrum_original: None,
                 spectrum_compressed: Some(Curve {
                     name: "reconstructed".into(),
                     x,
                     y: recon,
                 }),
-                coefficients: Vec::new(),
-                polar: Vec::new(),
-                spectra: Vec::new(),
-                picked: None,
-                job_secs: 0.0,
-                refined: true,
+                ..Outcome::plain(Packed::Spectrum(Arc::new(s.clone())), stats, params)
             }
         }
     };
@@ -351,37 +363,26 @@ fn mu_phase_outcome(built: &Built, c: &MuPhase, params: &Params) -> Outcome {
         })
         .collect();
     let st = &c.stats;
+    let stats = LiveStats {
+        name: built.name.clone(),
+        kind: "phase (μ-only)".into(),
+        eps: c.settings.eps.clone(),
+        kept: st.kept,
+        initial: st.initial,
+        ratio: st.ratio,
+        bytes: st.bytes,
+        e_l1_percent: st.e_l1_percent,
+        e_l2_percent: st.e_l2_percent,
+        analysis_secs: st.analysis_secs,
+        reconstruction_us: phase_mu::time_eval_us(c, MU_TIMING_EVALS),
+        basis: Some(c.plan.describe()),
+        ..LiveStats::default()
+    };
     Outcome {
-        packed: Packed::PhaseMu(Arc::new(c.clone())),
-        stats: LiveStats {
-            name: built.name.clone(),
-            kind: "phase (μ-only)".into(),
-            eps: c.settings.eps.clone(),
-            kept: st.kept,
-            initial: st.initial,
-            ratio: st.ratio,
-            bytes: st.bytes,
-            e_l1_percent: st.e_l1_percent,
-            e_l2_percent: st.e_l2_percent,
-            analysis_secs: st.analysis_secs,
-            reconstruction_us: phase_mu::time_eval_us(c, MU_TIMING_EVALS),
-            basis: Some(c.plan.describe()),
-            ..LiveStats::default()
-        },
-        params: params.clone(),
-        params_in: params.clone(),
-        lobe_original: None,
-        lobe_compressed: None,
-        error: None,
         lobe_label: ("phase function".into(), "log10 p (1/sr)".into()),
-        spectrum_original: None,
-        spectrum_compressed: None,
-        coefficients: Vec::new(),
         polar,
         spectra,
-        picked: None,
-        job_secs: 0.0,
-        refined: true,
+        ..Outcome::plain(Packed::PhaseMu(Arc::new(c.clone())), stats, params)
     }
 }
 
