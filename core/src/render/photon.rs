@@ -412,6 +412,24 @@ impl CoeffCodec {
         }
     }
 
+    /// [`CoeffCodec::add_narrow`] for the records `ids` of `K` codes each in `codes` (record
+    /// `s` at `s·K`); returns how many were added.
+    #[inline]
+    fn add_narrow_records<const K: usize>(
+        &self,
+        codes: &[u16],
+        ids: impl Iterator<Item = usize>,
+        acc: &mut [f64; NARROW_COEFFS],
+    ) -> usize {
+        let mut used = 0;
+        for s in ids {
+            used += 1;
+            let words: &[u16; K] = codes[s * K..][..K].try_into().expect("a record of K codes");
+            self.add_narrow(words, acc);
+        }
+        used
+    }
+
     /// Adds `w` times the coefficients coded in `words` into `acc` at their indices.
     #[inline]
     fn add_scaled(&self, words: &[u16], w: f64, acc: &mut [f64]) {
@@ -1081,10 +1099,22 @@ impl PhotonMap {
                     let acc: &mut [f64; NARROW_COEFFS] = (&mut scratch.coeffs[..NARROW_COEFFS])
                         .try_into()
                         .expect("room for every narrow index");
-                    for s in ids {
-                        used += 1;
-                        codec.add_narrow(&codes[s * kept..(s + 1) * kept], acc);
-                    }
+                    // A fixed count of codes per photon unrolls the inner loop and checks
+                    // each record's bounds once.
+                    used = match kept {
+                        1 => codec.add_narrow_records::<1>(codes, ids, acc),
+                        2 => codec.add_narrow_records::<2>(codes, ids, acc),
+                        3 => codec.add_narrow_records::<3>(codes, ids, acc),
+                        4 => codec.add_narrow_records::<4>(codes, ids, acc),
+                        _ => {
+                            let mut used = 0;
+                            for s in ids {
+                                used += 1;
+                                codec.add_narrow(&codes[s * kept..(s + 1) * kept], acc);
+                            }
+                            used
+                        }
+                    };
                 }
                 plan.synthesize_with_scratch(&scratch.coeffs[..m], out, &mut scratch.synth);
             }

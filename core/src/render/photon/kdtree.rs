@@ -1,8 +1,9 @@
 //! The photon map's kd-tree (DESIGN §5, "the compact photon map"): an implicit, balanced
 //! kd-tree over positions quantised to 16 bits per axis, with no per-photon overhead.
 //!
-//! **Quantisation.** Positions are stored as `u16` triples on one isotropic grid over the
-//! photons' bounding box: `q = round((p − lo) / step)` with `step` = the box's largest extent
+//! **Quantisation.** Positions are stored as `u16` coordinates on one isotropic grid over the
+//! photons' bounding box (one array per axis, so that a leaf's distances are computed in a
+//! vectorised loop): `q = round((p − lo) / step)` with `step` = the box's largest extent
 //! / 65535. Distances are computed in grid units and scaled by `step²`, so the k nearest by
 //! the quantised positions are exact for those positions.
 //!
@@ -10,8 +11,14 @@
 //! its middle element is the node's splitting photon, the elements before it lie at or below
 //! the split plane and the ones after it at or above. Ranges of at most [`LEAF`] photons are
 //! leaves, scanned linearly. The only stored structure is each node's split axis (the axis of
-//! largest spread of its photons), one byte per node in heap numbering: a few hundredths of a
+//! largest spread of its photons), one byte per node in heap numbering: a few thousandths of a
 //! byte per photon. No index array, no bounding boxes, no pointers.
+//!
+//! **Leaf size.** 64 photons: with the distances vectorised, a big leaf costs little more to
+//! scan than a small one and saves the descent's node visits. On the photon-map protocol
+//! (100,000 photons, k = 500, 512²; the gathers alone timed by a throwaway probe, best of
+//! three runs here) the k-nearest search took 0.50 s at 8 photons a leaf with scalar
+//! distances, 0.41 s at 64, and 0.34 s at 64 with the vectorised scan; 32 and 128 were slower.
 //!
 //! **Search.** Exact k nearest: descend to the side of the query first, offer every visited
 //! photon to a bounded max-heap of the k best, and visit the far side only when the split
@@ -21,8 +28,8 @@ use std::collections::BinaryHeap;
 
 use glam::Vec3;
 
-/// Photons per leaf range.
-pub const LEAF: usize = 8;
+/// Photons per leaf range (see the module documentation).
+pub const LEAF: usize = 64;
 
 /// Largest quantised coordinate.
 const QMAX: f32 = 65_535.0;
@@ -108,7 +115,8 @@ impl KnnHeap {
 pub struct KdTree {
     lo: Vec3,
     step: f32,
-    pos: Vec<[u16; 3]>,
+    /// The quantised coordinates, one array per axis (the leaves' scans vectorise over them).
+    coords: [Vec<u16>; 3],
     axis: Vec<u8>,
 }
 
@@ -148,12 +156,13 @@ impl KdTree {
             .collect();
         let mut axis = vec![0u8; node_bound(points.len())];
         split(&mut items, 1, &mut axis);
-        let (pos, order) = items.into_iter().unzip();
+        let coords = [0, 1, 2].map(|a| items.iter().map(|(p, _)| p[a]).collect());
+        let order = items.into_iter().map(|(_, i)| i).collect();
         (
             KdTree {
                 lo,
                 step,
-                pos,
+                coords,
                 axis,
             },
             order,
@@ -163,13 +172,13 @@ impl KdTree {
     /// Number of photons.
     #[must_use]
     pub fn len(&self) -> usize {
-        self.pos.len()
+        self.coords[0].len()
     }
 
     /// True for an empty tree.
     #[must_use]
     pub fn is_empty(&self) -> bool {
-        self.pos.is_empty()
+        self.coords[0].is_empty()
     }
 
     /// Metres per grid unit.
@@ -184,14 +193,14 @@ impl KdTree {
     /// If `s` is out of range.
     #[must_use]
     pub fn position(&self, s: usize) -> Vec3 {
-        let [x, y, z] = self.pos[s];
-        self.lo + Vec3::new(f32::from(x), f32::from(y), f32::from(z)) * self.step
+        let [x, y, z] = self.coords.each_ref().map(|c| f32::from(c[s]));
+        self.lo + Vec3::new(x, y, z) * self.step
     }
 
     /// Bytes of the positions and the split axes.
     #[must_use]
     pub fn bytes(&self) -> usize {
-        self.pos.len() * 6 + self.axis.len()
+        self.len() * 6 + self.axis.len()
     }
 
     /// The `k` photons nearest `p` into `knn` (squared distances in grid units; multiply by
@@ -200,11 +209,11 @@ impl KdTree {
     pub fn nearest(&self, p: Vec3, k: usize, knn: &mut KnnHeap) {
         knn.keys.clear();
         knn.kth = 0.0;
-        if k == 0 || self.pos.is_empty() {
+        if k == 0 || self.coords[0].is_empty() {
             return;
         }
         let q = ((p - self.lo) / self.step).to_array();
-        let k = k.min(self.pos.len());
+        let k = k.min(self.len());
         // Every point lies within the grid's diagonal of any query inside it.
         let mut r2 = knn.hint;
         for _ in 0..8 {
@@ -218,7 +227,7 @@ impl KdTree {
                 knn.buf.resize(cap + LEAF + 1, 0);
             }
             let mut n = 0;
-            let complete = self.within(1, 0, self.pos.len(), q, r2, cap, &mut knn.buf, &mut n);
+            let complete = self.within(1, 0, self.len(), q, r2, cap, &mut knn.buf, &mut n);
             if !complete {
                 // Far more than needed: narrow.
                 r2 *= 0.25;
@@ -241,7 +250,7 @@ impl KdTree {
         }
         // No usable radius: the bounded max-heap search.
         knn.heap.clear();
-        self.search(1, 0, self.pos.len(), q, k, &mut knn.heap);
+        self.search(1, 0, self.len(), q, k, &mut knn.heap);
         knn.keys.clear();
         knn.keys.extend(knn.heap.drain());
         knn.kth = knn.keys.iter().max().map_or(0.0, |&m| unkey(m).dist_sq);
@@ -250,12 +259,8 @@ impl KdTree {
 
     #[inline]
     fn dist_sq(&self, s: usize, q: [f32; 3]) -> f32 {
-        let [x, y, z] = self.pos[s];
-        let (dx, dy, dz) = (
-            q[0] - f32::from(x),
-            q[1] - f32::from(y),
-            q[2] - f32::from(z),
-        );
+        let [x, y, z] = self.coords.each_ref().map(|c| f32::from(c[s]));
+        let (dx, dy, dz) = (q[0] - x, q[1] - y, q[2] - z);
         dx * dx + dy * dy + dz * dz
     }
 
@@ -278,10 +283,20 @@ impl KdTree {
     ) -> bool {
         let len = hi - lo;
         if len <= LEAF {
+            // The distances first, in a loop the compiler vectorises, then the keys.
+            let mut d = [0.0f32; LEAF];
+            let [xs, ys, zs] = self.coords.each_ref().map(|c| &c[lo..hi]);
+            for (((d, x), y), z) in d.iter_mut().zip(xs).zip(ys).zip(zs) {
+                let (dx, dy, dz) = (
+                    q[0] - f32::from(*x),
+                    q[1] - f32::from(*y),
+                    q[2] - f32::from(*z),
+                );
+                *d = dx * dx + dy * dy + dz * dz;
+            }
             let mut m = *n;
-            for s in lo..hi {
-                let d = self.dist_sq(s, q);
-                out[m] = key(d, s as u32);
+            for (i, &d) in d[..len].iter().enumerate() {
+                out[m] = key(d, (lo + i) as u32);
                 m += usize::from(d <= r2);
             }
             *n = m;
@@ -289,7 +304,7 @@ impl KdTree {
         }
         let mid = lo + len / 2;
         let a = self.axis[node] as usize;
-        let d = q[a] - f32::from(self.pos[mid][a]);
+        let d = q[a] - f32::from(self.coords[a][mid]);
         let dm = self.dist_sq(mid, q);
         out[*n] = key(dm, mid as u32);
         *n += usize::from(dm <= r2);
@@ -335,7 +350,7 @@ impl KdTree {
         }
         let mid = lo + len / 2;
         let a = self.axis[node] as usize;
-        let d = q[a] - f32::from(self.pos[mid][a]);
+        let d = q[a] - f32::from(self.coords[a][mid]);
         offer(heap, key(self.dist_sq(mid, q), mid as u32));
         let (near, far) = if d < 0.0 {
             ((2 * node, lo, mid), (2 * node + 1, mid + 1, hi))

@@ -957,7 +957,7 @@ pub struct PhotonRow {
     /// `reference_bytes / memory_bytes`: how many times less memory than the reference.
     pub memory_ratio: f64,
     /// Seconds of the timing pass: `gathers` estimates at the gather points of every fourth
-    /// pixel ([`gather_points`]) on one thread, fastest of five turns ([`time_gathers`]);
+    /// pixel ([`gather_points`]) on one thread, fastest of nine turns ([`time_gathers`]);
     /// k-nearest search + summation + synthesis.
     pub gather_seconds: f64,
     /// The k-nearest part of `gather_seconds` (the same work at every rate).
@@ -1030,10 +1030,10 @@ pub fn ratio_report(
         .map(|o| o.as_ref().unwrap_or(&reference))
         .collect();
     // Timing: every fourth pixel's gather point, the maps taking turns (so that a change in
-    // the machine's load hits them alike), fastest of five turns per phase.
+    // the machine's load hits them alike), fastest of nine turns per phase.
     let queries = gather_points(scene, options, 4);
     let mut timings = vec![GatherTiming::default(); entries.len()];
-    for turn in 0..5 {
+    for turn in 0..9 {
         for (t, e) in timings.iter_mut().zip(&entries) {
             let run = time_gathers(&e.0.surface, &queries, 1);
             if turn == 0 {
