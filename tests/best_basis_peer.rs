@@ -19,8 +19,25 @@ use waverad::wavelet::compress::{RelativeErrors, Target};
 mod common;
 use common::{fixture_json as fixture, floats};
 
+// One test per criterion, so that the test harness runs them side by side.
+
 #[test]
-fn the_search_is_at_or_below_an_exhaustive_pywavelets_search_under_every_criterion() {
+fn the_search_is_at_or_below_an_exhaustive_pywavelets_search_by_l2() {
+    at_or_below_the_peer(Criterion::L2);
+}
+
+#[test]
+fn the_search_is_at_or_below_an_exhaustive_pywavelets_search_by_xyz_error() {
+    at_or_below_the_peer(Criterion::Xyz);
+}
+
+#[test]
+fn the_search_is_at_or_below_an_exhaustive_pywavelets_search_by_de2000() {
+    at_or_below_the_peer(Criterion::De2000);
+}
+
+/// Every case of the fixture under `wanted`.
+fn at_or_below_the_peer(wanted: Criterion) {
     let fx = fixture("pywt_best_basis.json");
     let mut worst_ratio: f64 = 0.0;
     let mut ratios: Vec<(String, f64)> = Vec::new();
@@ -34,6 +51,9 @@ fn the_search_is_at_or_below_an_exhaustive_pywavelets_search_under_every_criteri
             "de2000" => Criterion::De2000,
             other => panic!("criterion {other}"),
         };
+        if criterion != wanted {
+            continue;
+        }
         let kind = match case["kind"].as_str().unwrap() {
             "reflectance" => SpectrumKind::Reflectance,
             _ => SpectrumKind::Emitter,
@@ -110,19 +130,17 @@ fn the_search_is_at_or_below_an_exhaustive_pywavelets_search_under_every_criteri
         ratios.push((format!("{} N={keep}", criterion.name()), ratio));
         checked += 1;
     }
-    assert_eq!(checked, 44 * 3 * 3);
-    for c in Criterion::ALL {
-        for n in [4, 8, 16] {
-            let key = format!("{} N={n}", c.name());
-            let mut r: Vec<f64> = ratios.iter().filter(|x| x.0 == key).map(|x| x.1).collect();
-            r.sort_by(f64::total_cmp);
-            eprintln!(
-                "{key}: waverad / PyWavelets median {:.3}, worst {:.3} over {} spectra",
-                r[r.len() / 2],
-                r[r.len() - 1],
-                r.len()
-            );
-        }
+    assert_eq!(checked, 44 * 3);
+    for n in [4, 8, 16] {
+        let key = format!("{} N={n}", wanted.name());
+        let mut r: Vec<f64> = ratios.iter().filter(|x| x.0 == key).map(|x| x.1).collect();
+        r.sort_by(f64::total_cmp);
+        eprintln!(
+            "{key}: waverad / PyWavelets median {:.3}, worst {:.3} over {} spectra",
+            r[r.len() / 2],
+            r[r.len() - 1],
+            r.len()
+        );
     }
-    eprintln!("worst ratio {worst_ratio:.4}");
+    eprintln!("{}: worst ratio {worst_ratio:.4}", wanted.name());
 }

@@ -781,6 +781,116 @@ fn shadow_segments_cross_an_index_matched_box_with_its_medium() {
     );
 }
 
+/// The same through an index-matched octahedron of haze, a mesh (tests/data/meshes/
+/// octahedron.obj scaled to circumradius 0.4 about (0, 1, 0)): e^{−σ_t ℓ} down its vertical
+/// axis (ℓ = 0.8), from its centre up to the light (0.4), from its centre out through a face
+/// along (1, 1, 1)/√3 (0.4/√3), across it at y = 1, z = 0.1 (|x| + 0.1 ≤ 0.4: ℓ = 0.6), and
+/// clear beside it.
+#[test]
+fn shadow_segments_cross_an_index_matched_mesh_with_its_medium() {
+    let l = hazy_scene(4, &octahedron_shape("meshes/octahedron.obj"));
+    let diagonal = 1.0 / 3f64.sqrt();
+    assert_segments(
+        &l,
+        &[
+            (
+                [0.0, 1.9, 0.0],
+                [0.0, 0.1, 0.0],
+                None,
+                Some((-2.0f64 * 0.8).exp()),
+            ),
+            (
+                [0.0, 1.0, 0.0],
+                [0.0, 2.0, 0.0],
+                Some(0),
+                Some((-2.0f64 * 0.4).exp()),
+            ),
+            (
+                [0.0, 1.0, 0.0],
+                [diagonal, 1.0 + diagonal, diagonal],
+                Some(0),
+                Some((-2.0 * 0.4 / 3f64.sqrt()).exp()),
+            ),
+            (
+                [-1.0, 1.0, 0.1],
+                [1.0, 1.0, 0.1],
+                None,
+                Some((-2.0f64 * 0.6).exp()),
+            ),
+            ([1.0, 1.9, 0.0], [1.0, 0.1, 0.0], None, Some(1.0)),
+        ],
+    );
+}
+
+/// The octahedron mesh shape of the tests above, holding medium 0, its path relative to
+/// tests/data (or absolute).
+fn octahedron_shape(path: &str) -> String {
+    format!(
+        r#"{{"type":"obj","path":"{path}","scale":0.4,"translate":[0,1,0],"material":"glass","interior":0}}"#
+    )
+}
+
+/// A mesh can hold a medium only when it is closed and wound outward: the same octahedron
+/// with a face missing, with every face reversed and with one face reversed is refused, the
+/// field and the fault named; without a medium the open one loads.
+#[test]
+fn a_mesh_holding_a_medium_must_be_closed_and_wound_outward() {
+    let text = std::fs::read_to_string(root().join("tests/data/meshes/octahedron.obj")).unwrap();
+    let faces: Vec<&str> = text.lines().filter(|l| l.starts_with("f ")).collect();
+    let others: Vec<&str> = text.lines().filter(|l| !l.starts_with("f ")).collect();
+    let reverse = |f: &str| {
+        let mut v: Vec<&str> = f.split_whitespace().skip(1).collect();
+        v.reverse();
+        format!("f {}", v.join(" "))
+    };
+    let variants: [(&str, Vec<String>, &str); 3] = [
+        (
+            "open",
+            faces[..7].iter().map(|f| f.to_string()).collect(),
+            "one face only",
+        ),
+        (
+            "inward",
+            faces.iter().map(|f| reverse(f)).collect(),
+            "wound inward",
+        ),
+        (
+            "one_flipped",
+            faces
+                .iter()
+                .enumerate()
+                .map(|(i, f)| if i == 3 { reverse(f) } else { f.to_string() })
+                .collect(),
+            "wound the same way by 2 faces",
+        ),
+    ];
+    let dir = std::env::temp_dir().join(format!("waverad-mesh-media-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, faces, fault) in variants {
+        let file = dir.join(format!("{name}.obj"));
+        std::fs::write(
+            &file,
+            format!("{}\n{}\n", others.join("\n"), faces.join("\n")),
+        )
+        .unwrap();
+        let path = file.display().to_string();
+        let l = hazy_scene(4, &octahedron_shape(&path));
+        let e = RenderScene::build(&l, &Overrides::default())
+            .err()
+            .unwrap_or_else(|| panic!("the {name} mesh was accepted"))
+            .to_string();
+        assert!(
+            e.contains("shapes[1].interior") && e.contains(&path) && e.contains(fault),
+            "{name}: {e}"
+        );
+        if name == "open" {
+            let plain = octahedron_shape(&path).replace(r#","interior":0"#, "");
+            RenderScene::build(&hazy_scene(4, &plain), &Overrides::default()).unwrap();
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Each (a, b, medium, want): the transmittance of the shadow segment from a to b that starts
 /// in `medium` is `want` at every path wavelength, to 1e-6, or the segment is blocked (None).
 type SegmentCase = ([f64; 3], [f64; 3], Option<usize>, Option<f64>);

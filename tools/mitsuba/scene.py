@@ -46,9 +46,10 @@ Mapping (waverad -> Mitsuba 3, variant scalar_spectral):
   --kind phase --mu-only`) -> `tabphase` of its values at 4001 cosines, read through the
   waverad Python package (see `tabphase`). Spectral `particles` -> sigma_t and albedo as
   `irregular` spectra on the grid, from the core's Mie cross sections (see
-  `particle_sigmas`). A sphere's or a box's `interior` medium -> the same, the shape's
-  interior (its exterior the medium around everything, if any; a box's `cube` has outward
-  normals, as waverad's box triangles do); an index-matched dielectric (ior 1) -> `null`,
+  `particle_sigmas`). A sphere's, a box's or an obj mesh's `interior` medium -> the same,
+  the shape's interior (its exterior the medium around everything, if any; a box's `cube`
+  has outward normals, as waverad's box triangles do, and an obj's face normals follow its
+  winding in both renderers, which waverad checks is outward); an index-matched dielectric (ior 1) -> `null`,
   which Mitsuba's volpath crosses with paths and shadow rays alike, as waverad does.
 """
 
@@ -580,8 +581,8 @@ def build(scene_path, spp=None, width=None, height=None, max_depth=None, sampler
             if emitter is not None:
                 shape["emitter"] = emitter
         k = sh.get("interior")
-        if k is not None and kind not in ("sphere", "box"):
-            raise SceneError(f"{scene_path}: field '{field}.interior': a medium inside a {kind} is not translated (spheres and boxes only)")
+        if k is not None and kind not in ("sphere", "box", "obj"):
+            raise SceneError(f"{scene_path}: field '{field}.interior': a medium inside a {kind} is not translated (spheres, boxes and obj meshes only)")
         if fog is not None or k is not None:
             if not isinstance(shape, dict):
                 raise SceneError(f"{scene_path}: field '{field}': a mesh quad in a medium is not translated")

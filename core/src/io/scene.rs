@@ -169,24 +169,34 @@ pub enum Shape {
         /// Translation.
         #[serde(default)]
         translate: [f64; 3],
+        /// Medium inside (index into `media`): the mesh must then be closed, every edge
+        /// shared by two faces that wind it in opposite directions, and wound
+        /// counter-clockwise seen from outside (its normals, by the right-hand rule, point
+        /// out).
+        #[serde(default)]
+        interior: Option<usize>,
     },
 }
 
 impl Shape {
-    /// The medium inside (closed shapes only: spheres and boxes).
+    /// The medium inside (closed shapes only: spheres, boxes and closed meshes).
     #[must_use]
     pub fn interior(&self) -> Option<usize> {
         match self {
-            Shape::Sphere { interior, .. } | Shape::Box { interior, .. } => *interior,
-            Shape::Quad { .. } | Shape::Obj { .. } => None,
+            Shape::Sphere { interior, .. }
+            | Shape::Box { interior, .. }
+            | Shape::Obj { interior, .. } => *interior,
+            Shape::Quad { .. } => None,
         }
     }
 
     /// The medium inside, to renumber.
     pub fn interior_mut(&mut self) -> Option<&mut usize> {
         match self {
-            Shape::Sphere { interior, .. } | Shape::Box { interior, .. } => interior.as_mut(),
-            Shape::Quad { .. } | Shape::Obj { .. } => None,
+            Shape::Sphere { interior, .. }
+            | Shape::Box { interior, .. }
+            | Shape::Obj { interior, .. } => interior.as_mut(),
+            Shape::Quad { .. } => None,
         }
     }
 }

@@ -485,9 +485,22 @@ impl RenderScene {
                     path,
                     scale,
                     translate,
+                    interior,
                     ..
                 } => {
-                    let tris = load_obj(&loaded.resolve(path), *scale, *translate)?;
+                    let file = loaded.resolve(path);
+                    let tris = load_obj(&file, *scale, *translate)?;
+                    if interior.is_some() {
+                        check_closed_outward(&tris).map_err(|why| {
+                            err(
+                                format!("shapes[{si}].interior"),
+                                format!(
+                                    "{}: a mesh holding a medium must be closed and wound outward: {why}",
+                                    file.display()
+                                ),
+                            )
+                        })?;
+                    }
                     prims.extend(
                         tris.into_iter()
                             .map(|t| tri([t[0].into(), t[1].into(), t[2].into()])),
@@ -1011,6 +1024,59 @@ pub(crate) fn load_obj(
         }
     }
     Ok(tris)
+}
+
+/// Whether the triangles `tris` bound a volume with outward normals, as a shape's interior
+/// medium needs ([`RenderScene::medium_beyond`] takes the side a ray crosses to from the
+/// winding's normal): every directed edge (vertices compared by position) appears exactly
+/// once, and its reverse once too (the mesh is closed, each edge between two faces that
+/// wind it in opposite directions), and the signed volume Σ v₀ · (v₁ × v₂) / 6 is positive
+/// (counter-clockwise seen from outside). The error says which of these fails, naming the
+/// first edge at fault.
+fn check_closed_outward(tris: &[[[f64; 3]; 3]]) -> Result<(), String> {
+    use std::collections::HashMap;
+    let bits = |v: [f64; 3]| v.map(f64::to_bits);
+    let mut edges: HashMap<([u64; 3], [u64; 3]), u32> = HashMap::with_capacity(3 * tris.len());
+    for t in tris {
+        for k in 0..3 {
+            *edges.entry((bits(t[k]), bits(t[(k + 1) % 3]))).or_insert(0) += 1;
+        }
+    }
+    let show = |v: [u64; 3]| format!("{:?}", v.map(f64::from_bits));
+    for t in tris {
+        for k in 0..3 {
+            let (a, b) = (bits(t[k]), bits(t[(k + 1) % 3]));
+            let forward = edges[&(a, b)];
+            if forward > 1 {
+                return Err(format!(
+                    "the edge {} → {} is wound the same way by {forward} faces (flipped faces, or more than two faces on one edge)",
+                    show(a),
+                    show(b)
+                ));
+            }
+            if !edges.contains_key(&(b, a)) {
+                return Err(format!(
+                    "the edge {} → {} belongs to one face only (a hole, or a neighbour wound the same way)",
+                    show(a),
+                    show(b)
+                ));
+            }
+        }
+    }
+    let volume: f64 = tris
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(DVec3::from);
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum();
+    if volume > 0.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "its faces are wound inward (signed volume {volume:.4e} m³): reverse their vertex order"
+        ))
+    }
 }
 
 #[cfg(test)]
