@@ -440,6 +440,58 @@ impl<S: Compressible> Compressed<S> {
     /// one flat spherical synthesis, one 1D synthesis per leaf. Allocates only to grow `sc`.
     fn slice_into(&self, outer: Option<DVec3>, scale: f64, sc: &mut SliceScratch, out: &mut [f64]) {
         let m = self.value_len();
+        let clen = self.slice_rows(outer, scale, sc);
+        match &self.plan {
+            Some(plan) => {
+                sc.dwt.resize(plan.scratch_len(), 0.0);
+                for (o, c) in out.chunks_exact_mut(m).zip(sc.rows.chunks_exact(clen)) {
+                    plan.synthesize_with_scratch(c, o, &mut sc.dwt);
+                }
+            }
+            None => out.copy_from_slice(&sc.rows),
+        }
+        out.iter_mut().for_each(|v| *v = v.max(0.0));
+    }
+
+    /// The two linear summaries of the inner slice at the outer direction `outer` that a
+    /// sampling lobe needs, without synthesising each inner leaf's spectrum (DESIGN §4): into
+    /// `lum` (one per inner leaf) Σ_k c_k · `atom_luminance`[k] over the leaf's spectral
+    /// coefficients c (its luminance when `atom_luminance` holds the luminance of each
+    /// coefficient's atom), and into `weighted` (coefficients) Σ_leaf `weight`[leaf] · c_leaf,
+    /// whose one synthesis is the weighted sum of the leaves' spectra. Times the validity
+    /// scale; not clamped (a leaf's clamp at zero is not linear). Allocates only to grow the
+    /// scratch.
+    ///
+    /// # Panics
+    /// If the lengths do not match: `atom_luminance` and `weighted` one per spectral
+    /// coefficient, `lum` and `weight` one per inner leaf.
+    pub fn lobe_summaries(
+        &self,
+        outer: DVec3,
+        atom_luminance: &[f64],
+        weight: &[f64],
+        lum: &mut [f64],
+        weighted: &mut [f64],
+    ) {
+        let mut sc = SliceScratch::default();
+        let clen = self.slice_rows(Some(outer), self.scale, &mut sc);
+        assert_eq!(atom_luminance.len(), clen, "one luminance per coefficient");
+        assert_eq!(weighted.len(), clen, "one weighted sum per coefficient");
+        assert_eq!(lum.len(), sc.rows.len() / clen, "one luminance per leaf");
+        assert_eq!(weight.len(), lum.len(), "one weight per leaf");
+        weighted.fill(0.0);
+        for ((row, l), w) in sc.rows.chunks_exact(clen).zip(lum.iter_mut()).zip(weight) {
+            *l = row.iter().zip(atom_luminance).map(|(c, a)| c * a).sum();
+            for (o, c) in weighted.iter_mut().zip(row) {
+                *o += w * c;
+            }
+        }
+    }
+
+    /// The spectral coefficients of every finest-level leaf of the inner space for the outer
+    /// direction `outer`, times `scale`, into `sc.rows` (leaf-major); returns the coefficients
+    /// per leaf (1 without a spectral plan, the values themselves).
+    fn slice_rows(&self, outer: Option<DVec3>, scale: f64, sc: &mut SliceScratch) -> usize {
         let clen = self.plan.as_ref().map_or(1, |p| p.coeff_len());
         let root = &self.root;
         let mesh = self.meshes.last().expect("a directional space");
@@ -490,16 +542,7 @@ impl<S: Compressible> Compressed<S> {
                 v.triangle_rows(&sc.dense, clen, &mut sc.rows);
             }
         }
-        match &self.plan {
-            Some(plan) => {
-                sc.dwt.resize(plan.scratch_len(), 0.0);
-                for (o, c) in out.chunks_exact_mut(m).zip(sc.rows.chunks_exact(clen)) {
-                    plan.synthesize_with_scratch(c, o, &mut sc.dwt);
-                }
-            }
-            None => out.copy_from_slice(&sc.rows),
-        }
-        out.iter_mut().for_each(|v| *v = v.max(0.0));
+        clen
     }
 }
 

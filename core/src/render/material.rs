@@ -14,7 +14,9 @@ use glam::DVec3;
 
 use crate::brdf::AnalyticBrdf;
 use crate::quantity::directional::{Compressed, EvalScratch};
-use crate::sampling::{Fallback, SamplingTree, luminance, sample_cosine_hemisphere};
+use crate::sampling::{
+    Fallback, SamplingTree, luminance, luminance_weights, sample_cosine_hemisphere,
+};
 use crate::spectrum::WavelengthGrid;
 use crate::wavelet::octa::Domain;
 use crate::wavelet::sphere::SphereMesh;
@@ -101,6 +103,11 @@ pub struct MaterialScratch {
 struct LobeCache {
     mesh: Arc<SphereMesh>,
     entries: Vec<OnceLock<(SamplingTree, Vec<f64>)>>,
+    /// For a compressed BRDF with a spectral plan: the luminance of each spectral
+    /// coefficient's atom on the grid (Σ_λ atom_k(λ) ȳ(λ) over the samples), so a lobe's
+    /// leaf luminances come from the leaves' coefficients ([`Compressed::lobe_summaries`]).
+    /// Empty otherwise.
+    atom_luminance: Vec<f64>,
 }
 
 impl LobeCache {
@@ -108,6 +115,7 @@ impl LobeCache {
         LobeCache {
             entries: (0..mesh.len()).map(|_| OnceLock::new()).collect(),
             mesh,
+            atom_luminance: Vec::new(),
         }
     }
 
@@ -225,11 +233,28 @@ impl MaterialModel {
     #[must_use]
     pub fn compressed(brdf: Arc<Compressed<Vec<f64>>>, grid: WavelengthGrid) -> MaterialModel {
         brdf.prepare_evaluation();
-        let mesh = brdf.meshes[0].clone();
+        let mut cache = LobeCache::new(brdf.meshes[0].clone());
+        if let Some(plan) = &brdf.plan
+            && plan.samples() == grid.len
+        {
+            let y = luminance_weights(grid);
+            let mut unit = vec![0.0; plan.coeff_len()];
+            cache.atom_luminance = (0..plan.coeff_len())
+                .map(|k| {
+                    unit.fill(0.0);
+                    unit[k] = 1.0;
+                    plan.synthesize(&unit)
+                        .iter()
+                        .zip(&y)
+                        .map(|(a, w)| a * w)
+                        .sum()
+                })
+                .collect();
+        }
         MaterialModel::Compressed {
             brdf,
             grid,
-            cache: Box::new(LobeCacheHandle(LobeCache::new(mesh))),
+            cache: Box::new(LobeCacheHandle(cache)),
         }
     }
 
@@ -369,8 +394,24 @@ impl MaterialModel {
                     let centre = crate::wavelet::sphere::triangles(c.mesh.domain, c.mesh.level)
                         [leaf]
                         .centroid();
-                    let vals = brdf.slice(Some(centre));
-                    lobe_from_values(brdf.meshes[1].clone(), &vals, *grid)
+                    let inner = brdf.meshes[1].clone();
+                    match &brdf.plan {
+                        Some(plan) if !c.atom_luminance.is_empty() => {
+                            // From the leaves' coefficients: no spectrum synthesised per leaf.
+                            let mut lum = vec![0.0; inner.len()];
+                            let mut weighted = vec![0.0; plan.coeff_len()];
+                            brdf.lobe_summaries(
+                                centre,
+                                &c.atom_luminance,
+                                &inner.projected,
+                                &mut lum,
+                                &mut weighted,
+                            );
+                            let albedo = plan.synthesize(&weighted);
+                            lobe_from_summaries(inner, &lum, albedo)
+                        }
+                        _ => lobe_from_values(inner, &brdf.slice(Some(centre)), *grid),
+                    }
                 }))
             }
             _ => None,
@@ -545,17 +586,29 @@ fn lobe_from_values(
     grid: WavelengthGrid,
 ) -> (SamplingTree, Vec<f64>) {
     let lum = luminance(vals, Some(grid));
-    let weights: Vec<f64> = lum
-        .iter()
-        .zip(&mesh.projected)
-        .map(|(l, p)| l * p)
-        .collect();
     let mut albedo = vec![0.0; grid.len];
     for (v, p) in vals.chunks_exact(grid.len).zip(&mesh.projected) {
         for (a, x) in albedo.iter_mut().zip(v) {
             *a += x.max(0.0) * p;
         }
     }
+    lobe_from_summaries(mesh, &lum, albedo)
+}
+
+/// A lobe from the luminance of f on every inner leaf (negative values count as zero) and
+/// its spectral albedo Σ_leaf f · projected solid angle (clamped at zero here): the sampling
+/// tree of luminance × projected solid angle, and the albedo.
+fn lobe_from_summaries(
+    mesh: Arc<SphereMesh>,
+    lum: &[f64],
+    mut albedo: Vec<f64>,
+) -> (SamplingTree, Vec<f64>) {
+    let weights: Vec<f64> = lum
+        .iter()
+        .zip(&mesh.projected)
+        .map(|(l, p)| l.max(0.0) * p)
+        .collect();
+    albedo.iter_mut().for_each(|a| *a = a.max(0.0));
     let level = mesh.level;
     (
         SamplingTree::new(mesh, &weights, level, DEFENSIVE, Fallback::Cosine),
@@ -567,6 +620,67 @@ fn lobe_from_values(
 mod tests {
     use super::*;
     use crate::render::spectral::SpectralMode;
+
+    /// A compressed BRDF's lobe built from its leaves' coefficients (the atoms' luminances,
+    /// one synthesis of the weighted coefficients) equals the lobe built from its
+    /// reconstructed spectra, leaf by leaf, where those are non-negative: the albedo and the
+    /// sampling tree's pdf, for a lossless GGX gold in two spectral plans.
+    #[test]
+    fn a_lobe_from_the_coefficients_equals_the_lobe_from_the_spectra() {
+        use crate::quantity::pipeline::{
+            CompressionTarget, build_analytic_brdf, compress_to, default_settings,
+        };
+        let grid = WavelengthGrid::parse("400:700:10").unwrap();
+        for basis in ["db2", "haar"] {
+            let b = build_analytic_brdf(
+                "ggx:gold:alpha=0.3",
+                grid,
+                2,
+                3,
+                basis,
+                crate::wavelet::Mode::Periodization,
+            )
+            .unwrap();
+            let mut lossless = default_settings(3);
+            lossless.eps = vec![0.0; 3];
+            let c = Arc::new(compress_to(
+                &b.table,
+                &b.transformed,
+                &lossless,
+                Some(b.plan.clone()),
+                CompressionTarget::Thresholds,
+            ));
+            let m = MaterialModel::compressed(c.clone(), grid);
+            let MaterialModel::Compressed { cache, .. } = &m else {
+                unreachable!()
+            };
+            assert_eq!(cache.0.atom_luminance.len(), b.plan.coeff_len());
+            let outer = crate::wavelet::sphere::triangles(Domain::Hemisphere, c.meshes[0].level);
+            for (k, t) in outer.iter().enumerate().step_by(5) {
+                let centre = t.centroid();
+                let (tree, albedo) = m.lobe(centre).unwrap();
+                assert_eq!(cache.0.leaf(centre), Some(k));
+                let (want_tree, want_albedo) =
+                    lobe_from_values(c.meshes[1].clone(), &c.slice(Some(centre)), grid);
+                for (a, w) in albedo.iter().zip(&want_albedo) {
+                    assert!(
+                        (a - w).abs() <= 1e-9 * w.abs().max(1e-9),
+                        "{basis} leaf {k}: {a} vs {w}"
+                    );
+                }
+                for j in 0..20 {
+                    let x = j as f64 * 0.31;
+                    let d =
+                        DVec3::new(x.cos() * 0.7, x.sin() * 0.7, 0.4 + 0.02 * j as f64).normalize();
+                    let (p, q) = (tree.pdf(d), want_tree.pdf(d));
+                    assert!(
+                        (p - q).abs() <= 1e-9 * q.max(1e-9),
+                        "{basis} leaf {k}: pdf {p} vs {q}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn a_compressed_brdf_at_sampled_wavelengths_reads_what_the_full_spectrum_gives() {

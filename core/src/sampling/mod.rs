@@ -66,6 +66,45 @@ pub fn sample_uniform(domain: Domain, u: [f64; 2]) -> DVec3 {
     domain.sample_uniform(u)
 }
 
+/// The triangles of one level of a domain and their sampling maps: the same for every
+/// sampling tree that stops at that level, so built once ([`LevelGeometry::shared`]). A
+/// compressed BRDF builds one tree per outer leaf it meets (up to 1024 at level 4), and
+/// building these for each had been half of that cost.
+#[derive(Debug)]
+struct LevelGeometry {
+    leaves: Vec<SphericalTriangle>,
+    arvo: Vec<ArvoTriangle>,
+}
+
+impl LevelGeometry {
+    /// The geometry of `level` of `domain`, from a process-wide cache.
+    fn shared(domain: Domain, level: usize) -> Arc<LevelGeometry> {
+        use std::collections::HashMap;
+        use std::sync::{Mutex, OnceLock};
+        type Cache = Mutex<HashMap<(Domain, usize), Arc<LevelGeometry>>>;
+        static CACHE: OnceLock<Cache> = OnceLock::new();
+        let cache = CACHE.get_or_init(Default::default);
+        if let Some(g) = cache
+            .lock()
+            .expect("level geometry cache")
+            .get(&(domain, level))
+        {
+            return g.clone();
+        }
+        let leaves = crate::wavelet::sphere::triangles(domain, level);
+        let g = Arc::new(LevelGeometry {
+            arvo: leaves.iter().map(ArvoTriangle::new).collect(),
+            leaves,
+        });
+        cache
+            .lock()
+            .expect("level geometry cache")
+            .entry((domain, level))
+            .or_insert(g)
+            .clone()
+    }
+}
+
 /// A hierarchical sampler over the octahedral subdivision.
 #[derive(Clone, Debug)]
 pub struct SamplingTree {
@@ -73,12 +112,9 @@ pub struct SamplingTree {
     stop_level: usize,
     /// Node integrals per level 0..=stop_level.
     levels: Vec<Vec<f64>>,
-    /// Triangles of the stopping level.
-    leaves: Vec<SphericalTriangle>,
-    /// Their precomputed sampling maps.
-    arvo: Vec<ArvoTriangle>,
-    /// Their solid angles.
-    areas: Vec<f64>,
+    /// Triangles of the stopping level and their precomputed sampling maps, shared by every
+    /// tree over the same domain and level.
+    geometry: Arc<LevelGeometry>,
     defensive: f64,
     fallback: Fallback,
     mesh: Arc<SphereMesh>,
@@ -121,8 +157,6 @@ impl SamplingTree {
         all.reverse(); // all[l] is level l
         all.truncate(stop_level + 1);
         let stack = all;
-        let leaves = crate::wavelet::sphere::triangles(mesh.domain, stop_level);
-        let areas = mesh.areas[stop_level].clone();
         let total: f64 = stack[0].iter().sum();
         let defensive = if total > 0.0 {
             defensive.clamp(0.0, 1.0)
@@ -133,9 +167,7 @@ impl SamplingTree {
             domain: mesh.domain,
             stop_level,
             levels: stack,
-            arvo: leaves.iter().map(ArvoTriangle::new).collect(),
-            leaves,
-            areas,
+            geometry: LevelGeometry::shared(mesh.domain, stop_level),
             defensive,
             fallback,
             mesh,
@@ -229,11 +261,11 @@ impl SamplingTree {
         }
         let u0 = (u[0] - self.defensive) / (1.0 - self.defensive);
         let idx = self.descend(u0);
-        let dir = self.arvo[idx].sample([u[1], u[2]]);
+        let dir = self.geometry.arvo[idx].sample([u[1], u[2]]);
         // The node is known: no lookup (a point on an edge may belong to the neighbour, whose
         // density `pdf` would report; the difference has measure zero).
         let tree = (1.0 - self.defensive) * (self.levels[self.stop_level][idx] / self.total)
-            / self.areas[idx];
+            / self.mesh.areas[self.stop_level][idx];
         let fb = if self.defensive > 0.0 {
             self.defensive * self.fallback_pdf(dir)
         } else {
@@ -262,7 +294,7 @@ impl SamplingTree {
         let Some(i) = self.node(d) else { return fb };
         let total = self.total();
         let w = self.levels[self.stop_level][i];
-        fb + (1.0 - self.defensive) * (w / total) / self.areas[i]
+        fb + (1.0 - self.defensive) * (w / total) / self.mesh.areas[self.stop_level][i]
     }
 
     /// The tree part's inverse: the `u` (with u₀ in the tree's share [δ, 1)) that maps to `d`
@@ -289,7 +321,7 @@ impl SamplingTree {
             width *= kids[c] / sum;
             node = 4 * node + c;
         }
-        let uv = self.leaves[i].invert_sample(d);
+        let uv = self.geometry.leaves[i].invert_sample(d);
         let u0 = self.defensive + (1.0 - self.defensive) * (frac_before + 0.5 * width);
         Some([u0, uv[0], uv[1]])
     }
@@ -308,16 +340,23 @@ pub fn luminance(values: &[f64], grid: Option<crate::spectrum::WavelengthGrid>) 
     match grid {
         None => values.iter().map(|v| v.max(0.0)).collect(),
         Some(g) => {
-            let obs = crate::spectrum::cie::observer(
-                crate::spectrum::cie::ObserverKind::Cie1931TwoDegree,
-            );
-            let y: Vec<f64> = (0..g.len).map(|i| obs.y_bar.at(g.wavelength(i))).collect();
+            let y = luminance_weights(g);
             values
                 .chunks_exact(g.len)
                 .map(|s| s.iter().zip(&y).map(|(v, w)| v.max(0.0) * w).sum())
                 .collect()
         }
     }
+}
+
+/// The weights [`luminance`] gives the samples of a spectrum on `grid`: the CIE 1931 ȳ at
+/// each grid wavelength.
+#[must_use]
+pub fn luminance_weights(grid: crate::spectrum::WavelengthGrid) -> Vec<f64> {
+    let obs = crate::spectrum::cie::observer(crate::spectrum::cie::ObserverKind::Cie1931TwoDegree);
+    (0..grid.len)
+        .map(|i| obs.y_bar.at(grid.wavelength(i)))
+        .collect()
 }
 
 /// The sampling tree of a compressed BRDF for incoming direction `wi`: weights are the
