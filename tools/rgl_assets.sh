@@ -4,14 +4,15 @@
 # writing: the asset's values are quantised) and against the source (RGL's own evaluation at
 # random direction pairs, plain and weighted by cos θi·cos θo), and the rendered ΔE2000 of a sphere with the asset against the same
 # sphere with the uncompressed table (the `table` scene material), same seed, same (cosine)
-# sampling, so the ΔE is the compression's and not noise of two samplers.
+# sampling, so the ΔE is the compression's and not noise of two samplers; and the throughput
+# ratio, the fastest of three renders of each taking turns.
 # Usage: tools/rgl_assets.sh [ERROR_PERCENT] [SPP] [NAME_GLOB]. Needs a release build
-# (cargo build --workspace --release).
+# (cargo build --workspace --release), or WAVERAD_BIN naming another binary.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 data="$root/../shared/data/brdf/rgl"
 [ -d "$data" ] || { echo "SKIPPED: $data is absent"; exit 0; }
-W="$root/target/release/waverad"
+W="${WAVERAD_BIN:-$root/target/release/waverad}"
 err="${1:-2}"
 spp="${2:-64}"
 pattern="${3:-*}"
@@ -41,9 +42,16 @@ for f in "$data"/$pattern.bsdf; do
         --stats-json "$dir/t_stats.json"
     "$W" render "$dir/a.json" --seed 1 --sampling cosine --exr "$dir/a.exr" --quiet \
         --reference "$dir/t.exr" --stats-json "$dir/a_stats.json"
-    python3 - "$dir/$n.json" "$dir/a_stats.json" "$n" "$dir/t_stats.json" <<'PY'
+    # Throughput: each render is about a second here, so the machine's load moves one pair
+    # by up to 2×; three more pairs, taking turns, and the fastest of each kind.
+    for turn in 1 2 3; do
+        "$W" render "$dir/t.json" --seed 1 --sampling cosine --quiet --stats-json "$dir/t_$turn.json"
+        "$W" render "$dir/a.json" --seed 1 --sampling cosine --quiet --stats-json "$dir/a_$turn.json"
+    done
+    python3 - "$dir/$n.json" "$dir/a_stats.json" "$n" "$dir/t_stats.json" "$dir" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[1])); s = json.load(open(sys.argv[2])); ts = json.load(open(sys.argv[4]))
+best = lambda k: max(json.load(open(f"{sys.argv[5]}/{k}_{t}.json"))["paths_per_second"] for t in (1, 2, 3))
 de = s.get("reference") or {}
 src = r.get("against_source") or {}
 t, c = src.get("table", {}), src.get("compressed", {})
@@ -56,6 +64,6 @@ print(f"| {sys.argv[3]} | {r['source_bytes']} | {r['bytes_written']} | {r['bytes
       f"| {tc.get('e_l1_percent', float('nan')):.1f} / {cc.get('e_l1_percent', float('nan')):.1f} %, "
       f"{tc.get('e_l2_percent', float('nan')):.1f} / {cc.get('e_l2_percent', float('nan')):.1f} % "
       f"| {de.get('mean_2000', float('nan')):.3f} ({de.get('p99_2000', float('nan')):.2f}) "
-      f"| {s['paths_per_second'] / ts['paths_per_second']:.2f} |")
+      f"| {best('a') / best('t'):.2f} |")
 PY
 done
