@@ -722,20 +722,9 @@ fn shadow_segments_cross_index_matched_interfaces_with_their_media() {
     assert_segments(
         &hazy_sphere_scene(4),
         &[
-            // Straight down the vertical diameter, from under the light to above the floor.
-            (
-                [0.0, 1.9, 0.0],
-                [0.0, 0.1, 0.0],
-                None,
-                Some((-2.0f64 * 0.8).exp()),
-            ),
-            // From the centre (inside the medium) out to the light.
-            (
-                [0.0, 1.0, 0.0],
-                [0.0, 2.0, 0.0],
-                Some(0),
-                Some((-2.0f64 * 0.4).exp()),
-            ),
+            // Down the vertical diameter; from the centre out to the light.
+            axial()[0],
+            axial()[1],
             // Past the sphere, clear of it: nothing on the way.
             ([1.0, 1.9, 0.0], [1.0, 0.1, 0.0], None, Some(1.0)),
             // Through the floor: blocked.
@@ -757,18 +746,8 @@ fn shadow_segments_cross_an_index_matched_box_with_its_medium() {
     assert_segments(
         &l,
         &[
-            (
-                [0.0, 1.9, 0.0],
-                [0.0, 0.1, 0.0],
-                None,
-                Some((-2.0f64 * 0.8).exp()),
-            ),
-            (
-                [0.0, 1.0, 0.0],
-                [0.0, 2.0, 0.0],
-                Some(0),
-                Some((-2.0f64 * 0.4).exp()),
-            ),
+            axial()[0],
+            axial()[1],
             (
                 [-1.0, 1.0, 0.1],
                 [1.0, 1.2, 0.1],
@@ -793,18 +772,8 @@ fn shadow_segments_cross_an_index_matched_mesh_with_its_medium() {
     assert_segments(
         &l,
         &[
-            (
-                [0.0, 1.9, 0.0],
-                [0.0, 0.1, 0.0],
-                None,
-                Some((-2.0f64 * 0.8).exp()),
-            ),
-            (
-                [0.0, 1.0, 0.0],
-                [0.0, 2.0, 0.0],
-                Some(0),
-                Some((-2.0f64 * 0.4).exp()),
-            ),
+            axial()[0],
+            axial()[1],
             (
                 [0.0, 1.0, 0.0],
                 [diagonal, 1.0 + diagonal, diagonal],
@@ -889,6 +858,27 @@ fn a_mesh_holding_a_medium_must_be_closed_and_wound_outward() {
         }
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The two segments every medium-holding shape here is tested with (each spans x, z ∈
+/// [−0.4, 0.4], y ∈ [0.6, 1.4] about its vertical axis, σ_t = 2 m⁻¹): straight down that axis
+/// from under the light to above the floor (ℓ = 0.8), and from the centre, inside the
+/// medium, up to the light (ℓ = 0.4).
+fn axial() -> [SegmentCase; 2] {
+    [
+        (
+            [0.0, 1.9, 0.0],
+            [0.0, 0.1, 0.0],
+            None,
+            Some((-2.0f64 * 0.8).exp()),
+        ),
+        (
+            [0.0, 1.0, 0.0],
+            [0.0, 2.0, 0.0],
+            Some(0),
+            Some((-2.0f64 * 0.4).exp()),
+        ),
+    ]
 }
 
 /// Each (a, b, medium, want): the transmittance of the shadow segment from a to b that starts
