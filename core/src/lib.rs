@@ -13,6 +13,7 @@
 pub mod brdf;
 pub mod file;
 pub mod io;
+pub mod memo;
 pub mod phase;
 pub mod quantity;
 #[cfg(feature = "render")]

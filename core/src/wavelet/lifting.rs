@@ -32,8 +32,7 @@
 //! Synthesis undoes the steps in reverse order. Both schemes reproduce constants, so a
 //! constant function has no wavelet coefficients.
 
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, OnceLock};
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -41,6 +40,7 @@ use rayon::prelude::*;
 use super::octa::solid_angle;
 use super::space::CoeffSpace;
 use super::sphere::PathWeight;
+use crate::memo::Cache;
 
 /// `v[dst] += a · v[src]` for elements of one vector (dst ≠ src).
 #[inline]
@@ -256,18 +256,8 @@ impl VertexMesh {
     /// A shared hierarchy (cached per level).
     #[must_use]
     pub fn shared(level: usize) -> Arc<VertexMesh> {
-        type Cache = Mutex<HashMap<usize, Arc<VertexMesh>>>;
-        static CACHE: OnceLock<Cache> = OnceLock::new();
-        let cache = CACHE.get_or_init(Default::default);
-        if let Some(m) = cache.lock().expect("vertex mesh cache").get(&level) {
-            return m.clone();
-        }
-        let m = Arc::new(VertexMesh::new(level));
-        cache
-            .lock()
-            .expect("vertex mesh cache")
-            .insert(level, m.clone());
-        m
+        static CACHE: Cache<usize, VertexMesh> = Cache::new();
+        CACHE.get_or_build(level, || VertexMesh::new(level))
     }
 
     /// The level.
@@ -893,20 +883,16 @@ impl VertexSpace {
     /// If `level` is 0 or above 9.
     #[must_use]
     pub fn shared(level: usize, basis: VertexBasis) -> Arc<VertexSpace> {
-        type Cache = Mutex<HashMap<(usize, VertexBasis), Arc<VertexSpace>>>;
-        static CACHE: OnceLock<Cache> = OnceLock::new();
+        static CACHE: Cache<(usize, VertexBasis), VertexSpace> = Cache::new();
         assert!(
             level >= 1,
             "a vertex space pairs with a coarser triangle table"
         );
-        let cache = CACHE.get_or_init(Default::default);
-        if let Some(v) = cache
-            .lock()
-            .expect("vertex space cache")
-            .get(&(level, basis))
-        {
-            return v.clone();
-        }
+        CACHE.get_or_build((level, basis), || VertexSpace::build(level, basis))
+    }
+
+    /// [`VertexSpace::shared`], built.
+    fn build(level: usize, basis: VertexBasis) -> VertexSpace {
         let mesh = VertexMesh::shared(level);
         let norms = mesh.atom_norms(basis);
         let tris = mesh.triangle_vertices();
@@ -938,17 +924,12 @@ impl VertexSpace {
                 w
             })
             .collect();
-        let v = Arc::new(VertexSpace {
+        VertexSpace {
             mesh,
             basis,
             norms,
             coarse,
-        });
-        cache
-            .lock()
-            .expect("vertex space cache")
-            .insert((level, basis), v.clone());
-        v
+        }
     }
 
     /// Number of coefficients (vertices).

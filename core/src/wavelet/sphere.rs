@@ -153,20 +153,8 @@ impl SphereMesh {
     /// A shared mesh (cached per domain and level).
     #[must_use]
     pub fn shared(domain: Domain, level: usize) -> Arc<SphereMesh> {
-        use std::collections::HashMap;
-        use std::sync::{Mutex, OnceLock};
-        type Cache = Mutex<HashMap<(Domain, usize), Arc<SphereMesh>>>;
-        static CACHE: OnceLock<Cache> = OnceLock::new();
-        let cache = CACHE.get_or_init(Default::default);
-        if let Some(m) = cache.lock().expect("mesh cache").get(&(domain, level)) {
-            return m.clone();
-        }
-        let m = Arc::new(SphereMesh::new(domain, level));
-        cache
-            .lock()
-            .expect("mesh cache")
-            .insert((domain, level), m.clone());
-        m
+        static CACHE: crate::memo::Cache<(Domain, usize), SphereMesh> = crate::memo::Cache::new();
+        CACHE.get_or_build((domain, level), || SphereMesh::new(domain, level))
     }
 
     /// Number of finest-level triangles (= number of coefficients).
