@@ -459,8 +459,8 @@ impl<S: Compressible> Compressed<S> {
     /// coefficients c (its luminance when `atom_luminance` holds the luminance of each
     /// coefficient's atom), and into `weighted` (coefficients) Σ_leaf `weight`[leaf] · c_leaf,
     /// whose one synthesis is the weighted sum of the leaves' spectra. Times the validity
-    /// scale; not clamped (a leaf's clamp at zero is not linear). Allocates only to grow the
-    /// scratch.
+    /// scale; not clamped (a leaf's clamp at zero is not linear). Allocates its own scratch,
+    /// as [`Compressed::slice`] does.
     ///
     /// # Panics
     /// If the lengths do not match: `atom_luminance` and `weighted` one per spectral

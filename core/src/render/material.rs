@@ -371,16 +371,16 @@ impl MaterialModel {
                 let c = &cache.0;
                 let leaf = c.leaf(wo)?;
                 Some(c.entries[leaf].get_or_init(|| {
-                    let centre = crate::wavelet::sphere::triangles(c.mesh.domain, c.mesh.level)
-                        [leaf]
-                        .centroid();
+                    let centre =
+                        crate::wavelet::sphere::shared_triangles(c.mesh.domain, c.mesh.level)[leaf]
+                            .centroid();
                     let inner = SphereMesh::shared(Domain::Hemisphere, ANALYTIC_INNER_LEVEL);
                     let g = model.grid();
                     let mut vals = vec![0.0; inner.len() * g.len];
-                    for (t, o) in inner
-                        .leaf_triangles()
-                        .iter()
-                        .zip(vals.chunks_exact_mut(g.len))
+                    for (t, o) in
+                        crate::wavelet::sphere::shared_triangles(inner.domain, inner.level)
+                            .iter()
+                            .zip(vals.chunks_exact_mut(g.len))
                     {
                         model.eval(t.centroid(), centre, o);
                     }
@@ -391,9 +391,9 @@ impl MaterialModel {
                 let c = &cache.0;
                 let leaf = c.leaf(wo)?;
                 Some(c.entries[leaf].get_or_init(|| {
-                    let centre = crate::wavelet::sphere::triangles(c.mesh.domain, c.mesh.level)
-                        [leaf]
-                        .centroid();
+                    let centre =
+                        crate::wavelet::sphere::shared_triangles(c.mesh.domain, c.mesh.level)[leaf]
+                            .centroid();
                     let inner = brdf.meshes[1].clone();
                     match &brdf.plan {
                         Some(plan) if !c.atom_luminance.is_empty() => {

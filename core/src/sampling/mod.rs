@@ -72,7 +72,7 @@ pub fn sample_uniform(domain: Domain, u: [f64; 2]) -> DVec3 {
 /// building these for each had been half of that cost.
 #[derive(Debug)]
 struct LevelGeometry {
-    leaves: Vec<SphericalTriangle>,
+    leaves: Arc<Vec<SphericalTriangle>>,
     arvo: Vec<ArvoTriangle>,
 }
 
@@ -91,7 +91,7 @@ impl LevelGeometry {
         {
             return g.clone();
         }
-        let leaves = crate::wavelet::sphere::triangles(domain, level);
+        let leaves = crate::wavelet::sphere::shared_triangles(domain, level);
         let g = Arc::new(LevelGeometry {
             arvo: leaves.iter().map(ArvoTriangle::new).collect(),
             leaves,

@@ -70,6 +70,15 @@ pub fn triangles(domain: Domain, level: usize) -> Vec<SphericalTriangle> {
     tris
 }
 
+/// [`triangles`] of `level`, built once per process and shared: for the loops that need one
+/// level's triangles again and again (a sampling tree's leaves, a lobe's outer-leaf centre).
+#[must_use]
+pub fn shared_triangles(domain: Domain, level: usize) -> Arc<Vec<SphericalTriangle>> {
+    static CACHE: crate::memo::Cache<(Domain, usize), Vec<SphericalTriangle>> =
+        crate::memo::Cache::new();
+    CACHE.get_or_build((domain, level), || triangles(domain, level))
+}
+
 /// The reflection `H = I − k·v·vᵀ` of a parent: `v = u − e₀`, `k = 1/(1 − u₀)`.
 #[inline]
 fn householder(u: &[f64; 4]) -> ([f64; 4], f64) {
